@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(clearcert VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CLEARCERT_BUILD_TESTS "Build the tests" ON)
+option(CLEARCERT_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(CLEARCERT_BUILD_SERVICES "Build the DDS and gRPC services and the CLI" ON)
+option(CLEARCERT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Warnings are errors for our own targets only (generated code gets its own, looser flags).
+set(CLEARCERT_WARNINGS -Wall -Wextra -Werror)
+if(CLEARCERT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(common)
+
+# Parts that later issues add; each builds only once its folder exists.
+foreach(part replay services/calibration services/evaluator cli)
+  if(CLEARCERT_BUILD_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()
+
+if(CLEARCERT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CLEARCERT_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

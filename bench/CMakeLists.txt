@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+add_subdirectory(common)
+foreach(part replay calibration evaluator)
+  if(CLEARCERT_BUILD_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

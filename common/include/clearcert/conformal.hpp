@@ -1,0 +1,78 @@
+// Post-selection split-conformal calibration of section IV-C (Theorem 1, Corollary 1).
+//
+// A window's residual is s = m̂(τ, I) − h_c(τ, O*): how much the plan-time statistic of the
+// selected trajectory overestimated its realized certified margin. A unit (session) scores
+// the max over its windows. With n calibration units, k = ⌈(n+1)(1−η)⌉ and q̂ = S_(k), the
+// k-th smallest unit score, or +∞ when k > n. The certificate is ĉ = m̂ − q̂; a window is
+// certified when m̂ ≥ q̂ + ρ.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <span>
+#include <vector>
+
+namespace clearcert {
+
+// Throws InvalidArgument unless η ∈ (0, 1).
+void validate_eta(double eta);
+
+// k = ⌈(n+1)(1−η)⌉ computed exactly for η as written in decimal (η is read back through
+// its shortest round-trip decimal form, so n = 9, η = 0.1 gives 9); nullopt when k > n.
+std::optional<std::size_t> conformal_rank(std::size_t n, double eta);
+
+// q̂ = S_(k) over the unit scores, +∞ when the rank does not exist (also for no scores).
+// Throws InvalidArgument for a NaN score or η outside (0, 1).
+double conformal_quantile(std::span<const double> unit_scores, double eta);
+
+// s = m̂ − h_c(τ, O*).
+double window_residual(double plan_time_margin, double realized_certified_margin);
+
+// The simultaneous-all-candidates variant: the window score is the largest residual over every
+// candidate of the window, so q̂ certifies all of them at once. Spans have one entry per
+// candidate and must be of equal, non-zero length.
+double simultaneous_window_score(std::span<const double> plan_time_margins,
+                                 std::span<const double> realized_certified_margins);
+
+// Window residuals tagged with their unit; unit_scores returns one max per distinct unit,
+// in increasing unit order.
+struct UnitResidual {
+  std::size_t unit;
+  double residual;
+};
+std::vector<double> unit_scores(std::span<const UnitResidual> residuals);
+
+struct Certificate {
+  double lower_bound;  // ĉ = m̂ − q̂ (−∞ when q̂ = +∞)
+  bool certified;      // m̂ ≥ q̂ + ρ
+};
+// Throws InvalidArgument for ρ < 0 or NaN inputs.
+Certificate certify(double plan_time_margin, double q_hat, double rho = 0.0);
+
+// Binomial proportion with its Wilson score interval (default 95 %).
+struct Proportion {
+  std::size_t successes = 0;
+  std::size_t trials = 0;
+  double value = 0;  // successes / trials, 0 when trials = 0
+  double lower = 0;
+  double upper = 1;
+};
+Proportion wilson_interval(std::size_t successes, std::size_t trials, double z = 1.959963984540054);
+
+// One held-out window: its unit, the plan-time statistic of the selected trajectory and the
+// realized exact clearance d*(τ, O*).
+struct TestWindow {
+  std::size_t unit;
+  double plan_time_margin;
+  double realized_distance;
+};
+
+struct CertificateMetrics {
+  Proportion coverage;           // units whose every window has d* ≥ m̂ − q̂
+  Proportion certificate_rate;   // windows with m̂ ≥ q̂ + ρ
+  Proportion false_certification;  // units with a certified window whose d* < ρ
+};
+CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
+                                         double rho = 0.0);
+
+}  // namespace clearcert

@@ -1,0 +1,85 @@
+// Oriented-box geometry of the paper's section III.
+//
+// The ego box A and an agent box B are rectangles centred on their poses, length along the
+// heading. axis_gaps are the signed projection gaps h_s, h_d on the ego axes (eq. 1);
+// sat_margin is h_sat = max(h_s, h_d); certified_margin is the smooth lower bound
+// h_c = log(e^{αh_s} + e^{αh_d})/α − log 2/α; signed_distance is the exact signed distance d*.
+// Lemma 1, h_c ≤ h_sat ≤ d*, holds for every pair in floating point, not only in exact
+// arithmetic: the functions share the gap computation and round toward the bound.
+//
+// All lengths in metres, angles in radians. Every function validates its arguments and
+// throws InvalidArgument (error.hpp): non-finite pose, non-positive or non-finite size,
+// negative or non-finite padding, α ≤ 0 or non-finite.
+#pragma once
+
+#include <string_view>
+
+namespace clearcert {
+
+struct Pose {
+  double x;
+  double y;
+  double yaw;
+};
+
+struct Box {
+  double length;
+  double width;
+};
+
+// Safety padding μ_s (along the ego heading) and μ_d (lateral), both ≥ 0.
+struct Padding {
+  double longitudinal = 0;
+  double lateral = 0;
+};
+
+// Signed projection gaps on the ego's longitudinal (s) and lateral (d) axes.
+struct AxisGaps {
+  double s;
+  double d;
+};
+
+AxisGaps axis_gaps(const Pose& ego, const Box& ego_box, const Pose& agent, const Box& agent_box,
+                   const Padding& padding = {});
+
+double sat_margin(const Pose& ego, const Box& ego_box, const Pose& agent, const Box& agent_box,
+                  const Padding& padding = {});
+
+double certified_margin(const Pose& ego, const Box& ego_box, const Pose& agent,
+                        const Box& agent_box, const Padding& padding, double alpha);
+
+// h_c from already computed gaps; exact and finite for any finite gaps and α > 0
+// (no overflow: the log-sum-exp is shifted by max(h_s, h_d)). Not validated: hot path.
+double smooth_margin(double h_s, double h_d, double alpha) noexcept;
+
+// Gradient of certified_margin with respect to the ego pose (x, y, yaw). Where a gap or a
+// projection is exactly zero the one-sided derivative with positive sign is taken.
+struct PoseGradient {
+  double x;
+  double y;
+  double yaw;
+};
+
+struct MarginAndGradient {
+  double value;
+  PoseGradient gradient;
+};
+
+MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box,
+                                            const Pose& agent, const Box& agent_box,
+                                            const Padding& padding, double alpha);
+
+// Exact signed distance d* between the two rectangles: the Euclidean distance when they are
+// disjoint, 0 when they touch, minus the penetration depth (the largest signed gap over all
+// four face normals) when they overlap.
+double signed_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
+                       const Box& agent_box);
+
+// Argument checks shared by every entry point that takes poses and boxes; `field` names the
+// argument in the error ("ego", "agents[2].box", ...).
+void validate_pose(const Pose& pose, std::string_view field);
+void validate_box(const Box& box, std::string_view field);
+void validate_padding(const Padding& padding);
+void validate_alpha(double alpha);
+
+}  // namespace clearcert

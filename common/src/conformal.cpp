@@ -1,0 +1,158 @@
+#include "clearcert/conformal.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <string>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// 10^30 keeps (n+1)·10^30 within 128 bits for any 64-bit n; an η below 1e-30 then reads as
+// a value that still gives k = n + 1 for every n < 10^29, as the exact η would.
+constexpr int kMaxFractionDigits = 30;
+
+// η as the exact fraction numerator / 10^digits of its shortest round-trip decimal form.
+struct DecimalFraction {
+  unsigned __int128 numerator = 0;
+  unsigned __int128 denominator = 1;
+};
+
+DecimalFraction decimal_of(double eta) {
+  char buf[64];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, eta, std::chars_format::fixed);
+  require(ec == std::errc(), "eta", "cannot be written as a decimal");
+  DecimalFraction f;
+  bool after_point = false;
+  int fraction_digits = 0;
+  for (const char* p = buf; p != end; ++p) {
+    if (*p == '.') {
+      after_point = true;
+      continue;
+    }
+    f.numerator = f.numerator * 10 + static_cast<unsigned>(*p - '0');
+    if (after_point) {
+      f.denominator *= 10;
+      if (++fraction_digits == kMaxFractionDigits) break;  // η < 1e-30: see conformal_rank
+    }
+  }
+  return f;
+}
+
+}  // namespace
+
+void validate_eta(double eta) {
+  require(std::isfinite(eta) && eta > 0 && eta < 1, "eta", "must be in (0, 1)");
+}
+
+std::optional<std::size_t> conformal_rank(std::size_t n, double eta) {
+  validate_eta(eta);
+  // k = ⌈(n+1)(D − N)/D⌉ for η = N/D, in integers.
+  const DecimalFraction f = decimal_of(eta);
+  const unsigned __int128 top = static_cast<unsigned __int128>(n + 1) * (f.denominator - f.numerator);
+  const unsigned __int128 k = (top + f.denominator - 1) / f.denominator;
+  if (k > n) return std::nullopt;
+  return static_cast<std::size_t>(k);
+}
+
+double conformal_quantile(std::span<const double> unit_scores, double eta) {
+  validate_eta(eta);
+  for (double s : unit_scores) require(!std::isnan(s), "unit_scores", "must not contain NaN");
+  const std::optional<std::size_t> k = conformal_rank(unit_scores.size(), eta);
+  if (!k) return kInf;
+  std::vector<double> sorted(unit_scores.begin(), unit_scores.end());
+  const auto kth = sorted.begin() + static_cast<std::ptrdiff_t>(*k - 1);
+  std::nth_element(sorted.begin(), kth, sorted.end());
+  return *kth;
+}
+
+double window_residual(double plan_time_margin, double realized_certified_margin) {
+  require(!std::isnan(plan_time_margin), "plan_time_margin", "must not be NaN");
+  require(!std::isnan(realized_certified_margin), "realized_certified_margin", "must not be NaN");
+  return plan_time_margin - realized_certified_margin;
+}
+
+double simultaneous_window_score(std::span<const double> plan_time_margins,
+                                 std::span<const double> realized_certified_margins) {
+  require(!plan_time_margins.empty(), "plan_time_margins", "must not be empty");
+  require(plan_time_margins.size() == realized_certified_margins.size(),
+          "realized_certified_margins", "must have one entry per candidate");
+  double score = -kInf;
+  for (std::size_t i = 0; i < plan_time_margins.size(); ++i) {
+    score = std::max(score, window_residual(plan_time_margins[i], realized_certified_margins[i]));
+  }
+  return score;
+}
+
+std::vector<double> unit_scores(std::span<const UnitResidual> residuals) {
+  std::map<std::size_t, double> by_unit;
+  for (const UnitResidual& r : residuals) {
+    require(!std::isnan(r.residual), "residuals", "must not contain NaN");
+    auto [it, inserted] = by_unit.emplace(r.unit, r.residual);
+    if (!inserted) it->second = std::max(it->second, r.residual);
+  }
+  std::vector<double> out;
+  out.reserve(by_unit.size());
+  for (const auto& [unit, score] : by_unit) out.push_back(score);
+  return out;
+}
+
+Certificate certify(double plan_time_margin, double q_hat, double rho) {
+  require(!std::isnan(plan_time_margin), "plan_time_margin", "must not be NaN");
+  require(!std::isnan(q_hat), "q_hat", "must not be NaN");
+  require(std::isfinite(rho) && rho >= 0, "rho", "must be finite and >= 0");
+  const double bound = q_hat == kInf ? -kInf : plan_time_margin - q_hat;
+  return {bound, q_hat != kInf && plan_time_margin >= q_hat + rho};
+}
+
+Proportion wilson_interval(std::size_t successes, std::size_t trials, double z) {
+  require(successes <= trials, "successes", "must not exceed trials");
+  require(std::isfinite(z) && z > 0, "z", "must be finite and > 0");
+  Proportion p{successes, trials, 0.0, 0.0, 1.0};
+  if (trials == 0) return p;
+  const double n = static_cast<double>(trials);
+  const double phat = static_cast<double>(successes) / n;
+  const double z2 = z * z;
+  const double centre = (phat + z2 / (2 * n)) / (1 + z2 / n);
+  const double half = z * std::sqrt(phat * (1 - phat) / n + z2 / (4 * n * n)) / (1 + z2 / n);
+  p.value = phat;
+  p.lower = std::max(0.0, centre - half);
+  p.upper = std::min(1.0, centre + half);
+  return p;
+}
+
+CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
+                                         double rho) {
+  struct UnitState {
+    bool covered = true;
+    bool falsely_certified = false;
+  };
+  std::map<std::size_t, UnitState> units;
+  std::size_t certified = 0;
+  for (const TestWindow& w : windows) {
+    require(!std::isnan(w.realized_distance), "windows.realized_distance", "must not be NaN");
+    const Certificate c = certify(w.plan_time_margin, q_hat, rho);
+    UnitState& u = units[w.unit];
+    if (w.realized_distance < c.lower_bound) u.covered = false;
+    if (c.certified) {
+      ++certified;
+      if (w.realized_distance < rho) u.falsely_certified = true;
+    }
+  }
+  std::size_t covered = 0;
+  std::size_t false_units = 0;
+  for (const auto& [unit, state] : units) {
+    covered += state.covered ? 1 : 0;
+    false_units += state.falsely_certified ? 1 : 0;
+  }
+  return {wilson_interval(covered, units.size()), wilson_interval(certified, windows.size()),
+          wilson_interval(false_units, units.size())};
+}
+
+}  // namespace clearcert

@@ -1,0 +1,69 @@
+#include "clearcert/evaluation.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "clearcert/conformal.hpp"
+#include "clearcert/error.hpp"
+
+namespace clearcert {
+
+CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginParams& margin) {
+  CandidateMargins out;
+  out.candidates = problem.candidates.count;
+  out.futures = problem.predicted.futures;
+  out.margins.resize(out.candidates * out.futures);
+  certified_margins(problem.candidates, problem.predicted, margin, out.margins);
+  return out;
+}
+
+std::vector<double> plan_time_margins(const CandidateMargins& margins, const Statistic& statistic) {
+  validate(statistic);
+  if (statistic.kind == StatisticKind::kCvar) {
+    require(margins.futures >= 2, "predicted.futures",
+            "a CVaR statistic needs at least one sampled future besides the nominal one");
+  }
+  std::vector<double> out(margins.candidates);
+  for (std::size_t c = 0; c < margins.candidates; ++c) {
+    const double* row = margins.margins.data() + c * margins.futures;
+    out[c] = plan_time_statistic(statistic, row[0],
+                                 std::span<const double>(row + 1, margins.futures - 1));
+  }
+  return out;
+}
+
+QueryEvaluation select_from_margins(const PlanningProblem& problem, const CandidateMargins& margins,
+                                    const EvaluationSettings& settings) {
+  const std::size_t count = problem.candidates.count;
+  require(margins.candidates == count, "margins", "must come from the same candidates");
+  require(problem.native_scores.empty() || problem.native_scores.size() == count,
+          "native_scores", "must be empty or hold one score per candidate");
+  QueryEvaluation q;
+  q.plan_time_margins = plan_time_margins(margins, settings.statistic);
+  q.features.reserve(count);
+  std::vector<CandidateEvaluation> evaluations;
+  evaluations.reserve(count);
+  const std::size_t K = problem.candidates.steps;
+  for (std::size_t c = 0; c < count; ++c) {
+    q.features.push_back(
+        candidate_features(problem.candidates.poses.subspan(c * K, K), problem.step_seconds));
+    evaluations.push_back({q.plan_time_margins[c], q.features[c].progress, q.features[c].effort,
+                           problem.native_scores.empty() ? 0.0 : problem.native_scores[c]});
+  }
+  q.selection = select_trajectory(settings.selector, evaluations, problem.native_index);
+  return q;
+}
+
+QueryEvaluation evaluate_query(const PlanningProblem& problem, const EvaluationSettings& settings) {
+  return select_from_margins(problem, candidate_margins(problem, settings.margin), settings);
+}
+
+RealizedMargins realized_margins(std::span<const Pose> selected, const Box& ego_box,
+                                 const AgentFutures& logged, const MarginParams& margin,
+                                 double plan_time_margin) {
+  const double h_c = trajectory_certified_margin(selected, ego_box, logged, margin);
+  const double d = trajectory_signed_distance(selected, ego_box, logged);
+  return {h_c, d, window_residual(plan_time_margin, h_c)};
+}
+
+}  // namespace clearcert

@@ -1,0 +1,76 @@
+#include "clearcert/risk.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert {
+
+double lower_cvar(std::span<const double> samples, double beta) {
+  require(!samples.empty(), "samples", "must not be empty");
+  require(std::isfinite(beta) && beta > 0 && beta <= 1, "beta", "must be in (0, 1]");
+  for (double v : samples) require(!std::isnan(v), "samples", "must not contain NaN");
+
+  const std::size_t n = samples.size();
+  double tail = beta * static_cast<double>(n);
+  // β written as a decimal (0.3 × 10 = 3.0000000000000004) must count whole samples exactly.
+  const double nearest = std::round(tail);
+  if (std::abs(tail - nearest) <= 1e-9 * std::max(1.0, tail)) tail = nearest;
+  const auto whole = static_cast<std::size_t>(std::floor(tail));
+  const double fraction = tail - static_cast<double>(whole);
+  const std::size_t used = std::min(n, whole + (fraction > 0 ? 1 : 0));
+
+  std::vector<double> lowest(samples.begin(), samples.end());
+  std::partial_sort(lowest.begin(), lowest.begin() + static_cast<std::ptrdiff_t>(used),
+                    lowest.end());
+  double sum = 0;
+  for (std::size_t i = 0; i < whole; ++i) sum += lowest[i];
+  if (fraction > 0) sum += fraction * lowest[whole];
+  return sum / tail;
+}
+
+std::string statistic_name(const Statistic& statistic) {
+  if (statistic.kind == StatisticKind::kNominal) return "nominal";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "cvar%.2f", statistic.beta);
+  return buf;
+}
+
+Statistic parse_statistic(const std::string& name) {
+  if (name == "nominal") return {StatisticKind::kNominal, 1.0};
+  constexpr std::string_view prefix = "cvar";
+  require(name.rfind(prefix, 0) == 0, "statistic",
+          "must be \"nominal\" or \"cvar<beta>\", got \"" + name + "\"");
+  double beta = 0;
+  const char* first = name.data() + prefix.size();
+  const char* last = name.data() + name.size();
+  const auto [ptr, ec] = std::from_chars(first, last, beta);
+  require(ec == std::errc() && ptr == last, "statistic",
+          "cannot read beta from \"" + name + "\"");
+  Statistic s{StatisticKind::kCvar, beta};
+  validate(s);
+  return s;
+}
+
+void validate(const Statistic& statistic) {
+  if (statistic.kind == StatisticKind::kCvar) {
+    require(std::isfinite(statistic.beta) && statistic.beta > 0 && statistic.beta <= 1,
+            "statistic.beta", "must be in (0, 1]");
+  }
+}
+
+double plan_time_statistic(const Statistic& statistic, double nominal_margin,
+                           std::span<const double> sample_margins) {
+  validate(statistic);
+  if (statistic.kind == StatisticKind::kNominal) {
+    require(!std::isnan(nominal_margin), "nominal_margin", "must not be NaN");
+    return nominal_margin;
+  }
+  return lower_cvar(sample_margins, statistic.beta);
+}
+
+}  // namespace clearcert
