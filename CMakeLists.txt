@@ -24,7 +24,7 @@ endif()
 add_subdirectory(common)
 
 # Parts that later issues add; each builds only once its folder exists.
-foreach(part replay services/calibration services/evaluator cli)
+foreach(part proto idl replay services/calibration services/evaluator cli)
   if(CLEARCERT_BUILD_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
