@@ -1,0 +1,242 @@
+#include "clearcert/calibration/client.hpp"
+
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <mutex>
+#include <thread>
+
+#include "clearcert/v1/calibration.grpc.pb.h"
+#include "wire.hpp"
+
+namespace clearcert::calibration {
+
+const char* status_code_name(StatusCode code) {
+  static constexpr const char* kNames[] = {"OK",
+                                           "CANCELLED",
+                                           "UNKNOWN",
+                                           "INVALID_ARGUMENT",
+                                           "DEADLINE_EXCEEDED",
+                                           "NOT_FOUND",
+                                           "ALREADY_EXISTS",
+                                           "PERMISSION_DENIED",
+                                           "RESOURCE_EXHAUSTED",
+                                           "FAILED_PRECONDITION",
+                                           "ABORTED",
+                                           "OUT_OF_RANGE",
+                                           "UNIMPLEMENTED",
+                                           "INTERNAL",
+                                           "UNAVAILABLE",
+                                           "DATA_LOSS",
+                                           "UNAUTHENTICATED"};
+  const int i = static_cast<int>(code);
+  return i >= 0 && i <= 16 ? kNames[i] : "UNKNOWN";
+}
+
+RpcError::RpcError(StatusCode code, const std::string& message)
+    : std::runtime_error(std::string(status_code_name(code)) + ": " + message),
+      code_(code),
+      message_(message) {}
+
+namespace {
+
+void prepare(grpc::ClientContext& context, const ConnectOptions& options, bool unary) {
+  if (!options.token.empty()) context.AddMetadata("authorization", "Bearer " + options.token);
+  if (unary) context.set_deadline(std::chrono::system_clock::now() + options.deadline);
+}
+
+void check(const grpc::Status& status) {
+  if (!status.ok()) {
+    throw RpcError(static_cast<StatusCode>(status.error_code()), status.error_message());
+  }
+}
+
+void set_ref(const VersionRef& ref, v1::GetCalibrationRequest* request) {
+  if (const auto* v = std::get_if<std::uint64_t>(&ref)) {
+    request->set_version(*v);
+  } else if (const auto* a = std::get_if<AliasName>(&ref)) {
+    request->set_alias(a->name);
+  } else {
+    request->set_latest(true);
+  }
+}
+
+// The stream's reader thread: delivers each version, then the final status, once.
+class StreamWatch final : public Watch {
+ public:
+  // The stream keeps the stub alive, so it may outlive the Client.
+  StreamWatch(std::shared_ptr<v1::Calibration::Stub> stub, const ConnectOptions& options,
+              v1::WatchCalibrationRequest request,
+              std::function<void(const VersionInfo&)> on_version,
+              std::function<void(StatusCode, const std::string&)> on_end) {
+    prepare(context_, options, /*unary=*/false);
+    thread_ = std::thread([this, stub = std::move(stub), request = std::move(request),
+                           on_version = std::move(on_version), on_end = std::move(on_end)] {
+      std::unique_ptr<grpc::ClientReader<v1::CalibrationVersion>> reader =
+          stub->WatchCalibration(&context_, request);
+      v1::CalibrationVersion message;
+      while (reader->Read(&message)) {
+        if (on_version) on_version(wire::from_proto(message));
+      }
+      const grpc::Status status = reader->Finish();
+      if (on_end) on_end(static_cast<StatusCode>(status.error_code()), status.error_message());
+    });
+  }
+  ~StreamWatch() override {
+    cancel();
+    wait();
+  }
+  void cancel() override { context_.TryCancel(); }
+  void wait() override {
+    std::lock_guard lock(join_mutex_);
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  grpc::ClientContext context_;
+  std::mutex join_mutex_;
+  std::thread thread_;
+};
+
+}  // namespace
+
+struct Client::Impl {
+  ConnectOptions options;
+  std::shared_ptr<v1::Calibration::Stub> stub;
+
+  void prepare(grpc::ClientContext& context, bool unary) const {
+    clearcert::calibration::prepare(context, options, unary);
+  }
+};
+
+Client::Client(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Client::Client(Client&&) noexcept = default;
+Client& Client::operator=(Client&&) noexcept = default;
+Client::~Client() = default;
+
+Client Client::connect(const ConnectOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  std::shared_ptr<grpc::ChannelCredentials> credentials;
+  if (options.insecure) {
+    credentials = grpc::InsecureChannelCredentials();
+  } else {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = options.root_certificate_pem;
+    credentials = grpc::SslCredentials(ssl);
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
+  args.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
+  if (!options.tls_server_name.empty()) {
+    args.SetSslTargetNameOverride(options.tls_server_name);
+  }
+  impl->stub =
+      v1::Calibration::NewStub(grpc::CreateCustomChannel(options.address, credentials, args));
+  return Client(std::move(impl));
+}
+
+SubmitResult Client::submit_residuals(std::span<const ResidualRecord> records) {
+  v1::SubmitResidualsRequest request;
+  request.mutable_records()->Reserve(static_cast<int>(records.size()));
+  for (const ResidualRecord& r : records) wire::to_proto(r, request.add_records());
+  v1::SubmitResidualsResponse response;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->SubmitResiduals(&context, request, &response));
+  return {response.stored(), response.duplicates()};
+}
+
+VersionInfo Client::freeze_version(const FreezeRequest& in) {
+  v1::FreezeVersionRequest request;
+  request.set_fingerprint(in.fingerprint);
+  request.set_statistic(in.statistic);
+  for (double eta : in.etas) request.add_etas(eta);
+  wire::to_proto(in.selection, request.mutable_selection());
+  request.set_note(in.note);
+  v1::FreezeVersionResponse response;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->FreezeVersion(&context, request, &response));
+  return wire::from_proto(response.version());
+}
+
+Calibration Client::get_calibration(const std::string& fingerprint, const std::string& statistic,
+                                    double eta, const VersionRef& ref) {
+  v1::GetCalibrationRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_statistic(statistic);
+  request.set_eta(eta);
+  set_ref(ref, &request);
+  v1::GetCalibrationResponse r;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->GetCalibration(&context, request, &r));
+  return {r.fingerprint(), r.statistic(),
+          r.version(),     r.eta(),
+          r.n(),           r.k() == 0 ? std::nullopt : std::optional<std::uint64_t>(r.k()),
+          r.q_hat(),       r.created_at_unix_ms()};
+}
+
+VersionList Client::list_versions(const std::string& fingerprint, bool include_sessions) {
+  v1::ListVersionsRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_include_sessions(include_sessions);
+  v1::ListVersionsResponse response;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->ListVersions(&context, request, &response));
+  VersionList out;
+  for (const v1::CalibrationVersion& v : response.versions()) {
+    out.versions.push_back(wire::from_proto(v));
+  }
+  for (const v1::Alias& a : response.aliases()) out.aliases.emplace_back(a.name(), a.version());
+  return out;
+}
+
+std::optional<std::uint64_t> Client::set_alias(const std::string& fingerprint,
+                                               const std::string& alias, std::uint64_t version) {
+  v1::SetAliasRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_alias(alias);
+  request.set_version(version);
+  v1::SetAliasResponse response;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->SetAlias(&context, request, &response));
+  if (response.previous_version() == 0) return std::nullopt;
+  return response.previous_version();
+}
+
+HeldOutMetrics Client::evaluate_version(const EvaluateRequest& in) {
+  v1::EvaluateVersionRequest request;
+  request.set_fingerprint(in.fingerprint);
+  request.set_version(in.version);
+  request.set_eta(in.eta);
+  request.set_rho(in.rho);
+  wire::to_proto(in.selection, request.mutable_selection());
+  request.set_exclude_calibration_sessions(in.exclude_calibration_sessions);
+  v1::EvaluateVersionResponse r;
+  grpc::ClientContext context;
+  impl_->prepare(context, true);
+  check(impl_->stub->EvaluateVersion(&context, request, &r));
+  return {r.q_hat(),
+          r.units(),
+          r.windows(),
+          wire::from_proto(r.coverage()),
+          wire::from_proto(r.certificate_rate()),
+          wire::from_proto(r.false_certification())};
+}
+
+std::unique_ptr<Watch> Client::watch_calibration(
+    const std::string& fingerprint, const std::string& alias,
+    std::function<void(const VersionInfo&)> on_version,
+    std::function<void(StatusCode, const std::string&)> on_end) {
+  v1::WatchCalibrationRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_alias(alias);
+  return std::make_unique<StreamWatch>(impl_->stub, impl_->options, std::move(request),
+                                       std::move(on_version), std::move(on_end));
+}
+
+}  // namespace clearcert::calibration

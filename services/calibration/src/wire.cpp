@@ -1,0 +1,120 @@
+#include "wire.hpp"
+
+namespace clearcert::calibration::wire {
+
+void to_proto(const ResidualRecord& in, v1::ResidualRecord* out) {
+  out->set_fingerprint(in.fingerprint);
+  out->set_statistic(in.statistic);
+  out->set_vehicle(in.vehicle);
+  out->set_session(in.session);
+  out->set_window(in.window);
+  out->set_plan_time_margin(in.plan_time_margin);
+  out->set_realized_certified_margin(in.realized_certified_margin);
+  out->set_realized_distance(in.realized_distance);
+  out->set_plan_time(in.plan_time);
+  out->set_site(in.site);
+  out->set_city(in.city);
+}
+
+ResidualRecord from_proto(const v1::ResidualRecord& in) {
+  return {in.fingerprint(),
+          in.statistic(),
+          in.vehicle(),
+          in.session(),
+          in.window(),
+          in.plan_time_margin(),
+          in.realized_certified_margin(),
+          in.realized_distance(),
+          in.plan_time(),
+          in.site(),
+          in.city()};
+}
+
+namespace {
+struct SelectionToProto {
+  v1::SessionSelection* out;
+  void operator()(const AllSessions&) const { out->set_all(true); }
+  void operator()(const SessionList& s) const {
+    for (const std::string& id : s.sessions) out->mutable_sessions()->add_sessions(id);
+    out->mutable_sessions();  // an empty list is still a list
+  }
+  void operator()(const TagSelection& t) const {
+    out->mutable_tag()->set_key(t.key);
+    out->mutable_tag()->set_value(t.value);
+  }
+  void operator()(const TimeRange& r) const {
+    out->mutable_time_range()->set_start(r.start);
+    out->mutable_time_range()->set_end(r.end);
+  }
+};
+}  // namespace
+
+void to_proto(const SessionSelection& in, v1::SessionSelection* out) {
+  std::visit(SelectionToProto{out}, in);
+}
+
+std::optional<SessionSelection> from_proto(const v1::SessionSelection& in) {
+  switch (in.selection_case()) {
+    case v1::SessionSelection::kAll:
+      return AllSessions{};
+    case v1::SessionSelection::kSessions:
+      return SessionList{{in.sessions().sessions().begin(), in.sessions().sessions().end()}};
+    case v1::SessionSelection::kTag:
+      return TagSelection{in.tag().key(), in.tag().value()};
+    case v1::SessionSelection::kTimeRange:
+      return TimeRange{in.time_range().start(), in.time_range().end()};
+    case v1::SessionSelection::SELECTION_NOT_SET:
+      break;
+  }
+  return std::nullopt;
+}
+
+void to_proto(const VersionInfo& in, v1::CalibrationVersion* out) {
+  out->set_fingerprint(in.fingerprint);
+  out->set_version(in.version);
+  out->set_statistic(in.statistic);
+  out->set_n(in.n);
+  out->set_windows(in.windows);
+  for (const Quantile& q : in.quantiles) {
+    v1::Quantile* p = out->add_quantiles();
+    p->set_eta(q.eta);
+    p->set_k(q.k.value_or(0));
+    p->set_q_hat(q.q_hat);
+  }
+  out->set_created_at_unix_ms(in.created_at_unix_ms);
+  out->set_note(in.note);
+  out->set_selection(in.selection);
+  for (const std::string& s : in.sessions) out->add_sessions(s);
+}
+
+VersionInfo from_proto(const v1::CalibrationVersion& in) {
+  VersionInfo v;
+  v.fingerprint = in.fingerprint();
+  v.version = in.version();
+  v.statistic = in.statistic();
+  v.n = in.n();
+  v.windows = in.windows();
+  for (const v1::Quantile& q : in.quantiles()) {
+    v.quantiles.push_back(
+        {q.eta(), q.k() == 0 ? std::nullopt : std::optional<std::uint64_t>(q.k()), q.q_hat()});
+  }
+  v.created_at_unix_ms = in.created_at_unix_ms();
+  v.note = in.note();
+  v.selection = in.selection();
+  v.sessions.assign(in.sessions().begin(), in.sessions().end());
+  return v;
+}
+
+void to_proto(const Proportion& in, v1::Proportion* out) {
+  out->set_successes(in.successes);
+  out->set_trials(in.trials);
+  out->set_value(in.value);
+  out->set_lower(in.lower);
+  out->set_upper(in.upper);
+}
+
+Proportion from_proto(const v1::Proportion& in) {
+  return {in.successes(), in.trials(), in.value(), in.lower(), in.upper()};
+}
+
+}  // namespace clearcert::calibration::wire
