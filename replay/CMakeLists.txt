@@ -1,0 +1,23 @@
+# clearcert_replay: the offline study on recorded INTERACTION traffic (issue 3).
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(clearcert_replay
+  src/config.cpp
+  src/native.cpp
+  src/predictor.cpp
+  src/proposals.cpp
+  src/report.cpp
+  src/route.cpp
+  src/scenario.cpp
+  src/sessions.cpp
+  src/study.cpp
+  src/svg.cpp
+  src/tracks.cpp
+)
+add_library(clearcert::replay ALIAS clearcert_replay)
+target_compile_options(clearcert_replay PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(clearcert_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(clearcert_replay PUBLIC clearcert::core
+  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads)

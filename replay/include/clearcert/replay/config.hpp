@@ -1,0 +1,98 @@
+// Every setting of the replay study, with the defaults docs/replay.md states and justifies.
+//
+// ScenarioConfig holds what builds a planning query (sessions, eligibility, proposals,
+// predictor); ReplayConfig adds the margin, the selector and the calibration protocol. All of
+// them except the protocol (seed, η, ρ, splits) change what is selected or what m̂ is, so they
+// enter the pipeline fingerprint through pipeline_config().
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/sessions.hpp"
+#include "clearcert/risk.hpp"
+#include "clearcert/selection.hpp"
+#include "clearcert/trajectory.hpp"
+
+namespace clearcert::replay {
+
+// Eligibility of a (plan time, ego) pair; reads only the past and the ego's own route.
+struct EligibilityConfig {
+  double radius = 20.0;        // ≥ 1 other agent with centre within this distance at t = 0
+  double min_ego_speed = 1.0;  // m/s at t = 0: a parked vehicle is no planning ego
+};
+
+// PDM-Closed-style proposals: lateral offsets × IDM speed targets (fractions of a target speed).
+struct ProposalConfig {
+  std::vector<double> lateral_offsets{-1.0, 0.0, 1.0};
+  std::vector<double> speed_fractions{0.2, 0.4, 0.6, 0.8, 1.0};
+  double min_target_speed = 5.0;     // m/s; target = max(this, ego's logged speeds on its route)
+  double offset_ramp_seconds = 2.0;  // the lateral offset blends in smoothly over this time
+  double idm_headway = 1.5;          // s
+  double idm_min_gap = 1.0;          // m
+  double idm_a_max = 1.5;            // m/s²
+  double idm_b = 3.0;                // m/s² (comfortable deceleration)
+  double idm_exponent = 4.0;
+  double max_deceleration = 8.0;       // m/s², physical limit on the IDM command
+  double leader_lateral_margin = 0.5;  // m beyond half widths: an agent in the ego's corridor
+  std::size_t steps = 41;
+  double step_seconds = 0.1;
+};
+
+// The predictor: nominal constant velocity plus N joint samples from a mode mixture with
+// noise on acceleration and yaw rate (docs/replay.md states the model).
+struct PredictorConfig {
+  std::size_t max_agents = 12;
+  std::size_t samples = 64;
+  double w_constant_velocity = 0.35;  // keep speed and heading
+  double w_history_trend = 0.25;      // continue the acceleration and yaw rate of the last 1 s
+  double w_brake = 0.15;              // decelerate at U(brake_min, brake_max)
+  double w_turn = 0.25;               // turn left or right at U(turn_min, turn_max) rad/s
+  double brake_min = 1.0, brake_max = 4.0;
+  double turn_min = 0.1, turn_max = 0.5;
+  double accel_jerk_sigma = 1.0;         // m/s³: acceleration random walk
+  double yaw_accel_sigma = 0.3;          // rad/s²: yaw-rate random walk
+  double initial_accel_sigma = 0.5;      // m/s²
+  double initial_yaw_rate_sigma = 0.05;  // rad/s
+  double max_speed = 25.0;               // m/s cap on sampled speeds
+};
+
+struct ScenarioConfig {
+  SessionConfig sessions{};
+  EligibilityConfig eligibility{};
+  ProposalConfig proposals{};
+  PredictorConfig predictor{};
+};
+
+struct ReplayConfig {
+  ScenarioConfig scenario{};
+  MarginParams margin{};      // α = 10, μ = 0
+  SelectorConfig selector{};  // the paper's offline rule, gate 0
+  std::vector<Statistic> statistics{
+      {StatisticKind::kNominal, 1.0}, {StatisticKind::kCvar, 0.30}, {StatisticKind::kCvar, 0.10}};
+  std::vector<double> etas{0.10, 0.05};
+  double rho = 0.0;
+  std::uint64_t seed = 1;  // the calibration/test split
+  std::size_t repeated_splits = 200;
+  std::vector<double> curve_etas{0.50, 0.45, 0.40, 0.35, 0.30, 0.25, 0.20, 0.15, 0.10, 0.05};
+  bool skip_bad_tracks = false;
+  std::size_t threads = 0;  // 0 = hardware concurrency
+};
+
+// Throws InvalidArgument naming the offending setting.
+void validate(const ReplayConfig& config);
+
+// Reads a JSON file of overrides (same names as the fields, nested by struct: {"scenario":
+// {"predictor": {"samples": 32}}, "etas": [0.1]}); unknown keys are errors. Throws
+// InvalidArgument ("config.<key>", reason).
+ReplayConfig load_config(const std::filesystem::path& file, ReplayConfig base = {});
+
+// The fixed pipeline of one statistic as the fingerprint sees it. The evaluator (issue 5)
+// calls this too, so a replay-calibrated q̂ applies only to a bit-identical pipeline.
+PipelineConfig pipeline_config(const ReplayConfig& config, const Statistic& statistic);
+
+}  // namespace clearcert::replay

@@ -1,0 +1,34 @@
+// PDM-Closed-style proposals: every lateral offset × every IDM speed target, K poses at a fixed
+// step from the ego's pose at t = 0. The lateral offset blends in over offset_ramp_seconds
+// (smoothstep), the longitudinal motion along the reference path follows IDM towards
+// fraction · target speed, behind the leader: the nearest agent of the nominal prediction
+// ahead of the ego within its corridor (|lateral − offset| < half widths + margin).
+#pragma once
+
+#include <vector>
+
+#include "clearcert/geometry.hpp"
+#include "clearcert/replay/config.hpp"
+#include "clearcert/replay/route.hpp"
+#include "clearcert/trajectory.hpp"
+
+namespace clearcert::replay {
+
+struct EgoStart {
+  Pose pose{};
+  double speed = 0;
+  Box box{};
+};
+
+// Returns offsets.size() · fractions.size() candidates, [c][k] with c = offset index ·
+// fractions.size() + fraction index. `nominal` is the F = 1 nominal prediction.
+std::vector<Pose> generate_proposals(const ReferencePath& path, const EgoStart& ego,
+                                     double target_speed, const AgentFutures& nominal,
+                                     const ProposalConfig& config);
+
+// The IDM acceleration (unclipped) for speed v, desired speed v_target and, when gap > 0
+// is finite, a leader `gap` metres ahead moving at v_leader.
+double idm_acceleration(double v, double v_target, double gap, double v_leader,
+                        const ProposalConfig& config);
+
+}  // namespace clearcert::replay

@@ -1,0 +1,283 @@
+#include "clearcert/replay/config.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "clearcert/conformal.hpp"
+#include "clearcert/error.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+using nlohmann::json;
+
+std::string num(double v) {
+  char buf[64];
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc() ? std::string(buf, ptr) : std::string("nan");
+}
+
+std::string list(const std::vector<double>& values) {
+  std::string out;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i) out += ',';
+    out += num(values[i]);
+  }
+  return out;
+}
+
+// Reads the members of one JSON object into fields, rejecting unknown keys and wrong types.
+class Reader {
+ public:
+  Reader(const json& object, std::string path) : object_(object), path_(std::move(path)) {
+    require(object_.is_object(), path_.empty() ? "config" : path_, "must be a JSON object");
+  }
+  ~Reader() = default;
+
+  template <typename T>
+  Reader& field(const char* name, T& value) {
+    known_.insert(name);
+    auto it = object_.find(name);
+    if (it == object_.end()) return *this;
+    const std::string where = key(name);
+    try {
+      if constexpr (std::is_same_v<T, bool>) {
+        require(it->is_boolean(), where, "must be true or false");
+      } else if constexpr (std::is_arithmetic_v<T>) {
+        require(it->is_number(), where, "must be a number");
+        if constexpr (std::is_unsigned_v<T>) {
+          require(it->is_number_unsigned(), where, "must be a non-negative integer");
+        }
+      }
+      value = it->get<T>();
+    } catch (const json::exception& e) {
+      throw InvalidArgument(where, std::string("wrong type: ") + e.what());
+    }
+    return *this;
+  }
+  template <typename F>
+  Reader& object(const char* name, F&& read) {
+    known_.insert(name);
+    auto it = object_.find(name);
+    if (it != object_.end()) read(Reader(*it, key(name)));
+    return *this;
+  }
+  void known(const char* name) { known_.insert(name); }
+  void done() const {
+    for (auto it = object_.begin(); it != object_.end(); ++it) {
+      require(known_.count(it.key()) > 0, key(it.key().c_str()), "unknown setting");
+    }
+  }
+  std::string key(const char* name) const {
+    return (path_.empty() ? "config." : path_ + ".") + name;
+  }
+
+ private:
+  const json& object_;
+  std::string path_;
+  std::set<std::string> known_;
+};
+
+void read_statistics(const json& j, std::vector<Statistic>& out) {
+  require(j.is_array() && !j.empty(), "config.statistics", "must be a non-empty list of names");
+  out.clear();
+  for (const auto& s : j) {
+    require(s.is_string(), "config.statistics", "entries must be names like \"cvar0.30\"");
+    out.push_back(parse_statistic(s.get<std::string>()));
+  }
+}
+
+}  // namespace
+
+void validate(const ReplayConfig& c) {
+  const auto& s = c.scenario;
+  require(s.sessions.session_seconds > 0, "sessions.session_seconds", "must be positive");
+  require(s.sessions.history_seconds >= 0, "sessions.history_seconds", "must be non-negative");
+  require(s.sessions.slot_seconds > 0, "sessions.slot_seconds", "must be positive");
+  require(s.sessions.horizon_seconds > 0, "sessions.horizon_seconds", "must be positive");
+  require(s.sessions.history_seconds + s.sessions.horizon_seconds < s.sessions.session_seconds,
+          "sessions.session_seconds", "must exceed history + horizon");
+  require(s.eligibility.radius > 0, "eligibility.radius", "must be positive");
+  require(s.eligibility.min_ego_speed >= 0, "eligibility.min_ego_speed", "must be non-negative");
+  const auto& p = s.proposals;
+  require(!p.lateral_offsets.empty(), "proposals.lateral_offsets", "must not be empty");
+  require(!p.speed_fractions.empty(), "proposals.speed_fractions", "must not be empty");
+  for (double f : p.speed_fractions) {
+    require(f > 0 && std::isfinite(f), "proposals.speed_fractions", "must be positive");
+  }
+  for (double o : p.lateral_offsets) {
+    require(std::isfinite(o), "proposals.lateral_offsets", "must be finite");
+  }
+  require(p.step_seconds == 0.1, "proposals.step_seconds",
+          "must equal the recordings' frame period, 0.1 s");
+  require(std::abs((p.steps - 1) * p.step_seconds - s.sessions.horizon_seconds) < 1e-9,
+          "proposals.steps", "must equal horizon_seconds / step_seconds + 1");
+  require(p.min_target_speed > 0, "proposals.min_target_speed", "must be positive");
+  require(p.offset_ramp_seconds > 0, "proposals.offset_ramp_seconds", "must be positive");
+  require(p.idm_headway >= 0 && p.idm_min_gap >= 0, "proposals.idm_headway",
+          "headway and minimum gap must be non-negative");
+  require(p.idm_a_max > 0 && p.idm_b > 0 && p.max_deceleration > 0, "proposals.idm_a_max",
+          "a_max, b and max_deceleration must be positive");
+  const auto& pr = s.predictor;
+  require(pr.max_agents >= 1, "predictor.max_agents", "must be at least 1");
+  require(pr.samples >= 1, "predictor.samples", "must be at least 1");
+  require(pr.w_constant_velocity >= 0 && pr.w_history_trend >= 0 && pr.w_brake >= 0 &&
+              pr.w_turn >= 0 &&
+              pr.w_constant_velocity + pr.w_history_trend + pr.w_brake + pr.w_turn > 0,
+          "predictor.w_*", "mode weights must be non-negative with a positive sum");
+  require(pr.brake_min <= pr.brake_max && pr.turn_min <= pr.turn_max, "predictor.brake_min",
+          "ranges must have min ≤ max");
+  validate(c.margin);
+  validate(c.selector);
+  require(!c.statistics.empty(), "statistics", "must not be empty");
+  for (const auto& st : c.statistics) validate(st);
+  require(!c.etas.empty(), "etas", "must not be empty");
+  for (double e : c.etas) validate_eta(e);
+  for (double e : c.curve_etas) validate_eta(e);
+  require(c.rho >= 0 && std::isfinite(c.rho), "rho", "must be finite and non-negative");
+}
+
+ReplayConfig load_config(const std::filesystem::path& file, ReplayConfig c) {
+  std::ifstream in(file);
+  require(in.good(), "config", std::string("cannot open ") + file.string());
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    throw InvalidArgument("config", file.string() + " is not valid JSON: " + e.what());
+  }
+  auto& s = c.scenario;
+  Reader root(j, "");
+  root.object("scenario",
+              [&](Reader r) {
+                r.object("sessions",
+                         [&](Reader x) {
+                           x.field("session_seconds", s.sessions.session_seconds)
+                               .field("history_seconds", s.sessions.history_seconds)
+                               .field("horizon_seconds", s.sessions.horizon_seconds)
+                               .field("slot_seconds", s.sessions.slot_seconds)
+                               .field("every_second", s.sessions.every_second)
+                               .done();
+                         })
+                    .object("eligibility",
+                            [&](Reader x) {
+                              x.field("radius", s.eligibility.radius)
+                                  .field("min_ego_speed", s.eligibility.min_ego_speed)
+                                  .done();
+                            })
+                    .object("proposals",
+                            [&](Reader x) {
+                              auto& p = s.proposals;
+                              x.field("lateral_offsets", p.lateral_offsets)
+                                  .field("speed_fractions", p.speed_fractions)
+                                  .field("min_target_speed", p.min_target_speed)
+                                  .field("offset_ramp_seconds", p.offset_ramp_seconds)
+                                  .field("idm_headway", p.idm_headway)
+                                  .field("idm_min_gap", p.idm_min_gap)
+                                  .field("idm_a_max", p.idm_a_max)
+                                  .field("idm_b", p.idm_b)
+                                  .field("idm_exponent", p.idm_exponent)
+                                  .field("max_deceleration", p.max_deceleration)
+                                  .field("leader_lateral_margin", p.leader_lateral_margin)
+                                  .field("steps", p.steps)
+                                  .field("step_seconds", p.step_seconds)
+                                  .done();
+                            })
+                    .object("predictor",
+                            [&](Reader x) {
+                              auto& p = s.predictor;
+                              x.field("max_agents", p.max_agents)
+                                  .field("samples", p.samples)
+                                  .field("w_constant_velocity", p.w_constant_velocity)
+                                  .field("w_history_trend", p.w_history_trend)
+                                  .field("w_brake", p.w_brake)
+                                  .field("w_turn", p.w_turn)
+                                  .field("brake_min", p.brake_min)
+                                  .field("brake_max", p.brake_max)
+                                  .field("turn_min", p.turn_min)
+                                  .field("turn_max", p.turn_max)
+                                  .field("accel_jerk_sigma", p.accel_jerk_sigma)
+                                  .field("yaw_accel_sigma", p.yaw_accel_sigma)
+                                  .field("initial_accel_sigma", p.initial_accel_sigma)
+                                  .field("initial_yaw_rate_sigma", p.initial_yaw_rate_sigma)
+                                  .field("max_speed", p.max_speed)
+                                  .done();
+                            })
+                    .done();
+              })
+      .object("margin",
+              [&](Reader x) {
+                x.field("alpha", c.margin.alpha)
+                    .field("padding_longitudinal", c.margin.padding.longitudinal)
+                    .field("padding_lateral", c.margin.padding.lateral)
+                    .done();
+              })
+      .object("selector",
+              [&](Reader x) {
+                std::string kind = selector_name(c.selector.kind);
+                x.field("kind", kind)
+                    .field("gate", c.selector.gate)
+                    .field("progress_tolerance", c.selector.progress_tolerance)
+                    .done();
+                c.selector.kind = parse_selector(kind);
+              })
+      .field("etas", c.etas)
+      .field("rho", c.rho)
+      .field("seed", c.seed)
+      .field("repeated_splits", c.repeated_splits)
+      .field("curve_etas", c.curve_etas)
+      .field("skip_bad_tracks", c.skip_bad_tracks)
+      .field("threads", c.threads);
+  // Statistics are names ("nominal", "cvar0.30"), parsed by the core.
+  if (j.contains("statistics")) read_statistics(j["statistics"], c.statistics);
+  root.known("statistics");
+  root.done();
+  validate(c);
+  return c;
+}
+
+PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic) {
+  const auto& s = c.scenario;
+  const auto& p = s.proposals;
+  const auto& pr = s.predictor;
+  PipelineConfig out;
+  std::ostringstream gen;
+  gen << "pdm_closed_idm/v1:offsets=" << list(p.lateral_offsets)
+      << ";speeds=" << list(p.speed_fractions) << ";min_target=" << num(p.min_target_speed)
+      << ";ramp=" << num(p.offset_ramp_seconds) << ";headway=" << num(p.idm_headway)
+      << ";min_gap=" << num(p.idm_min_gap) << ";a_max=" << num(p.idm_a_max) << ";b=" << num(p.idm_b)
+      << ";delta=" << num(p.idm_exponent) << ";max_decel=" << num(p.max_deceleration)
+      << ";leader_margin=" << num(p.leader_lateral_margin);
+  out.proposal_generator = gen.str();
+  std::ostringstream pred;
+  pred << "constant_velocity+maneuver_modes/v1:cv=" << num(pr.w_constant_velocity)
+       << ";trend=" << num(pr.w_history_trend) << ";brake=" << num(pr.w_brake) << "["
+       << num(pr.brake_min) << "," << num(pr.brake_max) << "];turn=" << num(pr.w_turn) << "["
+       << num(pr.turn_min) << "," << num(pr.turn_max) << "];jerk=" << num(pr.accel_jerk_sigma)
+       << ";yaw_accel=" << num(pr.yaw_accel_sigma) << ";a0=" << num(pr.initial_accel_sigma)
+       << ";w0=" << num(pr.initial_yaw_rate_sigma) << ";v_max=" << num(pr.max_speed)
+       << ";history=" << num(s.sessions.history_seconds) << ";seed=fnv1a(session)+slot";
+  out.predictor = pred.str();
+  out.sample_count = pr.samples;
+  out.statistic = statistic;
+  out.alpha = c.margin.alpha;
+  out.padding = c.margin.padding;
+  out.selector = c.selector;
+  std::ostringstream elig;
+  elig << "logged_vehicle_ego/v1:radius=" << num(s.eligibility.radius)
+       << ";min_ego_speed=" << num(s.eligibility.min_ego_speed)
+       << ";session=" << num(s.sessions.session_seconds) << ";slot=" << num(s.sessions.slot_seconds)
+       << ";windows=" << (s.sessions.every_second ? "every_slot" : "first_slot");
+  out.eligibility = elig.str();
+  out.horizon_steps = p.steps;
+  out.step_seconds = p.step_seconds;
+  out.extra["max_agents"] = std::to_string(pr.max_agents);
+  out.extra["native"] = "pdm_style/v1";
+  return out;
+}
+
+}  // namespace clearcert::replay

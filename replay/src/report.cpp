@@ -1,0 +1,266 @@
+#include "clearcert/replay/report.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+using nlohmann::ordered_json;
+
+// Shortest round-trip decimal: the same double always prints the same text.
+std::string num(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc() ? std::string(buf, ptr) : std::string("nan");
+}
+
+std::string fixed(double v, int digits) {
+  if (std::isinf(v)) return v > 0 ? "+∞" : "−∞";
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
+}
+
+// +∞ (no conformal rank) has no JSON number; it is written as null and flagged.
+ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+ordered_json proportion(const Proportion& p) {
+  return {{"value", p.value},
+          {"successes", p.successes},
+          {"trials", p.trials},
+          {"wilson95", {p.lower, p.upper}}};
+}
+
+ordered_json table_json(const std::vector<TableRow>& rows) {
+  ordered_json out = ordered_json::array();
+  for (const auto& r : rows) {
+    out.push_back({{"statistic", r.statistic},
+                   {"eta", r.eta},
+                   {"q_hat", number(r.q_hat)},
+                   {"q_hat_infinite", std::isinf(r.q_hat)},
+                   {"coverage", r.metrics.coverage.value},
+                   {"cert_rate", r.metrics.certificate_rate.value},
+                   {"unit_fc", r.metrics.false_certification.value},
+                   {"n_calibration", r.n_calibration},
+                   {"n_test", r.n_test},
+                   {"test_windows", r.test_windows},
+                   {"coverage_detail", proportion(r.metrics.coverage)},
+                   {"cert_rate_detail", proportion(r.metrics.certificate_rate)},
+                   {"unit_fc_detail", proportion(r.metrics.false_certification)}});
+  }
+  return out;
+}
+
+std::string prop(const Proportion& p) {
+  return fixed(p.value, 3) + " [" + fixed(p.lower, 3) + ", " + fixed(p.upper, 3) + "]";
+}
+
+void write_atomically(const std::filesystem::path& path, const std::string& content) {
+  std::string name = path.filename().string();
+  name.insert(name.begin(), '.');
+  name += ".tmp";
+  const auto tmp = path.parent_path() / name;
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    require(out.good(), "out", std::string("cannot write ") + tmp.string());
+    out << content;
+    out.close();
+    require(!out.fail(), "out", std::string("cannot write ") + tmp.string());
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace
+
+std::string results_json(const StudyResult& r, const ReplayConfig& config) {
+  ordered_json j;
+  j["tool"] = "clearcert replay";
+  j["data"] = {{"recordings", r.recordings},
+               {"sessions_total", r.sessions_total},
+               {"sessions_eligible", r.sessions_eligible},
+               {"windows", r.windows},
+               {"skipped_tracks", r.skipped_tracks},
+               {"skipped_rows", r.skipped_rows}};
+  j["protocol"] = {{"seed", config.seed},
+                   {"rho", config.rho},
+                   {"etas", config.etas},
+                   {"repeated_splits", config.repeated_splits},
+                   {"samples", config.scenario.predictor.samples},
+                   {"max_agents", config.scenario.predictor.max_agents},
+                   {"eligibility_radius", config.scenario.eligibility.radius},
+                   {"windows_every_second", config.scenario.sessions.every_second},
+                   {"alpha", config.margin.alpha},
+                   {"selector", selector_name(config.selector.kind)},
+                   {"gate", config.selector.gate}};
+  ordered_json fp = ordered_json::object();
+  for (std::size_t i = 0; i < r.statistics.size(); ++i) fp[r.statistics[i]] = r.fingerprints[i];
+  j["fingerprints"] = fp;
+  j["sessions"] = {{"calibration", r.split.calibration.size()}, {"test", r.split.test.size()}};
+  j["results"] = table_json(r.table);
+  ordered_json sites = ordered_json::array();
+  for (const auto& s : r.sites) {
+    std::size_t n_cal = s.rows.empty() ? 0 : s.rows.front().n_calibration;
+    std::size_t n_test = s.rows.empty() ? 0 : s.rows.front().n_test;
+    sites.push_back({{"site", s.site},
+                     {"sessions", {{"calibration", n_cal}, {"test", n_test}}},
+                     {"results", table_json(s.rows)}});
+  }
+  j["per_site"] = sites;
+  ordered_json dis = ordered_json::array();
+  for (const auto& d : r.disagreement) {
+    dis.push_back({{"statistic", d.statistic},
+                   {"site", d.site.empty() ? "all" : d.site},
+                   {"rate", d.rate.value},
+                   {"differ", d.rate.successes},
+                   {"windows", d.rate.trials},
+                   {"wilson95", {d.rate.lower, d.rate.upper}}});
+  }
+  j["disagreement"] = dis;
+  ordered_json rep = ordered_json::array();
+  for (const auto& s : r.repeated) {
+    rep.push_back({{"statistic", s.statistic},
+                   {"eta", s.eta},
+                   {"splits", s.splits},
+                   {"mean_coverage", s.mean_coverage},
+                   {"sd_coverage", s.sd_coverage},
+                   {"min_coverage", s.min_coverage},
+                   {"max_coverage", s.max_coverage},
+                   {"share_below_target", s.below_target},
+                   {"bounds", {s.lower_bound, s.upper_bound}},
+                   {"mean_q_hat", number(s.mean_q_hat)}});
+  }
+  j["repeated_splits"] = rep;
+  ordered_json curve = ordered_json::array();
+  for (const auto& c : r.curve) {
+    curve.push_back({{"statistic", c.statistic},
+                     {"eta", c.eta},
+                     {"target", 1.0 - c.eta},
+                     {"q_hat", number(c.q_hat)},
+                     {"coverage", proportion(c.coverage)}});
+  }
+  j["coverage_curve"] = curve;
+  return j.dump(2) + "\n";
+}
+
+std::string residuals_csv(const StudyResult& r) {
+  std::ostringstream o;
+  o << "session,site,window,statistic,fingerprint,selected,native,m_hat,realized_hc,d_star,"
+       "residual,split,plan_time,fallback\n";
+  for (const auto& x : r.rows) {
+    o << x.session << ',' << x.site << ',' << x.window << ',' << x.statistic << ',' << x.fingerprint
+      << ',' << x.selected << ',' << (x.native ? std::to_string(*x.native) : std::string()) << ','
+      << num(x.m_hat) << ',' << num(x.realized_hc) << ',' << num(x.d_star) << ',' << num(x.residual)
+      << ',' << x.split << ',' << num(x.plan_time) << ',' << (x.fallback ? 1 : 0) << '\n';
+  }
+  return o.str();
+}
+
+std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
+  std::ostringstream o;
+  o << "# clearcert replay — the paper's Table I on recorded traffic\n\n";
+  o << "Recordings: " << r.recordings << "; complete 30 s sessions: " << r.sessions_total
+    << "; eligible sessions: " << r.sessions_eligible << "; windows: " << r.windows
+    << "; skipped tracks: " << r.skipped_tracks << ".\n";
+  o << "Split (seed " << config.seed << "): " << r.split.calibration.size() << " calibration and "
+    << r.split.test.size() << " test sessions, session-disjoint. ρ = " << num(config.rho)
+    << ". Pipeline fingerprints:";
+  for (std::size_t i = 0; i < r.statistics.size(); ++i) {
+    o << " " << r.statistics[i] << " `" << r.fingerprints[i] << "`";
+  }
+  o << ".\n\n## Table I\n\n" << format_table_one(r.table) << "\n";
+
+  // What the Must-show asks, stated from the numbers rather than asserted.
+  o << "Checks on this split:\n\n";
+  for (const auto& row : r.table) {
+    const bool ok = row.metrics.coverage.upper >= 1.0 - row.eta;
+    o << "- " << row.statistic << ", η = " << fixed(row.eta, 2) << ": exact coverage "
+      << fixed(row.metrics.coverage.value, 3)
+      << (row.metrics.coverage.value >= 1.0 - row.eta
+              ? " ≥ 1 − η"
+              : (ok ? " < 1 − η but within its sampling error (Wilson upper bound ≥ 1 − η)"
+                    : " BELOW 1 − η beyond its sampling error"))
+      << ".\n";
+  }
+  for (double eta : config.etas) {
+    const TableRow* nominal = nullptr;
+    for (const auto& row : r.table) {
+      if (row.eta == eta && row.statistic == "nominal") nominal = &row;
+    }
+    if (!nominal) continue;
+    for (const auto& row : r.table) {
+      if (row.eta != eta || row.statistic == "nominal") continue;
+      o << "- η = " << fixed(eta, 2) << ": q̂(" << row.statistic << ") = " << fixed(row.q_hat, 2)
+        << (row.q_hat < nominal->q_hat ? " < " : " ≥ ")
+        << "q̂(nominal) = " << fixed(nominal->q_hat, 2)
+        << (row.q_hat < nominal->q_hat ? "" : " — CVaR does NOT need a smaller correction here")
+        << ".\n";
+    }
+  }
+
+  o << "\n## Within-site (each site calibrated and tested on its own sessions)\n\n";
+  o << "| Site | Statistic | η | q̂ [m] | Exact cov. | Cert. rate | Unit FC | n cal / test |\n";
+  o << "|---|---|---|---|---|---|---|---|\n";
+  for (const auto& s : r.sites) {
+    for (const auto& row : s.rows) {
+      o << "| " << s.site << " | " << row.statistic << " | " << fixed(row.eta, 2) << " | "
+        << fixed(row.q_hat, 2) << " | " << prop(row.metrics.coverage) << " | "
+        << prop(row.metrics.certificate_rate) << " | " << prop(row.metrics.false_certification)
+        << " | " << row.n_calibration << " / " << row.n_test << " |\n";
+    }
+  }
+
+  o << "\n## Disagreement with the PDM-style native selector (all windows)\n\n";
+  o << "| Statistic | Site | Differ / windows | Rate [95 % CI] |\n|---|---|---|---|\n";
+  for (const auto& d : r.disagreement) {
+    o << "| " << d.statistic << " | " << (d.site.empty() ? "all" : d.site) << " | "
+      << d.rate.successes << " / " << d.rate.trials << " | " << prop(d.rate) << " |\n";
+  }
+
+  o << "\n## Validity over " << config.repeated_splits << " random session splits\n\n";
+  o << "Theorem 1 bounds the coverage averaged over splits by [1 − η, 1 − η + 1/(n+1)].\n\n";
+  o << "| Statistic | η | Mean cov. | SD | Min | Max | Share < 1 − η | Bounds | Mean q̂ [m] |\n";
+  o << "|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& s : r.repeated) {
+    o << "| " << s.statistic << " | " << fixed(s.eta, 2) << " | " << fixed(s.mean_coverage, 4)
+      << " | " << fixed(s.sd_coverage, 4) << " | " << fixed(s.min_coverage, 3) << " | "
+      << fixed(s.max_coverage, 3) << " | " << fixed(s.below_target, 3) << " | ["
+      << fixed(s.lower_bound, 4) << ", " << fixed(s.upper_bound, 4) << "] | "
+      << fixed(s.mean_q_hat, 3) << " |\n";
+  }
+
+  o << "\n## Coverage against target (primary split)\n\n![coverage](coverage.svg)\n\n";
+  o << "| Statistic | 1 − η | q̂ [m] | Exact cov. [95 % CI] |\n|---|---|---|---|\n";
+  for (const auto& c : r.curve) {
+    o << "| " << c.statistic << " | " << fixed(1.0 - c.eta, 2) << " | " << fixed(c.q_hat, 3)
+      << " | " << prop(c.coverage) << " |\n";
+  }
+  return o.str();
+}
+
+void write_outputs(const StudyResult& result, const ReplayConfig& config,
+                   const std::filesystem::path& out_dir) {
+  // Everything is rendered before anything is written.
+  const std::string json = results_json(result, config);
+  const std::string md = report_markdown(result, config);
+  const std::string csv = residuals_csv(result);
+  const std::string svg = coverage_svg(result);
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  require(!ec && std::filesystem::is_directory(out_dir), "out",
+          std::string("cannot create directory ") + out_dir.string());
+  write_atomically(out_dir / "residuals.csv", csv);
+  write_atomically(out_dir / "coverage.svg", svg);
+  write_atomically(out_dir / "report.md", md);
+  write_atomically(out_dir / "results.json", json);
+}
+
+}  // namespace clearcert::replay

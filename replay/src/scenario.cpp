@@ -1,0 +1,236 @@
+#include "clearcert/replay/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "clearcert/replay/native.hpp"
+#include "clearcert/replay/predictor.hpp"
+#include "clearcert/replay/proposals.hpp"
+#include "clearcert/replay/rng.hpp"
+#include "clearcert/replay/route.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+// The ego's own logged path beyond the horizon (at most this many frames) shapes the route a
+// faster candidate follows before the straight continuation takes over.
+constexpr std::int64_t kRouteLookaheadFrames = 100;
+
+std::int64_t history_frames(const Recording& r, const ScenarioConfig& c) {
+  return static_cast<std::int64_t>(std::llround(c.sessions.history_seconds / r.frame_seconds));
+}
+std::int64_t horizon_frames(const ScenarioConfig& c) {
+  return static_cast<std::int64_t>(c.proposals.steps) - 1;
+}
+
+bool is_vehicle(const std::string& type) {
+  return type != "pedestrian" && type != "bicycle" && type != "pedestrian/bicycle";
+}
+
+double speed_of(const TrackState& s) { return std::hypot(s.vx, s.vy); }
+
+// Index of the first state at or after `frame`.
+std::size_t first_at_or_after(const Track& t, std::int64_t frame) {
+  return static_cast<std::size_t>(
+      std::lower_bound(t.states.begin(), t.states.end(), frame,
+                       [](const TrackState& s, std::int64_t f) { return s.frame < f; }) -
+      t.states.begin());
+}
+
+// True when the track has a state at every frame of [from, to].
+bool tracked_through(const Track& t, std::int64_t from, std::int64_t to) {
+  const std::size_t i = first_at_or_after(t, from);
+  const std::size_t j = i + static_cast<std::size_t>(to - from);
+  return i < t.states.size() && t.states[i].frame == from && j < t.states.size() &&
+         t.states[j].frame == to;
+}
+
+std::uint64_t slot_seed(const Session& session, std::uint32_t slot) {
+  return mix_seed(stable_hash(session.id), slot);
+}
+
+double distance(const Pose& a, const Pose& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+Window build_window(const Recording& rec, const Session& session, std::uint32_t slot,
+                    const EgoChoice& choice, const ScenarioConfig& config) {
+  const ProposalConfig& pc = config.proposals;
+  const std::int64_t p = choice.plan_frame;
+  const std::int64_t H = history_frames(rec, config);
+  const std::size_t K = pc.steps;
+  const Track& ego = rec.tracks[choice.track_index];
+  const std::size_t i0 = first_at_or_after(ego, p);
+  const TrackState& now = ego.states[i0];
+
+  Window w;
+  QueryScenario& q = w.query;
+  q.session = session.id;
+  q.site = session.site;
+  q.window = slot;
+  q.plan_frame = p;
+  q.plan_time = static_cast<double>(p - rec.first_frame) * rec.frame_seconds;
+  q.ego_id = ego.id;
+  q.ego_pose = now.pose;
+  q.ego_speed = speed_of(now);
+  q.ego_box = ego.box;
+  q.step_seconds = pc.step_seconds;
+  q.steps = K;
+
+  // The reference route: the ego's own logged path (its future is its route, not a leak).
+  std::vector<Pose> route;
+  double target_speed = pc.min_target_speed;
+  for (std::size_t i = i0;
+       i < ego.states.size() && ego.states[i].frame <= p + kRouteLookaheadFrames; ++i) {
+    route.push_back(ego.states[i].pose);
+    if (ego.states[i].frame <= p + horizon_frames(config)) {
+      target_speed = std::max(target_speed, speed_of(ego.states[i]));
+    }
+  }
+  const ReferencePath path(route, route.back().yaw);
+
+  // The predicted agents: the nearest present at t = 0, history only.
+  struct Near {
+    double d;
+    std::int64_t id;
+    std::uint32_t index;
+  };
+  std::vector<Near> near;
+  for (const std::uint32_t idx : rec.present(p)) {
+    if (idx == choice.track_index) continue;
+    const TrackState* s = rec.tracks[idx].at_frame(p);
+    near.push_back({distance(s->pose, now.pose), rec.tracks[idx].id, idx});
+  }
+  std::sort(near.begin(), near.end(),
+            [](const Near& a, const Near& b) { return a.d < b.d || (a.d == b.d && a.id < b.id); });
+  if (near.size() > config.predictor.max_agents) near.resize(config.predictor.max_agents);
+  std::vector<AgentHistory> history;
+  for (const Near& n : near) {
+    const Track& t = rec.tracks[n.index];
+    const std::size_t from = first_at_or_after(t, p - H);
+    const std::size_t to = first_at_or_after(t, p);  // the state at p exists
+    history.push_back(
+        {t.id, t.box, std::span<const TrackState>(t.states).subspan(from, to - from + 1)});
+    q.agent_ids.push_back(t.id);
+    q.agent_boxes.push_back(t.box);
+  }
+  q.futures = 1 + config.predictor.samples;
+  q.predicted = predict(history, config.predictor, K, pc.step_seconds, slot_seed(session, slot));
+  q.predicted_valid.assign(history.size() * K, 1);
+
+  const std::size_t J = history.size();
+  const AgentFutures nominal{1,
+                             J,
+                             K,
+                             std::span<const Pose>(q.predicted).subspan(0, J * K),
+                             q.agent_boxes,
+                             q.predicted_valid};
+  const EgoStart start{now.pose, q.ego_speed, ego.box};
+  q.candidates = generate_proposals(path, start, target_speed, nominal, pc);
+  q.candidate_count = q.candidates.size() / K;
+  const EgoCandidates cands{q.candidate_count, K, q.candidates, q.ego_box};
+  NativeSelection native = native_select(cands, nominal, pc.step_seconds);
+  q.native_index = native.index;
+  q.native_scores = std::move(native.scores);
+
+  // The realized outcome: every other logged agent in the horizon.
+  OutcomeScenario& o = w.outcome;
+  o.session = session.id;
+  o.window = slot;
+  o.steps = K;
+  const std::int64_t end = p + static_cast<std::int64_t>(K) - 1;
+  for (const Track& t : rec.tracks) {
+    if (t.id == ego.id || t.states.front().frame > end || t.states.back().frame < p) continue;
+    std::size_t i = first_at_or_after(t, p);
+    if (i >= t.states.size() || t.states[i].frame > end) continue;
+    o.agent_ids.push_back(t.id);
+    o.agent_boxes.push_back(t.box);
+    const std::size_t base = o.poses.size();
+    o.poses.resize(base + K, t.states[i].pose);
+    o.valid.resize(base + K, 0);
+    for (; i < t.states.size() && t.states[i].frame <= end; ++i) {
+      const std::size_t k = static_cast<std::size_t>(t.states[i].frame - p);
+      o.poses[base + k] = t.states[i].pose;
+      o.valid[base + k] = 1;
+    }
+  }
+  return w;
+}
+
+}  // namespace
+
+PlanningProblem QueryScenario::problem() const {
+  PlanningProblem out;
+  out.candidates = {candidate_count, steps, candidates, ego_box};
+  out.predicted = {futures, agent_ids.size(), steps, predicted, agent_boxes, predicted_valid};
+  out.step_seconds = step_seconds;
+  out.native_index = native_index;
+  out.native_scores = native_scores;
+  return out;
+}
+
+AgentFutures OutcomeScenario::logged() const {
+  return {1, agent_ids.size(), steps, poses, agent_boxes, valid};
+}
+
+std::optional<EgoChoice> choose_ego(const Recording& rec, const Session& session,
+                                    std::uint32_t slot, std::int64_t plan_frame,
+                                    const ScenarioConfig& config) {
+  const std::int64_t from = plan_frame - history_frames(rec, config);
+  const std::int64_t to = plan_frame + horizon_frames(config);
+  const auto& present = rec.present(plan_frame);
+  const double r2 = config.eligibility.radius * config.eligibility.radius;
+  const std::uint64_t seed = slot_seed(session, slot);
+  std::optional<EgoChoice> best;
+  std::uint64_t best_hash = std::numeric_limits<std::uint64_t>::max();
+  for (const std::uint32_t idx : present) {
+    const Track& t = rec.tracks[idx];
+    if (!is_vehicle(t.agent_type) || !tracked_through(t, from, to)) continue;
+    const TrackState* s = t.at_frame(plan_frame);
+    if (speed_of(*s) < config.eligibility.min_ego_speed) continue;
+    bool nearby = false;
+    for (const std::uint32_t other : present) {
+      if (other == idx) continue;
+      const Pose& o = rec.tracks[other].at_frame(plan_frame)->pose;
+      const double dx = o.x - s->pose.x, dy = o.y - s->pose.y;
+      if (dx * dx + dy * dy <= r2) {
+        nearby = true;
+        break;
+      }
+    }
+    if (!nearby) continue;
+    const std::uint64_t h = mix_seed(seed, static_cast<std::uint64_t>(t.id));
+    if (h < best_hash) {
+      best_hash = h;
+      best = EgoChoice{plan_frame, idx};
+    }
+  }
+  return best;
+}
+
+std::vector<Window> build_session_windows(const Recording& recording, const Session& session,
+                                          const ScenarioConfig& config) {
+  std::vector<Window> out;
+  const auto frames = slot_frames(session, recording, config.sessions);
+  for (std::uint32_t w = 0; w < frames.size(); ++w) {
+    const auto choice = choose_ego(recording, session, w, frames[w], config);
+    if (!choice) continue;
+    out.push_back(build_window(recording, session, w, *choice, config));
+    if (!config.sessions.every_second) break;
+  }
+  return out;
+}
+
+void for_each_window(const std::filesystem::path& data_dir, const ScenarioConfig& config,
+                     const LoadOptions& load, const RecordingVisitor& visit) {
+  for (const auto& file : find_track_files(data_dir)) {
+    const Recording rec = load_recording(file, load);
+    std::vector<Window> windows;
+    for (const Session& s : split_recording(rec, config.sessions)) {
+      auto ws = build_session_windows(rec, s, config);
+      for (auto& w : ws) windows.push_back(std::move(w));
+    }
+    visit(rec, windows);
+  }
+}
+
+}  // namespace clearcert::replay
