@@ -1,10 +1,112 @@
-// Placeholder until the replay subcommand lands; replaced by its real implementation.
+// `clearcert replay`: the paper's study on recorded INTERACTION traffic. A thin adapter: the
+// options become a ReplayConfig, the library runs the study and writes the outputs, and
+// Table I goes to stdout.
+#include <chrono>
+#include <iostream>
+#include <string>
+
+#include "clearcert/replay/config.hpp"
+#include "clearcert/replay/progress.hpp"
+#include "clearcert/replay/report.hpp"
+#include "clearcert/replay/study.hpp"
+#include "clearcert/replay/tracks.hpp"
 #include "commands.hpp"
 
 namespace clearcert::cli {
+namespace {
+
+struct ReplayOptions {
+  std::string data = "../shared/data/interaction";
+  std::string out = "replay-out";
+  std::string config;
+  std::uint64_t seed = 1;
+  std::size_t threads = 2;
+  std::size_t samples = 0;
+  std::size_t splits = 0;
+  double rho = -1;
+  bool quiet = false;
+  bool every_second = false;
+  bool skip_bad_tracks = false;
+};
+
+void run(const ReplayOptions& o, CLI::App& cmd) {
+  replay::ReplayConfig config;
+  if (!o.config.empty()) config = replay::load_config(o.config, config);
+  // Command-line options override the config file only where given.
+  if (cmd.count("--seed")) config.seed = o.seed;
+  if (cmd.count("--threads") || o.config.empty()) config.threads = o.threads;
+  if (o.samples) config.scenario.predictor.samples = o.samples;
+  if (o.splits) config.repeated_splits = o.splits;
+  if (cmd.count("--rho")) config.rho = o.rho;
+  if (o.every_second) config.scenario.sessions.every_second = true;
+  if (o.skip_bad_tracks) config.skip_bad_tracks = true;
+  replay::validate(config);
+
+  const auto start = std::chrono::steady_clock::now();
+  replay::StudyResult result;
+  {
+    replay::ProgressBar bar("replay", !o.quiet);
+    result = replay::run_study(
+        o.data, config, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+  }
+  replay::write_outputs(result, config, o.out);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  std::cout << "Table I — " << result.split.calibration.size() << " calibration / "
+            << result.split.test.size() << " test sessions (" << result.windows << " windows from "
+            << result.recordings << " recordings), rho = " << config.rho << "\n\n"
+            << replay::format_table_one(result.table);
+  if (!o.quiet) {
+    std::cerr << "replay: " << result.sessions_eligible << " eligible of " << result.sessions_total
+              << " sessions";
+    if (result.skipped_tracks) std::cerr << ", skipped " << result.skipped_tracks << " bad tracks";
+    std::cerr << "; wrote " << o.out << "/{results.json,report.md,residuals.csv,coverage.svg} in "
+              << seconds << " s\n";
+  }
+}
+
+}  // namespace
 
 void add_replay_command(CLI::App& app) {
-  app.add_subcommand("replay", "(not built yet)")->callback([] { throw CLI::RuntimeError(2); });
+  auto options = std::make_shared<ReplayOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "replay",
+      "Run the paper's certification study on recorded INTERACTION traffic: sessions, planning "
+      "queries, selection, realized clearance, split-conformal calibration; writes results.json, "
+      "report.md, residuals.csv and coverage.svg and prints Table I");
+  cmd->add_option("--data", options->data,
+                  "Directory of INTERACTION track files (*.csv, *.csv.gz), searched recursively; "
+                  "one file is one recording, its parent directory the site")
+      ->capture_default_str();
+  cmd->add_option("--out", options->out, "Output directory (created if missing)")
+      ->capture_default_str();
+  cmd->add_option("--seed", options->seed,
+                  "Seed of the session-disjoint 50/50 calibration/test split (the repeated "
+                  "splits derive their seeds from it)")
+      ->capture_default_str();
+  cmd->add_option("--config", options->config,
+                  "JSON file overriding study settings (see docs/replay.md); command-line options "
+                  "win over it")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--threads", options->threads,
+                  "Worker threads (recordings in parallel; 0 = all cores). Results do not depend "
+                  "on it")
+      ->capture_default_str();
+  cmd->add_option("--samples", options->samples,
+                  "Sampled joint futures per query N (default 64; changes the fingerprint)");
+  cmd->add_option("--splits", options->splits,
+                  "Number of random splits for the validity table (default 200)");
+  cmd->add_option("--rho", options->rho,
+                  "Requested clearance buffer rho >= 0 in metres (default 0)");
+  cmd->add_flag("--windows-every-second", options->every_second,
+                "One planning window every 1 s of each session instead of one per session; "
+                "each session is scored by the maximum over its windows");
+  cmd->add_flag("--skip-bad-tracks", options->skip_bad_tracks,
+                "Drop malformed tracks (and report how many) instead of stopping at the first "
+                "bad row");
+  cmd->add_flag("--quiet", options->quiet, "No progress bar or summary on stderr");
+  cmd->callback([options, cmd] { run(*options, *cmd); });
 }
 
 }  // namespace clearcert::cli

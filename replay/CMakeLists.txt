@@ -7,6 +7,7 @@ add_library(clearcert_replay
   src/config.cpp
   src/native.cpp
   src/predictor.cpp
+  src/progress.cpp
   src/proposals.cpp
   src/report.cpp
   src/route.cpp

@@ -141,7 +141,8 @@ void validate(const ReplayConfig& c) {
   require(c.rho >= 0 && std::isfinite(c.rho), "rho", "must be finite and non-negative");
 }
 
-ReplayConfig load_config(const std::filesystem::path& file, ReplayConfig c) {
+ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& base) {
+  ReplayConfig c = base;
   std::ifstream in(file);
   require(in.good(), "config", std::string("cannot open ") + file.string());
   json j;

@@ -89,7 +89,7 @@ void validate(const ReplayConfig& config);
 // Reads a JSON file of overrides (same names as the fields, nested by struct: {"scenario":
 // {"predictor": {"samples": 32}}, "etas": [0.1]}); unknown keys are errors. Throws
 // InvalidArgument ("config.<key>", reason).
-ReplayConfig load_config(const std::filesystem::path& file, ReplayConfig base = {});
+ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& base);
 
 // The fixed pipeline of one statistic as the fingerprint sees it. The evaluator (issue 5)
 // calls this too, so a replay-calibrated q̂ applies only to a bit-identical pipeline.
