@@ -8,9 +8,36 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
-add_library(clearcert_calibration_client src/client.cpp src/wire.cpp)
+add_library(clearcert_calibration_client src/client.cpp src/residuals_csv.cpp src/wire.cpp)
 target_compile_options(clearcert_calibration_client PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_calibration_client
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(clearcert_calibration_client PUBLIC Threads::Threads PRIVATE clearcert_proto)
+target_link_libraries(clearcert_calibration_client PUBLIC clearcert::core Threads::Threads
+  PRIVATE clearcert_proto)
+
+# The service: store (SQLite behind ResidualStore), validation, auth, config, gRPC service.
+add_library(clearcert_calibration_service
+  src/auth.cpp
+  src/calibration.cpp
+  src/config.cpp
+  src/server.cpp
+  src/service.cpp
+  src/sqlite/connection.cpp
+  src/sqlite_store.cpp
+  src/validation.cpp)
+target_compile_options(clearcert_calibration_service PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(clearcert_calibration_service
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(clearcert_calibration_service
+  PUBLIC clearcert::core Threads::Threads
+  PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
+          SQLite::SQLite3 yaml-cpp spdlog::spdlog OpenSSL::Crypto)
+
+find_package(CLI11 REQUIRED)
+add_executable(clearcert-calibration src/main.cpp)
+target_compile_options(clearcert-calibration PRIVATE ${CLEARCERT_WARNINGS})
+target_link_libraries(clearcert-calibration PRIVATE clearcert_calibration_service CLI11::CLI11
+                                                    spdlog::spdlog)
+install(TARGETS clearcert-calibration RUNTIME DESTINATION bin)

@@ -1,0 +1,31 @@
+// The embedded SQLite implementation of ResidualStore: one database file in WAL mode with
+// synchronous=FULL (an acknowledged write is on disk), a busy timeout, prepared statements
+// only, a schema version and a migrations table. One writer connection serializes writes;
+// reads use a pool of their own connections and never block on writers.
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+
+#include "clearcert/calibration/store.hpp"
+
+namespace clearcert::calibration {
+
+struct SqliteOptions {
+  std::chrono::milliseconds busy_timeout{5000};
+};
+
+// Opens (creating it if needed) and migrates the database. Throws StoreError.
+std::unique_ptr<ResidualStore> open_sqlite_store(const std::filesystem::path& database,
+                                                 const SqliteOptions& options = {});
+
+// Copies a consistent snapshot of a live database to `destination` with SQLite's online backup
+// API (writers may continue meanwhile). Throws StoreError.
+void backup_sqlite_database(const std::filesystem::path& database,
+                            const std::filesystem::path& destination);
+
+// The schema version this build writes (the highest migration).
+int sqlite_schema_version();
+
+}  // namespace clearcert::calibration

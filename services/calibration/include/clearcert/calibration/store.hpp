@@ -1,0 +1,85 @@
+// The calibration store: ONE narrow interface over the durable state of the service —
+// residuals, immutable versions and mutable aliases, all partitioned by pipeline fingerprint
+// (Assumption 1: nothing here ever mixes two fingerprints).
+//
+// Contract for every implementation (SQLite now, PostgreSQL planned):
+//   - each call is one transaction; a write that returns is durable (survives a killed
+//     process and a power cut as far as the medium allows);
+//   - append_residuals is all-or-nothing and idempotent on (fingerprint, statistic, session,
+//     window): a stored key is acknowledged again and left as it was (first write wins);
+//   - versions are immutable: there is no update or delete; create_version allocates the next
+//     version number of its fingerprint (1, 2, ...) atomically;
+//   - inputs are already validated by the service; failures of the back end are thrown as
+//     StoreError, a missing version for an alias as NotFound.
+// Nothing back-end specific (SQL, handles, error codes) appears in this header.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "clearcert/calibration/types.hpp"
+
+namespace clearcert::calibration {
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class NotFound : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// One stored window, as the conformal core needs it.
+struct StoredWindow {
+  std::string session;
+  std::uint32_t window = 0;
+  double plan_time_margin = 0;           // m̂
+  double realized_certified_margin = 0;  // h_c(τ, O*)
+  double realized_distance = 0;          // d*
+};
+
+class ResidualStore {
+ public:
+  virtual ~ResidualStore() = default;
+
+  virtual SubmitResult append_residuals(std::span<const ResidualRecord> records) = 0;
+
+  // The windows of the selected sessions of one fingerprint and statistic, ordered by session,
+  // then window. An explicit list selects exactly the listed sessions that have windows.
+  virtual std::vector<StoredWindow> list_windows(const std::string& fingerprint,
+                                                 const std::string& statistic,
+                                                 const SessionSelection& selection) = 0;
+
+  // Stores `version` (its `version` field is ignored; `sessions` is the exact session set)
+  // under the next number of its fingerprint and returns that number.
+  virtual std::uint64_t create_version(const VersionInfo& version) = 0;
+
+  // Versions come back without their session set; version_sessions reads it.
+  virtual std::optional<VersionInfo> get_version(const std::string& fingerprint,
+                                                 std::uint64_t version) = 0;
+  // The highest version of the fingerprint; of the statistic too when one is given.
+  virtual std::optional<VersionInfo> latest_version(
+      const std::string& fingerprint, const std::optional<std::string>& statistic) = 0;
+  virtual std::vector<VersionInfo> list_versions(const std::string& fingerprint) = 0;
+  virtual std::vector<std::string> version_sessions(const std::string& fingerprint,
+                                                    std::uint64_t version) = 0;
+
+  // Points the alias at an existing version of the fingerprint (NotFound otherwise); returns
+  // the version it pointed to before.
+  virtual std::optional<std::uint64_t> set_alias(const std::string& fingerprint,
+                                                 const std::string& alias,
+                                                 std::uint64_t version) = 0;
+  virtual std::optional<std::uint64_t> get_alias(const std::string& fingerprint,
+                                                 const std::string& alias) = 0;
+  virtual std::vector<std::pair<std::string, std::uint64_t>> list_aliases(
+      const std::string& fingerprint) = 0;
+};
+
+}  // namespace clearcert::calibration

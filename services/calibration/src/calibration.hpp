@@ -1,0 +1,21 @@
+// The service's use of the conformal core, as pure functions over stored windows: what a
+// version is (unit scores, k and q̂ per η, the session set) and what a version achieves on
+// held-out windows. No formula lives here — each calls clearcert::core.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "clearcert/calibration/store.hpp"
+#include "clearcert/calibration/types.hpp"
+
+namespace clearcert::calibration {
+
+// n, window count, quantiles (in the order of `etas`) and the sorted session set of the
+// windows; residual s = window_residual(m̂, h_c), unit score = max over the session's windows.
+VersionInfo compute_version(std::span<const StoredWindow> windows, std::span<const double> etas);
+
+// Coverage, certificate rate and unit false certification with Wilson intervals.
+HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho);
+
+}  // namespace clearcert::calibration

@@ -1,0 +1,102 @@
+#include "clearcert/calibration/config.hpp"
+
+#include <openssl/evp.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+template <typename T>
+T read(const YAML::Node& node, const std::string& field, T fallback) {
+  if (!node) return fallback;
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(field, "cannot read: " + std::string(e.what()));
+  }
+}
+
+std::filesystem::path resolve(const std::filesystem::path& base, const std::string& value) {
+  if (value.empty()) return {};
+  const std::filesystem::path p(value);
+  return p.is_absolute() ? p : base / p;
+}
+
+bool is_sha256_hex(const std::string& s) {
+  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
+}  // namespace
+
+std::string token_hash(const std::string& token) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(token.data(), token.size(), digest, &length, EVP_sha256(), nullptr);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < length; ++i) {
+    out += kHex[digest[i] >> 4];
+    out += kHex[digest[i] & 15];
+  }
+  return out;
+}
+
+ServerConfig load_config(const std::filesystem::path& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument("config", path.string() + ": " + e.what());
+  }
+  const std::filesystem::path base = std::filesystem::absolute(path).parent_path();
+  ServerConfig c;
+  c.listen = read<std::string>(root["listen"], "listen", c.listen);
+  c.database = resolve(base, read<std::string>(root["database"], "database", ""));
+  require(!c.database.empty(), "database", "must be set");
+  c.insecure = read<bool>(root["insecure"], "insecure", false);
+  if (const YAML::Node tls = root["tls"]) {
+    c.tls_certificate = resolve(base, read<std::string>(tls["certificate"], "tls.certificate", ""));
+    c.tls_key = resolve(base, read<std::string>(tls["key"], "tls.key", ""));
+  }
+  if (!c.insecure) {
+    require(!c.tls_certificate.empty(), "tls.certificate",
+            "must be set unless insecure: true (local development only)");
+    require(!c.tls_key.empty(), "tls.key", "must be set unless insecure: true");
+  }
+  if (const YAML::Node tokens = root["tokens"]) {
+    require(tokens.IsSequence(), "tokens", "must be a list");
+    for (std::size_t i = 0; i < tokens.size(); ++i) {
+      const std::string at = "tokens[" + std::to_string(i) + "]";
+      TokenEntry t;
+      t.name = read<std::string>(tokens[i]["name"], at + ".name", "");
+      const std::string role = read<std::string>(tokens[i]["role"], at + ".role", "");
+      require(role == "vehicle" || role == "operator", at + ".role",
+              "must be \"vehicle\" or \"operator\"");
+      t.role = role == "operator" ? Role::kOperator : Role::kVehicle;
+      t.sha256 = read<std::string>(tokens[i]["sha256"], at + ".sha256", "");
+      require(is_sha256_hex(t.sha256), at + ".sha256",
+              "must be the SHA-256 of the token in 64 lowercase hex digits");
+      c.tokens.push_back(std::move(t));
+    }
+  }
+  if (const YAML::Node limits = root["limits"]) {
+    c.max_message_bytes = read<std::size_t>(limits["max_message_bytes"], "limits.max_message_bytes",
+                                            c.max_message_bytes);
+    c.max_batch_records = read<std::size_t>(limits["max_batch_records"], "limits.max_batch_records",
+                                            c.max_batch_records);
+  }
+  require(c.max_message_bytes >= 1024 && c.max_message_bytes <= (1u << 30),
+          "limits.max_message_bytes", "must be in [1 KiB, 1 GiB]");
+  require(c.max_batch_records >= 1, "limits.max_batch_records", "must be at least 1");
+  if (const YAML::Node log = root["log"])
+    c.log_level = read<std::string>(log["level"], "log.level", c.log_level);
+  return c;
+}
+
+}  // namespace clearcert::calibration

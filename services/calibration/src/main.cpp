@@ -1,0 +1,65 @@
+// clearcert-calibration: the calibration service (docs/calibration-service.md).
+//   clearcert-calibration --config deploy/calibration.yaml [--insecure] [--port-file PATH]
+//   clearcert-calibration --config ... --backup DEST   (online backup of the live database)
+// SIGTERM / SIGINT shut it down cleanly: streams end, in-flight calls finish, the store closes.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <fstream>
+#include <iostream>
+
+#include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/server.hpp"
+#include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/error.hpp"
+
+int main(int argc, char** argv) {
+  using namespace clearcert::calibration;
+  CLI::App app{"clearcert-calibration: residuals in SQLite, versioned q-hat over gRPC"};
+  std::string config_path;
+  bool insecure = false;
+  std::string port_file;
+  std::string backup;
+  app.add_option("--config", config_path, "YAML configuration")->required();
+  app.add_flag("--insecure", insecure, "plaintext gRPC, for local development only");
+  app.add_option("--port-file", port_file, "write the bound port to this file once listening");
+  app.add_option("--backup", backup, "copy the database to this file (online backup) and exit");
+  CLI11_PARSE(app, argc, argv);
+
+  // Block the shutdown signals in every thread (gRPC's included); main waits for them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  try {
+    ServerConfig config = load_config(config_path);
+    if (insecure) config.insecure = true;
+    spdlog::set_level(spdlog::level::from_str(config.log_level));
+    if (!backup.empty()) {
+      backup_sqlite_database(config.database, backup);
+      spdlog::info("backed up {} to {}", config.database.string(), backup);
+      return 0;
+    }
+    CalibrationServer server(config);
+    if (!port_file.empty()) {
+      // Written then renamed, so a reader never sees a partial number.
+      const std::string tmp = port_file + ".tmp";
+      std::ofstream(tmp) << server.port() << "\n";
+      std::filesystem::rename(tmp, port_file);
+    }
+    int signal = 0;
+    sigwait(&signals, &signal);
+    spdlog::info("signal {}: shutting down", signal);
+    server.shutdown();
+  } catch (const clearcert::InvalidArgument& e) {
+    spdlog::error("invalid configuration: {}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,83 @@
+#include "clearcert/calibration/server.hpp"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include "auth.hpp"
+#include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/error.hpp"
+#include "service.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+std::string read_file(const std::filesystem::path& path, const std::string& field) {
+  std::ifstream in(path, std::ios::binary);
+  require(in.good(), field, "cannot read " + path.string());
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::shared_ptr<grpc::ServerCredentials> credentials(const ServerConfig& config) {
+  if (config.insecure) {
+    spdlog::warn("plaintext gRPC (insecure: true) — for local development only");
+    return grpc::InsecureServerCredentials();
+  }
+  grpc::SslServerCredentialsOptions ssl;
+  ssl.pem_key_cert_pairs.push_back(
+      {read_file(config.tls_key, "tls.key"), read_file(config.tls_certificate, "tls.certificate")});
+  return grpc::SslServerCredentials(ssl);
+}
+
+}  // namespace
+
+struct CalibrationServer::Impl {
+  std::unique_ptr<ResidualStore> store;
+  std::unique_ptr<CalibrationService> service;
+  std::unique_ptr<grpc::Server> server;
+  int port = 0;
+  std::once_flag shutdown_once;
+};
+
+CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
+  impl_->store = open_sqlite_store(config.database);
+  impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
+                                                        config.max_batch_records);
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.listen, credentials(config), &impl_->port);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_message_bytes));
+  builder.RegisterService(impl_->service.get());
+  impl_->server = builder.BuildAndStart();
+  if (!impl_->server || impl_->port == 0) {
+    throw std::runtime_error("cannot listen on " + config.listen);
+  }
+  impl_->server->GetHealthCheckService()->SetServingStatus("clearcert.v1.Calibration", true);
+  spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
+               config.insecure ? "plaintext" : "TLS", config.database.string());
+}
+
+CalibrationServer::~CalibrationServer() { shutdown(); }
+
+int CalibrationServer::port() const { return impl_->port; }
+
+void CalibrationServer::shutdown() {
+  std::call_once(impl_->shutdown_once, [this] {
+    impl_->server->GetHealthCheckService()->Shutdown();
+    impl_->service->stop_watches();
+    impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    impl_->server->Wait();
+    impl_->store.reset();
+    spdlog::info("calibration service stopped");
+  });
+}
+
+}  // namespace clearcert::calibration

@@ -1,0 +1,351 @@
+#include "service.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include "calibration.hpp"
+#include "clearcert/conformal.hpp"
+#include "clearcert/error.hpp"
+#include "validation.hpp"
+#include "wire.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+// A request that is well-formed but cannot be served (e.g. nothing to freeze).
+struct Failure {
+  grpc::StatusCode code;
+  std::string message;
+};
+
+// The one place where exceptions become wire status.
+template <typename F>
+grpc::Status serve(const char* rpc, F&& body) {
+  try {
+    body();
+    return grpc::Status::OK;
+  } catch (const InvalidArgument& e) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, e.what()};
+  } catch (const NotFound& e) {
+    return {grpc::StatusCode::NOT_FOUND, e.what()};
+  } catch (const Failure& f) {
+    return {f.code, f.message};
+  } catch (const StoreError& e) {
+    spdlog::error("{}: {}", rpc, e.what());
+    return {grpc::StatusCode::INTERNAL, std::string("store: ") + e.what()};
+  } catch (const std::exception& e) {
+    spdlog::error("{}: {}", rpc, e.what());
+    return {grpc::StatusCode::INTERNAL, e.what()};
+  }
+}
+
+std::int64_t now_unix_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+SessionSelection selection_of(const v1::SessionSelection& in, bool has, const std::string& field,
+                              bool default_all) {
+  std::optional<SessionSelection> s = has ? wire::from_proto(in) : std::nullopt;
+  if (!s) {
+    require(default_all, field, "must be set (all, sessions, tag or time_range)");
+    s = AllSessions{};
+  }
+  if (const auto* all = std::get_if<AllSessions>(&*s)) {
+    (void)all;
+    require(!has || in.all(), field + ".all", "must be true when set");
+  }
+  validate_selection(*s, field);
+  return *s;
+}
+
+// With an explicit list, every listed session must have stored windows.
+void require_listed_sessions_present(const SessionSelection& selection,
+                                     const std::vector<StoredWindow>& windows,
+                                     const std::string& field) {
+  const auto* list = std::get_if<SessionList>(&selection);
+  if (!list) return;
+  std::set<std::string_view> present;
+  for (const StoredWindow& w : windows) present.insert(w.session);
+  for (std::size_t i = 0; i < list->sessions.size(); ++i) {
+    require(present.count(list->sessions[i]) > 0, field + ".sessions[" + std::to_string(i) + "]",
+            "no residuals stored for session \"" + list->sessions[i] +
+                "\" with this fingerprint and statistic");
+  }
+}
+
+VersionInfo require_version(ResidualStore& store, const std::string& fingerprint,
+                            std::uint64_t version) {
+  std::optional<VersionInfo> v = store.get_version(fingerprint, version);
+  if (!v) {
+    throw NotFound("version " + std::to_string(version) + " of fingerprint " + fingerprint +
+                   " does not exist");
+  }
+  return *v;
+}
+
+const Quantile& require_quantile(const VersionInfo& v, double eta) {
+  for (const Quantile& q : v.quantiles) {
+    if (q.eta == eta) return q;
+  }
+  std::string have;
+  for (const Quantile& q : v.quantiles) have += (have.empty() ? "" : ", ") + std::to_string(q.eta);
+  throw NotFound("version " + std::to_string(v.version) + " has no q_hat for eta " +
+                 std::to_string(eta) + " (it has " + have + ")");
+}
+
+}  // namespace
+
+CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
+                                       std::size_t max_batch_records)
+    : store_(store), authorizer_(std::move(authorizer)), max_batch_records_(max_batch_records) {}
+
+grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
+                                                 const v1::SubmitResidualsRequest* request,
+                                                 v1::SubmitResidualsResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "SubmitResiduals"); !s.ok()) {
+    return s;
+  }
+  return serve("SubmitResiduals", [&] {
+    const std::size_t n = static_cast<std::size_t>(request->records_size());
+    require(n > 0, "records", "must not be empty");
+    require(n <= max_batch_records_, "records",
+            "batch of " + std::to_string(n) + " records exceeds the limit of " +
+                std::to_string(max_batch_records_));
+    std::vector<ResidualRecord> records;
+    records.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      records.push_back(wire::from_proto(request->records(static_cast<int>(i))));
+      validate_record(records.back(), i);
+    }
+    const SubmitResult r = store_.append_residuals(records);
+    response->set_stored(r.stored);
+    response->set_duplicates(r.duplicates);
+  });
+}
+
+grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
+                                               const v1::FreezeVersionRequest* request,
+                                               v1::FreezeVersionResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "FreezeVersion"); !s.ok()) {
+    return s;
+  }
+  return serve("FreezeVersion", [&] {
+    validate_fingerprint(request->fingerprint(), "fingerprint");
+    const std::string statistic = canonical_statistic(request->statistic(), "statistic");
+    const std::vector<double> etas(request->etas().begin(), request->etas().end());
+    validate_etas(etas, "etas");
+    const SessionSelection selection =
+        selection_of(request->selection(), request->has_selection(), "selection", true);
+    require(request->note().size() <= 4096, "note", "must be at most 4096 bytes");
+
+    const std::vector<StoredWindow> windows =
+        store_.list_windows(request->fingerprint(), statistic, selection);
+    require_listed_sessions_present(selection, windows, "selection");
+    if (windows.empty()) {
+      throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
+                    "no residuals stored for fingerprint " + request->fingerprint() +
+                        ", statistic " + statistic + " and selection " + describe(selection)};
+    }
+    VersionInfo v = compute_version(windows, etas);
+    v.fingerprint = request->fingerprint();
+    v.statistic = statistic;
+    v.created_at_unix_ms = now_unix_ms();
+    v.note = request->note();
+    v.selection = describe(selection);
+    v.version = store_.create_version(v);
+    notifier_.notify();
+    spdlog::info("FreezeVersion: fingerprint {} version {} ({}, n = {}, {})", v.fingerprint,
+                 v.version, v.statistic, v.n, v.selection);
+    v.sessions.clear();
+    wire::to_proto(v, response->mutable_version());
+  });
+}
+
+grpc::Status CalibrationService::GetCalibration(grpc::ServerContext* context,
+                                                const v1::GetCalibrationRequest* request,
+                                                v1::GetCalibrationResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "GetCalibration"); !s.ok()) {
+    return s;
+  }
+  return serve("GetCalibration", [&] {
+    const std::string& fingerprint = request->fingerprint();
+    validate_fingerprint(fingerprint, "fingerprint");
+    const std::string statistic = canonical_statistic(request->statistic(), "statistic");
+    validate_eta(request->eta());
+    std::optional<VersionInfo> v;
+    switch (request->ref_case()) {
+      case v1::GetCalibrationRequest::kVersion:
+        require(request->version() > 0, "version", "must be at least 1");
+        v = require_version(store_, fingerprint, request->version());
+        break;
+      case v1::GetCalibrationRequest::kAlias: {
+        validate_alias(request->alias(), "alias", /*allow_latest=*/false);
+        const std::optional<std::uint64_t> target = store_.get_alias(fingerprint, request->alias());
+        if (!target) {
+          throw NotFound("alias \"" + request->alias() + "\" is not set for fingerprint " +
+                         fingerprint);
+        }
+        v = require_version(store_, fingerprint, *target);
+        break;
+      }
+      case v1::GetCalibrationRequest::kLatest:
+        require(request->latest(), "latest", "must be true when set");
+        v = store_.latest_version(fingerprint, statistic);
+        if (!v) {
+          throw NotFound("no version of fingerprint " + fingerprint + " for statistic " +
+                         statistic);
+        }
+        break;
+      case v1::GetCalibrationRequest::REF_NOT_SET:
+        throw InvalidArgument("ref", "one of version, alias or latest must be set");
+    }
+    if (v->statistic != statistic) {
+      throw NotFound("version " + std::to_string(v->version) + " of fingerprint " + fingerprint +
+                     " is for statistic " + v->statistic + ", not " + statistic);
+    }
+    const Quantile& q = require_quantile(*v, request->eta());
+    response->set_fingerprint(fingerprint);
+    response->set_statistic(statistic);
+    response->set_version(v->version);
+    response->set_eta(q.eta);
+    response->set_n(v->n);
+    response->set_k(q.k.value_or(0));
+    response->set_q_hat(q.q_hat);
+    response->set_created_at_unix_ms(v->created_at_unix_ms);
+  });
+}
+
+grpc::Status CalibrationService::ListVersions(grpc::ServerContext* context,
+                                              const v1::ListVersionsRequest* request,
+                                              v1::ListVersionsResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "ListVersions"); !s.ok()) {
+    return s;
+  }
+  return serve("ListVersions", [&] {
+    validate_fingerprint(request->fingerprint(), "fingerprint");
+    for (VersionInfo& v : store_.list_versions(request->fingerprint())) {
+      if (request->include_sessions()) {
+        v.sessions = store_.version_sessions(v.fingerprint, v.version);
+      }
+      wire::to_proto(v, response->add_versions());
+    }
+    for (const auto& [name, version] : store_.list_aliases(request->fingerprint())) {
+      v1::Alias* a = response->add_aliases();
+      a->set_name(name);
+      a->set_version(version);
+    }
+  });
+}
+
+grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
+                                          const v1::SetAliasRequest* request,
+                                          v1::SetAliasResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "SetAlias"); !s.ok()) {
+    return s;
+  }
+  return serve("SetAlias", [&] {
+    validate_fingerprint(request->fingerprint(), "fingerprint");
+    validate_alias(request->alias(), "alias", /*allow_latest=*/false);
+    require(request->version() > 0, "version", "must be at least 1");
+    const std::optional<std::uint64_t> previous =
+        store_.set_alias(request->fingerprint(), request->alias(), request->version());
+    notifier_.notify();
+    spdlog::info("SetAlias: fingerprint {} alias {} -> version {} (was {})", request->fingerprint(),
+                 request->alias(), request->version(),
+                 previous ? std::to_string(*previous) : "unset");
+    response->set_previous_version(previous.value_or(0));
+  });
+}
+
+grpc::Status CalibrationService::WatchCalibration(
+    grpc::ServerContext* context, const v1::WatchCalibrationRequest* request,
+    grpc::ServerWriter<v1::CalibrationVersion>* writer) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "WatchCalibration"); !s.ok()) {
+    return s;
+  }
+  return serve("WatchCalibration", [&] {
+    const std::string& fingerprint = request->fingerprint();
+    validate_fingerprint(fingerprint, "fingerprint");
+    validate_alias(request->alias(), "alias", /*allow_latest=*/true);
+    const bool latest = request->alias() == "latest";
+    std::uint64_t sent = 0;  // versions start at 1
+    // Read the generation before resolving, so a change between the two is never missed.
+    std::uint64_t generation = notifier_.generation();
+    // The wait is bounded only to notice a cancelled stream; changes wake it at once.
+    constexpr std::chrono::milliseconds kCancelCheck{50};
+    while (!context->IsCancelled() && !notifier_.stopped()) {
+      std::optional<VersionInfo> current;
+      if (latest) {
+        current = store_.latest_version(fingerprint, std::nullopt);
+      } else if (const auto target = store_.get_alias(fingerprint, request->alias())) {
+        current = store_.get_version(fingerprint, *target);
+      }
+      if (current && current->version != sent) {
+        v1::CalibrationVersion message;
+        wire::to_proto(*current, &message);
+        if (!writer->Write(message)) return;  // the client went away
+        sent = current->version;
+      }
+      std::uint64_t next;
+      do {
+        next = notifier_.wait(generation, kCancelCheck);
+      } while (next == generation && !context->IsCancelled() && !notifier_.stopped());
+      generation = next;
+    }
+  });
+}
+
+grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
+                                                 const v1::EvaluateVersionRequest* request,
+                                                 v1::EvaluateVersionResponse* response) {
+  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "EvaluateVersion"); !s.ok()) {
+    return s;
+  }
+  return serve("EvaluateVersion", [&] {
+    const std::string& fingerprint = request->fingerprint();
+    validate_fingerprint(fingerprint, "fingerprint");
+    require(request->version() > 0, "version", "must be at least 1");
+    validate_eta(request->eta());
+    require(std::isfinite(request->rho()) && request->rho() >= 0, "rho", "must be finite and >= 0");
+    const SessionSelection selection =
+        selection_of(request->selection(), request->has_selection(), "selection", false);
+
+    const VersionInfo v = require_version(store_, fingerprint, request->version());
+    const Quantile& q = require_quantile(v, request->eta());
+    const std::vector<std::string> calibration = store_.version_sessions(fingerprint, v.version);
+    std::vector<StoredWindow> windows = store_.list_windows(fingerprint, v.statistic, selection);
+    require_listed_sessions_present(selection, windows, "selection");
+    auto in_calibration = [&](const StoredWindow& w) {
+      return std::binary_search(calibration.begin(), calibration.end(), w.session);
+    };
+    if (request->exclude_calibration_sessions()) {
+      std::erase_if(windows, in_calibration);
+    } else if (const auto it = std::find_if(windows.begin(), windows.end(), in_calibration);
+               it != windows.end()) {
+      throw InvalidArgument("selection", "session \"" + it->session +
+                                             "\" is in the calibration set of version " +
+                                             std::to_string(v.version) +
+                                             "; held-out sessions must be disjoint from it");
+    }
+    if (windows.empty()) {
+      throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
+                    "no held-out residuals for version " + std::to_string(v.version) +
+                        " and selection " + describe(selection)};
+    }
+    const HeldOutMetrics m = evaluate_held_out(windows, q.q_hat, request->rho());
+    response->set_q_hat(m.q_hat);
+    response->set_units(m.units);
+    response->set_windows(m.windows);
+    wire::to_proto(m.coverage, response->mutable_coverage());
+    wire::to_proto(m.certificate_rate, response->mutable_certificate_rate());
+    wire::to_proto(m.false_certification, response->mutable_false_certification());
+  });
+}
+
+}  // namespace clearcert::calibration

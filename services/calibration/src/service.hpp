@@ -1,0 +1,47 @@
+// The gRPC service clearcert.v1.Calibration over a ResidualStore: authorization first, then
+// validation of the whole request (nothing is stored when any part is invalid), then one store
+// call. clearcert::InvalidArgument becomes INVALID_ARGUMENT with the field in the message,
+// store NotFound becomes NOT_FOUND, back-end failures INTERNAL.
+#pragma once
+
+#include "auth.hpp"
+#include "clearcert/calibration/store.hpp"
+#include "clearcert/v1/calibration.grpc.pb.h"
+#include "notifier.hpp"
+
+namespace clearcert::calibration {
+
+class CalibrationService final : public v1::Calibration::Service {
+ public:
+  CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records);
+
+  // Ends every WatchCalibration stream (OK), for a clean shutdown.
+  void stop_watches() { notifier_.stop(); }
+
+  grpc::Status SubmitResiduals(grpc::ServerContext* context,
+                               const v1::SubmitResidualsRequest* request,
+                               v1::SubmitResidualsResponse* response) override;
+  grpc::Status FreezeVersion(grpc::ServerContext* context, const v1::FreezeVersionRequest* request,
+                             v1::FreezeVersionResponse* response) override;
+  grpc::Status GetCalibration(grpc::ServerContext* context,
+                              const v1::GetCalibrationRequest* request,
+                              v1::GetCalibrationResponse* response) override;
+  grpc::Status ListVersions(grpc::ServerContext* context, const v1::ListVersionsRequest* request,
+                            v1::ListVersionsResponse* response) override;
+  grpc::Status SetAlias(grpc::ServerContext* context, const v1::SetAliasRequest* request,
+                        v1::SetAliasResponse* response) override;
+  grpc::Status WatchCalibration(grpc::ServerContext* context,
+                                const v1::WatchCalibrationRequest* request,
+                                grpc::ServerWriter<v1::CalibrationVersion>* writer) override;
+  grpc::Status EvaluateVersion(grpc::ServerContext* context,
+                               const v1::EvaluateVersionRequest* request,
+                               v1::EvaluateVersionResponse* response) override;
+
+ private:
+  ResidualStore& store_;
+  Authorizer authorizer_;
+  std::size_t max_batch_records_;
+  ChangeNotifier notifier_;
+};
+
+}  // namespace clearcert::calibration
