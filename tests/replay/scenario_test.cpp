@@ -1,0 +1,176 @@
+// Planning windows built from a real recording: shapes, the nominal predictor, determinism,
+// and the no-future-leak property (other agents' future rows change no query, no prediction
+// and no selection — only the realized outcome).
+#include "clearcert/replay/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "clearcert/replay/study.hpp"
+#include "test_data.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+const Recording& ft001() {
+  static const Recording rec = load_recording(testing::interaction_dir() / "DR_USA_Roundabout_FT" /
+                                              "vehicle_tracks_001.csv.gz");
+  return rec;
+}
+
+bool same(const std::vector<Pose>& a, const std::vector<Pose>& b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](auto& p, auto& q) {
+           return p.x == q.x && p.y == q.y && p.yaw == q.yaw;
+         });
+}
+
+void expect_same_query(const QueryScenario& a, const QueryScenario& b) {
+  EXPECT_EQ(a.session, b.session);
+  EXPECT_EQ(a.window, b.window);
+  EXPECT_EQ(a.plan_frame, b.plan_frame);
+  EXPECT_EQ(a.ego_id, b.ego_id);
+  EXPECT_TRUE(same(a.candidates, b.candidates));
+  EXPECT_EQ(a.agent_ids, b.agent_ids);
+  EXPECT_TRUE(same(a.predicted, b.predicted));
+  EXPECT_EQ(a.predicted_valid, b.predicted_valid);
+  EXPECT_EQ(a.native_index, b.native_index);
+  EXPECT_EQ(a.native_scores, b.native_scores);
+}
+
+TEST(Scenario, WindowsHaveTheProtocolShape) {
+  const Recording& rec = ft001();
+  const ScenarioConfig config;
+  std::size_t windows = 0;
+  for (const Session& s : split_recording(rec, config.sessions)) {
+    for (const Window& w : build_session_windows(rec, s, config)) {
+      ++windows;
+      const QueryScenario& q = w.query;
+      ASSERT_EQ(q.candidate_count, 15u);
+      ASSERT_EQ(q.steps, 41u);
+      ASSERT_EQ(q.candidates.size(), 15u * 41u);
+      ASSERT_EQ(q.futures, 65u);
+      const std::size_t J = q.agent_ids.size();
+      ASSERT_GE(J, 1u);
+      ASSERT_LE(J, 12u);
+      ASSERT_EQ(q.predicted.size(), 65u * J * 41u);
+      ASSERT_EQ(q.native_scores.size(), 15u);
+      ASSERT_TRUE(q.native_index.has_value());
+      EXPECT_EQ(q.native_scores[*q.native_index],
+                *std::max_element(q.native_scores.begin(), q.native_scores.end()));
+      // Every candidate starts at the ego's logged pose at t = 0.
+      for (std::size_t c = 0; c < 15; ++c) {
+        EXPECT_EQ(q.candidates[c * 41].x, q.ego_pose.x);
+        EXPECT_EQ(q.candidates[c * 41].y, q.ego_pose.y);
+      }
+      // The ego is tracked through its history and the horizon.
+      const Track* ego = rec.find(q.ego_id);
+      ASSERT_NE(ego, nullptr);
+      EXPECT_NE(ego->at_frame(q.plan_frame - 10), nullptr);
+      EXPECT_NE(ego->at_frame(q.plan_frame + 40), nullptr);
+      // Eligibility: the nearest predicted agent is within the radius at t = 0; nominal is
+      // constant velocity from its state at t = 0.
+      const TrackState* near = rec.find(q.agent_ids[0])->at_frame(q.plan_frame);
+      ASSERT_NE(near, nullptr);
+      EXPECT_LE(std::hypot(near->pose.x - q.ego_pose.x, near->pose.y - q.ego_pose.y), 20.0);
+      EXPECT_NEAR(q.predicted[40].x, near->pose.x + 4.0 * near->vx, 1e-9);
+      EXPECT_NEAR(q.predicted[40].y, near->pose.y + 4.0 * near->vy, 1e-9);
+      // The outcome holds every other logged agent of the horizon, the predicted ones included,
+      // and not the ego.
+      const auto& ids = w.outcome.agent_ids;
+      EXPECT_EQ(std::count(ids.begin(), ids.end(), q.ego_id), 0);
+      for (auto id : q.agent_ids) EXPECT_EQ(std::count(ids.begin(), ids.end(), id), 1);
+      EXPECT_GE(ids.size(), J);
+      EXPECT_NO_THROW(validate(q.problem().candidates));
+      EXPECT_NO_THROW(validate(q.problem().predicted));
+      EXPECT_NO_THROW(validate(w.outcome.logged()));
+    }
+  }
+  EXPECT_EQ(windows, 10u);  // one per session by default
+}
+
+TEST(Scenario, SameInputsGiveIdenticalWindows) {
+  const Recording& rec = ft001();
+  ScenarioConfig config;
+  const Session s = split_recording(rec, config.sessions)[2];
+  const auto a = build_session_windows(rec, s, config);
+  const auto b = build_session_windows(rec, s, config);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) expect_same_query(a[i].query, b[i].query);
+  // Samples are not all equal to the nominal future: the predictor is stochastic.
+  const auto& q = a[0].query;
+  const std::size_t JK = q.agent_ids.size() * q.steps;
+  EXPECT_NE(q.predicted[JK + 40].x, q.predicted[40].x);
+}
+
+// Moves every other agent's rows after the plan frame (positions, velocities, headings).
+Recording with_changed_future(const Recording& rec, std::int64_t ego_id, std::int64_t plan_frame) {
+  Recording out = rec;
+  for (Track& t : out.tracks) {
+    if (t.id == ego_id) continue;
+    for (TrackState& s : t.states) {
+      if (s.frame <= plan_frame) continue;
+      s.pose.x += 7.0;
+      s.pose.y -= 3.0;
+      s.pose.yaw += 1.0;
+      s.vx = -s.vx;
+      s.vy += 2.0;
+    }
+  }
+  return out;
+}
+
+TEST(Scenario, NoFutureLeak) {
+  const Recording& rec = ft001();
+  ReplayConfig config;
+  config.scenario.sessions.every_second = true;
+  std::size_t checked = 0, outcome_changed = 0;
+  const auto sessions = split_recording(rec, config.scenario.sessions);
+  for (std::size_t si : {0u, 4u, 9u}) {
+    const Session& s = sessions[si];
+    const auto original = build_session_windows(rec, s, config.scenario);
+    for (std::size_t wi = 0; wi < original.size(); wi += 8) {
+      const Window& w = original[wi];
+      const Recording changed = with_changed_future(rec, w.query.ego_id, w.query.plan_frame);
+      const auto rebuilt = build_session_windows(changed, s, config.scenario);
+      const auto it = std::find_if(rebuilt.begin(), rebuilt.end(), [&](const Window& x) {
+        return x.query.window == w.query.window;
+      });
+      ASSERT_NE(it, rebuilt.end());
+      expect_same_query(w.query, it->query);
+      const auto before = evaluate_window(w, config);
+      const auto after = evaluate_window(*it, config);
+      ASSERT_EQ(before.size(), after.size());
+      for (std::size_t i = 0; i < before.size(); ++i) {
+        EXPECT_EQ(before[i].selected, after[i].selected);
+        EXPECT_EQ(before[i].m_hat, after[i].m_hat);
+        outcome_changed += before[i].realized_hc != after[i].realized_hc;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 6u);
+  // The change did reach the data: the realized side moved.
+  EXPECT_GT(outcome_changed, 0u);
+}
+
+TEST(Scenario, PastRowsDoChangeTheQuery) {
+  // The comparison above can fail: moving another agent's state at t = 0 changes the prediction.
+  const Recording& rec = ft001();
+  const ScenarioConfig config;
+  const Session s = split_recording(rec, config.sessions)[1];
+  const Window w = build_session_windows(rec, s, config).at(0);
+  Recording changed = rec;
+  for (Track& t : changed.tracks) {
+    if (t.id != w.query.agent_ids[0]) continue;
+    for (TrackState& st : t.states) {
+      if (st.frame == w.query.plan_frame) st.pose.x += 0.5;
+    }
+  }
+  const Window v = build_session_windows(changed, s, config).at(0);
+  EXPECT_FALSE(same(w.query.predicted, v.query.predicted));
+}
+
+}  // namespace
+}  // namespace clearcert::replay

@@ -1,0 +1,252 @@
+// The study end to end on a few real recordings: determinism across runs and thread counts,
+// and the report's invariants recomputed by hand from the residual rows.
+#include "clearcert/replay/study.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "clearcert/error.hpp"
+#include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/report.hpp"
+#include "test_data.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+using testing::TempDir;
+
+// Six short recordings of four sites: 27 complete sessions.
+const std::vector<std::string> kFew = {"DR_USA_Roundabout_SR/vehicle_tracks_004.csv.gz",
+                                       "DR_USA_Roundabout_SR/vehicle_tracks_009.csv.gz",
+                                       "DR_USA_Intersection_GL/vehicle_tracks_031.csv.gz",
+                                       "DR_USA_Roundabout_FT/vehicle_tracks_013.csv.gz",
+                                       "DR_USA_Roundabout_FT/vehicle_tracks_001.csv.gz",
+                                       "DR_USA_Intersection_EP0/vehicle_tracks_007.csv.gz"};
+
+ReplayConfig small_config() {
+  ReplayConfig c;
+  c.repeated_splits = 20;
+  c.threads = 1;
+  return c;
+}
+
+struct Fixture {
+  TempDir dir;
+  std::filesystem::path data = testing::link_recordings(dir, kFew);
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+const StudyResult& study() {
+  static const StudyResult r = run_study(fixture().data, small_config());
+  return r;
+}
+
+std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream o;
+  o << in.rdbuf();
+  return o.str();
+}
+
+TEST(Study, DeterministicAcrossRunsAndThreadCounts) {
+  ReplayConfig two = small_config();
+  two.threads = 2;
+  const std::string a = results_json(study(), small_config());
+  const std::string b = results_json(run_study(fixture().data, small_config()), small_config());
+  const StudyResult r2 = run_study(fixture().data, two);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a, results_json(r2, small_config()));
+  EXPECT_EQ(residuals_csv(study()), residuals_csv(r2));
+  // Another seed is another split.
+  ReplayConfig other = small_config();
+  other.seed = 2;
+  StudyResult r3 = study();
+  analyse(r3, other);
+  EXPECT_NE(r3.split.calibration, study().split.calibration);
+}
+
+TEST(Study, SessionsSplitDisjointly) {
+  const StudyResult& r = study();
+  EXPECT_EQ(r.recordings, 6u);
+  EXPECT_EQ(r.sessions_total, 27u);
+  EXPECT_GT(r.sessions_eligible, 20u);
+  EXPECT_EQ(r.split.calibration.size() + r.split.test.size(), r.sessions_eligible);
+  EXPECT_EQ(r.split.calibration.size(), r.sessions_eligible / 2);
+  std::set<std::string> cal(r.split.calibration.begin(), r.split.calibration.end());
+  for (const auto& t : r.split.test) EXPECT_EQ(cal.count(t), 0u);
+  for (const auto& row : r.rows) {
+    EXPECT_EQ(row.split, cal.count(row.session) ? "calibration" : "test");
+  }
+  // split_sessions is a pure function of (ids, seed) and ignores duplicates and order.
+  std::vector<std::string> ids{"c", "a", "b", "d", "a", "e"};
+  const Split s1 = split_sessions(ids, 7);
+  std::reverse(ids.begin(), ids.end());
+  const Split s2 = split_sessions(ids, 7);
+  EXPECT_EQ(s1.calibration, s2.calibration);
+  EXPECT_EQ(s1.calibration.size(), 2u);
+  EXPECT_EQ(s1.test.size(), 3u);
+}
+
+TEST(Study, RowsAreConsistent) {
+  const StudyResult& r = study();
+  ASSERT_EQ(r.rows.size(), r.windows * 3);
+  const ReplayConfig c = small_config();
+  std::set<std::string> fps(r.fingerprints.begin(), r.fingerprints.end());
+  EXPECT_EQ(fps.size(), 3u);  // each statistic is its own pipeline
+  for (const auto& row : r.rows) {
+    EXPECT_EQ(row.fingerprint,
+              pipeline_fingerprint(pipeline_config(c, parse_statistic(row.statistic))));
+    EXPECT_DOUBLE_EQ(row.residual, row.m_hat - row.realized_hc);
+    EXPECT_LE(row.realized_hc, row.d_star);  // Lemma 1 on the realized outcome
+    EXPECT_LT(row.selected, 15u);
+    EXPECT_TRUE(std::isfinite(row.m_hat));
+  }
+}
+
+// q̂ is the k-th smallest calibration unit score, k = ⌈(n+1)(1−η)⌉; coverage counts units
+// whose every window has d* ≥ m̂ − q̂; certificate rate counts windows with m̂ ≥ q̂ + ρ.
+void check_invariants(const StudyResult& r, const ReplayConfig& c) {
+  ASSERT_EQ(r.table.size(), c.etas.size() * c.statistics.size());
+  std::size_t finite = 0;
+  for (const TableRow& t : r.table) {
+    std::map<std::string, double> score;
+    std::map<std::string, bool> covered;
+    std::size_t windows = 0, certified = 0;
+    for (const auto& row : r.rows) {
+      if (row.statistic != t.statistic) continue;
+      if (row.split == "calibration") {
+        auto [it, fresh] = score.emplace(row.session, row.residual);
+        if (!fresh) it->second = std::max(it->second, row.residual);
+      } else {
+        auto [it, fresh] = covered.emplace(row.session, true);
+        it->second = it->second && row.d_star >= row.m_hat - t.q_hat;
+        ++windows;
+        certified += row.m_hat >= t.q_hat + c.rho;
+      }
+    }
+    std::vector<double> scores;
+    for (auto& [s, v] : score) scores.push_back(v);
+    std::sort(scores.begin(), scores.end());
+    ASSERT_EQ(t.n_calibration, scores.size());
+    ASSERT_EQ(t.n_test, covered.size());
+    const std::size_t n = scores.size();
+    const auto k = static_cast<std::size_t>(std::ceil((n + 1) * (1.0 - t.eta) - 1e-9));
+    if (k <= n) {
+      EXPECT_EQ(t.q_hat, scores[k - 1]) << t.statistic << " eta " << t.eta;
+      ++finite;
+    } else {
+      EXPECT_TRUE(std::isinf(t.q_hat));
+    }
+    std::size_t ok = 0;
+    for (auto& [s, v] : covered) ok += v;
+    EXPECT_EQ(t.metrics.coverage.successes, ok);
+    EXPECT_EQ(t.metrics.coverage.trials, t.n_test);
+    EXPECT_EQ(t.metrics.certificate_rate.successes, certified);
+    EXPECT_EQ(t.metrics.certificate_rate.trials, windows);
+    EXPECT_EQ(t.test_windows, windows);
+    EXPECT_LE(t.metrics.false_certification.successes, t.n_test);
+  }
+  EXPECT_GT(finite, 0u);
+}
+
+TEST(Study, ReportInvariantsHold) {
+  check_invariants(study(), small_config());
+  const StudyResult& r = study();
+  // Per site: each site's sessions split between its own calibration and test halves.
+  std::map<std::string, std::set<std::string>> sessions;
+  for (const auto& row : r.rows) sessions[row.site].insert(row.session);
+  ASSERT_EQ(r.sites.size(), sessions.size());
+  for (const auto& s : r.sites) {
+    for (const auto& t : s.rows) EXPECT_EQ(t.n_calibration + t.n_test, sessions[s.site].size());
+  }
+  // Disagreement counts windows.
+  for (const auto& d : r.disagreement) {
+    if (d.site.empty()) {
+      EXPECT_EQ(d.rate.trials, r.windows);
+    }
+  }
+  // Repeated splits: one coverage per split, the bounds of Theorem 1.
+  ASSERT_EQ(r.repeated.size(), 6u);
+  for (const auto& s : r.repeated) {
+    EXPECT_EQ(s.splits, 20u);
+    EXPECT_LE(s.min_coverage, s.mean_coverage);
+    EXPECT_LE(s.mean_coverage, s.max_coverage);
+    EXPECT_DOUBLE_EQ(s.upper_bound, 1 - s.eta + 1.0 / (r.split.calibration.size() + 1));
+  }
+}
+
+TEST(Study, WindowsEverySecondScoreTheUnitMaximum) {
+  ReplayConfig c = small_config();
+  c.scenario.sessions.every_second = true;
+  c.repeated_splits = 0;
+  c.etas = {0.5, 0.3};  // three calibration sessions: finite ranks
+  TempDir dir;
+  const auto data = testing::link_recordings(dir, {kFew[0], kFew[1], kFew[3]});
+  const StudyResult r = run_study(data, c);
+  EXPECT_GT(r.windows, 3 * r.sessions_eligible);
+  check_invariants(r, c);
+}
+
+TEST(Study, OutputsAreWrittenWithTheSchema) {
+  TempDir out;
+  write_outputs(study(), small_config(), out.path() / "o");
+  const std::string csv = read(out.path() / "o" / "residuals.csv");
+  EXPECT_EQ(csv.rfind("session,site,window,statistic,fingerprint,selected,native,m_hat,"
+                      "realized_hc,d_star,residual,",
+                      0),
+            0u);
+  EXPECT_EQ(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')),
+            study().rows.size() + 1);
+  const std::string json = read(out.path() / "o" / "results.json");
+  for (const char* key :
+       {"\"sessions\"", "\"calibration\"", "\"results\"", "\"q_hat\"", "\"coverage\"",
+        "\"cert_rate\"", "\"unit_fc\"", "\"n_calibration\"", "\"n_test\"", "\"per_site\"",
+        "\"disagreement\"", "\"repeated_splits\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  }
+  const std::string svg = read(out.path() / "o" / "coverage.svg");
+  EXPECT_NE(svg.find("cvar0.10"), std::string::npos);
+  EXPECT_NE(read(out.path() / "o" / "report.md").find("## Table I"), std::string::npos);
+  // Table I from raw rows (what a demo receives over the wire) is the report's table.
+  std::vector<ResidualRow> cal, test;
+  for (const auto& row : study().rows) (row.split == "calibration" ? cal : test).push_back(row);
+  const ReplayConfig c = small_config();
+  EXPECT_EQ(format_table_one(cal, test, study().statistics, c.etas, c.rho),
+            format_table_one(study().table));
+}
+
+TEST(Study, ConfigFileErrorsNameTheSetting) {
+  TempDir dir;
+  const ReplayConfig defaults;
+  const auto bad_key = dir.write("a.json", R"({"scenario": {"predictor": {"sample": 3}}})");
+  try {
+    load_config(bad_key, defaults);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.scenario.predictor.sample");
+  }
+  const auto bad_value = dir.write("b.json", R"({"etas": [0.1, 1.5]})");
+  EXPECT_THROW(load_config(bad_value, defaults), InvalidArgument);
+  const auto good = dir.write(
+      "c.json",
+      R"({"statistics": ["nominal", "cvar0.2"], "scenario": {"predictor": {"samples": 16}}})");
+  const ReplayConfig c = load_config(good, defaults);
+  EXPECT_EQ(c.scenario.predictor.samples, 16u);
+  ASSERT_EQ(c.statistics.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.statistics[1].beta, 0.2);
+  EXPECT_NE(pipeline_fingerprint(pipeline_config(c, c.statistics[0])),
+            pipeline_fingerprint(pipeline_config(defaults, c.statistics[0])));
+}
+
+}  // namespace
+}  // namespace clearcert::replay
