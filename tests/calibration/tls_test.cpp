@@ -1,0 +1,89 @@
+// TLS with certificates from deploy/certs/make-dev-certs.sh, generated into a temp dir: the
+// right CA connects, a plaintext client or a client trusting another CA does not, and tokens
+// are still checked over TLS.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "clearcert/error.hpp"
+#include "support.hpp"
+
+namespace clearcert::calibration::testing {
+namespace {
+
+std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void make_certs(const std::filesystem::path& dir) {
+  const std::string command = std::string(CLEARCERT_SOURCE_DIR) +
+                              "/deploy/certs/make-dev-certs.sh '" + dir.string() +
+                              "' localhost >/dev/null";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+}
+
+Client connect_tls(int port, const std::string& ca_pem, const std::string& token) {
+  ConnectOptions o;
+  o.address = "127.0.0.1:" + std::to_string(port);
+  o.root_certificate_pem = ca_pem;
+  o.tls_server_name = "localhost";
+  o.token = token;
+  o.deadline = std::chrono::milliseconds(3000);
+  return Client::connect(o);
+}
+
+TEST(CalibrationTls, CertificatesAndTokens) {
+  TempDir dir;
+  make_certs(dir.path() / "certs");
+  make_certs(dir.path() / "other");
+  ServerConfig config = test_config(dir.path());
+  config.insecure = false;
+  config.tls_certificate = dir.path() / "certs/server.crt";
+  config.tls_key = dir.path() / "certs/server.key";
+  CalibrationServer server(config);
+  const std::string ca = read(dir.path() / "certs/ca.crt");
+  const auto records = make_records("tlsfingerprint01", "nominal", 3, 2, 1);
+
+  EXPECT_EQ(connect_tls(server.port(), ca, kVehicleToken).submit_residuals(records).stored, 6u);
+  auto code_of = [&](Client client) {
+    try {
+      client.submit_residuals(records);
+    } catch (const RpcError& e) {
+      return e.code();
+    }
+    return StatusCode::kOk;
+  };
+  EXPECT_EQ(code_of(connect_tls(server.port(), ca, "")), StatusCode::kUnauthenticated);
+  EXPECT_EQ(code_of(connect_tls(server.port(), ca, "guess")), StatusCode::kUnauthenticated);
+  EXPECT_EQ(code_of(connect_tls(server.port(), read(dir.path() / "other/ca.crt"), kVehicleToken)),
+            StatusCode::kUnavailable);
+  EXPECT_EQ(code_of(connect_insecure(server.port(), kVehicleToken)), StatusCode::kUnavailable);
+  EXPECT_EQ(sql_int(config.database, "SELECT count(*) FROM residuals"), 6);
+}
+
+TEST(CalibrationTls, ConfigRefusesPlaintextUnlessAskedFor) {
+  TempDir dir;
+  std::ofstream(dir.path() / "c.yaml") << "listen: 127.0.0.1:0\ndatabase: x.db\n";
+  try {
+    load_config(dir.path() / "c.yaml");
+    ADD_FAILURE() << "accepted a config without TLS";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "tls.certificate");
+  }
+  std::ofstream(dir.path() / "d.yaml") << "database: x.db\ninsecure: true\n"
+                                          "tokens:\n  - {name: a, role: admin, sha256: 00}\n";
+  try {
+    load_config(dir.path() / "d.yaml");
+    ADD_FAILURE() << "accepted an unknown role";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "tokens[0].role");
+  }
+}
+
+}  // namespace
+}  // namespace clearcert::calibration::testing
