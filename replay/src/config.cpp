@@ -255,7 +255,7 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
       << ";leader_margin=" << num(p.leader_lateral_margin);
   out.proposal_generator = gen.str();
   std::ostringstream pred;
-  pred << "constant_velocity+maneuver_modes/v1:cv=" << num(pr.w_constant_velocity)
+  pred << "constant_velocity+maneuver_modes/v2:cv=" << num(pr.w_constant_velocity)
        << ";trend=" << num(pr.w_history_trend) << ";brake=" << num(pr.w_brake) << "["
        << num(pr.brake_min) << "," << num(pr.brake_max) << "];turn=" << num(pr.w_turn) << "["
        << num(pr.turn_min) << "," << num(pr.turn_max) << "];jerk=" << num(pr.accel_jerk_sigma)

@@ -48,16 +48,19 @@ struct ProposalConfig {
 struct PredictorConfig {
   std::size_t max_agents = 12;
   std::size_t samples = 64;
-  double w_constant_velocity = 0.35;  // keep speed and heading
-  double w_history_trend = 0.25;      // continue the acceleration and yaw rate of the last 1 s
+  // Mode weights (normalised by their sum).
+  double w_constant_velocity = 0.40;  // keep speed and heading
+  double w_history_trend = 0.30;      // continue the acceleration and yaw rate of the last 1 s
   double w_brake = 0.15;              // decelerate at U(brake_min, brake_max)
-  double w_turn = 0.25;               // turn left or right at U(turn_min, turn_max) rad/s
-  double brake_min = 1.0, brake_max = 4.0;
-  double turn_min = 0.1, turn_max = 0.5;
-  double accel_jerk_sigma = 1.0;         // m/s³: acceleration random walk
-  double yaw_accel_sigma = 0.3;          // rad/s²: yaw-rate random walk
-  double initial_accel_sigma = 0.5;      // m/s²
-  double initial_yaw_rate_sigma = 0.05;  // rad/s
+  double w_turn = 0.15;               // turn left or right at U(turn_min, turn_max) rad/s
+  double brake_min = 1.0, brake_max = 4.0;  // m/s²: comfortable to firm braking
+  double turn_min = 0.1, turn_max = 0.4;    // rad/s: a 90° turn in 4–15 s
+  // Noise, derived in docs/replay.md from a 4 s spread of ≈ 1.5 m along track and ≈ 0.15 rad
+  // in heading beyond the modes.
+  double accel_jerk_sigma = 0.2;         // m/s³/√s: acceleration random walk
+  double yaw_accel_sigma = 0.03;         // rad/s²/√s: yaw-rate random walk
+  double initial_accel_sigma = 0.2;      // m/s²
+  double initial_yaw_rate_sigma = 0.02;  // rad/s
   double max_speed = 25.0;               // m/s cap on sampled speeds
 };
 
