@@ -1,0 +1,55 @@
+# clearcert-evaluator configuration (docs/evaluator.md explains every key).
+# Relative paths are resolved against this file's directory.
+log_level: info
+
+# The fixed pipeline. Same fields as `clearcert replay`'s ReplayConfig, so the same settings
+# give the same pipeline fingerprint there and here. One pipeline (and one Certificate per
+# query) per statistic; each has its own fingerprint and its own calibration versions.
+pipeline:
+  # replay_config: replay-overrides.json   # optional: the replay's JSON overrides (predictor, proposals)
+  statistics: [nominal, cvar0.30, cvar0.10]
+  alpha: 10
+  padding: {longitudinal: 0, lateral: 0}
+  selector: {kind: safety_gate, gate: 0}
+
+dds:
+  domain_id: 0
+  qos_file: qos/clearcert.xml
+  participant_profile: clearcert_participant
+  security:
+    enabled: false
+    identity_ca: dds-security/out/identity_ca.pem
+    identity_certificate: dds-security/out/evaluator_cert.pem
+    private_key: dds-security/out/evaluator_key.pem
+    permissions_ca: dds-security/out/permissions_ca.pem
+    governance: dds-security/out/governance.p7s
+    permissions: dds-security/out/evaluator_permissions.p7s
+
+# A query holding more than this is answered with INVALID_QUERY.
+limits:
+  max_candidates: 64
+  max_steps: 101
+  max_agents: 32
+  max_samples: 128
+
+calibration:
+  enabled: true
+  address: 127.0.0.1:50051
+  insecure: true            # loopback development only; use root_certificate + token on vehicles
+  # root_certificate: certs/ca.pem
+  token: ""
+  alias: production
+  eta: 0.10
+  rho: 0.0
+  stale_after_seconds: 60   # stream lost longer than this ⇒ STALE_CALIBRATION, nothing certified
+  reconnect_seconds: 1
+
+spool:
+  path: /var/lib/clearcert/evaluator-spool.sqlite
+  batch_size: 500
+  retry_seconds: 1
+  keep_shipped: 100000
+
+pending:
+  capacity: 10000
+  ttl_seconds: 60

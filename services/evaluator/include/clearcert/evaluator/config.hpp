@@ -1,0 +1,87 @@
+// The evaluator's configuration (deploy/evaluator.yaml), loaded once at start-up.
+//
+// `pipeline` is the replay's ReplayConfig (the same fields, so the same settings give the same
+// pipeline fingerprint as `clearcert replay`); the evaluator runs one pipeline per statistic
+// listed there and publishes one Certificate per pipeline and query. Relative paths are
+// resolved against the config file's directory. Unknown keys and bad values throw
+// InvalidArgument("config.<key>", reason).
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+
+#include "clearcert/replay/config.hpp"
+
+namespace clearcert::evaluator {
+
+// DDS Security (PKI-DH authentication, access control, AES-GCM-GMAC). Files are PEM (certs,
+// key) and S/MIME-signed XML (governance, permissions), as deploy/dds-security/make-pki.sh
+// writes them.
+struct SecuritySettings {
+  bool enabled = false;
+  std::filesystem::path identity_ca;
+  std::filesystem::path identity_certificate;
+  std::filesystem::path private_key;
+  std::filesystem::path permissions_ca;
+  std::filesystem::path governance;
+  std::filesystem::path permissions;
+};
+
+struct DdsSettings {
+  int domain_id = 0;
+  std::filesystem::path qos_file;  // Fast DDS XML profiles (deploy/qos/clearcert.xml)
+  std::string participant_profile = "clearcert_participant";
+  SecuritySettings security{};
+};
+
+// Bounds on what one PlanningQuery may hold (bigger ⇒ INVALID_QUERY).
+struct QueryLimits {
+  std::size_t max_candidates = 64;
+  std::size_t max_steps = 101;
+  std::size_t max_agents = 32;
+  std::size_t max_samples = 128;
+};
+
+struct CalibrationSettings {
+  bool enabled = true;  // false: never certify (NO_CALIBRATION), spool only
+  std::string address = "127.0.0.1:50051";
+  bool insecure = false;                   // plaintext gRPC, loopback development only
+  std::filesystem::path root_certificate;  // PEM of the CA that signed the server's cert
+  std::string token;                       // bearer token of role `vehicle`
+  std::string alias = "production";
+  double eta = 0.10;                  // which of the version's q̂ to apply
+  double rho = 0.0;                   // certify when m̂ ≥ q̂ + ρ
+  double stale_after_seconds = 60.0;  // stream lost for longer ⇒ STALE_CALIBRATION
+  double reconnect_seconds = 1.0;
+};
+
+struct SpoolSettings {
+  std::filesystem::path path = "evaluator-spool.sqlite";
+  std::size_t batch_size = 500;       // records per SubmitResiduals
+  double retry_seconds = 1.0;         // after a failed shipment
+  std::size_t keep_shipped = 100000;  // shipped rows kept for audit, oldest pruned
+};
+
+// Windows waiting for their Outcome.
+struct PendingSettings {
+  std::size_t capacity = 10000;
+  double ttl_seconds = 60.0;  // ≥ horizon + the planner's outcome delay
+};
+
+struct EvaluatorConfig {
+  replay::ReplayConfig pipeline{};
+  DdsSettings dds{};
+  QueryLimits limits{};
+  CalibrationSettings calibration{};
+  SpoolSettings spool{};
+  PendingSettings pending{};
+  std::string log_level = "info";
+};
+
+EvaluatorConfig load_config(const std::filesystem::path& file);
+
+// Throws InvalidArgument naming the offending setting.
+void validate(const EvaluatorConfig& config);
+
+}  // namespace clearcert::evaluator

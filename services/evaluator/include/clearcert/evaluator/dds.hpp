@@ -1,0 +1,69 @@
+// A Fast DDS participant with the clearcert topics, built from the XML QoS profiles
+// (deploy/qos/clearcert.xml) and, when enabled, the DDS Security plugins. Both the evaluator
+// and planners (the replay planner, tests, benchmarks) use it, so the two sides always agree
+// on topic names, types and profiles.
+#pragma once
+
+#include <chrono>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <map>
+#include <string>
+
+#include "clearcert/evaluator/config.hpp"
+
+namespace clearcert::evaluator {
+
+inline constexpr const char* kQueryTopic = "clearcert/v1/query";
+inline constexpr const char* kCertificateTopic = "clearcert/v1/certificate";
+inline constexpr const char* kOutcomeTopic = "clearcert/v1/outcome";
+inline constexpr const char* kResidualTopic = "clearcert/v1/residual";
+
+// Endpoint profiles in the XML file: "clearcert_<topic>_writer" / "clearcert_<topic>_reader"
+// for topic ∈ {query, certificate, outcome, residual}.
+std::string writer_profile(const std::string& topic_short_name);
+std::string reader_profile(const std::string& topic_short_name);
+
+class DdsParticipant {
+ public:
+  // Throws std::runtime_error when the profiles or the security files cannot be loaded.
+  DdsParticipant(const DdsSettings& settings, const std::string& name);
+  ~DdsParticipant();
+  DdsParticipant(const DdsParticipant&) = delete;
+  DdsParticipant& operator=(const DdsParticipant&) = delete;
+
+  // Registers the four clearcert types and creates their topics.
+  void register_clearcert_topics();
+
+  // `short_name` ∈ {query, certificate, outcome, residual}.
+  eprosima::fastdds::dds::DataWriter* writer(const std::string& short_name);
+  eprosima::fastdds::dds::DataReader* reader(const std::string& short_name,
+                                             eprosima::fastdds::dds::DataReaderListener* listener);
+
+  // Deletes a reader made by reader(): its listener is not called any more.
+  void remove_reader(eprosima::fastdds::dds::DataReader* reader);
+
+  eprosima::fastdds::dds::DomainParticipant* participant() { return participant_; }
+
+ private:
+  eprosima::fastdds::dds::Topic* topic(const std::string& short_name);
+
+  std::string name_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+// Waits until `writer` has at least `count` matched readers; false on timeout.
+bool wait_for_readers(eprosima::fastdds::dds::DataWriter* writer, std::size_t count,
+                      std::chrono::milliseconds timeout);
+// Waits until `reader` has at least `count` matched writers; false on timeout.
+bool wait_for_writers(eprosima::fastdds::dds::DataReader* reader, std::size_t count,
+                      std::chrono::milliseconds timeout);
+
+}  // namespace clearcert::evaluator

@@ -1,0 +1,77 @@
+#include "clearcert/evaluator/calibration_state.hpp"
+
+#include <sstream>
+
+namespace clearcert::evaluator {
+
+CalibrationState::CalibrationState(std::map<std::string, std::string> pipelines,
+                                   Clock::duration stale_after, double eta)
+    : stale_after_(stale_after), eta_(eta) {
+  const auto now = Clock::now();
+  for (auto& [fingerprint, statistic] : pipelines) {
+    Entry e;
+    e.statistic = statistic;
+    e.lost_since = now;
+    entries_.emplace(fingerprint, std::move(e));
+  }
+}
+
+bool CalibrationState::apply(const std::string& watched, const VersionUpdate& update) {
+  std::lock_guard lock(mutex_);
+  auto it = entries_.find(watched);
+  if (it == entries_.end() || update.fingerprint != watched ||
+      update.statistic != it->second.statistic) {
+    return false;  // Assumption 1: another pipeline's q̂ is never applied
+  }
+  it->second.version = update;
+  return true;
+}
+
+void CalibrationState::stream_up(const std::string& fingerprint) {
+  std::lock_guard lock(mutex_);
+  auto it = entries_.find(fingerprint);
+  if (it != entries_.end()) it->second.connected = true;
+}
+
+void CalibrationState::stream_lost(const std::string& fingerprint, Clock::time_point now) {
+  std::lock_guard lock(mutex_);
+  auto it = entries_.find(fingerprint);
+  if (it == entries_.end() || !it->second.connected) return;
+  it->second.connected = false;
+  it->second.lost_since = now;
+}
+
+CalibrationView CalibrationState::view(const std::string& fingerprint,
+                                       Clock::time_point now) const {
+  std::lock_guard lock(mutex_);
+  CalibrationView v;
+  auto it = entries_.find(fingerprint);
+  if (it == entries_.end()) {
+    v.reason = "calibration: no pipeline with fingerprint " + fingerprint;
+    return v;
+  }
+  const Entry& e = it->second;
+  if (!e.version) {
+    v.reason = "calibration: no version for fingerprint " + fingerprint + " yet";
+    return v;
+  }
+  v.version = e.version->version;
+  if (!e.version->q_hat) {
+    std::ostringstream s;
+    s << "calibration: version " << v.version << " has no q_hat for eta " << eta_;
+    v.reason = s.str();
+    return v;
+  }
+  v.q_hat = *e.version->q_hat;
+  if (!e.connected && now - e.lost_since > stale_after_) {
+    v.status = CalibrationStatus::kStale;
+    const auto lost = std::chrono::duration_cast<std::chrono::milliseconds>(now - e.lost_since);
+    v.reason = "calibration: stream lost " + std::to_string(lost.count() / 1000.0) +
+               " s ago, longer than the allowed age";
+    return v;
+  }
+  v.status = CalibrationStatus::kOk;
+  return v;
+}
+
+}  // namespace clearcert::evaluator

@@ -1,0 +1,108 @@
+#include "clearcert/evaluator/certifier.hpp"
+
+#include <limits>
+
+#include "clearcert/conformal.hpp"
+#include "clearcert/error.hpp"
+
+namespace clearcert::evaluator {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+v1::CertificateStatus wire_status(CalibrationStatus s) {
+  switch (s) {
+    case CalibrationStatus::kOk:
+      return v1::OK;
+    case CalibrationStatus::kStale:
+      return v1::STALE_CALIBRATION;
+    case CalibrationStatus::kNoCalibration:
+      break;
+  }
+  return v1::NO_CALIBRATION;
+}
+
+}  // namespace
+
+std::vector<std::size_t> requested_pipelines(const std::string& statistic,
+                                             std::span<const Pipeline> pipelines) {
+  std::vector<std::size_t> out;
+  if (statistic.empty()) {
+    for (std::size_t i = 0; i < pipelines.size(); ++i) out.push_back(i);
+    return out;
+  }
+  const std::string name = statistic_name(parse_statistic(statistic));
+  for (std::size_t i = 0; i < pipelines.size(); ++i) {
+    if (pipelines[i].statistic_name == name) out.push_back(i);
+  }
+  require(!out.empty(), "statistic", "'" + statistic + "' is not a pipeline this evaluator runs");
+  return out;
+}
+
+CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> pipelines,
+                             const CalibrationState& calibration,
+                             const CalibrationSettings& settings, Clock::time_point now) {
+  const std::vector<std::size_t> wanted = requested_pipelines(query.statistic, pipelines);
+  const PlanningProblem problem = query.problem();
+  // Every pipeline of one evaluator shares α and μ, so one kernel call serves all of them.
+  const CandidateMargins margins = candidate_margins(problem, pipelines[wanted[0]].settings.margin);
+
+  CertifiedQuery out;
+  for (std::size_t index : wanted) {
+    const Pipeline& p = pipelines[index];
+    const QueryEvaluation e = select_from_margins(problem, margins, p.settings);
+    const std::size_t selected = e.selection.index;
+    const double m_hat = e.plan_time_margins[selected];
+    const CalibrationView view = calibration.view(p.fingerprint, now);
+
+    v1::Certificate c;
+    c.vehicle_id(query.vehicle);
+    c.session_id(query.session);
+    c.window_id(query.window);
+    c.plan_time(query.plan_time);
+    c.statistic(p.statistic_name);
+    c.fingerprint(p.fingerprint);
+    c.selected_index(static_cast<std::uint32_t>(selected));
+    c.fallback(e.selection.fallback);
+    c.plan_time_margins(e.plan_time_margins);
+    c.plan_time_margin(m_hat);
+    c.eta(settings.eta);
+    c.rho(settings.rho);
+    c.calibration_alias(settings.alias);
+    c.calibration_version(view.version == 0 ? -1 : static_cast<std::int64_t>(view.version));
+    c.q_hat(view.q_hat);
+    c.status(wire_status(view.status));
+    c.reason(view.reason);
+    if (view.status == CalibrationStatus::kOk) {
+      const Certificate cert = certify(m_hat, view.q_hat, settings.rho);
+      c.lower_bound(cert.lower_bound);
+      c.certified(cert.certified);
+    } else {
+      // Fail closed: report the bound for information, certify nothing.
+      c.lower_bound(view.q_hat == kInf ? -kInf : m_hat - view.q_hat);
+      c.certified(false);
+    }
+    out.certificates.push_back(std::move(c));
+    out.selections.push_back({index, selected, m_hat});
+  }
+  return out;
+}
+
+v1::Certificate invalid_query_certificate(const v1::PlanningQuery& message,
+                                          const std::string& reason) {
+  v1::Certificate c;
+  c.vehicle_id(message.vehicle_id());
+  c.session_id(message.session_id());
+  c.window_id(message.window_id());
+  c.plan_time(message.plan_time());
+  c.statistic(message.statistic());
+  c.status(v1::INVALID_QUERY);
+  c.reason(reason);
+  c.q_hat(kInf);
+  c.lower_bound(-kInf);
+  c.calibration_version(-1);
+  c.certified(false);
+  return c;
+}
+
+}  // namespace clearcert::evaluator

@@ -1,0 +1,217 @@
+#include "clearcert/evaluator/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <functional>
+#include <initializer_list>
+#include <map>
+#include <set>
+
+#include "clearcert/conformal.hpp"
+#include "clearcert/error.hpp"
+#include "clearcert/risk.hpp"
+#include "clearcert/selection.hpp"
+
+namespace clearcert::evaluator {
+namespace {
+
+// A mapping whose keys must all be known: reading through it records every key used, and
+// finish() rejects the rest, so a typo in the YAML is an error and not a silent default.
+// A default-constructed YAML::Node is a defined null, so "absent" is tested explicitly.
+bool present(const YAML::Node& n) { return n.IsDefined() && !n.IsNull(); }
+
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
+    require(!present(node_) || node_.IsMap(), path_.empty() ? "config" : path_,
+            "must be a mapping");
+  }
+
+  template <typename T>
+  void read(const char* key, T& out) {
+    const YAML::Node value = lookup(key);
+    if (!present(value)) return;
+    try {
+      out = value.as<T>();
+    } catch (const YAML::Exception&) {
+      throw InvalidArgument(field(key), "has the wrong type");
+    }
+  }
+
+  void read_path(const char* key, std::filesystem::path& out, const std::filesystem::path& base) {
+    std::string text;
+    read(key, text);
+    if (text.empty()) return;
+    const std::filesystem::path p(text);
+    out = p.is_absolute() ? p : base / p;
+  }
+
+  Section section(const char* key) { return Section(lookup(key), field(key)); }
+
+  YAML::Node lookup(const char* key) {
+    used_.insert(key);
+    // Through a const node: the non-const operator[] would insert the key as null.
+    const YAML::Node& node = node_;
+    if (!present(node)) return YAML::Node();
+    return node[key];
+  }
+
+  std::string field(const char* key) const {
+    return (path_.empty() ? std::string("config.") : path_ + ".") + key;
+  }
+
+  void finish() const {
+    if (!present(node_)) return;
+    for (const auto& item : node_) {
+      const auto key = item.first.as<std::string>();
+      require(used_.count(key) != 0, field(key.c_str()), "is not a known setting");
+    }
+  }
+
+ private:
+  YAML::Node node_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+void read_pipeline(Section s, replay::ReplayConfig& out, const std::filesystem::path& base) {
+  std::filesystem::path overrides;
+  s.read_path("replay_config", overrides, base);
+  if (!overrides.empty()) out = replay::load_config(overrides, out);
+
+  const YAML::Node statistics = s.lookup("statistics");
+  if (present(statistics)) {
+    require(statistics.IsSequence() && statistics.size() > 0, s.field("statistics"),
+            "must be a non-empty list of statistic names");
+    out.statistics.clear();
+    for (std::size_t i = 0; i < statistics.size(); ++i) {
+      try {
+        out.statistics.push_back(parse_statistic(statistics[i].as<std::string>()));
+      } catch (const InvalidArgument& e) {
+        throw InvalidArgument(s.field("statistics") + "[" + std::to_string(i) + "]", e.reason());
+      }
+    }
+  }
+  s.read("alpha", out.margin.alpha);
+  Section padding = s.section("padding");
+  padding.read("longitudinal", out.margin.padding.longitudinal);
+  padding.read("lateral", out.margin.padding.lateral);
+  padding.finish();
+  Section selector = s.section("selector");
+  std::string kind;
+  selector.read("kind", kind);
+  if (!kind.empty()) out.selector.kind = parse_selector(kind);
+  selector.read("gate", out.selector.gate);
+  selector.read("progress_tolerance", out.selector.progress_tolerance);
+  selector.finish();
+  s.finish();
+}
+
+}  // namespace
+
+EvaluatorConfig load_config(const std::filesystem::path& file) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument("config", file.string() + ": " + e.what());
+  }
+  const std::filesystem::path base = file.parent_path();
+  EvaluatorConfig c;
+  Section top(root, "");
+  top.read("log_level", c.log_level);
+  read_pipeline(top.section("pipeline"), c.pipeline, base);
+
+  Section dds = top.section("dds");
+  dds.read("domain_id", c.dds.domain_id);
+  dds.read_path("qos_file", c.dds.qos_file, base);
+  dds.read("participant_profile", c.dds.participant_profile);
+  Section sec = dds.section("security");
+  sec.read("enabled", c.dds.security.enabled);
+  sec.read_path("identity_ca", c.dds.security.identity_ca, base);
+  sec.read_path("identity_certificate", c.dds.security.identity_certificate, base);
+  sec.read_path("private_key", c.dds.security.private_key, base);
+  sec.read_path("permissions_ca", c.dds.security.permissions_ca, base);
+  sec.read_path("governance", c.dds.security.governance, base);
+  sec.read_path("permissions", c.dds.security.permissions, base);
+  sec.finish();
+  dds.finish();
+
+  Section limits = top.section("limits");
+  limits.read("max_candidates", c.limits.max_candidates);
+  limits.read("max_steps", c.limits.max_steps);
+  limits.read("max_agents", c.limits.max_agents);
+  limits.read("max_samples", c.limits.max_samples);
+  limits.finish();
+
+  Section cal = top.section("calibration");
+  cal.read("enabled", c.calibration.enabled);
+  cal.read("address", c.calibration.address);
+  cal.read("insecure", c.calibration.insecure);
+  cal.read_path("root_certificate", c.calibration.root_certificate, base);
+  cal.read("token", c.calibration.token);
+  cal.read("alias", c.calibration.alias);
+  cal.read("eta", c.calibration.eta);
+  cal.read("rho", c.calibration.rho);
+  cal.read("stale_after_seconds", c.calibration.stale_after_seconds);
+  cal.read("reconnect_seconds", c.calibration.reconnect_seconds);
+  cal.finish();
+
+  Section spool = top.section("spool");
+  spool.read_path("path", c.spool.path, base);
+  spool.read("batch_size", c.spool.batch_size);
+  spool.read("retry_seconds", c.spool.retry_seconds);
+  spool.read("keep_shipped", c.spool.keep_shipped);
+  spool.finish();
+
+  Section pending = top.section("pending");
+  pending.read("capacity", c.pending.capacity);
+  pending.read("ttl_seconds", c.pending.ttl_seconds);
+  pending.finish();
+  top.finish();
+
+  validate(c);
+  return c;
+}
+
+void validate(const EvaluatorConfig& c) {
+  replay::validate(c.pipeline);
+  require(!c.pipeline.statistics.empty(), "config.pipeline.statistics", "must not be empty");
+  std::set<std::string> names;
+  for (const auto& s : c.pipeline.statistics) {
+    require(names.insert(statistic_name(s)).second, "config.pipeline.statistics",
+            "lists " + statistic_name(s) + " twice");
+  }
+  require(c.dds.domain_id >= 0 && c.dds.domain_id <= 232, "config.dds.domain_id",
+          "must be in [0, 232]");
+  const auto& s = c.dds.security;
+  if (s.enabled) {
+    for (const auto& [name, p] : {std::pair{"identity_ca", s.identity_ca},
+                                  {"identity_certificate", s.identity_certificate},
+                                  {"private_key", s.private_key},
+                                  {"permissions_ca", s.permissions_ca},
+                                  {"governance", s.governance},
+                                  {"permissions", s.permissions}}) {
+      require(!p.empty(), std::string("config.dds.security.") + name,
+              "is required when security is enabled");
+    }
+  }
+  require(c.limits.max_candidates > 0, "config.limits.max_candidates", "must be positive");
+  require(c.limits.max_steps > 0, "config.limits.max_steps", "must be positive");
+  validate_eta(c.calibration.eta);
+  require(std::isfinite(c.calibration.rho) && c.calibration.rho >= 0, "config.calibration.rho",
+          "must be finite and non-negative");
+  require(c.calibration.stale_after_seconds > 0, "config.calibration.stale_after_seconds",
+          "must be positive");
+  require(c.calibration.reconnect_seconds > 0, "config.calibration.reconnect_seconds",
+          "must be positive");
+  require(!c.calibration.alias.empty(), "config.calibration.alias", "must not be empty");
+  require(!c.spool.path.empty(), "config.spool.path", "must not be empty");
+  require(c.spool.batch_size > 0, "config.spool.batch_size", "must be positive");
+  require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");
+  require(c.pending.capacity > 0, "config.pending.capacity", "must be positive");
+  require(c.pending.ttl_seconds > 0, "config.pending.ttl_seconds", "must be positive");
+}
+
+}  // namespace clearcert::evaluator

@@ -1,0 +1,183 @@
+#include "clearcert/evaluator/dds.hpp"
+
+#include <fastdds/rtps/common/Property.h>
+
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <stdexcept>
+#include <thread>
+
+#include "clearcert/v1/certificatePubSubTypes.h"
+#include "clearcert/v1/outcomePubSubTypes.h"
+#include "clearcert/v1/queryPubSubTypes.h"
+#include "clearcert/v1/residualPubSubTypes.h"
+
+namespace clearcert::evaluator {
+namespace dds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+const std::map<std::string, std::string>& topic_names() {
+  static const std::map<std::string, std::string> names{{"query", kQueryTopic},
+                                                        {"certificate", kCertificateTopic},
+                                                        {"outcome", kOutcomeTopic},
+                                                        {"residual", kResidualTopic}};
+  return names;
+}
+
+void add_property(dds::DomainParticipantQos& qos, const std::string& name,
+                  const std::string& value) {
+  qos.properties().properties().emplace_back(name, value);
+}
+
+std::string file_uri(const std::filesystem::path& p) {
+  if (!std::filesystem::exists(p)) {
+    throw std::runtime_error("DDS security file not found: " + p.string());
+  }
+  return "file:" + std::filesystem::absolute(p).string();
+}
+
+// The builtin plugins of the DDS Security specification, as Fast DDS names them.
+void enable_security(dds::DomainParticipantQos& qos, const SecuritySettings& s) {
+  add_property(qos, "dds.sec.auth.plugin", "builtin.PKI-DH");
+  add_property(qos, "dds.sec.auth.builtin.PKI-DH.identity_ca", file_uri(s.identity_ca));
+  add_property(qos, "dds.sec.auth.builtin.PKI-DH.identity_certificate",
+               file_uri(s.identity_certificate));
+  add_property(qos, "dds.sec.auth.builtin.PKI-DH.private_key", file_uri(s.private_key));
+  add_property(qos, "dds.sec.access.plugin", "builtin.Access-Permissions");
+  add_property(qos, "dds.sec.access.builtin.Access-Permissions.permissions_ca",
+               file_uri(s.permissions_ca));
+  add_property(qos, "dds.sec.access.builtin.Access-Permissions.governance", file_uri(s.governance));
+  add_property(qos, "dds.sec.access.builtin.Access-Permissions.permissions",
+               file_uri(s.permissions));
+  add_property(qos, "dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+}  // namespace
+
+std::string writer_profile(const std::string& short_name) {
+  return "clearcert_" + short_name + "_writer";
+}
+std::string reader_profile(const std::string& short_name) {
+  return "clearcert_" + short_name + "_reader";
+}
+
+DdsParticipant::DdsParticipant(const DdsSettings& settings, const std::string& name) : name_(name) {
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  dds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  if (!settings.qos_file.empty()) {
+    if (factory->load_XML_profiles_file(settings.qos_file.string()) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot load DDS QoS profiles from " + settings.qos_file.string());
+    }
+    if (factory->get_participant_qos_from_profile(settings.participant_profile, qos) !=
+        ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("no participant profile '" + settings.participant_profile + "' in " +
+                               settings.qos_file.string());
+    }
+  }
+  qos.name(name);
+  if (settings.security.enabled) enable_security(qos, settings.security);
+  participant_ = factory->create_participant(settings.domain_id, qos);
+  if (participant_ == nullptr) {
+    throw std::runtime_error("cannot create DDS participant '" + name + "' on domain " +
+                             std::to_string(settings.domain_id) +
+                             (settings.security.enabled ? " (check the security files)" : ""));
+  }
+  publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    throw std::runtime_error("cannot create DDS publisher/subscriber");
+  }
+}
+
+DdsParticipant::~DdsParticipant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+void DdsParticipant::register_clearcert_topics() {
+  const std::pair<const char*, dds::TypeSupport> types[] = {
+      {"query", dds::TypeSupport(new v1::PlanningQueryPubSubType())},
+      {"certificate", dds::TypeSupport(new v1::CertificatePubSubType())},
+      {"outcome", dds::TypeSupport(new v1::OutcomePubSubType())},
+      {"residual", dds::TypeSupport(new v1::ResidualReportPubSubType())},
+  };
+  for (const auto& [short_name, type] : types) {
+    if (topics_.count(short_name) != 0) continue;
+    dds::TypeSupport t = type;
+    if (t.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error(std::string("cannot register DDS type for ") + short_name);
+    }
+    dds::Topic* topic = participant_->create_topic(topic_names().at(short_name), t.get_type_name(),
+                                                   dds::TOPIC_QOS_DEFAULT);
+    if (topic == nullptr)
+      throw std::runtime_error(std::string("cannot create topic ") + short_name);
+    topics_[short_name] = topic;
+  }
+}
+
+dds::Topic* DdsParticipant::topic(const std::string& short_name) {
+  auto it = topics_.find(short_name);
+  if (it == topics_.end()) throw std::runtime_error("unknown clearcert topic " + short_name);
+  return it->second;
+}
+
+dds::DataWriter* DdsParticipant::writer(const std::string& short_name) {
+  dds::DataWriter* w =
+      publisher_->create_datawriter_with_profile(topic(short_name), writer_profile(short_name));
+  if (w == nullptr)
+    throw std::runtime_error("cannot create DDS writer " + writer_profile(short_name));
+  return w;
+}
+
+dds::DataReader* DdsParticipant::reader(const std::string& short_name,
+                                        dds::DataReaderListener* listener) {
+  dds::DataReader* r = subscriber_->create_datareader_with_profile(
+      topic(short_name), reader_profile(short_name), listener);
+  if (r == nullptr)
+    throw std::runtime_error("cannot create DDS reader " + reader_profile(short_name));
+  return r;
+}
+
+void DdsParticipant::remove_reader(dds::DataReader* reader) {
+  if (reader != nullptr) subscriber_->delete_datareader(reader);
+}
+
+namespace {
+template <typename Matched>
+bool wait_until(Matched matched, std::size_t count, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (matched() < count) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+}  // namespace
+
+bool wait_for_readers(dds::DataWriter* writer, std::size_t count,
+                      std::chrono::milliseconds timeout) {
+  return wait_until(
+      [writer] {
+        dds::PublicationMatchedStatus s;
+        writer->get_publication_matched_status(s);
+        return static_cast<std::size_t>(s.current_count);
+      },
+      count, timeout);
+}
+
+bool wait_for_writers(dds::DataReader* reader, std::size_t count,
+                      std::chrono::milliseconds timeout) {
+  return wait_until(
+      [reader] {
+        dds::SubscriptionMatchedStatus s;
+        reader->get_subscription_matched_status(s);
+        return static_cast<std::size_t>(s.current_count);
+      },
+      count, timeout);
+}
+
+}  // namespace clearcert::evaluator

@@ -1,0 +1,62 @@
+// clearcert-evaluator --config deploy/evaluator.yaml: the on-vehicle certification service.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <iostream>
+
+#include "clearcert/error.hpp"
+#include "clearcert/evaluator/config.hpp"
+#include "clearcert/evaluator/pipeline.hpp"
+#include "clearcert/evaluator/service.hpp"
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"clearcert-evaluator: certifies planning queries over DDS and ships residuals"};
+  std::string config_path = "deploy/evaluator.yaml";
+  int domain_id = -1;
+  bool print_fingerprints = false;
+  app.add_option("--config", config_path, "YAML configuration (deploy/evaluator.yaml)");
+  app.add_option("--domain-id", domain_id, "DDS domain id, overrides dds.domain_id");
+  app.add_flag("--print-fingerprints", print_fingerprints,
+               "print 'statistic fingerprint' per pipeline and exit");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    clearcert::evaluator::EvaluatorConfig config = clearcert::evaluator::load_config(config_path);
+    if (domain_id >= 0) config.dds.domain_id = domain_id;
+    if (print_fingerprints) {
+      for (const auto& p : clearcert::evaluator::make_pipelines(config.pipeline)) {
+        std::cout << p.statistic_name << " " << p.fingerprint << "\n";
+      }
+      return 0;
+    }
+    spdlog::set_level(spdlog::level::from_str(config.log_level));
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    clearcert::evaluator::EvaluatorService service(config);
+    spdlog::info("evaluator: serving on DDS domain {} ({} pipelines); spool {}",
+                 config.dds.domain_id, service.pipelines().size(), config.spool.path.string());
+    std::cout << "ready" << std::endl;  // for scripts and tests that start us
+    while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const auto s = service.stats();
+    spdlog::info(
+        "evaluator: stopping; queries {} (invalid {}), certificates {} (certified {}), outcomes {} "
+        "(unmatched {}), residuals spooled {} shipped {} (failed shipments {}), pending expired "
+        "{} evicted {}",
+        s.queries, s.invalid_queries, s.certificates, s.certified, s.outcomes, s.unmatched_outcomes,
+        s.residuals_spooled, s.residuals_shipped, s.ship_failures, s.pending_expired,
+        s.pending_evicted);
+  } catch (const clearcert::InvalidArgument& e) {
+    std::cerr << "clearcert-evaluator: invalid configuration: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "clearcert-evaluator: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,337 @@
+#include "clearcert/evaluator/service.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <cmath>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fstream>
+#include <sstream>
+
+#include "clearcert/calibration/client.hpp"
+#include "clearcert/error.hpp"
+#include "clearcert/evaluator/certifier.hpp"
+#include "clearcert/evaluator/dds.hpp"
+#include "clearcert/evaluator/messages.hpp"
+#include "clearcert/evaluator/pending_windows.hpp"
+#include "clearcert/evaluator/shipper.hpp"
+#include "clearcert/evaluator/spool.hpp"
+#include "clearcert/evaluator/watcher.hpp"
+#include "clearcert/v1/residual.h"
+
+namespace clearcert::evaluator {
+namespace dds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + p.string());
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+calibration::ResidualRecord to_record(const ResidualRow& r) {
+  calibration::ResidualRecord out;
+  out.fingerprint = r.fingerprint;
+  out.statistic = r.statistic;
+  out.vehicle = r.vehicle;
+  out.session = r.session;
+  out.window = r.window;
+  out.plan_time_margin = r.plan_time_margin;
+  out.realized_certified_margin = r.realized_certified_margin;
+  out.realized_distance = r.realized_distance;
+  out.plan_time = r.plan_time;
+  out.site = r.site;
+  return out;
+}
+
+v1::ResidualReport to_report(const ResidualRow& r) {
+  v1::ResidualReport out;
+  out.vehicle_id(r.vehicle);
+  out.session_id(r.session);
+  out.window_id(r.window);
+  out.site(r.site);
+  out.statistic(r.statistic);
+  out.fingerprint(r.fingerprint);
+  out.selected_index(r.selected);
+  out.plan_time(r.plan_time);
+  out.plan_time_margin(r.plan_time_margin);
+  out.realized_certified_margin(r.realized_certified_margin);
+  out.realized_signed_distance(r.realized_distance);
+  out.residual(r.residual);
+  return out;
+}
+
+std::map<std::string, std::string> fingerprint_statistics(const std::vector<Pipeline>& pipelines) {
+  std::map<std::string, std::string> out;
+  for (const auto& p : pipelines) out[p.fingerprint] = p.statistic_name;
+  return out;
+}
+
+}  // namespace
+
+struct EvaluatorService::Impl : dds::DataReaderListener {
+  EvaluatorConfig config;
+  std::vector<Pipeline> pipelines;
+  CalibrationState calibration_state;
+  PendingWindows pending;
+  ResidualSpool spool;
+  std::optional<calibration::Client> client;
+  std::unique_ptr<CalibrationWatcher> watcher;
+  std::unique_ptr<ResidualShipper> shipper;
+  std::unique_ptr<DdsParticipant> participant;
+  dds::DataReader* query_reader = nullptr;
+  dds::DataReader* outcome_reader = nullptr;
+  dds::DataWriter* certificate_writer = nullptr;
+  dds::DataWriter* residual_writer = nullptr;
+
+  std::mutex outcome_mutex;
+  std::condition_variable outcome_wake;
+  std::deque<v1::Outcome> outcomes;
+  bool stop = false;
+  std::thread outcome_worker;
+
+  mutable std::mutex stats_mutex;
+  ServiceStats counters;
+
+  explicit Impl(const EvaluatorConfig& c)
+      : config(c),
+        pipelines(make_pipelines(c.pipeline)),
+        calibration_state(fingerprint_statistics(pipelines),
+                          std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(c.calibration.stale_after_seconds)),
+                          c.calibration.eta),
+        pending(c.pending.capacity, std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(c.pending.ttl_seconds))),
+        spool(c.spool.path) {
+    for (const auto& p : pipelines) {
+      spdlog::info("pipeline {}: fingerprint {}", p.statistic_name, p.fingerprint);
+    }
+    if (config.calibration.enabled) {
+      calibration::ConnectOptions o;
+      o.address = config.calibration.address;
+      o.insecure = config.calibration.insecure;
+      if (!config.calibration.root_certificate.empty()) {
+        o.root_certificate_pem = read_file(config.calibration.root_certificate);
+      }
+      o.token = config.calibration.token;
+      client.emplace(calibration::Client::connect(o));
+      watcher = std::make_unique<CalibrationWatcher>(
+          *client, calibration_state, fingerprint_statistics(pipelines), config.calibration.alias,
+          config.calibration.eta,
+          std::chrono::milliseconds(
+              static_cast<long>(std::lround(config.calibration.reconnect_seconds * 1000))));
+    }
+    participant = std::make_unique<DdsParticipant>(config.dds, "clearcert-evaluator");
+    participant->register_clearcert_topics();
+    certificate_writer = participant->writer("certificate");
+    residual_writer = participant->writer("residual");
+    if (client) {
+      shipper = std::make_unique<ResidualShipper>(
+          spool,
+          [this](std::span<const ResidualRow> rows) {
+            std::vector<calibration::ResidualRecord> records;
+            records.reserve(rows.size());
+            for (const auto& r : rows) records.push_back(to_record(r));
+            client->submit_residuals(records);
+          },
+          [](const std::exception& e) {
+            const auto* rpc = dynamic_cast<const calibration::RpcError*>(&e);
+            return rpc != nullptr && rpc->code() == calibration::StatusCode::kInvalidArgument;
+          },
+          [this](std::span<const ResidualRow> rows) {
+            for (const auto& r : rows) {
+              v1::ResidualReport report = to_report(r);
+              residual_writer->write(&report);
+            }
+          },
+          config.spool.batch_size,
+          std::chrono::milliseconds(
+              static_cast<long>(std::lround(config.spool.retry_seconds * 1000))),
+          config.spool.keep_shipped);
+    }
+    query_reader = participant->reader("query", this);
+    outcome_reader = participant->reader("outcome", this);
+    outcome_worker = std::thread([this] { run_outcomes(); });
+  }
+
+  ~Impl() override {
+    // Readers first (no more callbacks), then the workers they feed, then the writers.
+    if (participant) {
+      participant->remove_reader(query_reader);
+      participant->remove_reader(outcome_reader);
+    }
+    {
+      std::lock_guard lock(outcome_mutex);
+      stop = true;
+    }
+    outcome_wake.notify_all();
+    outcome_worker.join();
+    shipper.reset();
+    watcher.reset();
+    participant.reset();
+  }
+
+  void on_data_available(dds::DataReader* reader) override {
+    dds::SampleInfo info;
+    if (reader == query_reader) {
+      v1::PlanningQuery query;
+      while (reader->take_next_sample(&query, &info) == ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data) handle_query(query);
+      }
+    } else if (reader == outcome_reader) {
+      v1::Outcome outcome;
+      while (reader->take_next_sample(&outcome, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        {
+          std::lock_guard lock(outcome_mutex);
+          outcomes.push_back(std::move(outcome));
+        }
+        outcome_wake.notify_one();
+        outcome = v1::Outcome();
+      }
+    }
+  }
+
+  void handle_query(const v1::PlanningQuery& message) {
+    const auto start = Clock::now();
+    std::vector<v1::Certificate> certificates;
+    bool invalid = false;
+    try {
+      const QueryData query = query_from_message(message, config.limits);
+      CertifiedQuery result =
+          certify_query(query, pipelines, calibration_state, config.calibration, start);
+      remember(query, result, start);
+      certificates = std::move(result.certificates);
+    } catch (const InvalidArgument& e) {
+      invalid = true;
+      spdlog::warn("query {} {} #{}: INVALID_QUERY {}", message.vehicle_id(), message.session_id(),
+                   message.window_id(), e.what());
+      certificates.push_back(invalid_query_certificate(message, e.what()));
+    } catch (const std::exception& e) {
+      spdlog::error("query {} {} #{}: {}", message.vehicle_id(), message.session_id(),
+                    message.window_id(), e.what());
+      v1::Certificate c = invalid_query_certificate(message, e.what());
+      c.status(v1::INTERNAL_ERROR);
+      certificates = {c};
+    }
+    const auto elapsed = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start);
+    std::uint64_t certified = 0;
+    for (auto& c : certificates) {
+      c.compute_ns(static_cast<std::uint64_t>(elapsed.count()));
+      certified += c.certified() ? 1 : 0;
+      certificate_writer->write(&c);
+    }
+    std::lock_guard lock(stats_mutex);
+    ++counters.queries;
+    counters.invalid_queries += invalid ? 1 : 0;
+    counters.certificates += certificates.size();
+    counters.certified += certified;
+  }
+
+  void remember(const QueryData& query, const CertifiedQuery& result, Clock::time_point now) {
+    PendingWindow w;
+    w.site = query.site;
+    w.plan_time = query.plan_time;
+    w.ego_box = query.ego_box;
+    w.steps = query.steps;
+    for (const auto& s : result.selections) {
+      const auto first =
+          query.candidates.begin() + static_cast<std::ptrdiff_t>(s.selected * query.steps);
+      w.selections.push_back(
+          {pipelines[s.pipeline].fingerprint, pipelines[s.pipeline].statistic_name,
+           static_cast<std::uint32_t>(s.selected), s.plan_time_margin,
+           std::vector<Pose>(first, first + static_cast<std::ptrdiff_t>(query.steps))});
+    }
+    pending.put({query.vehicle, query.session, query.window}, std::move(w), now);
+  }
+
+  void run_outcomes() {
+    std::unique_lock lock(outcome_mutex);
+    while (true) {
+      outcome_wake.wait_for(lock, std::chrono::seconds(1),
+                            [this] { return stop || !outcomes.empty(); });
+      if (outcomes.empty() && stop) return;
+      std::deque<v1::Outcome> batch;
+      batch.swap(outcomes);
+      lock.unlock();
+      for (const auto& o : batch) handle_outcome(o);
+      if (const std::size_t n = pending.expire(Clock::now()); n > 0) {
+        spdlog::warn("residual loop: {} windows expired without an outcome ({} in total)", n,
+                     pending.expired());
+      }
+      lock.lock();
+    }
+  }
+
+  void handle_outcome(const v1::Outcome& message) {
+    const WindowKey key{message.vehicle_id(), message.session_id(), message.window_id()};
+    std::optional<PendingWindow> window = pending.take(key);
+    if (!window) {
+      spdlog::warn("outcome {} {} #{}: no pending query (expired, evicted or never seen)",
+                   key.vehicle, key.session, key.window);
+      std::lock_guard lock(stats_mutex);
+      ++counters.outcomes;
+      ++counters.unmatched_outcomes;
+      return;
+    }
+    std::vector<ResidualRow> rows;
+    std::uint64_t unscorable = 0;
+    try {
+      const LoggedData logged = outcome_from_message(message, window->steps, config.limits);
+      for (const auto& s : window->selections) {
+        const RealizedMargins r = realized_margins(s.poses, window->ego_box, logged.futures(),
+                                                   config.pipeline.margin, s.plan_time_margin);
+        if (!std::isfinite(r.residual) || !std::isfinite(r.signed_distance)) {
+          ++unscorable;  // no agent on one side: no finite residual to calibrate with
+          continue;
+        }
+        rows.push_back({0, s.fingerprint, s.statistic, key.vehicle, key.session, key.window,
+                        window->site, s.selected, window->plan_time, s.plan_time_margin,
+                        r.certified_margin, r.signed_distance, r.residual});
+      }
+    } catch (const InvalidArgument& e) {
+      spdlog::warn("outcome {} {} #{}: invalid: {}", key.vehicle, key.session, key.window,
+                   e.what());
+      std::lock_guard lock(stats_mutex);
+      ++counters.outcomes;
+      ++counters.invalid_outcomes;
+      return;
+    }
+    // Durable before anything else: a crash from here on loses nothing.
+    const std::size_t added = spool.append(rows);
+    if (shipper) shipper->notify();
+    std::lock_guard lock(stats_mutex);
+    ++counters.outcomes;
+    counters.residuals_spooled += added;
+    counters.unscorable += unscorable;
+  }
+};
+
+EvaluatorService::EvaluatorService(const EvaluatorConfig& config)
+    : impl_(std::make_unique<Impl>(config)) {}
+
+EvaluatorService::~EvaluatorService() = default;
+
+const std::vector<Pipeline>& EvaluatorService::pipelines() const { return impl_->pipelines; }
+
+ServiceStats EvaluatorService::stats() const {
+  ServiceStats s;
+  {
+    std::lock_guard lock(impl_->stats_mutex);
+    s = impl_->counters;
+  }
+  if (impl_->shipper) {
+    s.residuals_shipped = impl_->shipper->shipped();
+    s.ship_failures = impl_->shipper->failures();
+  }
+  s.pending_expired = impl_->pending.expired();
+  s.pending_evicted = impl_->pending.evicted();
+  return s;
+}
+
+}  // namespace clearcert::evaluator

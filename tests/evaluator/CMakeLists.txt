@@ -1,0 +1,14 @@
+# The evaluator's tests: pure parts, and real DDS participants + a real calibration server.
+add_library(clearcert_evaluator_test_harness STATIC harness.cpp)
+target_compile_options(clearcert_evaluator_test_harness PRIVATE ${CLEARCERT_WARNINGS})
+target_compile_definitions(clearcert_evaluator_test_harness PRIVATE
+  CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(clearcert_evaluator_test_harness PUBLIC clearcert_evaluator
+  clearcert_calibration_service clearcert_calibration_client)
+
+clearcert_add_test(NAME evaluator_unit_test
+  SOURCES units_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+clearcert_add_test(NAME evaluator_dds_test
+  SOURCES dds_service_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness)

@@ -1,0 +1,334 @@
+// The evaluator in-process with real DDS participants (one process) and, where the case
+// needs it, the real calibration server on 127.0.0.1 with an ephemeral port.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <thread>
+
+#include "clearcert/conformal.hpp"
+#include "clearcert/evaluation.hpp"
+#include "clearcert/evaluator/service.hpp"
+#include "clearcert/evaluator/spool.hpp"
+#include "clearcert/evaluator/synthetic.hpp"
+#include "harness.hpp"
+
+namespace clearcert::evaluator {
+namespace {
+
+using testing::CalibrationService;
+using testing::Planner;
+using testing::TempDir;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+const v1::Certificate& by_statistic(const std::vector<v1::Certificate>& all,
+                                    const std::string& statistic, std::uint32_t window = 0) {
+  for (const auto& c : all) {
+    if (c.statistic() == statistic && c.window_id() == window) return c;
+  }
+  throw std::runtime_error("no certificate for " + statistic);
+}
+
+SyntheticSize small_size() { return {6, 21, 4, 16}; }
+
+TEST(EvaluatorDds, CertificateValuesEqualTheCoreLibrarys) {
+  TempDir dir;
+  EvaluatorService service(testing::test_config(dir.path));
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+
+  const QueryData q = synthetic_query(7);  // paper size
+  planner.publish(to_message(q));
+  const auto certificates = planner.certificates(3);
+  ASSERT_EQ(certificates.size(), 3u);
+
+  for (const Pipeline& p : service.pipelines()) {
+    const QueryEvaluation expected = evaluate_query(q.problem(), p.settings);
+    const v1::Certificate& c = by_statistic(certificates, p.statistic_name);
+    EXPECT_EQ(c.fingerprint(), p.fingerprint);
+    EXPECT_EQ(c.vehicle_id(), q.vehicle);
+    EXPECT_EQ(c.session_id(), q.session);
+    EXPECT_EQ(c.selected_index(), expected.selection.index) << p.statistic_name;
+    EXPECT_EQ(c.fallback(), expected.selection.fallback);
+    ASSERT_EQ(c.plan_time_margins().size(), q.candidate_count);
+    for (std::size_t i = 0; i < q.candidate_count; ++i) {
+      EXPECT_EQ(c.plan_time_margins()[i], expected.plan_time_margins[i]) << i;
+    }
+    EXPECT_EQ(c.plan_time_margin(), expected.plan_time_margins[expected.selection.index]);
+    // Calibration is off: fail closed.
+    EXPECT_EQ(c.status(), v1::NO_CALIBRATION);
+    EXPECT_FALSE(c.certified());
+    EXPECT_EQ(c.q_hat(), kInf);
+    EXPECT_EQ(c.lower_bound(), -kInf);
+    EXPECT_EQ(c.calibration_version(), -1);
+    EXPECT_GT(c.compute_ns(), 0u);
+  }
+}
+
+TEST(EvaluatorDds, StatisticFieldSelectsOnePipeline) {
+  TempDir dir;
+  EvaluatorService service(testing::test_config(dir.path));
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  QueryData q = synthetic_query(8, small_size());
+  q.statistic = "cvar0.3";  // any decimal β names the same pipeline
+  planner.publish(to_message(q));
+  const auto certificates = planner.certificates(1);
+  ASSERT_EQ(certificates.size(), 1u);
+  EXPECT_EQ(certificates[0].statistic(), "cvar0.30");
+  EXPECT_EQ(certificates[0].status(), v1::NO_CALIBRATION);
+}
+
+struct BadCase {
+  std::string name;
+  std::function<void(v1::PlanningQuery&)> spoil;
+  std::string field;  // the reason must name it
+};
+
+TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing) {
+  TempDir dir;
+  EvaluatorConfig config = testing::test_config(dir.path);
+  config.limits.max_agents = 4;
+  config.limits.max_samples = 16;
+  EvaluatorService service(config);
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+
+  const std::vector<BadCase> cases = {
+      {"nan pose", [](v1::PlanningQuery& m) { m.candidates()[2].poses()[5].yaw(std::nan("")); },
+       "candidates[2].poses[5].yaw"},
+      {"inf agent pose",
+       [](v1::PlanningQuery& m) { m.agents()[1].samples()[3].poses()[0].x(kInf); },
+       "agents[1].samples[3].poses[0].x"},
+      {"mismatched K", [](v1::PlanningQuery& m) { m.candidates()[3].poses().pop_back(); },
+       "candidates[3].poses"},
+      {"empty candidates", [](v1::PlanningQuery& m) { m.candidates().clear(); }, "candidates"},
+      {"too many agents", [](v1::PlanningQuery& m) { m.agents().push_back(m.agents()[0]); },
+       "agents"},
+      {"too many samples",
+       [](v1::PlanningQuery& m) {
+         for (auto& a : m.agents()) a.samples().push_back(a.samples()[0]);
+       },
+       "agents[0].samples"},
+      {"unknown statistic", [](v1::PlanningQuery& m) { m.statistic("median"); }, "statistic"},
+      {"unserved statistic", [](v1::PlanningQuery& m) { m.statistic("cvar0.50"); }, "statistic"},
+      {"native index out of range", [](v1::PlanningQuery& m) { m.native_index(99); },
+       "native_index"},
+      {"bad ego box", [](v1::PlanningQuery& m) { m.ego_box().width(-1); }, "ego_box.width"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    QueryData q = synthetic_query(100 + i, small_size());
+    q.window = static_cast<std::uint32_t>(i);
+    v1::PlanningQuery m = to_message(q);
+    cases[i].spoil(m);
+    planner.publish(m);
+  }
+  const auto certificates = planner.certificates(cases.size());
+  ASSERT_EQ(certificates.size(), cases.size());
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const v1::Certificate& c = certificates[i];
+    EXPECT_EQ(c.window_id(), i);
+    EXPECT_EQ(c.status(), v1::INVALID_QUERY) << cases[i].name;
+    EXPECT_FALSE(c.certified());
+    EXPECT_EQ(c.reason().rfind(cases[i].field + ":", 0), 0u) << cases[i].name << ": " << c.reason();
+  }
+  // Still serving.
+  QueryData good = synthetic_query(5, small_size());
+  good.window = 1000;
+  planner.publish(to_message(good));
+  const auto after = planner.certificates(cases.size() + 3);
+  ASSERT_EQ(after.size(), cases.size() + 3);
+  EXPECT_EQ(by_statistic(after, "nominal", 1000).status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(service.stats().invalid_queries, cases.size());
+}
+
+// Residual records for `sessions` sessions of one pipeline, straight to the server.
+std::vector<calibration::ResidualRecord> calibration_records(const Pipeline& p,
+                                                             std::size_t sessions) {
+  std::vector<calibration::ResidualRecord> out;
+  for (std::size_t s = 0; s < sessions; ++s) {
+    calibration::ResidualRecord r;
+    r.fingerprint = p.fingerprint;
+    r.statistic = p.statistic_name;
+    r.vehicle = "fleet";
+    r.session = "calib#" + std::to_string(s);
+    r.window = 0;
+    r.plan_time_margin = 1.0 + 0.1 * static_cast<double>(s);
+    r.realized_certified_margin = 1.0 - 0.05 * static_cast<double>(s % 7);
+    r.realized_distance = 2.0;
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorConfig config = testing::test_config(dir.path, server.port());
+  config.calibration.stale_after_seconds = 1.0;  // "a minute", shortened for the test
+  EvaluatorService service(config);
+  const Pipeline& nominal = service.pipelines()[0];
+  const Pipeline& cvar = service.pipelines()[1];
+  ASSERT_EQ(nominal.statistic_name, "nominal");
+
+  // A version for the nominal pipeline, and one for a foreign pipeline that shares nothing.
+  auto op = server.operator_client();
+  const auto records = calibration_records(nominal, 19);
+  op.submit_residuals(records);
+  calibration::FreezeRequest freeze{
+      nominal.fingerprint, "nominal", {0.10, 0.05}, calibration::AllSessions{}, ""};
+  const auto version = op.freeze_version(freeze);
+  op.set_alias(nominal.fingerprint, "production", version.version);
+  std::vector<double> scores;
+  for (const auto& r : records) scores.push_back(r.plan_time_margin - r.realized_certified_margin);
+  const double expected_q_hat = conformal_quantile(scores, 0.10);
+  ASSERT_TRUE(std::isfinite(expected_q_hat));
+
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  // Wait until the watch delivered the version: certificates turn OK.
+  std::uint32_t window = 0;
+  std::vector<v1::Certificate> certificates;
+  for (; window < 200; ++window) {
+    QueryData q = synthetic_query(9, small_size());
+    q.window = window;
+    q.statistic = "nominal";
+    planner.publish(to_message(q));
+    certificates = planner.certificates(window + 1);
+    if (certificates.back().status() == v1::OK) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const v1::Certificate& ok = certificates.back();
+  ASSERT_EQ(ok.status(), v1::OK) << ok.reason();
+  EXPECT_EQ(ok.q_hat(), expected_q_hat);
+  EXPECT_EQ(ok.calibration_version(), static_cast<std::int64_t>(version.version));
+  EXPECT_EQ(ok.calibration_alias(), "production");
+  const Certificate expected = certify(ok.plan_time_margin(), expected_q_hat, 0.0);
+  EXPECT_EQ(ok.lower_bound(), expected.lower_bound);
+  EXPECT_EQ(ok.certified(), expected.certified);
+
+  // The CVaR pipeline has no version of its own: the nominal q̂ is never applied to it.
+  QueryData q = synthetic_query(9, small_size());
+  q.window = ++window;
+  planner.publish(to_message(q));
+  certificates = planner.certificates(window + 3);
+  EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).q_hat(), kInf);
+  EXPECT_EQ(by_statistic(certificates, "nominal", window).status(), v1::OK);
+
+  // The service goes away: the last version is kept for stale_after, then nothing certified.
+  server.stop();
+  const auto lost = std::chrono::steady_clock::now();
+  std::size_t seen = certificates.size();
+  v1::Certificate last;
+  do {
+    q.window = ++window;
+    q.statistic = "nominal";
+    planner.publish(to_message(q));
+    last = planner.certificates(++seen).back();
+    if (last.status() == v1::OK) {
+      EXPECT_LT(std::chrono::steady_clock::now() - lost, std::chrono::seconds(5));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  } while (last.status() == v1::OK &&
+           std::chrono::steady_clock::now() - lost < std::chrono::seconds(10));
+  EXPECT_EQ(last.status(), v1::STALE_CALIBRATION) << last.reason();
+  EXPECT_FALSE(last.certified());
+  EXPECT_EQ(last.q_hat(), expected_q_hat);  // reported, not applied
+  EXPECT_GE(std::chrono::steady_clock::now() - lost, std::chrono::milliseconds(900));
+}
+
+TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorService service(testing::test_config(dir.path, server.port()));
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+
+  const QueryData q = synthetic_query(21, small_size());
+  const LoggedData logged = synthetic_outcome(q, 21, 3);
+  planner.publish(to_message(q));
+  const auto certificates = planner.certificates(3);
+  ASSERT_EQ(certificates.size(), 3u);
+  const v1::Outcome outcome = to_message(q.vehicle, q.session, q.window, logged);
+  planner.publish(outcome);
+  planner.publish(outcome);  // re-delivered: still stored once
+  const auto reports = planner.residuals(3);
+  ASSERT_EQ(reports.size(), 3u);
+
+  auto op = server.operator_client();
+  for (const Pipeline& p : service.pipelines()) {
+    const v1::Certificate& c = by_statistic(certificates, p.statistic_name);
+    const std::span<const Pose> selected(q.candidates.data() + c.selected_index() * q.steps,
+                                         q.steps);
+    const RealizedMargins expected = realized_margins(selected, q.ego_box, logged.futures(),
+                                                      p.settings.margin, c.plan_time_margin());
+    const v1::ResidualReport* report = nullptr;
+    for (const auto& r : reports) {
+      if (r.statistic() == p.statistic_name) report = &r;
+    }
+    ASSERT_NE(report, nullptr);
+    EXPECT_EQ(report->fingerprint(), p.fingerprint);
+    EXPECT_EQ(report->selected_index(), c.selected_index());
+    EXPECT_EQ(report->plan_time_margin(), c.plan_time_margin());
+    EXPECT_EQ(report->realized_certified_margin(), expected.certified_margin);
+    EXPECT_EQ(report->realized_signed_distance(), expected.signed_distance);
+    EXPECT_EQ(report->residual(), expected.residual);
+    // Stored at the service exactly once.
+    const auto v =
+        op.freeze_version({p.fingerprint, p.statistic_name, {0.1}, calibration::AllSessions{}, ""});
+    EXPECT_EQ(v.n, 1u);
+    EXPECT_EQ(v.windows, 1u);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the duplicate's processing
+  const ServiceStats s = service.stats();
+  EXPECT_EQ(s.residuals_spooled, 3u);
+  EXPECT_EQ(s.residuals_shipped, 3u);
+  EXPECT_EQ(s.unmatched_outcomes, 1u);  // the second copy found no pending window
+}
+
+TEST(EvaluatorDds, ServiceDownThenBackDeliversEveryResidual) {
+  TempDir dir;
+  // Reserve a port, then take the service down: the evaluator starts with nothing to talk to.
+  auto server = std::make_unique<CalibrationService>(dir.path / "calibration.sqlite");
+  const int port = server->port();
+  server->stop();
+  EvaluatorService service(testing::test_config(dir.path, port));
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+
+  constexpr std::uint32_t kWindows = 20;
+  for (std::uint32_t w = 0; w < kWindows; ++w) {
+    QueryData q =
+        synthetic_query(300 + w, small_size(), "vehicle-0", "down#" + std::to_string(w), 0);
+    planner.publish(to_message(q));
+    planner.certificates(3 * (w + 1));
+    planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, w)));
+  }
+  // Every residual is in the spool, none shipped.
+  ResidualSpool spool(dir.path / "spool.sqlite");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (spool.unshipped_count() < 3 * kWindows && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(spool.unshipped_count(), 3 * kWindows);
+  EXPECT_EQ(planner.residuals(0, std::chrono::milliseconds(0)).size(), 0u);
+  EXPECT_GT(service.stats().ship_failures, 0u);
+
+  // Back (same port, same database): the spool drains, every residual arrives once.
+  server = std::make_unique<CalibrationService>(dir.path / "calibration.sqlite", port);
+  const auto reports = planner.residuals(3 * kWindows);
+  EXPECT_EQ(reports.size(), 3 * kWindows);
+  EXPECT_EQ(spool.unshipped_count(), 0u);
+  auto op = server->operator_client();
+  for (const Pipeline& p : service.pipelines()) {
+    const auto v =
+        op.freeze_version({p.fingerprint, p.statistic_name, {0.1}, calibration::AllSessions{}, ""});
+    EXPECT_EQ(v.n, kWindows);
+    EXPECT_EQ(v.windows, kWindows);
+  }
+}
+
+}  // namespace
+}  // namespace clearcert::evaluator
