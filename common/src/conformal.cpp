@@ -1,49 +1,18 @@
 #include "clearcert/conformal.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <string>
 
 #include "clearcert/error.hpp"
+#include "decimal.hpp"
 
 namespace clearcert {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// 10^30 keeps (n+1)·10^30 within 128 bits for any 64-bit n; an η below 1e-30 then reads as
-// a value that still gives k = n + 1 for every n < 10^29, as the exact η would.
-constexpr int kMaxFractionDigits = 30;
-
-// η as the exact fraction numerator / 10^digits of its shortest round-trip decimal form.
-struct DecimalFraction {
-  unsigned __int128 numerator = 0;
-  unsigned __int128 denominator = 1;
-};
-
-DecimalFraction decimal_of(double eta) {
-  char buf[64];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, eta, std::chars_format::fixed);
-  require(ec == std::errc(), "eta", "cannot be written as a decimal");
-  DecimalFraction f;
-  bool after_point = false;
-  int fraction_digits = 0;
-  for (const char* p = buf; p != end; ++p) {
-    if (*p == '.') {
-      after_point = true;
-      continue;
-    }
-    f.numerator = f.numerator * 10 + static_cast<unsigned>(*p - '0');
-    if (after_point) {
-      f.denominator *= 10;
-      if (++fraction_digits == kMaxFractionDigits) break;  // η < 1e-30: see conformal_rank
-    }
-  }
-  return f;
-}
 
 }  // namespace
 
@@ -53,10 +22,9 @@ void validate_eta(double eta) {
 
 std::optional<std::size_t> conformal_rank(std::size_t n, double eta) {
   validate_eta(eta);
-  // k = ⌈(n+1)(D − N)/D⌉ for η = N/D, in integers.
-  const DecimalFraction f = decimal_of(eta);
-  const unsigned __int128 top = static_cast<unsigned __int128>(n + 1) * (f.denominator - f.numerator);
-  const unsigned __int128 k = (top + f.denominator - 1) / f.denominator;
+  // k = ⌈(n+1)(1−η)⌉ = (n+1) − ⌊(n+1)·η⌋, with the product taken exactly for η as written.
+  const unsigned __int128 units = static_cast<unsigned __int128>(n) + 1;
+  const unsigned __int128 k = units - detail::scale_by_decimal(units, eta).whole;
   if (k > n) return std::nullopt;
   return static_cast<std::size_t>(k);
 }

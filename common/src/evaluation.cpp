@@ -36,8 +36,8 @@ QueryEvaluation select_from_margins(const PlanningProblem& problem, const Candid
                                     const EvaluationSettings& settings) {
   const std::size_t count = problem.candidates.count;
   require(margins.candidates == count, "margins", "must come from the same candidates");
-  require(problem.native_scores.empty() || problem.native_scores.size() == count,
-          "native_scores", "must be empty or hold one score per candidate");
+  require(problem.native_scores.empty() || problem.native_scores.size() == count, "native_scores",
+          "must be empty or hold one score per candidate");
   QueryEvaluation q;
   q.plan_time_margins = plan_time_margins(margins, settings.statistic);
   q.features.reserve(count);

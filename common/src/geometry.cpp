@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <numbers>
 #include <string>
 
 #include "clearcert/error.hpp"
@@ -18,9 +20,9 @@ struct Vec2 {
 // Projections of Δp on the ego axes and the agent's half-extents on them: the shared core of
 // every margin here, so that h_sat and the ego-axis terms of d* round identically.
 struct Projection {
-  double u_s, u_d;              // Δpᵀe_s, Δpᵀe_d
-  double cos_rel, sin_rel;      // cos Δψ, sin Δψ
-  double reach_s, reach_d;      // R_B,s, R_B,d
+  double u_s, u_d;          // Δpᵀe_s, Δpᵀe_d
+  double cos_rel, sin_rel;  // cos Δψ, sin Δψ
+  double reach_s, reach_d;  // R_B,s, R_B,d
 };
 
 Projection project(const Pose& ego, const Pose& agent, const Box& agent_box) {
@@ -80,7 +82,7 @@ double point_segment_distance(Vec2 p, Vec2 a, Vec2 b) {
 // Distance between the boundaries of two disjoint convex quadrilaterals: for disjoint convex
 // polygons the closest pair always involves a vertex of one of them.
 double boundary_distance(const std::array<Vec2, 4>& a, const std::array<Vec2, 4>& b) {
-  double best = INFINITY;
+  double best = std::numeric_limits<double>::infinity();
   for (int i = 0; i < 4; ++i) {
     for (int j = 0; j < 4; ++j) {
       best = std::min(best, point_segment_distance(a[i], b[j], b[(j + 1) % 4]));
@@ -95,6 +97,8 @@ double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }
 }  // namespace
 
 void validate_pose(const Pose& pose, std::string_view field) {
+  // The field name is only built on failure: this runs for every pose of every query.
+  if (std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.yaw)) return;
   const std::string f(field);
   require_finite(pose.x, f + ".x");
   require_finite(pose.y, f + ".y");
@@ -102,14 +106,16 @@ void validate_pose(const Pose& pose, std::string_view field) {
 }
 
 void validate_box(const Box& box, std::string_view field) {
+  const auto good = [](double v) { return std::isfinite(v) && v > 0; };
+  if (good(box.length) && good(box.width)) return;
   const std::string f(field);
-  require(std::isfinite(box.length) && box.length > 0, f + ".length", "must be finite and > 0");
-  require(std::isfinite(box.width) && box.width > 0, f + ".width", "must be finite and > 0");
+  require(good(box.length), f + ".length", "must be finite and > 0");
+  require(good(box.width), f + ".width", "must be finite and > 0");
 }
 
 void validate_padding(const Padding& padding) {
-  require(std::isfinite(padding.longitudinal) && padding.longitudinal >= 0,
-          "padding.longitudinal", "must be finite and >= 0");
+  require(std::isfinite(padding.longitudinal) && padding.longitudinal >= 0, "padding.longitudinal",
+          "must be finite and >= 0");
   require(std::isfinite(padding.lateral) && padding.lateral >= 0, "padding.lateral",
           "must be finite and >= 0");
 }
@@ -132,13 +138,17 @@ double sat_margin(const Pose& ego, const Box& ego_box, const Pose& agent, const 
 }
 
 double smooth_margin(double h_s, double h_d, double alpha) noexcept {
-  // log(e^{αa} + e^{αb})/α − log2/α = max + [log1p(e^{−t}) − log 2]/α with t = α|a − b|;
-  // the bracket equals log1p(expm1(−t)/2), which is accurate for small t and never positive,
-  // so h_c ≤ h_sat survives rounding.
+  // log(e^{αa} + e^{αb})/α − log2/α = max − shortfall/α with t = α|a − b| and
+  // shortfall = log 2 − log1p(e^{−t}) = −log1p(expm1(−t)/2) ∈ [0, log 2]: accurate for small t
+  // (tiny α), finite for any t (huge α, huge gaps). Clamping to [0, log 2] keeps both halves
+  // of h_sat − log2/α ≤ h_c ≤ h_sat true after rounding, which the batched kernel's pruning
+  // relies on. Beyond t = 50, e^{−t} < 2^−72 vanishes next to 1 and the result is exact.
   const double m = std::max(h_s, h_d);
   const double t = alpha * std::abs(h_s - h_d);
-  const double shortfall = -std::log1p(0.5 * std::expm1(-t));
-  return m - std::max(shortfall, 0.0) / alpha;
+  const double shortfall =
+      !(t <= 50) ? std::numbers::ln2  // also for an absent pair, where a gap is +∞
+                 : std::clamp(-std::log1p(0.5 * std::expm1(-t)), 0.0, std::numbers::ln2);
+  return m - shortfall / alpha;
 }
 
 double certified_margin(const Pose& ego, const Box& ego_box, const Pose& agent,
@@ -148,9 +158,9 @@ double certified_margin(const Pose& ego, const Box& ego_box, const Pose& agent,
   return smooth_margin(g.s, g.d, alpha);
 }
 
-MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box,
-                                            const Pose& agent, const Box& agent_box,
-                                            const Padding& padding, double alpha) {
+MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box, const Pose& agent,
+                                            const Box& agent_box, const Padding& padding,
+                                            double alpha) {
   validate_pair(ego, ego_box, agent, agent_box);
   validate_padding(padding);
   validate_alpha(alpha);
@@ -178,9 +188,9 @@ MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box,
 
   const PoseGradient dh_s{sg_s * du_s.x, sg_s * du_s.y, sg_s * du_s.yaw + dreach_s};
   const PoseGradient dh_d{sg_d * du_d.x, sg_d * du_d.y, sg_d * du_d.yaw + dreach_d};
-  return {smooth_margin(g.s, g.d, alpha),
-          {w_s * dh_s.x + w_d * dh_d.x, w_s * dh_s.y + w_d * dh_d.y,
-           w_s * dh_s.yaw + w_d * dh_d.yaw}};
+  return {
+      smooth_margin(g.s, g.d, alpha),
+      {w_s * dh_s.x + w_d * dh_d.x, w_s * dh_s.y + w_d * dh_d.y, w_s * dh_s.yaw + w_d * dh_d.yaw}};
 }
 
 double signed_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
@@ -192,8 +202,7 @@ double signed_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
   if (largest_gap <= 0) return largest_gap;  // overlapping or touching: −penetration depth
   // Disjoint: the Euclidean distance, which is never below a projection gap; the max only
   // guards that ordering against rounding.
-  return std::max(boundary_distance(corners(ego, ego_box), corners(agent, agent_box)),
-                  largest_gap);
+  return std::max(boundary_distance(corners(ego, ego_box), corners(agent, agent_box)), largest_gap);
 }
 
 }  // namespace clearcert

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "clearcert/error.hpp"
+#include "decimal.hpp"
 
 namespace clearcert {
 
@@ -15,13 +16,13 @@ double lower_cvar(std::span<const double> samples, double beta) {
   require(std::isfinite(beta) && beta > 0 && beta <= 1, "beta", "must be in (0, 1]");
   for (double v : samples) require(!std::isnan(v), "samples", "must not contain NaN");
 
+  // β·N split exactly into whole samples and the fractional one, for β as written (β = 0.3 of
+  // 10 samples is 3 whole samples, not 3.0000000000000004).
   const std::size_t n = samples.size();
-  double tail = beta * static_cast<double>(n);
-  // β written as a decimal (0.3 × 10 = 3.0000000000000004) must count whole samples exactly.
-  const double nearest = std::round(tail);
-  if (std::abs(tail - nearest) <= 1e-9 * std::max(1.0, tail)) tail = nearest;
-  const auto whole = static_cast<std::size_t>(std::floor(tail));
-  const double fraction = tail - static_cast<double>(whole);
+  const detail::ScaledDecimal tail_count = detail::scale_by_decimal(n, beta);
+  const auto whole = static_cast<std::size_t>(tail_count.whole);
+  const double fraction = tail_count.fraction;
+  const double tail = static_cast<double>(whole) + fraction;
   const std::size_t used = std::min(n, whole + (fraction > 0 ? 1 : 0));
 
   std::vector<double> lowest(samples.begin(), samples.end());
@@ -49,8 +50,7 @@ Statistic parse_statistic(const std::string& name) {
   const char* first = name.data() + prefix.size();
   const char* last = name.data() + name.size();
   const auto [ptr, ec] = std::from_chars(first, last, beta);
-  require(ec == std::errc() && ptr == last, "statistic",
-          "cannot read beta from \"" + name + "\"");
+  require(ec == std::errc() && ptr == last, "statistic", "cannot read beta from \"" + name + "\"");
   Statistic s{StatisticKind::kCvar, beta};
   validate(s);
   return s;

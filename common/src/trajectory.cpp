@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "clearcert/error.hpp"
+#include "pack.hpp"
 
 namespace clearcert {
 namespace {
@@ -17,6 +20,23 @@ bool present(const AgentFutures& a, std::size_t j, std::size_t k) {
   return a.valid.empty() || a.valid[j * a.steps + k] != 0;
 }
 
+// validate(AgentFutures) without the per-pose checks.
+void validate_shape(const AgentFutures& a) {
+  require(a.futures > 0, "futures", "must not be empty");
+  require(a.poses.size() == a.futures * a.agents * a.steps, "agents.poses",
+          "must hold futures x agents x steps poses");
+  require(a.boxes.size() == a.agents, "agents.boxes", "must hold one box per agent");
+  require(a.valid.empty() || a.valid.size() == a.agents * a.steps, "agents.valid",
+          "must be empty or hold agents x steps flags");
+  for (std::size_t j = 0; j < a.agents; ++j) {
+    validate_box(a.boxes[j], "agents[" + std::to_string(j) + "].box");
+  }
+}
+
+bool finite(const Pose& p) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw);
+}
+
 void validate_single(std::span<const Pose> ego, const Box& ego_box, const AgentFutures& agents) {
   validate(EgoCandidates{1, ego.size(), ego, ego_box});
   validate(agents);
@@ -24,25 +44,264 @@ void validate_single(std::span<const Pose> ego, const Box& ego_box, const AgentF
   require(agents.steps == ego.size(), "agents.steps", "must equal the ego trajectory's steps");
 }
 
-// Structure-of-arrays copy of the agents with the trigonometry done once per pose.
-struct AgentLanes {
-  std::vector<double> x, y, c, s;
+// min over valid (j, k) of pair(ego[k], agent j at k, box j), for F = 1.
+template <class PairMargin>
+double min_over_pairs(std::span<const Pose> ego, const AgentFutures& agents, PairMargin pair) {
+  double best = kInf;
+  for (std::size_t j = 0; j < agents.agents; ++j) {
+    for (std::size_t k = 0; k < ego.size(); ++k) {
+      if (!present(agents, j, k)) continue;
+      best = std::min(best, pair(ego[k], agents.poses[j * agents.steps + k], agents.boxes[j]));
+    }
+  }
+  return best;
+}
+
+// The batched kernel's working copy of a query: structure of arrays with the steps padded
+// to whole packs, and the trigonometry done once per pose rather than once per pair.
+struct PoseLanes {
+  std::vector<double> x, y, cos, sin;
+  void resize(std::size_t n) {
+    x.assign(n, 0.0);
+    y.assign(n, 0.0);
+    cos.assign(n, 1.0);
+    sin.assign(n, 0.0);
+  }
 };
 
-AgentLanes lanes_of(const AgentFutures& a) {
-  AgentLanes l;
-  const std::size_t n = a.poses.size();
-  l.x.resize(n);
-  l.y.resize(n);
-  l.c.resize(n);
-  l.s.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    l.x[i] = a.poses[i].x;
-    l.y[i] = a.poses[i].y;
-    l.c[i] = std::cos(a.poses[i].yaw);
-    l.s[i] = std::sin(a.poses[i].yaw);
+struct KernelInput {
+  std::size_t candidates, futures, agents, steps, padded_steps;
+  PoseLanes ego;               // [candidate][padded step]
+  PoseLanes agent;             // [agent][padded step], one future at a time
+  std::vector<double> absent;  // [agent][padded step]: 0 if present, +∞ if absent or padding
+  std::vector<double> half_length, half_width;  // L_B/2, W_B/2 per agent
+  double ego_reach_s, ego_reach_d;              // R_A,s + μ_s, R_A,d + μ_d
+  double alpha, slack;                          // α and log 2/α = max(h_sat − h_c)
+};
+
+// Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time, and
+// returns whether every x, y and yaw is finite (x − x is 0 exactly for finite x).
+template <std::size_t W>
+[[gnu::always_inline]] inline bool rotations_of(PoseLanes& lanes) {
+  using Pack = detail::Pack<W>;
+  const std::size_t n = lanes.x.size();
+  Pack finite_check = Pack{};
+  for (std::size_t i = 0; i < n; i += W) {
+    Pack x, y, yaw, s, c;
+    detail::load(x, &lanes.x[i]);
+    detail::load(y, &lanes.y[i]);
+    detail::load(yaw, &lanes.sin[i]);
+    finite_check += (x - x) + (y - y) + (yaw - yaw);
+    detail::sincos_pack<W>(yaw, s, c);
+    detail::store(&lanes.sin[i], s);
+    detail::store(&lanes.cos[i], c);
+    for (std::size_t l = 0; l < W; ++l) {
+      if (std::abs(yaw[l]) > detail::kPackTrigLimit) {  // rare: beyond the packed range
+        lanes.sin[i + l] = std::sin(yaw[l]);
+        lanes.cos[i + l] = std::cos(yaw[l]);
+      }
+    }
   }
-  return l;
+  bool finite = true;
+  for (std::size_t l = 0; l < W; ++l) finite &= finite_check[l] == 0;
+  return finite;
+}
+
+// Copies poses (rows of `steps`) into lanes with rows padded to `padded` steps, with cos and
+// sin of the yaw. `valid` is empty or holds [row][step] flags; absent poses become the
+// neutral pose (0, 0, 0), whatever the caller left there. Returns whether every present pose
+// is finite, so that validating the futures costs no extra pass over them.
+bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padded,
+                std::span<const std::uint8_t> valid, bool (*rotations)(PoseLanes&),
+                PoseLanes& lanes) {
+  const std::size_t rows = steps == 0 ? 0 : poses.size() / steps;
+  lanes.resize(rows * padded);
+  double* __restrict x = lanes.x.data();
+  double* __restrict y = lanes.y.data();
+  double* __restrict yaw = lanes.sin.data();  // rotations() turns it into (cos, sin)
+  for (std::size_t r = 0; r < rows; ++r) {
+    const Pose* row = &poses[r * steps];
+    const std::size_t base = r * padded;
+    for (std::size_t k = 0; k < steps; ++k) {
+      x[base + k] = row[k].x;
+      y[base + k] = row[k].y;
+      yaw[base + k] = row[k].yaw;
+    }
+    if (valid.empty()) continue;
+    for (std::size_t k = 0; k < steps; ++k) {
+      if (valid[r * steps + k]) continue;
+      x[base + k] = y[base + k] = yaw[base + k] = 0.0;
+    }
+  }
+  return rotations(lanes);
+}
+
+// Scratch space of one (candidate, future): the raw gaps per [agent][padded step] and each
+// agent's lowest h_sat (+∞ if it is never present).
+struct Scratch {
+  std::vector<double> h_s, h_d, lowest_sat;
+  explicit Scratch(const KernelInput& in)
+      : h_s(in.agents * in.padded_steps), h_d(h_s.size()), lowest_sat(in.agents) {}
+};
+
+// min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
+//
+// Pass 1 computes the axis gaps of eq. (1) at every pair, a pack of steps at a time; this is
+// where the time goes. Pass 2 takes the log/exp only where it can matter: since
+// h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
+// h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
+// lowest h_sat leaves only the few pairs near that minimum.
+template <std::size_t W>
+[[gnu::always_inline]] inline double min_certified_margin(const KernelInput& in, std::size_t c,
+                                                          Scratch& scratch) {
+  using detail::load;
+  using Pack = detail::Pack<W>;
+  const std::size_t P = in.padded_steps;
+  const double* __restrict ex = &in.ego.x[c * P];
+  const double* __restrict ey = &in.ego.y[c * P];
+  const double* __restrict ec = &in.ego.cos[c * P];
+  const double* __restrict es = &in.ego.sin[c * P];
+  double* __restrict h_s = scratch.h_s.data();
+  double* __restrict h_d = scratch.h_d.data();
+  double* __restrict lowest_sat = scratch.lowest_sat.data();
+  const double ego_reach_s = in.ego_reach_s;
+  const double ego_reach_d = in.ego_reach_d;
+
+  // Pass 1.
+  for (std::size_t j = 0; j < in.agents; ++j) {
+    const std::size_t row = j * P;
+    const double* __restrict ax = &in.agent.x[row];
+    const double* __restrict ay = &in.agent.y[row];
+    const double* __restrict ac = &in.agent.cos[row];
+    const double* __restrict as = &in.agent.sin[row];
+    const double* __restrict absent_at = &in.absent[row];
+    const double half_l = in.half_length[j];
+    const double half_w = in.half_width[j];
+    Pack lowest = Pack{} + kInf;
+    for (std::size_t k = 0; k < P; k += W) {
+      Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
+      load(a_x, ax + k);
+      load(a_y, ay + k);
+      load(a_c, ac + k);
+      load(a_s, as + k);
+      load(e_x, ex + k);
+      load(e_y, ey + k);
+      load(e_c, ec + k);
+      load(e_s, es + k);
+      load(absent, absent_at + k);
+      // Δp on the ego axes, and |cos Δψ|, |sin Δψ| from the two rotations.
+      const Pack dx = a_x - e_x;
+      const Pack dy = a_y - e_y;
+      Pack u_s = dx * e_c + dy * e_s;
+      Pack u_d = dy * e_c - dx * e_s;
+      Pack cos_rel = a_c * e_c + a_s * e_s;
+      Pack sin_rel = a_s * e_c - a_c * e_s;
+      detail::abs_of<W>(u_s);
+      detail::abs_of<W>(u_d);
+      detail::abs_of<W>(cos_rel);
+      detail::abs_of<W>(sin_rel);
+      // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
+      const Pack gap_s = u_s - (ego_reach_s + half_l * cos_rel + half_w * sin_rel);
+      const Pack gap_d = u_d - (ego_reach_d + half_l * sin_rel + half_w * cos_rel);
+      detail::store(h_s + row + k, gap_s);
+      detail::store(h_d + row + k, gap_d);
+      const Pack sat = (gap_s > gap_d ? gap_s : gap_d) + absent;  // +∞ where absent
+      lowest = sat < lowest ? sat : lowest;
+    }
+    double m = lowest[0];
+    for (std::size_t l = 1; l < W; ++l) m = std::min(m, lowest[l]);
+    lowest_sat[j] = m;
+  }
+
+  // Pass 2.
+  const double* first = std::min_element(lowest_sat, lowest_sat + in.agents);
+  if (first == lowest_sat + in.agents || *first == kInf) return kInf;  // no valid pair
+  const auto sat_at = [&](std::size_t i) { return std::max(h_s[i], h_d[i]) + in.absent[i]; };
+  std::size_t start = static_cast<std::size_t>(first - lowest_sat) * P;
+  while (sat_at(start) != *first) ++start;
+  double best = smooth_margin(h_s[start], h_d[start], in.alpha);
+  for (std::size_t j = 0; j < in.agents; ++j) {
+    if (lowest_sat[j] - in.slack >= best) continue;
+    for (std::size_t k = 0; k < in.steps; k += W) {
+      // A pack at a time: most packs hold no pair that can still lower the minimum.
+      const std::size_t row = j * P + k;
+      Pack gs, gd, absent;
+      load(gs, h_s + row);
+      load(gd, h_d + row);
+      load(absent, &in.absent[row]);
+      const Pack floor = (gs > gd ? gs : gd) + absent - in.slack;
+      const detail::PackBits<W> open = floor < best;
+      bool any = false;
+      for (std::size_t l = 0; l < W; ++l) any |= open[l] != 0;
+      if (!any) continue;
+      for (std::size_t i = row; i < row + W; ++i) {
+        if (i == start || sat_at(i) - in.slack >= best) continue;
+        best = std::min(best, smooth_margin(h_s[i], h_d[i], in.alpha));
+      }
+    }
+  }
+  return best;
+}
+
+// One instantiation of the packed code per instruction set, picked once at run time
+// (x86-64-v4 = AVX-512, v3 = AVX2 + FMA, else the SSE2 baseline), so a portable build runs
+// the widest code the machine has.
+struct PackedLoops {
+  bool (*rotations)(PoseLanes&);
+  double (*min_certified_margin)(const KernelInput&, std::size_t, Scratch&);
+  const char* isa;
+};
+
+#define CLEARCERT_PACKED_LOOPS(name, attributes, width)                                            \
+  attributes bool name##_rotations(PoseLanes& lanes) { return rotations_of<width>(lanes); }        \
+  attributes double name##_min_certified(const KernelInput& in, std::size_t c, Scratch& scratch) { \
+    return min_certified_margin<width>(in, c, scratch);                                            \
+  }                                                                                                \
+  constexpr PackedLoops name##_loops{name##_rotations, name##_min_certified, #name};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define CLEARCERT_X86_DISPATCH 1
+CLEARCERT_PACKED_LOOPS(avx512, __attribute__((target("arch=x86-64-v4"))), 8)
+CLEARCERT_PACKED_LOOPS(avx2, __attribute__((target("arch=x86-64-v3"))), 4)
+#endif
+CLEARCERT_PACKED_LOOPS(baseline, , 2)
+#undef CLEARCERT_PACKED_LOOPS
+
+const PackedLoops& packed_loops() {
+  static const PackedLoops& chosen = [&]() -> const PackedLoops& {
+#ifdef CLEARCERT_X86_DISPATCH
+    if (__builtin_cpu_supports("x86-64-v4")) return avx512_loops;
+    if (__builtin_cpu_supports("x86-64-v3")) return avx2_loops;
+#endif
+    return baseline_loops;
+  }();
+  return chosen;
+}
+
+KernelInput kernel_input(const EgoCandidates& ego, const AgentFutures& agents,
+                         const MarginParams& params) {
+  KernelInput in;
+  in.candidates = ego.count;
+  in.futures = agents.futures;
+  in.agents = agents.agents;
+  in.steps = ego.steps;
+  in.padded_steps = (ego.steps + detail::kRowAlign - 1) / detail::kRowAlign * detail::kRowAlign;
+  const std::size_t K = in.steps;
+  const std::size_t J = in.agents;
+  fill_lanes(ego.poses, K, in.padded_steps, {}, packed_loops().rotations, in.ego);  // validated
+  in.absent.assign(J * in.padded_steps, kInf);
+  for (std::size_t j = 0; j < J; ++j) {
+    for (std::size_t k = 0; k < K; ++k) {
+      if (present(agents, j, k)) in.absent[j * in.padded_steps + k] = 0.0;
+    }
+    in.half_length.push_back(0.5 * agents.boxes[j].length);
+    in.half_width.push_back(0.5 * agents.boxes[j].width);
+  }
+  in.ego_reach_s = 0.5 * ego.box.length + params.padding.longitudinal;
+  in.ego_reach_d = 0.5 * ego.box.width + params.padding.lateral;
+  in.alpha = params.alpha;
+  in.slack = std::numbers::ln2 / params.alpha;
+  return in;
 }
 
 }  // namespace
@@ -54,28 +313,24 @@ void validate(const EgoCandidates& ego) {
           "must hold count x steps poses");
   validate_box(ego.box, "ego_box");
   for (std::size_t i = 0; i < ego.poses.size(); ++i) {
+    if (finite(ego.poses[i])) continue;  // the field name is only built for the error
     validate_pose(ego.poses[i], "candidates[" + std::to_string(i / ego.steps) + "].poses[" +
                                     std::to_string(i % ego.steps) + "]");
   }
 }
 
 void validate(const AgentFutures& a) {
-  require(a.futures > 0, "futures", "must not be empty");
-  require(a.poses.size() == a.futures * a.agents * a.steps, "agents.poses",
-          "must hold futures x agents x steps poses");
-  require(a.boxes.size() == a.agents, "agents.boxes", "must hold one box per agent");
-  require(a.valid.empty() || a.valid.size() == a.agents * a.steps, "agents.valid",
-          "must be empty or hold agents x steps flags");
-  for (std::size_t j = 0; j < a.agents; ++j) {
-    validate_box(a.boxes[j], "agents[" + std::to_string(j) + "].box");
-  }
-  const std::size_t per_future = a.agents * a.steps;
-  for (std::size_t i = 0; i < a.poses.size(); ++i) {
-    const std::size_t j = (i % per_future) / a.steps;
-    const std::size_t k = i % a.steps;
-    if (!present(a, j, k)) continue;  // absent poses carry no meaning and are never read
-    validate_pose(a.poses[i], "futures[" + std::to_string(i / per_future) + "].agents[" +
-                                  std::to_string(j) + "].poses[" + std::to_string(k) + "]");
+  validate_shape(a);
+  const Pose* pose = a.poses.data();
+  for (std::size_t f = 0; f < a.futures; ++f) {
+    for (std::size_t j = 0; j < a.agents; ++j) {
+      for (std::size_t k = 0; k < a.steps; ++k, ++pose) {
+        // Absent poses carry no meaning and are never read.
+        if (finite(*pose) || !present(a, j, k)) continue;
+        validate_pose(*pose, "futures[" + std::to_string(f) + "].agents[" + std::to_string(j) +
+                                 "].poses[" + std::to_string(k) + "]");
+      }
+    }
   }
 }
 
@@ -87,96 +342,55 @@ void validate(const MarginParams& params) {
 void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
                        const MarginParams& params, std::span<double> out) {
   validate(ego);
-  validate(agents);
+  validate_shape(agents);  // the poses are checked as they are read, before `out` is written
   validate(params);
   require(agents.steps == ego.steps, "agents.steps", "must equal the candidates' steps");
   require(out.size() == ego.count * agents.futures, "out", "must hold candidates x futures values");
 
-  const std::size_t K = ego.steps;
-  const std::size_t J = agents.agents;
-  const AgentLanes lanes = lanes_of(agents);
-  const double slack = std::log(2.0) / params.alpha;  // h_sat − h_c ∈ [0, log2/α]
-  const double ego_half_l = 0.5 * ego.box.length + params.padding.longitudinal;
-  const double ego_half_w = 0.5 * ego.box.width + params.padding.lateral;
-
-  std::vector<double> ex(K), ey(K), ec(K), es(K);
-  std::vector<double> h_s(K), h_d(K);
-  for (std::size_t c = 0; c < ego.count; ++c) {
-    for (std::size_t k = 0; k < K; ++k) {
-      const Pose& p = ego.poses[c * K + k];
-      ex[k] = p.x;
-      ey[k] = p.y;
-      ec[k] = std::cos(p.yaw);
-      es[k] = std::sin(p.yaw);
+  KernelInput in = kernel_input(ego, agents, params);
+  const PackedLoops& loops = packed_loops();
+  const std::size_t per_future = in.agents * in.steps;
+  std::vector<double> margins(out.size());
+  Scratch scratch(in);
+  // Futures outer, candidates inner: one future's agents stay in cache across the candidates.
+  for (std::size_t f = 0; f < in.futures; ++f) {
+    if (!fill_lanes(agents.poses.subspan(f * per_future, per_future), in.steps, in.padded_steps,
+                    agents.valid, loops.rotations, in.agent)) {
+      validate(agents);  // throws, naming the first non-finite pose
     }
-    for (std::size_t f = 0; f < agents.futures; ++f) {
-      double best = kInf;  // running min of h_c
-      for (std::size_t j = 0; j < J; ++j) {
-        const std::size_t base = (f * J + j) * K;
-        const double half_l = 0.5 * agents.boxes[j].length;
-        const double half_w = 0.5 * agents.boxes[j].width;
-        double lowest_sat = kInf;
-        for (std::size_t k = 0; k < K; ++k) {
-          const double dx = lanes.x[base + k] - ex[k];
-          const double dy = lanes.y[base + k] - ey[k];
-          const double u_s = dx * ec[k] + dy * es[k];
-          const double u_d = -dx * es[k] + dy * ec[k];
-          const double cr = std::abs(lanes.c[base + k] * ec[k] + lanes.s[base + k] * es[k]);
-          const double sr = std::abs(lanes.s[base + k] * ec[k] - lanes.c[base + k] * es[k]);
-          const double gs = std::abs(u_s) - ego_half_l - (half_l * cr + half_w * sr);
-          const double gd = std::abs(u_d) - ego_half_w - (half_l * sr + half_w * cr);
-          const bool on = present(agents, j, k);
-          h_s[k] = on ? gs : kInf;
-          h_d[k] = on ? gd : kInf;
-          lowest_sat = std::min(lowest_sat, on ? std::max(gs, gd) : kInf);
-        }
-        if (lowest_sat - slack >= best) continue;  // no step of this agent can lower the min
-        for (std::size_t k = 0; k < K; ++k) {
-          const double sat = std::max(h_s[k], h_d[k]);
-          if (sat == kInf || sat - slack >= best) continue;
-          best = std::min(best, smooth_margin(h_s[k], h_d[k], params.alpha));
-        }
-      }
-      out[c * agents.futures + f] = best;
+    for (std::size_t c = 0; c < in.candidates; ++c) {
+      margins[c * in.futures + f] = loops.min_certified_margin(in, c, scratch);
     }
   }
+  std::copy(margins.begin(), margins.end(), out.begin());
 }
 
+// Single-trajectory margins go through the scalar pair functions, which share one gap
+// computation, so h_c ≤ h_sat ≤ d* also holds exactly for the trajectory minima.
 double trajectory_certified_margin(std::span<const Pose> ego, const Box& ego_box,
                                    const AgentFutures& agents, const MarginParams& params) {
   validate_single(ego, ego_box, agents);
-  double out = kInf;
-  certified_margins(EgoCandidates{1, ego.size(), ego, ego_box}, agents, params, {&out, 1});
-  return out;
+  validate(params);
+  return min_over_pairs(ego, agents, [&](const Pose& a, const Pose& b, const Box& box) {
+    return certified_margin(a, ego_box, b, box, params.padding, params.alpha);
+  });
 }
 
 double trajectory_sat_margin(std::span<const Pose> ego, const Box& ego_box,
                              const AgentFutures& agents, const Padding& padding) {
   validate_single(ego, ego_box, agents);
   validate_padding(padding);
-  double best = kInf;
-  for (std::size_t j = 0; j < agents.agents; ++j) {
-    for (std::size_t k = 0; k < ego.size(); ++k) {
-      if (!present(agents, j, k)) continue;
-      best = std::min(best, sat_margin(ego[k], ego_box, agents.poses[j * agents.steps + k],
-                                       agents.boxes[j], padding));
-    }
-  }
-  return best;
+  return min_over_pairs(ego, agents, [&](const Pose& a, const Pose& b, const Box& box) {
+    return sat_margin(a, ego_box, b, box, padding);
+  });
 }
 
 double trajectory_signed_distance(std::span<const Pose> ego, const Box& ego_box,
                                   const AgentFutures& agents) {
   validate_single(ego, ego_box, agents);
-  double best = kInf;
-  for (std::size_t j = 0; j < agents.agents; ++j) {
-    for (std::size_t k = 0; k < ego.size(); ++k) {
-      if (!present(agents, j, k)) continue;
-      best = std::min(best, signed_distance(ego[k], ego_box, agents.poses[j * agents.steps + k],
-                                            agents.boxes[j]));
-    }
-  }
-  return best;
+  return min_over_pairs(ego, agents, [&](const Pose& a, const Pose& b, const Box& box) {
+    return signed_distance(a, ego_box, b, box);
+  });
 }
 
 }  // namespace clearcert

@@ -1,0 +1,149 @@
+// evaluation.hpp: one planning query end to end in the core.
+#include "clearcert/evaluation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "clearcert/conformal.hpp"
+#include "test_util.hpp"
+
+namespace clearcert {
+namespace {
+
+const Box kCar{4.0, 2.0};
+constexpr std::size_t kC = 3, kK = 6, kJ = 2, kF = 5;  // F = nominal + 4 samples
+
+// Three candidates at 4, 8 and 12 m/s down the x axis; a slow lead vehicle in the ego lane and
+// a car two lanes over; the sampled futures shift the lead vehicle by −1.5 … +1.5 m.
+struct Fixture {
+  std::vector<Pose> ego, agents;
+  std::vector<Box> boxes = {kCar, {4.5, 1.8}};
+  std::vector<std::uint8_t> valid = std::vector<std::uint8_t>(kJ * kK, 1);
+  std::vector<double> native_scores = {0.1, 0.7, 0.5};
+  PlanningProblem problem;
+
+  Fixture() {
+    for (std::size_t c = 0; c < kC; ++c) {
+      for (std::size_t k = 0; k < kK; ++k) ego.push_back({(4.0 + 4.0 * c) * 0.1 * k, 0, 0});
+    }
+    const double shifts[kF] = {0.0, -1.5, -0.5, 0.5, 1.5};
+    for (double shift : shifts) {
+      for (std::size_t k = 0; k < kK; ++k) agents.push_back({9.0 + shift + 0.2 * k, 0.2, 0});
+      for (std::size_t k = 0; k < kK; ++k) agents.push_back({-3.0 + 1.0 * k, 8.0, 0});
+    }
+    valid[1 * kK + 0] = 0;  // the neighbour appears at step 1
+    problem.candidates = {kC, kK, ego, kCar};
+    problem.predicted = {kF, kJ, kK, agents, boxes, valid};
+    problem.step_seconds = 0.1;
+    problem.native_index = 2;
+    problem.native_scores = native_scores;
+  }
+};
+
+TEST(CandidateMargins, IsOneKernelCallInCandidateMajorOrder) {
+  const Fixture fx;
+  const MarginParams m{{0.1, 0.1}, 10.0};
+  const CandidateMargins cm = candidate_margins(fx.problem, m);
+  ASSERT_EQ(cm.candidates, kC);
+  ASSERT_EQ(cm.futures, kF);
+  std::vector<double> direct(kC * kF);
+  certified_margins(fx.problem.candidates, fx.problem.predicted, m, direct);
+  EXPECT_EQ(cm.margins, direct);
+  // Faster candidates close in on the lead vehicle: lower margins.
+  EXPECT_GT(cm.margins[0 * kF], cm.margins[1 * kF]);
+  EXPECT_GT(cm.margins[1 * kF], cm.margins[2 * kF]);
+}
+
+TEST(PlanTimeMargins, NominalIsFutureZeroAndCvarUsesTheSamples) {
+  const Fixture fx;
+  const CandidateMargins cm = candidate_margins(fx.problem, {});
+  const std::vector<double> nominal = plan_time_margins(cm, {StatisticKind::kNominal, 1.0});
+  const std::vector<double> cvar = plan_time_margins(cm, {StatisticKind::kCvar, 0.5});
+  for (std::size_t c = 0; c < kC; ++c) {
+    EXPECT_EQ(nominal[c], cm.margins[c * kF]);
+    const std::vector<double> samples(cm.margins.begin() + c * kF + 1,
+                                      cm.margins.begin() + (c + 1) * kF);
+    EXPECT_EQ(cvar[c], lower_cvar(samples, 0.5));
+    EXPECT_LT(cvar[c], nominal[c]);  // the two samples that pull the lead vehicle closer
+  }
+  CandidateMargins nominal_only = cm;
+  nominal_only.futures = 1;
+  nominal_only.margins.resize(kC);
+  EXPECT_INVALID(plan_time_margins(nominal_only, {StatisticKind::kCvar, 0.5}), "predicted.futures");
+}
+
+TEST(SelectFromMargins, FeedsMarginsAndFeaturesToTheSelector) {
+  const Fixture fx;
+  const CandidateMargins cm = candidate_margins(fx.problem, {});
+  EvaluationSettings settings;
+  settings.statistic = {StatisticKind::kCvar, 0.5};
+  const QueryEvaluation q = select_from_margins(fx.problem, cm, settings);
+  ASSERT_EQ(q.features.size(), kC);
+  std::vector<CandidateEvaluation> evaluations;
+  for (std::size_t c = 0; c < kC; ++c) {
+    const CandidateFeatures f =
+        candidate_features(std::span(fx.ego).subspan(c * kK, kK), fx.problem.step_seconds);
+    EXPECT_EQ(q.features[c].progress, f.progress);
+    EXPECT_EQ(q.features[c].effort, f.effort);
+    evaluations.push_back({q.plan_time_margins[c], f.progress, f.effort, fx.native_scores[c]});
+  }
+  const Selection expected = select_trajectory(settings.selector, evaluations);
+  EXPECT_EQ(q.selection.index, expected.index);
+  EXPECT_EQ(q.selection.fallback, expected.fallback);
+
+  // evaluate_query is exactly candidate_margins + select_from_margins.
+  settings.margin = {};
+  const QueryEvaluation whole = evaluate_query(fx.problem, settings);
+  EXPECT_EQ(whole.plan_time_margins, q.plan_time_margins);
+  EXPECT_EQ(whole.selection.index, q.selection.index);
+}
+
+TEST(SelectFromMargins, GateDecidesBetweenProgressAndSafety) {
+  const Fixture fx;
+  const CandidateMargins cm = candidate_margins(fx.problem, {});
+  EvaluationSettings settings;
+  // Gate between the margins of candidates 1 and 2: the fastest fails, the middle one wins.
+  settings.selector.gate = 0.5 * (cm.margins[1 * kF] + cm.margins[2 * kF]);
+  EXPECT_EQ(select_from_margins(fx.problem, cm, settings).selection.index, 1u);
+  settings.selector.gate = -100;
+  EXPECT_EQ(select_from_margins(fx.problem, cm, settings).selection.index, 2u);
+  // The intervention selector keeps the native choice (2) when it passes.
+  settings.selector = {SelectorKind::kIntervention, -100, 0};
+  EXPECT_EQ(select_from_margins(fx.problem, cm, settings).selection.index, 2u);
+  settings.selector.gate = 0.5 * (cm.margins[1 * kF] + cm.margins[2 * kF]);
+  EXPECT_EQ(select_from_margins(fx.problem, cm, settings).selection.index, 1u);  // best score
+}
+
+TEST(SelectFromMargins, InvalidArguments) {
+  Fixture fx;
+  const CandidateMargins cm = candidate_margins(fx.problem, {});
+  const std::vector<double> two_scores = {1, 2};
+  PlanningProblem bad = fx.problem;
+  bad.native_scores = two_scores;
+  EXPECT_INVALID(select_from_margins(bad, cm, {}), "native_scores");
+  CandidateMargins other = cm;
+  other.candidates = 2;
+  EXPECT_INVALID(select_from_margins(fx.problem, other, {}), "margins");
+  EvaluationSettings s;
+  s.margin.alpha = -1;
+  EXPECT_INVALID(evaluate_query(fx.problem, s), "alpha");
+}
+
+TEST(RealizedMargins, CertifiedMarginDistanceAndResidual) {
+  const Fixture fx;
+  const std::span<const Pose> selected = std::span(fx.ego).subspan(1 * kK, kK);
+  const AgentFutures logged{1, kJ, kK, std::span(fx.agents).first(kJ * kK), fx.boxes, fx.valid};
+  const MarginParams m{{}, 10.0};
+  const RealizedMargins r = realized_margins(selected, kCar, logged, m, 5.0);
+  EXPECT_EQ(r.certified_margin, trajectory_certified_margin(selected, kCar, logged, m));
+  EXPECT_EQ(r.signed_distance, trajectory_signed_distance(selected, kCar, logged));
+  EXPECT_EQ(r.residual, window_residual(5.0, r.certified_margin));
+  EXPECT_LE(r.certified_margin, r.signed_distance);  // Lemma 1
+  EXPECT_INVALID(realized_margins(selected, kCar, fx.problem.predicted, m, 5.0), "agents.futures");
+}
+
+}  // namespace
+}  // namespace clearcert
