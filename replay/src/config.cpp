@@ -9,23 +9,18 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "format.hpp"
 
 namespace clearcert::replay {
 namespace {
 
 using nlohmann::json;
 
-std::string num(double v) {
-  char buf[64];
-  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return ec == std::errc() ? std::string(buf, ptr) : std::string("nan");
-}
-
 std::string list(const std::vector<double>& values) {
   std::string out;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) out += ',';
-    out += num(values[i]);
+    out += format::shortest(values[i]);
   }
   return out;
 }
@@ -248,20 +243,29 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
   PipelineConfig out;
   std::ostringstream gen;
   gen << "pdm_closed_idm/v1:offsets=" << list(p.lateral_offsets)
-      << ";speeds=" << list(p.speed_fractions) << ";min_target=" << num(p.min_target_speed)
-      << ";ramp=" << num(p.offset_ramp_seconds) << ";headway=" << num(p.idm_headway)
-      << ";min_gap=" << num(p.idm_min_gap) << ";a_max=" << num(p.idm_a_max) << ";b=" << num(p.idm_b)
-      << ";delta=" << num(p.idm_exponent) << ";max_decel=" << num(p.max_deceleration)
-      << ";leader_margin=" << num(p.leader_lateral_margin);
+      << ";speeds=" << list(p.speed_fractions)
+      << ";min_target=" << format::shortest(p.min_target_speed)
+      << ";ramp=" << format::shortest(p.offset_ramp_seconds)
+      << ";headway=" << format::shortest(p.idm_headway)
+      << ";min_gap=" << format::shortest(p.idm_min_gap)
+      << ";a_max=" << format::shortest(p.idm_a_max) << ";b=" << format::shortest(p.idm_b)
+      << ";delta=" << format::shortest(p.idm_exponent)
+      << ";max_decel=" << format::shortest(p.max_deceleration)
+      << ";leader_margin=" << format::shortest(p.leader_lateral_margin);
   out.proposal_generator = gen.str();
   std::ostringstream pred;
-  pred << "constant_velocity+maneuver_modes/v2:cv=" << num(pr.w_constant_velocity)
-       << ";trend=" << num(pr.w_history_trend) << ";brake=" << num(pr.w_brake) << "["
-       << num(pr.brake_min) << "," << num(pr.brake_max) << "];turn=" << num(pr.w_turn) << "["
-       << num(pr.turn_min) << "," << num(pr.turn_max) << "];jerk=" << num(pr.accel_jerk_sigma)
-       << ";yaw_accel=" << num(pr.yaw_accel_sigma) << ";a0=" << num(pr.initial_accel_sigma)
-       << ";w0=" << num(pr.initial_yaw_rate_sigma) << ";v_max=" << num(pr.max_speed)
-       << ";history=" << num(s.sessions.history_seconds) << ";seed=fnv1a(session)+slot";
+  pred << "constant_velocity+maneuver_modes/v2:cv=" << format::shortest(pr.w_constant_velocity)
+       << ";trend=" << format::shortest(pr.w_history_trend)
+       << ";brake=" << format::shortest(pr.w_brake) << "[" << format::shortest(pr.brake_min) << ","
+       << format::shortest(pr.brake_max) << "];turn=" << format::shortest(pr.w_turn) << "["
+       << format::shortest(pr.turn_min) << "," << format::shortest(pr.turn_max)
+       << "];jerk=" << format::shortest(pr.accel_jerk_sigma)
+       << ";yaw_accel=" << format::shortest(pr.yaw_accel_sigma)
+       << ";a0=" << format::shortest(pr.initial_accel_sigma)
+       << ";w0=" << format::shortest(pr.initial_yaw_rate_sigma)
+       << ";v_max=" << format::shortest(pr.max_speed)
+       << ";history=" << format::shortest(s.sessions.history_seconds)
+       << ";seed=fnv1a(session)+slot";
   out.predictor = pred.str();
   out.sample_count = pr.samples;
   out.statistic = statistic;
@@ -269,9 +273,10 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
   out.padding = c.margin.padding;
   out.selector = c.selector;
   std::ostringstream elig;
-  elig << "logged_vehicle_ego/v1:radius=" << num(s.eligibility.radius)
-       << ";min_ego_speed=" << num(s.eligibility.min_ego_speed)
-       << ";session=" << num(s.sessions.session_seconds) << ";slot=" << num(s.sessions.slot_seconds)
+  elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
+       << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed)
+       << ";session=" << format::shortest(s.sessions.session_seconds)
+       << ";slot=" << format::shortest(s.sessions.slot_seconds)
        << ";windows=" << (s.sessions.every_second ? "every_slot" : "first_slot");
   out.eligibility = elig.str();
   out.horizon_steps = p.steps;

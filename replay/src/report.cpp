@@ -7,28 +7,12 @@
 #include <sstream>
 
 #include "clearcert/error.hpp"
+#include "format.hpp"
 
 namespace clearcert::replay {
 namespace {
 
 using nlohmann::ordered_json;
-
-// Shortest round-trip decimal: the same double always prints the same text.
-std::string num(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[64];
-  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return ec == std::errc() ? std::string(buf, ptr) : std::string("nan");
-}
-
-std::string fixed(double v, int digits) {
-  if (std::isinf(v)) return v > 0 ? "+∞" : "−∞";
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
 
 // +∞ (no conformal rank) has no JSON number; it is written as null and flagged.
 ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
@@ -58,10 +42,6 @@ ordered_json table_json(const std::vector<TableRow>& rows) {
                    {"unit_fc_detail", proportion(r.metrics.false_certification)}});
   }
   return out;
-}
-
-std::string prop(const Proportion& p) {
-  return fixed(p.value, 3) + " [" + fixed(p.lower, 3) + ", " + fixed(p.upper, 3) + "]";
 }
 
 void write_atomically(const std::filesystem::path& path, const std::string& content) {
@@ -158,8 +138,9 @@ std::string residuals_csv(const StudyResult& r) {
   for (const auto& x : r.rows) {
     o << x.session << ',' << x.site << ',' << x.window << ',' << x.statistic << ',' << x.fingerprint
       << ',' << x.selected << ',' << (x.native ? std::to_string(*x.native) : std::string()) << ','
-      << num(x.m_hat) << ',' << num(x.realized_hc) << ',' << num(x.d_star) << ',' << num(x.residual)
-      << ',' << x.split << ',' << num(x.plan_time) << ',' << (x.fallback ? 1 : 0) << '\n';
+      << format::shortest(x.m_hat) << ',' << format::shortest(x.realized_hc) << ','
+      << format::shortest(x.d_star) << ',' << format::shortest(x.residual) << ',' << x.split << ','
+      << format::shortest(x.plan_time) << ',' << (x.fallback ? 1 : 0) << '\n';
   }
   return o.str();
 }
@@ -171,7 +152,8 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
     << "; eligible sessions: " << r.sessions_eligible << "; windows: " << r.windows
     << "; skipped tracks: " << r.skipped_tracks << ".\n";
   o << "Split (seed " << config.seed << "): " << r.split.calibration.size() << " calibration and "
-    << r.split.test.size() << " test sessions, session-disjoint. ρ = " << num(config.rho)
+    << r.split.test.size()
+    << " test sessions, session-disjoint. ρ = " << format::shortest(config.rho)
     << ". Pipeline fingerprints:";
   for (std::size_t i = 0; i < r.statistics.size(); ++i) {
     o << " " << r.statistics[i] << " `" << r.fingerprints[i] << "`";
@@ -182,8 +164,8 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "Checks on this split:\n\n";
   for (const auto& row : r.table) {
     const bool ok = row.metrics.coverage.upper >= 1.0 - row.eta;
-    o << "- " << row.statistic << ", η = " << fixed(row.eta, 2) << ": exact coverage "
-      << fixed(row.metrics.coverage.value, 3)
+    o << "- " << row.statistic << ", η = " << format::fixed(row.eta, 2) << ": exact coverage "
+      << format::fixed(row.metrics.coverage.value, 3)
       << (row.metrics.coverage.value >= 1.0 - row.eta
               ? " ≥ 1 − η"
               : (ok ? " < 1 − η but within its sampling error (Wilson upper bound ≥ 1 − η)"
@@ -198,9 +180,9 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
     if (!nominal) continue;
     for (const auto& row : r.table) {
       if (row.eta != eta || row.statistic == "nominal") continue;
-      o << "- η = " << fixed(eta, 2) << ": q̂(" << row.statistic << ") = " << fixed(row.q_hat, 2)
-        << (row.q_hat < nominal->q_hat ? " < " : " ≥ ")
-        << "q̂(nominal) = " << fixed(nominal->q_hat, 2)
+      o << "- η = " << format::fixed(eta, 2) << ": q̂(" << row.statistic
+        << ") = " << format::fixed(row.q_hat, 2) << (row.q_hat < nominal->q_hat ? " < " : " ≥ ")
+        << "q̂(nominal) = " << format::fixed(nominal->q_hat, 2)
         << (row.q_hat < nominal->q_hat ? "" : " — CVaR does NOT need a smaller correction here")
         << ".\n";
     }
@@ -211,10 +193,11 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : r.sites) {
     for (const auto& row : s.rows) {
-      o << "| " << s.site << " | " << row.statistic << " | " << fixed(row.eta, 2) << " | "
-        << fixed(row.q_hat, 2) << " | " << prop(row.metrics.coverage) << " | "
-        << prop(row.metrics.certificate_rate) << " | " << prop(row.metrics.false_certification)
-        << " | " << row.n_calibration << " / " << row.n_test << " |\n";
+      o << "| " << s.site << " | " << row.statistic << " | " << format::fixed(row.eta, 2) << " | "
+        << format::fixed(row.q_hat, 2) << " | " << format::proportion(row.metrics.coverage) << " | "
+        << format::proportion(row.metrics.certificate_rate) << " | "
+        << format::proportion(row.metrics.false_certification) << " | " << row.n_calibration
+        << " / " << row.n_test << " |\n";
     }
   }
 
@@ -222,7 +205,8 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "| Statistic | Site | Differ / windows | Rate [95 % CI] |\n|---|---|---|---|\n";
   for (const auto& d : r.disagreement) {
     o << "| " << d.statistic << " | " << (d.site.empty() ? "all" : d.site) << " | "
-      << d.rate.successes << " / " << d.rate.trials << " | " << prop(d.rate) << " |\n";
+      << d.rate.successes << " / " << d.rate.trials << " | " << format::proportion(d.rate)
+      << " |\n";
   }
 
   o << "\n## Validity over " << config.repeated_splits << " random session splits\n\n";
@@ -230,18 +214,18 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "| Statistic | η | Mean cov. | SD | Min | Max | Share < 1 − η | Bounds | Mean q̂ [m] |\n";
   o << "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : r.repeated) {
-    o << "| " << s.statistic << " | " << fixed(s.eta, 2) << " | " << fixed(s.mean_coverage, 4)
-      << " | " << fixed(s.sd_coverage, 4) << " | " << fixed(s.min_coverage, 3) << " | "
-      << fixed(s.max_coverage, 3) << " | " << fixed(s.below_target, 3) << " | ["
-      << fixed(s.lower_bound, 4) << ", " << fixed(s.upper_bound, 4) << "] | "
-      << fixed(s.mean_q_hat, 3) << " |\n";
+    o << "| " << s.statistic << " | " << format::fixed(s.eta, 2) << " | "
+      << format::fixed(s.mean_coverage, 4) << " | " << format::fixed(s.sd_coverage, 4) << " | "
+      << format::fixed(s.min_coverage, 3) << " | " << format::fixed(s.max_coverage, 3) << " | "
+      << format::fixed(s.below_target, 3) << " | [" << format::fixed(s.lower_bound, 4) << ", "
+      << format::fixed(s.upper_bound, 4) << "] | " << format::fixed(s.mean_q_hat, 3) << " |\n";
   }
 
   o << "\n## Coverage against target (primary split)\n\n![coverage](coverage.svg)\n\n";
   o << "| Statistic | 1 − η | q̂ [m] | Exact cov. [95 % CI] |\n|---|---|---|---|\n";
   for (const auto& c : r.curve) {
-    o << "| " << c.statistic << " | " << fixed(1.0 - c.eta, 2) << " | " << fixed(c.q_hat, 3)
-      << " | " << prop(c.coverage) << " |\n";
+    o << "| " << c.statistic << " | " << format::fixed(1.0 - c.eta, 2) << " | "
+      << format::fixed(c.q_hat, 3) << " | " << format::proportion(c.coverage) << " |\n";
   }
   return o.str();
 }

@@ -15,6 +15,7 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/rng.hpp"
+#include "format.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -96,19 +97,6 @@ UnitRows unit_rows(std::span<const ResidualRow> rows, const std::string& statist
   return out;
 }
 
-std::string fixed(double v, int digits) {
-  if (std::isinf(v)) return v > 0 ? "+inf" : "-inf";
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
-std::string prop(const Proportion& p) {
-  return fixed(p.value, 3) + " [" + fixed(p.lower, 3) + ", " + fixed(p.upper, 3) + "]";
-}
-
 std::vector<ResidualRow> rows_of(std::span<const ResidualRow> rows,
                                  const std::set<std::string>& sessions) {
   std::vector<ResidualRow> out;
@@ -179,10 +167,11 @@ std::string format_table_one(std::span<const TableRow> rows) {
        "| n cal / test |\n";
   o << "|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
-    o << "| " << r.statistic << " | " << fixed(r.eta, 2) << " | " << fixed(r.q_hat, 2) << " | "
-      << prop(r.metrics.coverage) << " | " << prop(r.metrics.certificate_rate) << " | "
-      << prop(r.metrics.false_certification) << " | " << r.n_calibration << " / " << r.n_test
-      << " |\n";
+    o << "| " << r.statistic << " | " << format::fixed(r.eta, 2) << " | "
+      << format::fixed(r.q_hat, 2) << " | " << format::proportion(r.metrics.coverage) << " | "
+      << format::proportion(r.metrics.certificate_rate) << " | "
+      << format::proportion(r.metrics.false_certification) << " | " << r.n_calibration << " / "
+      << r.n_test << " |\n";
   }
   return o.str();
 }
