@@ -1,10 +1,332 @@
-// Placeholder until the calib subcommand lands; replaced by its real implementation.
+// `clearcert calib submit|freeze|get|versions|alias|watch|evaluate`: the operator's client of
+// the calibration service (docs/calibration-service.md). Connection settings come from flags
+// or the environment (CLEARCERT_CALIBRATION_ADDRESS, CLEARCERT_TOKEN); errors of the service
+// (RpcError) propagate to main(), which prints them and exits non-zero.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <condition_variable>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+
+#include "clearcert/calibration/client.hpp"
+#include "clearcert/calibration/residuals_csv.hpp"
+#include "clearcert/error.hpp"
 #include "commands.hpp"
 
 namespace clearcert::cli {
+namespace {
+
+namespace cal = clearcert::calibration;
+
+struct Connection {
+  std::string address = "127.0.0.1:50051";
+  std::string token;
+  std::string ca_file;
+  std::string server_name;
+  bool insecure = false;
+  int deadline_ms = 30'000;
+
+  cal::Client connect() const {
+    cal::ConnectOptions o;
+    o.address = address;
+    o.token = token;
+    o.insecure = insecure;
+    o.tls_server_name = server_name;
+    o.deadline = std::chrono::milliseconds(deadline_ms);
+    if (!insecure && !ca_file.empty()) {
+      std::ifstream in(ca_file);
+      require(in.good(), "--ca-cert", "cannot read " + ca_file);
+      std::ostringstream pem;
+      pem << in.rdbuf();
+      o.root_certificate_pem = pem.str();
+    }
+    return cal::Client::connect(o);
+  }
+};
+
+// The session selection flags shared by freeze and evaluate.
+struct Selection {
+  std::vector<std::string> sessions;
+  std::string sessions_csv;  // sessions of a residuals.csv, optionally of one split
+  std::string split;
+  std::string tag;  // key=value
+  std::vector<double> time_range;
+
+  void add_to(CLI::App* app) {
+    app->add_option("--sessions", sessions, "explicit session list")->delimiter(',');
+    app->add_option("--sessions-from", sessions_csv,
+                    "the sessions of a residuals.csv (with --split: of that split only)");
+    app->add_option("--split", split, "with --sessions-from: e.g. calibration or test");
+    app->add_option("--tag", tag, "site=NAME or city=NAME");
+    app->add_option("--time-range", time_range,
+                    "START END: sessions whose plan times all lie in [START, END)")
+        ->expected(2);
+  }
+
+  cal::SessionSelection get() const {
+    const int given =
+        !sessions.empty() + !sessions_csv.empty() + !tag.empty() + !time_range.empty();
+    require(given <= 1, "selection",
+            "give at most one of --sessions, --sessions-from, --tag, --time-range");
+    if (!sessions.empty()) return cal::SessionList{sessions};
+    if (!sessions_csv.empty()) {
+      std::ifstream in(sessions_csv);
+      require(in.good(), "--sessions-from", "cannot read " + sessions_csv);
+      const cal::ResidualsCsv csv = cal::read_residuals_csv(in);
+      std::vector<std::string> out;
+      for (std::size_t i = 0; i < csv.records.size(); ++i) {
+        if (split.empty() || csv.splits[i] == split) out.push_back(csv.records[i].session);
+      }
+      std::sort(out.begin(), out.end());
+      out.erase(std::unique(out.begin(), out.end()), out.end());
+      require(!out.empty(), "--sessions-from",
+              "no sessions" + (split.empty() ? "" : " of split " + split));
+      return cal::SessionList{out};
+    }
+    if (!tag.empty()) {
+      const std::size_t eq = tag.find('=');
+      require(eq != std::string::npos, "--tag", "must be key=value");
+      return cal::TagSelection{tag.substr(0, eq), tag.substr(eq + 1)};
+    }
+    if (!time_range.empty()) return cal::TimeRange{time_range[0], time_range[1]};
+    return cal::AllSessions{};
+  }
+};
+
+std::string k_text(const std::optional<std::uint64_t>& k) {
+  return k ? std::to_string(*k) : "none";
+}
+
+// Shortest round-trip form: what is printed reads back as the exact q̂.
+std::string num(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc() ? std::string(buf, end) : "?";
+}
+
+void print_version(const cal::VersionInfo& v) {
+  std::cout << "version " << v.version << "  fingerprint " << v.fingerprint << "  statistic "
+            << v.statistic << "  n " << v.n << "  windows " << v.windows << "  created_at_unix_ms "
+            << v.created_at_unix_ms << "  selection " << v.selection;
+  if (!v.note.empty()) std::cout << "  note \"" << v.note << "\"";
+  std::cout << "\n";
+  for (const cal::Quantile& q : v.quantiles) {
+    std::cout << "  eta " << num(q.eta) << "  k " << k_text(q.k) << "  q_hat " << num(q.q_hat)
+              << "\n";
+  }
+  for (const std::string& s : v.sessions) std::cout << "  session " << s << "\n";
+}
+
+void print_proportion(const char* name, const cal::Proportion& p) {
+  std::cout << name << " " << p.value << "  (" << p.successes << "/" << p.trials << ", 95% CI ["
+            << p.lower << ", " << p.upper << "])\n";
+}
+
+// Owns the options of every subcommand; the callbacks read them after parsing.
+struct CalibOptions {
+  Connection connection;
+  Selection selection;
+  std::string csv;
+  std::string vehicle = "replay";
+  std::string city;
+  std::size_t batch = 1000;
+  bool skip_non_finite = false;
+  std::string fingerprint;
+  std::string statistic;
+  std::vector<double> etas;
+  double eta = 0;
+  double rho = 0;
+  std::string note;
+  std::uint64_t version = 0;
+  std::string alias;
+  bool with_sessions = false;
+  bool exclude_calibration = false;
+  int count = 0;
+};
+
+void submit(const CalibOptions& o) {
+  std::ifstream in(o.csv);
+  require(in.good(), "residuals.csv", "cannot read " + o.csv);
+  std::vector<cal::ResidualRecord> records =
+      cal::read_residuals_csv(in, {o.vehicle, o.city}).records;
+  std::size_t skipped = 0;
+  if (o.skip_non_finite) {
+    skipped = std::erase_if(records, [](const cal::ResidualRecord& r) {
+      return !std::isfinite(r.plan_time_margin) || !std::isfinite(r.realized_certified_margin) ||
+             !std::isfinite(r.realized_distance);
+    });
+  }
+  require(o.batch > 0, "--batch", "must be at least 1");
+  cal::Client client = o.connection.connect();
+  cal::SubmitResult total;
+  for (std::size_t i = 0; i < records.size(); i += o.batch) {
+    const std::size_t n = std::min(o.batch, records.size() - i);
+    const cal::SubmitResult r = client.submit_residuals(std::span(records.data() + i, n));
+    total.stored += r.stored;
+    total.duplicates += r.duplicates;
+  }
+  std::cout << "submitted " << records.size() << " records: stored " << total.stored
+            << ", already stored " << total.duplicates;
+  if (skipped > 0) std::cout << ", skipped " << skipped << " with non-finite values";
+  std::cout << "\n";
+}
+
+void freeze(const CalibOptions& o) {
+  const cal::VersionInfo v = o.connection.connect().freeze_version(
+      {o.fingerprint, o.statistic, o.etas, o.selection.get(), o.note});
+  print_version(v);
+}
+
+void get(const CalibOptions& o) {
+  cal::VersionRef ref = cal::Latest{};
+  require(o.version == 0 || o.alias.empty(), "--version", "give --version or --alias, not both");
+  if (o.version > 0) ref = o.version;
+  if (!o.alias.empty()) ref = cal::AliasName{o.alias};
+  const cal::Calibration c =
+      o.connection.connect().get_calibration(o.fingerprint, o.statistic, o.eta, ref);
+  std::cout << "version " << c.version << "  statistic " << c.statistic << "  eta " << num(c.eta)
+            << "  n " << c.n << "  k " << k_text(c.k) << "  q_hat " << num(c.q_hat) << "\n";
+}
+
+void versions(const CalibOptions& o) {
+  const cal::VersionList list =
+      o.connection.connect().list_versions(o.fingerprint, o.with_sessions);
+  for (const cal::VersionInfo& v : list.versions) print_version(v);
+  for (const auto& [name, version] : list.aliases) {
+    std::cout << "alias " << name << " -> version " << version << "\n";
+  }
+}
+
+void alias(const CalibOptions& o) {
+  const std::optional<std::uint64_t> previous =
+      o.connection.connect().set_alias(o.fingerprint, o.alias, o.version);
+  std::cout << "alias " << o.alias << " -> version " << o.version << " (was "
+            << (previous ? std::to_string(*previous) : "unset") << ")\n";
+}
+
+void watch(const CalibOptions& o) {
+  std::mutex m;
+  std::condition_variable cv;
+  int seen = 0;
+  bool ended = false;
+  cal::StatusCode end_code = cal::StatusCode::kOk;
+  std::string end_message;
+  cal::Client client = o.connection.connect();
+  auto stream = client.watch_calibration(
+      o.fingerprint, o.alias,
+      [&](const cal::VersionInfo& v) {
+        std::lock_guard lock(m);
+        print_version(v);
+        std::cout.flush();
+        ++seen;
+        cv.notify_all();
+      },
+      [&](cal::StatusCode code, const std::string& message) {
+        std::lock_guard lock(m);
+        ended = true;
+        end_code = code;
+        end_message = message;
+        cv.notify_all();
+      });
+  std::unique_lock lock(m);
+  cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
+  if (!ended) {
+    lock.unlock();
+    stream->cancel();
+    stream->wait();
+    return;
+  }
+  if (end_code != cal::StatusCode::kOk) throw cal::RpcError(end_code, end_message);
+}
+
+void evaluate(const CalibOptions& o) {
+  const cal::HeldOutMetrics m = o.connection.connect().evaluate_version(
+      {o.fingerprint, o.version, o.eta, o.rho, o.selection.get(), o.exclude_calibration});
+  std::cout << "version " << o.version << "  eta " << num(o.eta) << "  q_hat " << num(m.q_hat)
+            << "  rho " << num(o.rho) << "  units " << m.units << "  windows " << m.windows << "\n";
+  print_proportion("coverage", m.coverage);
+  print_proportion("certificate_rate", m.certificate_rate);
+  print_proportion("unit_false_certification", m.false_certification);
+}
+
+}  // namespace
 
 void add_calib_command(CLI::App& app) {
-  app.add_subcommand("calib", "(not built yet)")->callback([] { throw CLI::RuntimeError(2); });
+  auto o = std::make_shared<CalibOptions>();
+  CLI::App* calib = app.add_subcommand("calib", "client of the calibration service (gRPC)");
+  calib->require_subcommand(1);
+  Connection& c = o->connection;
+  calib->add_option("--address", c.address, "host:port of clearcert-calibration")
+      ->envname("CLEARCERT_CALIBRATION_ADDRESS")
+      ->capture_default_str();
+  calib->add_option("--token", c.token, "bearer token")->envname("CLEARCERT_TOKEN");
+  calib->add_option("--ca-cert", c.ca_file, "CA certificate (PEM) of the server's TLS certificate");
+  calib->add_option("--tls-server-name", c.server_name, "name to check in the server certificate");
+  calib->add_flag("--insecure", c.insecure, "plaintext, for a local development server only");
+  calib->add_option("--deadline-ms", c.deadline_ms, "per-call deadline")->capture_default_str();
+
+  auto run = [o](void (*f)(const CalibOptions&)) { return [o, f] { f(*o); }; };
+  auto fingerprint = [o](CLI::App* s) {
+    s->add_option("--fingerprint", o->fingerprint, "pipeline fingerprint")->required();
+  };
+
+  CLI::App* s =
+      calib->add_subcommand("submit", "submit the residuals.csv that `clearcert replay` writes");
+  s->add_option("csv", o->csv, "residuals.csv")->required();
+  s->add_option("--vehicle", o->vehicle, "vehicle id when the file has no vehicle column")
+      ->capture_default_str();
+  s->add_option("--city", o->city, "city tag when the file has no city column");
+  s->add_option("--batch", o->batch, "records per SubmitResiduals call")->capture_default_str();
+  s->add_flag("--skip-non-finite", o->skip_non_finite,
+              "drop rows with an infinite m_hat, realized_hc or d_star instead of failing");
+  s->callback(run(submit));
+
+  s = calib->add_subcommand("freeze", "freeze an immutable calibration version");
+  fingerprint(s);
+  s->add_option("--statistic", o->statistic, "e.g. nominal, cvar0.30")->required();
+  s->add_option("--eta", o->etas, "miscoverage level(s), e.g. --eta 0.1 --eta 0.05")->required();
+  s->add_option("--note", o->note, "free text stored with the version");
+  o->selection.add_to(s);
+  s->callback(run(freeze));
+
+  s = calib->add_subcommand("get", "q_hat of a version, an alias or the latest version");
+  fingerprint(s);
+  s->add_option("--statistic", o->statistic)->required();
+  s->add_option("--eta", o->eta)->required();
+  s->add_option("--version", o->version, "version number (default: latest)");
+  s->add_option("--alias", o->alias, "alias, e.g. production");
+  s->callback(run(get));
+
+  s = calib->add_subcommand("versions", "list the versions and aliases of a fingerprint");
+  fingerprint(s);
+  s->add_flag("--sessions", o->with_sessions, "also print each version's session set");
+  s->callback(run(versions));
+
+  s = calib->add_subcommand("alias", "point an alias at a version (rollback: point it back)");
+  fingerprint(s);
+  s->add_option("name", o->alias, "alias, e.g. production or canary")->required();
+  s->add_option("version", o->version, "version number")->required();
+  s->callback(run(alias));
+
+  s = calib->add_subcommand("watch", "print the alias's version now and at every change");
+  fingerprint(s);
+  s->add_option("--alias", o->alias, "alias to follow (\"latest\": every new version)")->required();
+  s->add_option("--count", o->count, "exit after this many versions (default: run until killed)");
+  s->callback(run(watch));
+
+  s = calib->add_subcommand("evaluate",
+                            "held-out coverage, certificate rate and unit FC of a version");
+  fingerprint(s);
+  s->add_option("--version", o->version)->required();
+  s->add_option("--eta", o->eta)->required();
+  s->add_option("--rho", o->rho, "certification margin")->capture_default_str();
+  s->add_flag("--exclude-calibration", o->exclude_calibration,
+              "drop selected sessions that are in the version's calibration set");
+  o->selection.add_to(s);
+  s->callback(run(evaluate));
 }
 
 }  // namespace clearcert::cli

@@ -14,3 +14,13 @@ clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp support.cp
 target_compile_definitions(calibration_crash_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
 add_dependencies(calibration_crash_test clearcert-calibration)
+
+# Through the real CLI, when it is part of the build.
+if(TARGET clearcert)
+  find_package(nlohmann_json REQUIRED)
+  clearcert_add_test(NAME calibration_replay_test SOURCES replay_roundtrip_test.cpp support.cpp
+                     LIBS ${_calib_libs} nlohmann_json::nlohmann_json)
+  target_compile_definitions(calibration_replay_test PRIVATE
+    CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
+  add_dependencies(calibration_replay_test clearcert)
+endif()

@@ -97,7 +97,7 @@ TEST(CalibrationService, ReplayCsvRoundTrip) {
         << r.plan_time_margin - r.realized_certified_margin << "," << kFp << "\n";
   }
   std::istringstream in(csv.str());
-  const std::vector<ResidualRecord> read = read_residuals_csv(in);
+  const std::vector<ResidualRecord> read = read_residuals_csv(in).records;
   ASSERT_EQ(read.size(), records.size());
   TestServer t;
   t.vehicle.submit_residuals(read);

@@ -41,7 +41,7 @@ std::uint32_t to_window(const std::string& cell, const std::string& field) {
 
 }  // namespace
 
-std::vector<ResidualRecord> read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
+ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
   std::string line;
   require(static_cast<bool>(std::getline(in, line)), "line 1", "missing header");
   std::map<std::string, std::size_t> column;
@@ -62,9 +62,9 @@ std::vector<ResidualRecord> read_residuals_csv(std::istream& in, const CsvDefaul
                     m_hat = required("m_hat"), realized_hc = required("realized_hc"),
                     d_star = required("d_star");
   const auto site = optional("site"), city = optional("city"), vehicle = optional("vehicle"),
-             plan_time = optional("plan_time");
+             plan_time = optional("plan_time"), split_column = optional("split");
 
-  std::vector<ResidualRecord> out;
+  ResidualsCsv out;
   for (std::size_t number = 2; std::getline(in, line); ++number) {
     if (line.empty() || line == "\r") continue;
     const std::vector<std::string> cells = split(line);
@@ -84,7 +84,8 @@ std::vector<ResidualRecord> read_residuals_csv(std::istream& in, const CsvDefaul
     r.site = site ? cells[*site] : "";
     r.city = city ? cells[*city] : defaults.city;
     r.vehicle = vehicle ? cells[*vehicle] : defaults.vehicle;
-    out.push_back(std::move(r));
+    out.records.push_back(std::move(r));
+    out.splits.push_back(split_column ? cells[*split_column] : "");
   }
   return out;
 }
