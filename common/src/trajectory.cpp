@@ -79,6 +79,13 @@ struct KernelInput {
   double alpha, slack;                          // α and log 2/α = max(h_sat − h_c)
 };
 
+template <class Bits>
+bool any_lane(const Bits& mask, std::size_t lanes) {
+  bool any = false;
+  for (std::size_t l = 0; l < lanes; ++l) any |= mask[l] != 0;
+  return any;
+}
+
 // Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time, and
 // returns whether every x, y and yaw is finite (x − x is 0 exactly for finite x).
 template <std::size_t W>
@@ -95,8 +102,11 @@ template <std::size_t W>
     detail::sincos_pack<W>(yaw, s, c);
     detail::store(&lanes.sin[i], s);
     detail::store(&lanes.cos[i], c);
-    for (std::size_t l = 0; l < W; ++l) {
-      if (std::abs(yaw[l]) > detail::kPackTrigLimit) {  // rare: beyond the packed range
+    Pack magnitude = yaw;
+    detail::abs_of<W>(magnitude);
+    if (any_lane(magnitude > detail::kPackTrigLimit, W)) {  // rare: beyond the packed range
+      for (std::size_t l = 0; l < W; ++l) {
+        if (!(magnitude[l] > detail::kPackTrigLimit)) continue;
         lanes.sin[i + l] = std::sin(yaw[l]);
         lanes.cos[i + l] = std::cos(yaw[l]);
       }
@@ -136,24 +146,22 @@ bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padd
   return rotations(lanes);
 }
 
-// Scratch space of one (candidate, future): the raw gaps per [agent][padded step] and each
-// agent's lowest h_sat (+∞ if it is never present).
+// Scratch space of one (candidate, future): each agent's lowest h_sat per pack lane, and the
+// raw gaps of the one agent being searched.
 struct Scratch {
-  std::vector<double> h_s, h_d, lowest_sat;
+  std::vector<double> lowest_sat, h_s, h_d;
   explicit Scratch(const KernelInput& in)
-      : h_s(in.agents * in.padded_steps), h_d(h_s.size()), lowest_sat(in.agents) {}
+      : lowest_sat(in.agents * detail::kRowAlign), h_s(in.padded_steps), h_d(in.padded_steps) {}
 };
 
-// min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
-//
-// Pass 1 computes the axis gaps of eq. (1) at every pair, a pack of steps at a time; this is
-// where the time goes. Pass 2 takes the log/exp only where it can matter: since
-// h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
-// h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
-// lowest h_sat leaves only the few pairs near that minimum.
-template <std::size_t W>
-[[gnu::always_inline]] inline double min_certified_margin(const KernelInput& in, std::size_t c,
-                                                          Scratch& scratch) {
+// The axis gaps of eq. (1) of candidate c against agent j at every step, a pack of steps at a
+// time, and the lowest h_sat per lane (+∞ where the agent is absent). With kStoreGaps the raw
+// gaps go to h_s/h_d; the same code runs with and without, so both give identical numbers.
+// (Packs travel by reference: by value their calling convention would differ per ISA.)
+template <std::size_t W, bool kStoreGaps>
+[[gnu::always_inline]] inline void axis_gaps(const KernelInput& in, std::size_t c, std::size_t j,
+                                             double* __restrict h_s, double* __restrict h_d,
+                                             detail::Pack<W>& lowest) {
   using detail::load;
   using Pack = detail::Pack<W>;
   const std::size_t P = in.padded_steps;
@@ -161,83 +169,98 @@ template <std::size_t W>
   const double* __restrict ey = &in.ego.y[c * P];
   const double* __restrict ec = &in.ego.cos[c * P];
   const double* __restrict es = &in.ego.sin[c * P];
-  double* __restrict h_s = scratch.h_s.data();
-  double* __restrict h_d = scratch.h_d.data();
-  double* __restrict lowest_sat = scratch.lowest_sat.data();
+  const double* __restrict ax = &in.agent.x[j * P];
+  const double* __restrict ay = &in.agent.y[j * P];
+  const double* __restrict ac = &in.agent.cos[j * P];
+  const double* __restrict as = &in.agent.sin[j * P];
+  const double* __restrict absent_at = &in.absent[j * P];
+  const double half_l = in.half_length[j];
+  const double half_w = in.half_width[j];
   const double ego_reach_s = in.ego_reach_s;
   const double ego_reach_d = in.ego_reach_d;
+  lowest = Pack{} + kInf;
+  for (std::size_t k = 0; k < P; k += W) {
+    Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
+    load(a_x, ax + k);
+    load(a_y, ay + k);
+    load(a_c, ac + k);
+    load(a_s, as + k);
+    load(e_x, ex + k);
+    load(e_y, ey + k);
+    load(e_c, ec + k);
+    load(e_s, es + k);
+    load(absent, absent_at + k);
+    // Δp on the ego axes, and |cos Δψ|, |sin Δψ| from the two rotations.
+    const Pack dx = a_x - e_x;
+    const Pack dy = a_y - e_y;
+    Pack u_s = dx * e_c + dy * e_s;
+    Pack u_d = dy * e_c - dx * e_s;
+    Pack cos_rel = a_c * e_c + a_s * e_s;
+    Pack sin_rel = a_s * e_c - a_c * e_s;
+    detail::abs_of<W>(u_s);
+    detail::abs_of<W>(u_d);
+    detail::abs_of<W>(cos_rel);
+    detail::abs_of<W>(sin_rel);
+    // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
+    const Pack gap_s = u_s - (ego_reach_s + half_l * cos_rel + half_w * sin_rel);
+    const Pack gap_d = u_d - (ego_reach_d + half_l * sin_rel + half_w * cos_rel);
+    if constexpr (kStoreGaps) {
+      detail::store(h_s + k, gap_s);
+      detail::store(h_d + k, gap_d);
+    }
+    const Pack sat = (gap_s > gap_d ? gap_s : gap_d) + absent;  // +∞ where absent
+    lowest = sat < lowest ? sat : lowest;
+  }
+}
+
+// min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
+//
+// Pass 1 finds each agent's lowest h_sat per lane; this is where the time goes, so it stores
+// nothing. Pass 2 takes the log/exp only where it can matter: since
+// h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
+// h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
+// lowest h_sat, only agents with a pair below best + log2/α have their gaps recomputed and
+// searched, usually one or two.
+template <std::size_t W>
+[[gnu::always_inline]] inline double min_certified_margin(const KernelInput& in, std::size_t c,
+                                                          Scratch& scratch) {
+  using Pack = detail::Pack<W>;
+  double* lowest_sat = scratch.lowest_sat.data();  // [agent][lane]
+  double* h_s = scratch.h_s.data();
+  double* h_d = scratch.h_d.data();
 
   // Pass 1.
+  Pack overall = Pack{} + kInf, lowest;
   for (std::size_t j = 0; j < in.agents; ++j) {
-    const std::size_t row = j * P;
-    const double* __restrict ax = &in.agent.x[row];
-    const double* __restrict ay = &in.agent.y[row];
-    const double* __restrict ac = &in.agent.cos[row];
-    const double* __restrict as = &in.agent.sin[row];
-    const double* __restrict absent_at = &in.absent[row];
-    const double half_l = in.half_length[j];
-    const double half_w = in.half_width[j];
-    Pack lowest = Pack{} + kInf;
-    for (std::size_t k = 0; k < P; k += W) {
-      Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
-      load(a_x, ax + k);
-      load(a_y, ay + k);
-      load(a_c, ac + k);
-      load(a_s, as + k);
-      load(e_x, ex + k);
-      load(e_y, ey + k);
-      load(e_c, ec + k);
-      load(e_s, es + k);
-      load(absent, absent_at + k);
-      // Δp on the ego axes, and |cos Δψ|, |sin Δψ| from the two rotations.
-      const Pack dx = a_x - e_x;
-      const Pack dy = a_y - e_y;
-      Pack u_s = dx * e_c + dy * e_s;
-      Pack u_d = dy * e_c - dx * e_s;
-      Pack cos_rel = a_c * e_c + a_s * e_s;
-      Pack sin_rel = a_s * e_c - a_c * e_s;
-      detail::abs_of<W>(u_s);
-      detail::abs_of<W>(u_d);
-      detail::abs_of<W>(cos_rel);
-      detail::abs_of<W>(sin_rel);
-      // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
-      const Pack gap_s = u_s - (ego_reach_s + half_l * cos_rel + half_w * sin_rel);
-      const Pack gap_d = u_d - (ego_reach_d + half_l * sin_rel + half_w * cos_rel);
-      detail::store(h_s + row + k, gap_s);
-      detail::store(h_d + row + k, gap_d);
-      const Pack sat = (gap_s > gap_d ? gap_s : gap_d) + absent;  // +∞ where absent
-      lowest = sat < lowest ? sat : lowest;
-    }
-    double m = lowest[0];
-    for (std::size_t l = 1; l < W; ++l) m = std::min(m, lowest[l]);
-    lowest_sat[j] = m;
+    axis_gaps<W, false>(in, c, j, nullptr, nullptr, lowest);
+    detail::store(lowest_sat + j * W, lowest);
+    overall = lowest < overall ? lowest : overall;
   }
+  double first = overall[0];
+  for (std::size_t l = 1; l < W; ++l) first = std::min(first, overall[l]);
+  if (first == kInf) return kInf;  // no valid pair
 
-  // Pass 2.
-  const double* first = std::min_element(lowest_sat, lowest_sat + in.agents);
-  if (first == lowest_sat + in.agents || *first == kInf) return kInf;  // no valid pair
-  const auto sat_at = [&](std::size_t i) { return std::max(h_s[i], h_d[i]) + in.absent[i]; };
-  std::size_t start = static_cast<std::size_t>(first - lowest_sat) * P;
-  while (sat_at(start) != *first) ++start;
+  // Pass 2: the pair of lowest h_sat first, then every pair that can still lower the min.
+  const auto sat_at = [&](std::size_t j, std::size_t k) {
+    return std::max(h_s[k], h_d[k]) + in.absent[j * in.padded_steps + k];
+  };
+  std::size_t nearest = 0;
+  while (!std::any_of(lowest_sat + nearest * W, lowest_sat + (nearest + 1) * W,
+                      [&](double v) { return v == first; })) {
+    ++nearest;
+  }
+  axis_gaps<W, true>(in, c, nearest, h_s, h_d, lowest);
+  std::size_t start = 0;
+  while (sat_at(nearest, start) != first) ++start;
   double best = smooth_margin(h_s[start], h_d[start], in.alpha);
+  std::size_t in_buffer = nearest;  // the agent whose gaps h_s/h_d hold
   for (std::size_t j = 0; j < in.agents; ++j) {
-    if (lowest_sat[j] - in.slack >= best) continue;
-    for (std::size_t k = 0; k < in.steps; k += W) {
-      // A pack at a time: most packs hold no pair that can still lower the minimum.
-      const std::size_t row = j * P + k;
-      Pack gs, gd, absent;
-      load(gs, h_s + row);
-      load(gd, h_d + row);
-      load(absent, &in.absent[row]);
-      const Pack floor = (gs > gd ? gs : gd) + absent - in.slack;
-      const detail::PackBits<W> open = floor < best;
-      bool any = false;
-      for (std::size_t l = 0; l < W; ++l) any |= open[l] != 0;
-      if (!any) continue;
-      for (std::size_t i = row; i < row + W; ++i) {
-        if (i == start || sat_at(i) - in.slack >= best) continue;
-        best = std::min(best, smooth_margin(h_s[i], h_d[i], in.alpha));
-      }
+    detail::load(lowest, lowest_sat + j * W);
+    if (!any_lane(lowest - in.slack < best, W)) continue;
+    if (j != in_buffer) axis_gaps<W, true>(in, c, in_buffer = j, h_s, h_d, lowest);
+    for (std::size_t k = 0; k < in.steps; ++k) {
+      if ((j == nearest && k == start) || sat_at(j, k) - in.slack >= best) continue;
+      best = std::min(best, smooth_margin(h_s[k], h_d[k], in.alpha));
     }
   }
   return best;

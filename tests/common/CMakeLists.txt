@@ -14,3 +14,20 @@ clearcert_add_test(NAME common_tests
     selection_test.cpp
     trajectory_test.cpp
   LIBS clearcert::core box2d::box2d Boost::headers)
+
+# Install/export: the core's own install rules (its build folder), into a fresh prefix, then a
+# consumer project built against that prefix only.
+set(consumer_flags "")
+if(CLEARCERT_SANITIZE)
+  set(consumer_flags "-fsanitize=address,undefined")
+endif()
+add_test(NAME CoreInstall.FindPackageFromOutsideProject
+  COMMAND ${CMAKE_COMMAND}
+    -DCORE_BUILD_DIR=${PROJECT_BINARY_DIR}/common
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -DCXX_FLAGS=${consumer_flags}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(CoreInstall.FindPackageFromOutsideProject PROPERTIES TIMEOUT 300)
