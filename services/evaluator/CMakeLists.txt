@@ -14,6 +14,7 @@ add_library(clearcert_evaluator
   src/messages.cpp
   src/pending_windows.cpp
   src/pipeline.cpp
+  src/replay_planner.cpp
   src/service.cpp
   src/shipper.cpp
   src/spool.cpp
@@ -30,3 +31,8 @@ add_executable(clearcert-evaluator src/evaluator_main.cpp)
 target_compile_options(clearcert-evaluator PRIVATE ${CLEARCERT_WARNINGS})
 target_link_libraries(clearcert-evaluator PRIVATE clearcert_evaluator CLI11::CLI11 spdlog::spdlog)
 install(TARGETS clearcert-evaluator RUNTIME DESTINATION bin)
+
+add_executable(clearcert-replay-planner src/replay_planner_main.cpp)
+target_compile_options(clearcert-replay-planner PRIVATE ${CLEARCERT_WARNINGS})
+target_link_libraries(clearcert-replay-planner PRIVATE clearcert_evaluator CLI11::CLI11)
+install(TARGETS clearcert-replay-planner RUNTIME DESTINATION bin)

@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# The whole stack on loopback, one command:
+#   clearcert-calibration (SQLite, plaintext on 127.0.0.1)  ◀─gRPC─  clearcert-evaluator  ◀─DDS─  clearcert-replay-planner
+# The planner replays the calibration sessions of the recorded traffic; the operator (this
+# script, with `clearcert calib`) freezes one version per pipeline from their residuals and
+# points `production` at it; the planner replays the test sessions, which the evaluator now
+# certifies; Table I is printed from the residuals that came back — the same numbers as
+# `clearcert replay` on the same data and seed (tests/evaluator checks that).
+#
+# Environment: CLEARCERT_BUILD_DIR (default build/release), CLEARCERT_DATA (default
+# ../shared/data/interaction), CLEARCERT_SEED (1), CLEARCERT_DEMO_OUT (default
+# $CLEARCERT_BUILD_DIR/demo), CLEARCERT_DDS_DOMAIN (default: derived from the pid).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+root=$PWD
+build=${CLEARCERT_BUILD_DIR:-build/release}
+data=${CLEARCERT_DATA:-../shared/data/interaction}
+seed=${CLEARCERT_SEED:-1}
+out=${CLEARCERT_DEMO_OUT:-$build/demo}
+domain=${CLEARCERT_DDS_DOMAIN:-$((100 + $$ % 100))}
+
+bins=("$build/services/calibration/clearcert-calibration" "$build/services/evaluator/clearcert-evaluator"
+      "$build/services/evaluator/clearcert-replay-planner" "$build/cli/clearcert")
+for b in "${bins[@]}"; do
+  if [[ ! -x $b ]]; then
+    echo "demo: building into $build"
+    if [[ $build == build/release ]]; then
+      deploy/install-deps.sh
+      cmake --preset release >/dev/null
+    else
+      cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+    fi
+    cmake --build "$build" --target clearcert clearcert-calibration clearcert-evaluator clearcert-replay-planner
+    break
+  fi
+done
+calibration_bin=${bins[0]} evaluator_bin=${bins[1]} planner_bin=${bins[2]} clearcert_bin=${bins[3]}
+
+work=$(mktemp -d /tmp/clearcert-demo.XXXXXX)
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  rm -rf "$work"
+}
+trap cleanup EXIT
+mkdir -p "$out"
+rm -f "$out"/calibration-residuals.csv "$out"/test-residuals.csv "$out"/table1.md
+
+# Tokens for this run only; the service stores their SHA-256.
+vehicle_token=$(openssl rand -hex 16)
+operator_token=$(openssl rand -hex 16)
+sha() { printf %s "$1" | sha256sum | cut -d' ' -f1; }
+cat >"$work/calibration.yaml" <<YAML
+listen: 127.0.0.1:0
+database: $work/calibration.sqlite
+insecure: true
+log_level: warn
+tokens:
+  - {name: demo-vehicle, role: vehicle, sha256: $(sha "$vehicle_token")}
+  - {name: demo-operator, role: operator, sha256: $(sha "$operator_token")}
+YAML
+"$calibration_bin" --config "$work/calibration.yaml" --port-file "$work/port" >"$out/calibration.log" 2>&1 &
+pids+=($!)
+for _ in $(seq 200); do [[ -s $work/port ]] && break; sleep 0.05; done
+[[ -s $work/port ]] || { echo "demo: the calibration service did not start"; cat "$out/calibration.log"; exit 1; }
+port=$(cat "$work/port")
+echo "demo: calibration service on 127.0.0.1:$port (SQLite $work/calibration.sqlite)"
+
+cat >"$work/evaluator.yaml" <<YAML
+log_level: warn
+dds: {domain_id: $domain, qos_file: $root/deploy/qos/clearcert.xml}
+calibration: {address: "127.0.0.1:$port", insecure: true, token: "$vehicle_token", alias: production, eta: 0.10}
+spool: {path: $work/evaluator-spool.sqlite}
+YAML
+"$evaluator_bin" --config "$work/evaluator.yaml" >"$out/evaluator.log" 2>&1 &
+pids+=($!)
+for _ in $(seq 200); do grep -q '^ready' "$out/evaluator.log" 2>/dev/null && break; sleep 0.05; done
+grep -q '^ready' "$out/evaluator.log" || { echo "demo: the evaluator did not start"; cat "$out/evaluator.log"; exit 1; }
+echo "demo: evaluator on DDS domain $domain"
+
+"$planner_bin" --data "$data" --seed "$seed" --domain-id "$domain" \
+  --qos-file "$root/deploy/qos/clearcert.xml" --out "$out" --continue-file "$work/continue" \
+  >"$out/planner.out" 2> >(tee "$out/planner.log" >&2) &
+planner=$!
+pids+=($planner)
+while [[ ! -s $out/calibration-residuals.csv ]]; do
+  kill -0 "$planner" 2>/dev/null || { echo "demo: the planner stopped"; exit 1; }
+  sleep 0.2
+done
+
+calib() { "$clearcert_bin" calib --address "127.0.0.1:$port" --insecure --token "$operator_token" "$@"; }
+while read -r statistic fingerprint; do
+  version=$(calib freeze --fingerprint "$fingerprint" --statistic "$statistic" --eta 0.1 --eta 0.05 \
+              --sessions-from "$out/calibration-residuals.csv" --split calibration \
+              --note "demo seed $seed" | tee -a "$out/versions.txt" | awk '/^version/ {print $2; exit}')
+  calib alias --fingerprint "$fingerprint" production "$version" >/dev/null
+  echo "demo: froze $statistic ($fingerprint) as version $version, production -> $version"
+done < <("$evaluator_bin" --config "$work/evaluator.yaml" --print-fingerprints)
+touch "$work/continue"
+
+status=0
+wait "$planner" || status=$?
+echo
+cat "$out/planner.out" | grep -v '^calibration-done'
+echo
+echo "demo: outputs in $out (table1.md, calibration-residuals.csv, test-residuals.csv, versions.txt, logs)"
+exit $status
