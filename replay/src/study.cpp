@@ -196,7 +196,6 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
   result.split = split_sessions(ids, config.seed);
   const std::set<std::string> cal_set(result.split.calibration.begin(),
                                       result.split.calibration.end());
-  std::set<std::uint64_t> windows;
   for (auto& r : result.rows) {
     r.split = cal_set.count(r.session) ? "calibration" : "test";
     by_site[r.site].push_back(r.session);
