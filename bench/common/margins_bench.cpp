@@ -77,27 +77,40 @@ void BM_Pair_SignedDistance(benchmark::State& state) {
             [](const PairCase& p) { return signed_distance(p.ego, kCar, p.agent, p.agent_box); });
 }
 
-// b2Distance as a physics engine would call it: shapes and transforms from the poses.
+// b2Distance alone: shapes, proxies and transforms are built before the timed loop, so only
+// the distance query itself is measured (its simplex cache starts empty, as for a new pair).
 void BM_Pair_Box2D_b2Distance(benchmark::State& state) {
-  run_pairs(state, [](const PairCase& p) {
-    b2PolygonShape a, b;
-    a.SetAsBox(static_cast<float>(kCar.length / 2), static_cast<float>(kCar.width / 2));
-    b.SetAsBox(static_cast<float>(p.agent_box.length / 2),
-               static_cast<float>(p.agent_box.width / 2));
-    b2DistanceInput input;
-    input.proxyA.Set(&a, 0);
-    input.proxyB.Set(&b, 0);
+  const std::vector<PairCase> cases = pair_cases();
+  std::vector<b2PolygonShape> shapes(2 * cases.size());
+  std::vector<b2DistanceInput> inputs(cases.size());
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const PairCase& p = cases[i];
+    shapes[2 * i].SetAsBox(static_cast<float>(kCar.length / 2), static_cast<float>(kCar.width / 2));
+    shapes[2 * i + 1].SetAsBox(static_cast<float>(p.agent_box.length / 2),
+                               static_cast<float>(p.agent_box.width / 2));
+    b2DistanceInput& input = inputs[i];
+    input.proxyA.Set(&shapes[2 * i], 0);
+    input.proxyB.Set(&shapes[2 * i + 1], 0);
     input.transformA.Set(b2Vec2(static_cast<float>(p.ego.x), static_cast<float>(p.ego.y)),
                          static_cast<float>(p.ego.yaw));
     input.transformB.Set(b2Vec2(static_cast<float>(p.agent.x), static_cast<float>(p.agent.y)),
                          static_cast<float>(p.agent.yaw));
     input.useRadii = false;
-    b2SimplexCache cache;
-    cache.count = 0;
-    b2DistanceOutput output;
-    b2Distance(&output, &cache, &input);
-    return output.distance;
-  });
+  }
+  for (auto _ : state) {
+    for (const b2DistanceInput& input : inputs) {
+      b2SimplexCache cache;
+      cache.count = 0;
+      b2DistanceOutput output;
+      b2Distance(&output, &cache, &input);
+      benchmark::DoNotOptimize(output.distance);
+    }
+  }
+  state.counters["pairs_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * inputs.size()), benchmark::Counter::kIsRate);
+  state.counters["ns_per_pair"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * inputs.size()) * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 BENCHMARK(BM_Pair_SatMargin);

@@ -16,7 +16,10 @@ CandidateFeatures candidate_features(std::span<const Pose> poses, double step_se
   }
   double progress = 0;
   for (std::size_t k = 1; k < poses.size(); ++k) {
-    progress += std::hypot(poses[k].x - poses[k - 1].x, poses[k].y - poses[k - 1].y);
+    // sqrt rather than hypot: steps of metres cannot overflow, and hypot costs 4× as much.
+    const double dx = poses[k].x - poses[k - 1].x;
+    const double dy = poses[k].y - poses[k - 1].y;
+    progress += std::sqrt(dx * dx + dy * dy);
   }
   // Second differences of position are the acceleration vector: lateral offsets and speed
   // changes both cost effort.

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 
 #include "clearcert/error.hpp"
@@ -24,6 +25,9 @@ std::string canonical_serialization(const PipelineConfig& c) {
   validate(c.selector);
   validate_padding(c.padding);
   validate_alpha(c.alpha);
+  require(c.horizon_steps > 0, "horizon_steps", "must be > 0");
+  require(std::isfinite(c.step_seconds) && c.step_seconds > 0, "step_seconds",
+          "must be finite and > 0");
   std::map<std::string, std::string> fields = c.extra;
   const auto put = [&fields](const std::string& key, std::string value) {
     require(fields.emplace(key, std::move(value)).second, "extra." + key,

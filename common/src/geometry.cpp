@@ -70,26 +70,29 @@ std::array<Vec2, 4> corners(const Pose& pose, const Box& box) {
   return out;
 }
 
-double point_segment_distance(Vec2 p, Vec2 a, Vec2 b) {
+double point_segment_distance_squared(Vec2 p, Vec2 a, Vec2 b) {
   const double ex = b.x - a.x;
   const double ey = b.y - a.y;
   const double len2 = ex * ex + ey * ey;
   double t = len2 > 0 ? ((p.x - a.x) * ex + (p.y - a.y) * ey) / len2 : 0.0;
   t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(p.x - (a.x + t * ex), p.y - (a.y + t * ey));
+  const double dx = p.x - (a.x + t * ex);
+  const double dy = p.y - (a.y + t * ey);
+  return dx * dx + dy * dy;
 }
 
 // Distance between the boundaries of two disjoint convex quadrilaterals: for disjoint convex
-// polygons the closest pair always involves a vertex of one of them.
+// polygons the closest pair always involves a vertex of one of them. Squared distances are
+// compared and one square root taken at the end (lengths in metres cannot overflow).
 double boundary_distance(const std::array<Vec2, 4>& a, const std::array<Vec2, 4>& b) {
   double best = std::numeric_limits<double>::infinity();
   for (int i = 0; i < 4; ++i) {
     for (int j = 0; j < 4; ++j) {
-      best = std::min(best, point_segment_distance(a[i], b[j], b[(j + 1) % 4]));
-      best = std::min(best, point_segment_distance(b[i], a[j], a[(j + 1) % 4]));
+      best = std::min(best, point_segment_distance_squared(a[i], b[j], b[(j + 1) % 4]));
+      best = std::min(best, point_segment_distance_squared(b[i], a[j], a[(j + 1) % 4]));
     }
   }
-  return best;
+  return std::sqrt(best);
 }
 
 double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -111,6 +112,15 @@ TEST(Fingerprint, InvalidSettings) {
   c = paper_config();
   c.padding.lateral = -1;
   EXPECT_INVALID(pipeline_fingerprint(c), "padding.lateral");
+  c = paper_config();
+  c.step_seconds = 0;
+  EXPECT_INVALID(pipeline_fingerprint(c), "step_seconds");
+  c = paper_config();
+  c.horizon_steps = 0;
+  EXPECT_INVALID(pipeline_fingerprint(c), "horizon_steps");
+  c = paper_config();
+  c.selector.gate = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_INVALID(pipeline_fingerprint(c), "selector.gate");
 }
 
 }  // namespace
