@@ -12,3 +12,19 @@ clearcert_add_test(NAME evaluator_unit_test
 clearcert_add_test(NAME evaluator_dds_test
   SOURCES dds_service_test.cpp
   LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+
+clearcert_add_test(NAME evaluator_process_test
+  SOURCES process_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+target_compile_definitions(evaluator_process_test PRIVATE
+  CLEARCERT_EVALUATOR_BIN="$<TARGET_FILE:clearcert-evaluator>")
+add_dependencies(evaluator_process_test clearcert-evaluator)
+
+clearcert_add_test(NAME evaluator_demo_test
+  SOURCES demo_test.cpp
+  LIBS clearcert_evaluator_test_harness)
+target_compile_definitions(evaluator_demo_test PRIVATE
+  CLEARCERT_CLI_BIN="$<TARGET_FILE:clearcert>"
+  CLEARCERT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(evaluator_demo_test clearcert clearcert-calibration clearcert-evaluator
+  clearcert-replay-planner)

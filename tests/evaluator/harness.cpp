@@ -1,9 +1,18 @@
 #include "harness.hpp"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fstream>
 #include <random>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
 
 #include "clearcert/calibration/config.hpp"
 
@@ -112,6 +121,75 @@ std::vector<v1::ResidualReport> Planner::residuals(std::size_t n,
 std::size_t Planner::certificate_count() {
   std::lock_guard lock(mutex_);
   return certificates_.size();
+}
+
+Process::Process(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                 const std::vector<std::string>& extra_env)
+    : log_(log) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  std::vector<std::string> env_strings;
+  for (char** e = environ; *e != nullptr; ++e) env_strings.emplace_back(*e);
+  for (const auto& e : extra_env) env_strings.push_back(e);
+  std::vector<char*> env;
+  for (auto& e : env_strings) env.push_back(e.data());
+  env.push_back(nullptr);
+  if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), env.data()) != 0) pid_ = -1;
+  posix_spawn_file_actions_destroy(&actions);
+  if (pid_ < 0) throw std::runtime_error("cannot start " + argv[0]);
+}
+
+Process::~Process() {
+  if (pid_ <= 0) return;
+  ::kill(pid_, SIGTERM);
+  wait();
+}
+
+void Process::kill_hard() {
+  if (pid_ <= 0) return;
+  ::kill(pid_, SIGKILL);
+  wait();
+}
+
+int Process::wait() {
+  if (pid_ <= 0) return -1;
+  int status = 0;
+  waitpid(pid_, &status, 0);
+  pid_ = -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+bool Process::wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream in(log_);
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind(prefix, 0) == 0) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+std::filesystem::path write_evaluator_yaml(const std::filesystem::path& dir,
+                                           const EvaluatorConfig& c) {
+  std::ostringstream y;
+  y << "log_level: info\n"
+    << "dds: {domain_id: " << c.dds.domain_id << ", qos_file: " << c.dds.qos_file.string() << "}\n"
+    << "calibration: {enabled: " << (c.calibration.enabled ? "true" : "false") << ", address: \""
+    << c.calibration.address << "\", insecure: true, token: \"" << c.calibration.token
+    << "\", reconnect_seconds: " << c.calibration.reconnect_seconds
+    << ", stale_after_seconds: " << c.calibration.stale_after_seconds << "}\n"
+    << "spool: {path: " << c.spool.path.string() << ", retry_seconds: " << c.spool.retry_seconds
+    << "}\n";
+  const auto path = dir / "evaluator.yaml";
+  std::ofstream(path) << y.str();
+  return path;
 }
 
 CalibrationService::CalibrationService(const std::filesystem::path& database, int port) {

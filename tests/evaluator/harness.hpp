@@ -69,6 +69,28 @@ class Planner : public eprosima::fastdds::dds::DataReaderListener {
   std::vector<v1::ResidualReport> residuals_;
 };
 
+// A child process (posix_spawn), its stdout and stderr into `log`. The destructor kills it
+// (SIGTERM, then waits).
+class Process {
+ public:
+  Process(const std::vector<std::string>& argv, const std::filesystem::path& log,
+          const std::vector<std::string>& extra_env = {});
+  ~Process();
+  void kill_hard();  // SIGKILL and reap: no clean-up code runs
+  int wait();        // exit status
+  // Waits until the log holds a line starting with `prefix`.
+  bool wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout);
+  int pid() const { return pid_; }
+
+ private:
+  int pid_ = -1;
+  std::filesystem::path log_;
+};
+
+// Writes a clearcert-evaluator YAML for `config`'s DDS, calibration and spool settings.
+std::filesystem::path write_evaluator_yaml(const std::filesystem::path& dir,
+                                           const EvaluatorConfig& config);
+
 // The real calibration server, in-process, plaintext on 127.0.0.1.
 class CalibrationService {
  public:
