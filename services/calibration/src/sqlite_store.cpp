@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
+#include <exception>
 #include <mutex>
 #include <string_view>
 #include <vector>
@@ -189,39 +191,31 @@ class SqliteStore final : public ResidualStore {
     migrate(writer_);
   }
 
+  // Group commit: concurrent batches that arrive while a commit is in flight are written by
+  // the next leader in ONE transaction and one fsync, each inside its own savepoint, so every
+  // batch stays all-or-nothing and every caller returns only once its rows are durable.
   SubmitResult append_residuals(std::span<const ResidualRecord> records) override {
-    const std::int64_t received = now_unix_ms();
-    SubmitResult result;
-    std::lock_guard lock(write_mutex_);
-    Transaction tx(writer_, Transaction::Kind::kWrite);
-    Statement& insert = writer_.prepare(
-        "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
-        "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
-        "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
-        "ON CONFLICT DO NOTHING");
-    for (const ResidualRecord& r : records) {
-      Use s(insert);
-      s->bind(1, r.fingerprint)
-          .bind(2, r.statistic)
-          .bind(3, r.session)
-          .bind(4, std::int64_t{r.window})
-          .bind(5, r.vehicle)
-          .bind(6, r.plan_time_margin)
-          .bind(7, r.realized_certified_margin)
-          .bind(8, r.realized_distance)
-          .bind(9, r.plan_time)
-          .bind(10, r.site)
-          .bind(11, r.city)
-          .bind(12, received);
-      s->run();
-      if (sqlite3_changes(writer_.handle()) > 0) {
-        ++result.stored;
-      } else {
-        ++result.duplicates;
+    PendingBatch me;
+    me.records = records;
+    std::unique_lock lock(queue_mutex_);
+    queue_.push_back(&me);
+    while (!me.done) {
+      if (leader_active_) {
+        queue_cv_.wait(lock);
+        continue;
       }
+      leader_active_ = true;
+      std::vector<PendingBatch*> group;
+      group.swap(queue_);
+      lock.unlock();
+      commit_group(group);
+      lock.lock();
+      for (PendingBatch* b : group) b->done = true;
+      leader_active_ = false;
+      queue_cv_.notify_all();
     }
-    tx.commit();
-    return result;
+    if (me.error) std::rethrow_exception(me.error);
+    return me.result;
   }
 
   std::vector<StoredWindow> list_windows(const std::string& fingerprint,
@@ -436,6 +430,69 @@ class SqliteStore final : public ResidualStore {
   }
 
  private:
+  struct PendingBatch {
+    std::span<const ResidualRecord> records;
+    SubmitResult result;
+    std::exception_ptr error;
+    bool done = false;
+  };
+
+  void insert_batch(PendingBatch& b, std::int64_t received) {
+    Statement& insert = writer_.prepare(
+        "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
+        "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
+        "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
+        "ON CONFLICT DO NOTHING");
+    for (const ResidualRecord& r : b.records) {
+      Use s(insert);
+      s->bind(1, r.fingerprint)
+          .bind(2, r.statistic)
+          .bind(3, r.session)
+          .bind(4, std::int64_t{r.window})
+          .bind(5, r.vehicle)
+          .bind(6, r.plan_time_margin)
+          .bind(7, r.realized_certified_margin)
+          .bind(8, r.realized_distance)
+          .bind(9, r.plan_time)
+          .bind(10, r.site)
+          .bind(11, r.city)
+          .bind(12, received);
+      s->run();
+      if (sqlite3_changes(writer_.handle()) > 0) {
+        ++b.result.stored;
+      } else {
+        ++b.result.duplicates;
+      }
+    }
+  }
+
+  void commit_group(const std::vector<PendingBatch*>& group) {
+    const std::int64_t received = now_unix_ms();
+    std::lock_guard lock(write_mutex_);
+    try {
+      Transaction tx(writer_, Transaction::Kind::kWrite);
+      for (PendingBatch* b : group) {
+        Use(writer_.prepare("SAVEPOINT batch"))->run();
+        try {
+          insert_batch(*b, received);
+          Use(writer_.prepare("RELEASE batch"))->run();
+        } catch (const StoreError&) {
+          b->error = std::current_exception();
+          b->result = {};
+          Use(writer_.prepare("ROLLBACK TO batch"))->run();
+          Use(writer_.prepare("RELEASE batch"))->run();
+        }
+      }
+      tx.commit();
+    } catch (const StoreError&) {
+      // Nothing of the group is stored: every batch fails.
+      for (PendingBatch* b : group) {
+        if (!b->error) b->error = std::current_exception();
+        b->result = {};
+      }
+    }
+  }
+
   // A read connection borrowed from the pool for one call.
   class Lease {
    public:
@@ -488,6 +545,10 @@ class SqliteStore final : public ResidualStore {
   Connection writer_;
   std::mutex pool_mutex_;
   std::vector<std::unique_ptr<Connection>> pool_;
+  std::mutex queue_mutex_;  // the group-commit queue
+  std::condition_variable queue_cv_;
+  std::vector<PendingBatch*> queue_;
+  bool leader_active_ = false;
 };
 
 }  // namespace

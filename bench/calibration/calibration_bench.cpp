@@ -1,0 +1,216 @@
+// Calibration service benchmarks on this machine (numbers go to docs/benchmarks.md):
+//   1. ingest with durable acknowledgements: 4 clients, batches of 1 000, through gRPC into
+//      SQLite (WAL, synchronous=FULL) — side by side, in the same run, with raw SQLite inserts of
+//      the same rows in 1 000-row transactions; the ratio is the service's overhead;
+//   2. GetCalibration latency on loopback, p50 / p99 / max over sequential calls;
+//   3. FreezeVersion over 1 000 000 stored units (one window each).
+// The database lives in --dir (default: the current directory), on a real disk: fsync must
+// mean something.
+#include <sqlite3.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "clearcert/calibration/client.hpp"
+#include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/server.hpp"
+#include "clearcert/calibration/sqlite_store.hpp"
+
+namespace cal = clearcert::calibration;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// Realistic ids: replay-style session names, one fingerprint, cvar0.30.
+std::vector<cal::ResidualRecord> make(std::size_t first_session, std::size_t sessions,
+                                      std::size_t windows, const std::string& fingerprint) {
+  std::vector<cal::ResidualRecord> out;
+  out.reserve(sessions * windows);
+  for (std::size_t s = first_session; s < first_session + sessions; ++s) {
+    const std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
+                                ".csv.gz#" + std::to_string(s);
+    for (std::size_t w = 0; w < windows; ++w) {
+      const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
+      out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,
+                     static_cast<std::uint32_t>(w), 1.0 + x, 1.5 - x, 1.6 - x,
+                     1.7e9 + static_cast<double>(s), "DR_USA_Roundabout_FT", "Berkeley"});
+    }
+  }
+  return out;
+}
+
+void check(int rc, sqlite3* db, const char* what) {
+  if (rc != SQLITE_OK && rc != SQLITE_DONE && rc != SQLITE_ROW) {
+    std::fprintf(stderr, "%s: %s\n", what, sqlite3_errmsg(db));
+    std::exit(1);
+  }
+}
+
+// SQLite alone: the service's own table and pragmas, one prepared INSERT, 1 000-row
+// transactions, one thread (SQLite has one writer).
+double raw_sqlite_rows_per_second(const std::filesystem::path& path,
+                                  const std::vector<cal::ResidualRecord>& records) {
+  cal::open_sqlite_store(path);  // creates the schema
+  sqlite3* db = nullptr;
+  check(sqlite3_open(path.c_str(), &db), db, "open");
+  check(sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL", nullptr, nullptr,
+                     nullptr),
+        db, "pragma");
+  sqlite3_stmt* insert = nullptr;
+  check(sqlite3_prepare_v2(db,
+                           "INSERT INTO residuals (fingerprint, statistic, session, window_index, "
+                           "vehicle, plan_time_margin, realized_certified_margin, "
+                           "realized_distance, plan_time, site, city, received_at_unix_ms) VALUES "
+                           "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
+                           "ON CONFLICT DO NOTHING",
+                           -1, &insert, nullptr),
+        db, "prepare");
+  const auto start = Clock::now();
+  for (std::size_t i = 0; i < records.size(); i += 1000) {
+    check(sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), db, "begin");
+    for (std::size_t j = i; j < std::min(records.size(), i + 1000); ++j) {
+      const cal::ResidualRecord& r = records[j];
+      sqlite3_bind_text(insert, 1, r.fingerprint.data(), static_cast<int>(r.fingerprint.size()),
+                        SQLITE_STATIC);
+      sqlite3_bind_text(insert, 2, r.statistic.data(), static_cast<int>(r.statistic.size()),
+                        SQLITE_STATIC);
+      sqlite3_bind_text(insert, 3, r.session.data(), static_cast<int>(r.session.size()),
+                        SQLITE_STATIC);
+      sqlite3_bind_int64(insert, 4, r.window);
+      sqlite3_bind_text(insert, 5, r.vehicle.data(), static_cast<int>(r.vehicle.size()),
+                        SQLITE_STATIC);
+      sqlite3_bind_double(insert, 6, r.plan_time_margin);
+      sqlite3_bind_double(insert, 7, r.realized_certified_margin);
+      sqlite3_bind_double(insert, 8, r.realized_distance);
+      sqlite3_bind_double(insert, 9, r.plan_time);
+      sqlite3_bind_text(insert, 10, r.site.data(), static_cast<int>(r.site.size()), SQLITE_STATIC);
+      sqlite3_bind_text(insert, 11, r.city.data(), static_cast<int>(r.city.size()), SQLITE_STATIC);
+      sqlite3_bind_int64(insert, 12, 0);
+      check(sqlite3_step(insert), db, "insert");
+      sqlite3_reset(insert);
+    }
+    check(sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr), db, "commit");
+  }
+  const double elapsed = seconds_since(start);
+  sqlite3_finalize(insert);
+  sqlite3_close(db);
+  return static_cast<double>(records.size()) / elapsed;
+}
+
+cal::ServerConfig config_in(const std::filesystem::path& dir) {
+  cal::ServerConfig c;
+  c.listen = "127.0.0.1:0";
+  c.database = dir / "calibration.db";
+  c.insecure = true;
+  c.tokens = {{"bench", cal::Role::kOperator, cal::token_hash("bench-token")}};
+  c.max_message_bytes = 64u << 20;
+  c.max_batch_records = 10'000;
+  return c;
+}
+
+cal::Client client_of(int port) {
+  cal::ConnectOptions o;
+  o.address = "127.0.0.1:" + std::to_string(port);
+  o.insecure = true;
+  o.token = "bench-token";
+  o.deadline = std::chrono::seconds(60);
+  return cal::Client::connect(o);
+}
+
+double service_rows_per_second(const std::filesystem::path& dir,
+                               const std::vector<cal::ResidualRecord>& records, int clients) {
+  cal::CalibrationServer server(config_in(dir));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> threads;
+  const auto start = Clock::now();
+  for (int c = 0; c < clients; ++c) {
+    threads.emplace_back([&] {
+      cal::Client client = client_of(server.port());
+      for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
+        client.submit_residuals(
+            std::span(records.data() + i, std::min<std::size_t>(1000, records.size() - i)));
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  return static_cast<double>(records.size()) / seconds_since(start);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"calibration service benchmarks"};
+  std::string dir_arg = ".";
+  std::size_t ingest = 400'000;
+  std::size_t units = 1'000'000;
+  std::size_t gets = 20'000;
+  app.add_option("--dir", dir_arg, "where the benchmark databases go (a real disk)");
+  app.add_option("--ingest", ingest, "residuals for the ingest comparison")->capture_default_str();
+  app.add_option("--units", units, "stored units for FreezeVersion")->capture_default_str();
+  app.add_option("--gets", gets, "GetCalibration calls")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
+  std::filesystem::remove_all(dir);
+  for (const char* d : {"raw", "service", "get", "freeze"})
+    std::filesystem::create_directories(dir / d);
+
+  // 1. Ingest: SQLite alone, then the service, the same rows.
+  const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
+  const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
+  const double service = service_rows_per_second(dir / "service", records, 4);
+  std::printf(
+      "ingest, durable acks, 1000-row batches: raw SQLite %.0f rows/s | service (4 clients) %.0f "
+      "rows/s | service/raw %.2f\n",
+      raw, service, service / raw);
+
+  // 2. GetCalibration on loopback.
+  {
+    cal::CalibrationServer server(config_in(dir / "get"));
+    cal::Client client = client_of(server.port());
+    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
+    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+    client.set_alias("a7f3dab546d09f99", "production", 1);
+    std::vector<double> us;
+    us.reserve(gets);
+    for (std::size_t i = 0; i < gets + 1000; ++i) {
+      const auto t = Clock::now();
+      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
+      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
+    }
+    std::sort(us.begin(), us.end());
+    std::printf(
+        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
+        "%.0f us\n",
+        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  }
+
+  // 3. FreezeVersion over `units` stored units.
+  {
+    const cal::ServerConfig config = config_in(dir / "freeze");
+    {
+      auto store = cal::open_sqlite_store(config.database);
+      for (std::size_t s = 0; s < units; s += 10'000) {
+        store->append_residuals(
+            make(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
+      }
+    }
+    cal::CalibrationServer server(config);
+    cal::Client client = client_of(server.port());
+    const auto t = Clock::now();
+    const cal::VersionInfo v = client.freeze_version(
+        {"b0b0b0b0b0b0b0b0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+    std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s\n",
+                static_cast<unsigned long long>(v.n), seconds_since(t));
+  }
+  std::filesystem::remove_all(dir);
+  return 0;
+}
