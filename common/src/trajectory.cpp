@@ -147,70 +147,96 @@ bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padd
 }
 
 // Scratch space of one (candidate, future): each agent's lowest h_sat per pack lane, and the
-// raw gaps of the one agent being searched.
+// gaps and h_sat of the one agent being searched.
 struct Scratch {
-  std::vector<double> lowest_sat, h_s, h_d;
+  std::vector<double> lowest_sat, h_s, h_d, h_sat;
   explicit Scratch(const KernelInput& in)
-      : lowest_sat(in.agents * detail::kRowAlign), h_s(in.padded_steps), h_d(in.padded_steps) {}
+      : lowest_sat(in.agents * detail::kRowAlign),
+        h_s(in.padded_steps),
+        h_d(in.padded_steps),
+        h_sat(in.padded_steps) {}
 };
 
-// The axis gaps of eq. (1) of candidate c against agent j at every step, a pack of steps at a
-// time, and the lowest h_sat per lane (+∞ where the agent is absent). With kStoreGaps the raw
-// gaps go to h_s/h_d; the same code runs with and without, so both give identical numbers.
-// (Packs travel by reference: by value their calling convention would differ per ISA.)
-template <std::size_t W, bool kStoreGaps>
-[[gnu::always_inline]] inline void axis_gaps(const KernelInput& in, std::size_t c, std::size_t j,
-                                             double* __restrict h_s, double* __restrict h_d,
-                                             detail::Pack<W>& lowest) {
+// One candidate's and one agent's rows of the kernel input, as plain pointers so that the hot
+// loop keeps them in registers (the packed stores may alias anything, so the compiler would
+// otherwise reload them from the vectors for every agent).
+struct PairRows {
+  const double *ego_x, *ego_y, *ego_cos, *ego_sin;
+  const double *agent_x, *agent_y, *agent_cos, *agent_sin, *absent;
+  double half_length, half_width;   // L_B/2, W_B/2
+  double ego_reach_s, ego_reach_d;  // R_A,s + μ_s, R_A,d + μ_d
+
+  PairRows(const KernelInput& in, std::size_t c)
+      : ego_x(&in.ego.x[c * in.padded_steps]),
+        ego_y(&in.ego.y[c * in.padded_steps]),
+        ego_cos(&in.ego.cos[c * in.padded_steps]),
+        ego_sin(&in.ego.sin[c * in.padded_steps]),
+        agent_x(in.agent.x.data()),
+        agent_y(in.agent.y.data()),
+        agent_cos(in.agent.cos.data()),
+        agent_sin(in.agent.sin.data()),
+        absent(in.absent.data()),
+        half_length(0),
+        half_width(0),
+        ego_reach_s(in.ego_reach_s),
+        ego_reach_d(in.ego_reach_d),
+        stride_(in.padded_steps),
+        half_lengths_(in.half_length.data()),
+        half_widths_(in.half_width.data()),
+        agent_(0) {}
+
+  void select_agent(std::size_t j) {
+    const std::ptrdiff_t step = (static_cast<std::ptrdiff_t>(j) - agent_) * stride_;
+    agent_x += step;
+    agent_y += step;
+    agent_cos += step;
+    agent_sin += step;
+    absent += step;
+    half_length = half_lengths_[j];
+    half_width = half_widths_[j];
+    agent_ = static_cast<std::ptrdiff_t>(j);
+  }
+
+ private:
+  std::ptrdiff_t stride_;
+  const double *half_lengths_, *half_widths_;
+  std::ptrdiff_t agent_;
+};
+
+// The axis gaps of eq. (1) at steps k … k+W−1, and h_sat there (+∞ where the agent is absent).
+// Both passes run exactly this code, so they see identical numbers. (Packs travel by
+// reference: by value their calling convention would differ per instruction set.)
+template <std::size_t W>
+[[gnu::always_inline]] inline void pack_gaps(const PairRows& r, std::size_t k,
+                                             detail::Pack<W>& gap_s, detail::Pack<W>& gap_d,
+                                             detail::Pack<W>& sat) {
   using detail::load;
   using Pack = detail::Pack<W>;
-  const std::size_t P = in.padded_steps;
-  const double* __restrict ex = &in.ego.x[c * P];
-  const double* __restrict ey = &in.ego.y[c * P];
-  const double* __restrict ec = &in.ego.cos[c * P];
-  const double* __restrict es = &in.ego.sin[c * P];
-  const double* __restrict ax = &in.agent.x[j * P];
-  const double* __restrict ay = &in.agent.y[j * P];
-  const double* __restrict ac = &in.agent.cos[j * P];
-  const double* __restrict as = &in.agent.sin[j * P];
-  const double* __restrict absent_at = &in.absent[j * P];
-  const double half_l = in.half_length[j];
-  const double half_w = in.half_width[j];
-  const double ego_reach_s = in.ego_reach_s;
-  const double ego_reach_d = in.ego_reach_d;
-  lowest = Pack{} + kInf;
-  for (std::size_t k = 0; k < P; k += W) {
-    Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
-    load(a_x, ax + k);
-    load(a_y, ay + k);
-    load(a_c, ac + k);
-    load(a_s, as + k);
-    load(e_x, ex + k);
-    load(e_y, ey + k);
-    load(e_c, ec + k);
-    load(e_s, es + k);
-    load(absent, absent_at + k);
-    // Δp on the ego axes, and |cos Δψ|, |sin Δψ| from the two rotations.
-    const Pack dx = a_x - e_x;
-    const Pack dy = a_y - e_y;
-    Pack u_s = dx * e_c + dy * e_s;
-    Pack u_d = dy * e_c - dx * e_s;
-    Pack cos_rel = a_c * e_c + a_s * e_s;
-    Pack sin_rel = a_s * e_c - a_c * e_s;
-    detail::abs_of<W>(u_s);
-    detail::abs_of<W>(u_d);
-    detail::abs_of<W>(cos_rel);
-    detail::abs_of<W>(sin_rel);
-    // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
-    const Pack gap_s = u_s - (ego_reach_s + half_l * cos_rel + half_w * sin_rel);
-    const Pack gap_d = u_d - (ego_reach_d + half_l * sin_rel + half_w * cos_rel);
-    if constexpr (kStoreGaps) {
-      detail::store(h_s + k, gap_s);
-      detail::store(h_d + k, gap_d);
-    }
-    const Pack sat = (gap_s > gap_d ? gap_s : gap_d) + absent;  // +∞ where absent
-    lowest = sat < lowest ? sat : lowest;
-  }
+  Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
+  load(a_x, r.agent_x + k);
+  load(a_y, r.agent_y + k);
+  load(a_c, r.agent_cos + k);
+  load(a_s, r.agent_sin + k);
+  load(e_x, r.ego_x + k);
+  load(e_y, r.ego_y + k);
+  load(e_c, r.ego_cos + k);
+  load(e_s, r.ego_sin + k);
+  load(absent, r.absent + k);
+  // Δp on the ego axes, and |cos Δψ|, |sin Δψ| from the two rotations.
+  const Pack dx = a_x - e_x;
+  const Pack dy = a_y - e_y;
+  Pack u_s = dx * e_c + dy * e_s;
+  Pack u_d = dy * e_c - dx * e_s;
+  Pack cos_rel = a_c * e_c + a_s * e_s;
+  Pack sin_rel = a_s * e_c - a_c * e_s;
+  detail::abs_of<W>(u_s);
+  detail::abs_of<W>(u_d);
+  detail::abs_of<W>(cos_rel);
+  detail::abs_of<W>(sin_rel);
+  // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
+  gap_s = u_s - (r.ego_reach_s + r.half_length * cos_rel + r.half_width * sin_rel);
+  gap_d = u_d - (r.ego_reach_d + r.half_length * sin_rel + r.half_width * cos_rel);
+  sat = (gap_s > gap_d ? gap_s : gap_d) + absent;
 }
 
 // min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
@@ -228,11 +254,18 @@ template <std::size_t W>
   double* lowest_sat = scratch.lowest_sat.data();  // [agent][lane]
   double* h_s = scratch.h_s.data();
   double* h_d = scratch.h_d.data();
+  double* h_sat = scratch.h_sat.data();
 
   // Pass 1.
-  Pack overall = Pack{} + kInf, lowest;
+  PairRows rows(in, c);
+  Pack overall = Pack{} + kInf;
   for (std::size_t j = 0; j < in.agents; ++j) {
-    axis_gaps<W, false>(in, c, j, nullptr, nullptr, lowest);
+    rows.select_agent(j);
+    Pack lowest = Pack{} + kInf, gap_s, gap_d, sat;
+    for (std::size_t k = 0; k < in.padded_steps; k += W) {
+      pack_gaps<W>(rows, k, gap_s, gap_d, sat);
+      lowest = sat < lowest ? sat : lowest;
+    }
     detail::store(lowest_sat + j * W, lowest);
     overall = lowest < overall ? lowest : overall;
   }
@@ -241,25 +274,33 @@ template <std::size_t W>
   if (first == kInf) return kInf;  // no valid pair
 
   // Pass 2: the pair of lowest h_sat first, then every pair that can still lower the min.
-  const auto sat_at = [&](std::size_t j, std::size_t k) {
-    return std::max(h_s[k], h_d[k]) + in.absent[j * in.padded_steps + k];
+  const auto fill_buffer = [&](std::size_t j) {  // h_s, h_d and h_sat of agent j
+    rows.select_agent(j);
+    Pack gap_s, gap_d, sat;
+    for (std::size_t k = 0; k < in.padded_steps; k += W) {
+      pack_gaps<W>(rows, k, gap_s, gap_d, sat);
+      detail::store(h_s + k, gap_s);
+      detail::store(h_d + k, gap_d);
+      detail::store(h_sat + k, sat);
+    }
   };
   std::size_t nearest = 0;
   while (!std::any_of(lowest_sat + nearest * W, lowest_sat + (nearest + 1) * W,
                       [&](double v) { return v == first; })) {
     ++nearest;
   }
-  axis_gaps<W, true>(in, c, nearest, h_s, h_d, lowest);
-  std::size_t start = 0;
-  while (sat_at(nearest, start) != first) ++start;
+  fill_buffer(nearest);
+  const std::size_t start =
+      static_cast<std::size_t>(std::find(h_sat, h_sat + in.steps, first) - h_sat);
   double best = smooth_margin(h_s[start], h_d[start], in.alpha);
-  std::size_t in_buffer = nearest;  // the agent whose gaps h_s/h_d hold
+  std::size_t in_buffer = nearest;  // the agent whose gaps the buffers hold
   for (std::size_t j = 0; j < in.agents; ++j) {
+    Pack lowest;
     detail::load(lowest, lowest_sat + j * W);
     if (!any_lane(lowest - in.slack < best, W)) continue;
-    if (j != in_buffer) axis_gaps<W, true>(in, c, in_buffer = j, h_s, h_d, lowest);
+    if (j != in_buffer) fill_buffer(in_buffer = j);
     for (std::size_t k = 0; k < in.steps; ++k) {
-      if ((j == nearest && k == start) || sat_at(j, k) - in.slack >= best) continue;
+      if ((j == nearest && k == start) || h_sat[k] - in.slack >= best) continue;
       best = std::min(best, smooth_margin(h_s[k], h_d[k], in.alpha));
     }
   }
