@@ -172,33 +172,39 @@ AgentFutures OutcomeScenario::logged() const {
   return {1, agent_ids.size(), steps, poses, agent_boxes, valid};
 }
 
+namespace {
+
+// The ego rules of one vehicle at one plan frame: a vehicle tracked through history and
+// horizon, moving at t = 0, with another agent within the radius at t = 0.
+bool eligible_ego(const Recording& rec, std::uint32_t idx, std::int64_t plan_frame,
+                  const ScenarioConfig& config) {
+  const Track& t = rec.tracks[idx];
+  const std::int64_t from = plan_frame - history_frames(rec, config);
+  const std::int64_t to = plan_frame + horizon_frames(config);
+  if (!is_vehicle(t.agent_type) || !tracked_through(t, from, to)) return false;
+  const TrackState* s = t.at_frame(plan_frame);
+  if (speed_of(*s) < config.eligibility.min_ego_speed) return false;
+  const double r2 = config.eligibility.radius * config.eligibility.radius;
+  for (const std::uint32_t other : rec.present(plan_frame)) {
+    if (other == idx) continue;
+    const Pose& o = rec.tracks[other].at_frame(plan_frame)->pose;
+    const double dx = o.x - s->pose.x, dy = o.y - s->pose.y;
+    if (dx * dx + dy * dy <= r2) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 std::optional<EgoChoice> choose_ego(const Recording& rec, const Session& session,
                                     std::uint32_t slot, std::int64_t plan_frame,
                                     const ScenarioConfig& config) {
-  const std::int64_t from = plan_frame - history_frames(rec, config);
-  const std::int64_t to = plan_frame + horizon_frames(config);
-  const auto& present = rec.present(plan_frame);
-  const double r2 = config.eligibility.radius * config.eligibility.radius;
   const std::uint64_t seed = slot_seed(session, slot);
   std::optional<EgoChoice> best;
   std::uint64_t best_hash = std::numeric_limits<std::uint64_t>::max();
-  for (const std::uint32_t idx : present) {
-    const Track& t = rec.tracks[idx];
-    if (!is_vehicle(t.agent_type) || !tracked_through(t, from, to)) continue;
-    const TrackState* s = t.at_frame(plan_frame);
-    if (speed_of(*s) < config.eligibility.min_ego_speed) continue;
-    bool nearby = false;
-    for (const std::uint32_t other : present) {
-      if (other == idx) continue;
-      const Pose& o = rec.tracks[other].at_frame(plan_frame)->pose;
-      const double dx = o.x - s->pose.x, dy = o.y - s->pose.y;
-      if (dx * dx + dy * dy <= r2) {
-        nearby = true;
-        break;
-      }
-    }
-    if (!nearby) continue;
-    const std::uint64_t h = mix_seed(seed, static_cast<std::uint64_t>(t.id));
+  for (const std::uint32_t idx : rec.present(plan_frame)) {
+    if (!eligible_ego(rec, idx, plan_frame, config)) continue;
+    const std::uint64_t h = mix_seed(seed, static_cast<std::uint64_t>(rec.tracks[idx].id));
     if (h < best_hash) {
       best_hash = h;
       best = EgoChoice{plan_frame, idx};
@@ -211,9 +217,18 @@ std::vector<Window> build_session_windows(const Recording& recording, const Sess
                                           const ScenarioConfig& config) {
   std::vector<Window> out;
   const auto frames = slot_frames(session, recording, config.sessions);
+  // With a window every second the session follows one ego for as long as it stays eligible
+  // (a session is then one vehicle's drive), and only then picks the next.
+  std::optional<std::uint32_t> ego;
   for (std::uint32_t w = 0; w < frames.size(); ++w) {
-    const auto choice = choose_ego(recording, session, w, frames[w], config);
+    std::optional<EgoChoice> choice;
+    if (ego && eligible_ego(recording, *ego, frames[w], config)) {
+      choice = EgoChoice{frames[w], *ego};
+    } else {
+      choice = choose_ego(recording, session, w, frames[w], config);
+    }
     if (!choice) continue;
+    ego = choice->track_index;
     out.push_back(build_window(recording, session, w, *choice, config));
     if (!config.sessions.every_second) break;
   }

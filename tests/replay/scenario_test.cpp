@@ -104,6 +104,39 @@ TEST(Scenario, SameInputsGiveIdenticalWindows) {
   EXPECT_NE(q.predicted[JK + 40].x, q.predicted[40].x);
 }
 
+TEST(Scenario, EverySecondFollowsOneEgoWhileEligible) {
+  const Recording& rec = ft001();
+  ScenarioConfig config;
+  config.sessions.every_second = true;
+  const Session s = split_recording(rec, config.sessions)[5];
+  const auto windows = build_session_windows(rec, s, config);
+  ASSERT_GT(windows.size(), 10u);
+  std::size_t changes = 0;
+  for (std::size_t i = 1; i < windows.size(); ++i) {
+    const auto& prev = windows[i - 1].query;
+    const auto& cur = windows[i].query;
+    EXPECT_GT(cur.window, prev.window);
+    if (cur.ego_id == prev.ego_id) continue;
+    ++changes;
+    // A change of ego only when the previous one can no longer be the ego: it is not tracked
+    // through this window's history and horizon, or not moving, or alone.
+    const Track* old = rec.find(prev.ego_id);
+    const TrackState* now = old->at_frame(cur.plan_frame);
+    const bool tracked =
+        now && old->at_frame(cur.plan_frame - 10) && old->at_frame(cur.plan_frame + 40);
+    EXPECT_TRUE(!tracked || std::hypot(now->vx, now->vy) < 1.0 ||
+                std::none_of(rec.present(cur.plan_frame).begin(), rec.present(cur.plan_frame).end(),
+                             [&](std::uint32_t i) {
+                               const TrackState* o = rec.tracks[i].at_frame(cur.plan_frame);
+                               return rec.tracks[i].id != prev.ego_id &&
+                                      std::hypot(o->pose.x - now->pose.x,
+                                                 o->pose.y - now->pose.y) <= 20.0;
+                             }))
+        << "ego " << prev.ego_id << " dropped at slot " << cur.window;
+  }
+  EXPECT_LT(changes, windows.size() - 1);
+}
+
 // Moves every other agent's rows after the plan frame (positions, velocities, headings).
 Recording with_changed_future(const Recording& rec, std::int64_t ego_id, std::int64_t plan_frame) {
   Recording out = rec;

@@ -87,7 +87,8 @@ std::optional<EgoChoice> choose_ego(const Recording& recording, const Session& s
                                     const ScenarioConfig& config);
 
 // The windows of one session (one, or every eligible slot with `every_second`), fully built:
-// proposals, prediction, native selection and outcome.
+// proposals, prediction, native selection and outcome. With `every_second` the ego of the
+// previous window is kept while it stays eligible; choose_ego picks the next one otherwise.
 std::vector<Window> build_session_windows(const Recording& recording, const Session& session,
                                           const ScenarioConfig& config);
 
