@@ -28,3 +28,7 @@ target_compile_definitions(evaluator_demo_test PRIVATE
   CLEARCERT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(evaluator_demo_test clearcert clearcert-calibration clearcert-evaluator
   clearcert-replay-planner)
+
+clearcert_add_test(NAME evaluator_security_test
+  SOURCES security_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness)

@@ -36,7 +36,7 @@ std::string file_uri(const std::filesystem::path& p) {
   if (!std::filesystem::exists(p)) {
     throw std::runtime_error("DDS security file not found: " + p.string());
   }
-  return "file:" + std::filesystem::absolute(p).string();
+  return "file://" + std::filesystem::absolute(p).string();  // file:///abs/path
 }
 
 // The builtin plugins of the DDS Security specification, as Fast DDS names them.

@@ -1,0 +1,121 @@
+#!/usr/bin/env bash
+# DDS Security material for clearcert with openssl: an identity CA, a permissions CA, one
+# identity (key + certificate) per participant, the governance document and one permissions
+# document per participant, both S/MIME-signed by the permissions CA — what Fast DDS's
+# builtin PKI-DH, Access-Permissions and AES-GCM-GMAC plugins read.
+#
+#   deploy/dds-security/make-pki.sh [OUT_DIR] [PARTICIPANT...]
+#     OUT_DIR      default deploy/dds-security/out
+#     PARTICIPANT  default "evaluator planner"; a name containing "evaluator" may publish
+#                  certificates and residual reports and read queries and outcomes, any other
+#                  name is a planner (the reverse).
+# Governance: unauthenticated participants are refused, join access control is on, and
+# discovery, liveliness, RTPS messages and every clearcert topic are encrypted.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+out=${1:-$here/out}
+shift || true
+participants=("$@")
+((${#participants[@]})) || participants=(evaluator planner)
+mkdir -p "$out"
+cd "$out"
+days=3650
+subject_base="/C=DE/ST=BY/O=clearcert"
+
+make_ca() {  # name
+  openssl ecparam -name prime256v1 -genkey -noout -out "$1_key.pem"
+  openssl req -x509 -new -key "$1_key.pem" -sha256 -days "$days" -subj "$subject_base/CN=clearcert $1" \
+    -out "$1.pem" 2>/dev/null
+}
+[[ -f identity_ca.pem ]] || make_ca identity_ca
+[[ -f permissions_ca.pem ]] || make_ca permissions_ca
+
+sign() {  # in out
+  openssl smime -sign -in "$1" -text -out "$2" -signer permissions_ca.pem -inkey permissions_ca_key.pem
+}
+
+cat >governance.xml <<XML
+<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
+     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd">
+  <domain_access_rules>
+    <domain_rule>
+      <domains><id_range><min>0</min><max>232</max></id_range></domains>
+      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
+      <enable_join_access_control>true</enable_join_access_control>
+      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
+      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
+      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
+      <topic_access_rules>
+        <topic_rule>
+          <topic_expression>clearcert/v1/*</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>true</enable_read_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>
+      </topic_access_rules>
+    </domain_rule>
+  </domain_access_rules>
+</dds>
+XML
+sign governance.xml governance.p7s
+
+topics() {  # publish|subscribe role
+  local evaluator_pub=(clearcert/v1/certificate clearcert/v1/residual)
+  local planner_pub=(clearcert/v1/query clearcert/v1/outcome)
+  local list
+  if [[ ($1 == publish && $2 == evaluator) || ($1 == subscribe && $2 == planner) ]]; then
+    list=("${evaluator_pub[@]}")
+  else
+    list=("${planner_pub[@]}")
+  fi
+  for t in "${list[@]}"; do printf '            <topic>%s</topic>\n' "$t"; done
+}
+
+for name in "${participants[@]}"; do
+  role=planner
+  [[ $name == *evaluator* ]] && role=evaluator
+  if [[ ! -f ${name}_cert.pem ]]; then
+    openssl ecparam -name prime256v1 -genkey -noout -out "${name}_key.pem"
+    openssl req -new -key "${name}_key.pem" -subj "$subject_base/CN=$name" -out "$name.csr" 2>/dev/null
+    openssl x509 -req -in "$name.csr" -CA identity_ca.pem -CAkey identity_ca_key.pem -CAcreateserial \
+      -days "$days" -sha256 -out "${name}_cert.pem" 2>/dev/null
+    rm -f "$name.csr"
+  fi
+  # The subject exactly as Fast DDS compares it (RFC 2253 order).
+  subject=$(openssl x509 -in "${name}_cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
+  cat >"${name}_permissions.xml" <<XML
+<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
+     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">
+  <permissions>
+    <grant name="${name}">
+      <subject_name>${subject}</subject_name>
+      <validity>
+        <not_before>2020-01-01T00:00:00</not_before>
+        <not_after>2035-01-01T00:00:00</not_after>
+      </validity>
+      <allow_rule>
+        <domains><id_range><min>0</min><max>232</max></id_range></domains>
+        <publish>
+          <topics>
+$(topics publish "$role")
+          </topics>
+        </publish>
+        <subscribe>
+          <topics>
+$(topics subscribe "$role")
+          </topics>
+        </subscribe>
+      </allow_rule>
+      <default>DENY</default>
+    </grant>
+  </permissions>
+</dds>
+XML
+  sign "${name}_permissions.xml" "${name}_permissions.p7s"
+done
+echo "make-pki: wrote $out (identity_ca.pem, permissions_ca.pem, governance.p7s, and per participant <name>_cert.pem, <name>_key.pem, <name>_permissions.p7s)"
