@@ -24,3 +24,5 @@ if(TARGET clearcert)
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(calibration_replay_test clearcert)
 endif()
+clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.cpp
+                   LIBS ${_calib_libs})

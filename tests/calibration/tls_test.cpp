@@ -87,3 +87,20 @@ TEST(CalibrationTls, ConfigRefusesPlaintextUnlessAskedFor) {
 
 }  // namespace
 }  // namespace clearcert::calibration::testing
+
+namespace clearcert::calibration::testing {
+namespace {
+
+TEST(CalibrationConfig, TheShippedConfigLoads) {
+  const ServerConfig c =
+      load_config(std::filesystem::path(CLEARCERT_SOURCE_DIR) / "deploy/calibration.yaml");
+  EXPECT_FALSE(c.insecure);
+  EXPECT_EQ(c.database, "/var/lib/clearcert/calibration.db");
+  ASSERT_EQ(c.tokens.size(), 2u);
+  EXPECT_EQ(c.tokens[1].role, Role::kOperator);
+  EXPECT_EQ(c.max_batch_records, 10'000u);
+  EXPECT_EQ(token_hash("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+}  // namespace
+}  // namespace clearcert::calibration::testing

@@ -564,11 +564,11 @@ void backup_sqlite_database(const std::filesystem::path& database,
   Connection target(destination, 5000);
   sqlite3_backup* backup = sqlite3_backup_init(target.handle(), "main", source.handle(), "main");
   if (!backup) sqlite::fail(target.handle(), "backup_init");
+  // One step copies everything inside one read transaction: in WAL mode it does not block
+  // writers, and (unlike a copy in several steps) it cannot be restarted forever by them.
   int rc;
-  // Copy in steps so writers to the live database are not held off for the whole copy.
-  while ((rc = sqlite3_backup_step(backup, 1024)) == SQLITE_OK || rc == SQLITE_BUSY ||
-         rc == SQLITE_LOCKED) {
-    if (rc != SQLITE_OK) sqlite3_sleep(5);
+  while ((rc = sqlite3_backup_step(backup, -1)) == SQLITE_BUSY || rc == SQLITE_LOCKED) {
+    sqlite3_sleep(5);
   }
   sqlite3_backup_finish(backup);
   if (rc != SQLITE_DONE) sqlite::fail(target.handle(), "backup_step");

@@ -3,8 +3,9 @@
 // (Assumption 1: nothing here ever mixes two fingerprints).
 //
 // Contract for every implementation (SQLite now, PostgreSQL planned):
-//   - each call is one transaction; a write that returns is durable (survives a killed
-//     process and a power cut as far as the medium allows);
+//   - each call is atomic and a write that returns is durable (survives a killed process and
+//     a power cut as far as the medium allows); an implementation may commit concurrent
+//     append_residuals calls together (group commit) as long as each stays all-or-nothing;
 //   - append_residuals is all-or-nothing and idempotent on (fingerprint, statistic, session,
 //     window): a stored key is acknowledged again and left as it was (first write wins);
 //   - versions are immutable: there is no update or delete; create_version allocates the next

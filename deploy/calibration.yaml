@@ -1,0 +1,40 @@
+# clearcert-calibration configuration (docs/calibration-service.md).
+#   clearcert-calibration --config deploy/calibration.yaml
+# Relative paths are resolved against this file's directory.
+
+# host:port to listen on; port 0 picks an ephemeral port (see --port-file).
+listen: "0.0.0.0:50051"
+
+# The SQLite database (WAL mode; keep it on a local disk, not NFS).
+database: "/var/lib/clearcert/calibration.db"
+
+# TLS certificate chain and private key (PEM). deploy/certs/make-dev-certs.sh makes a
+# development CA and server certificate; production certificates come from the fleet PKI.
+tls:
+  certificate: "/etc/clearcert/certs/server.crt"
+  key: "/etc/clearcert/certs/server.key"
+
+# Plaintext gRPC instead of TLS: local development only (or pass --insecure).
+insecure: false
+
+# Bearer tokens, stored only as SHA-256 hex of the token:
+#   printf %s "$TOKEN" | sha256sum
+# role vehicle: SubmitResiduals, GetCalibration, ListVersions, WatchCalibration
+# role operator: all of those, and FreezeVersion, SetAlias, EvaluateVersion
+# Rotation: add the new hash, roll the token out, remove the old hash, restart.
+tokens:
+  - name: fleet-vehicles
+    role: vehicle
+    sha256: "0000000000000000000000000000000000000000000000000000000000000000"
+  - name: calibration-operators
+    role: operator
+    sha256: "1111111111111111111111111111111111111111111111111111111111111111"
+
+limits:
+  # Largest request accepted (bytes); larger ones get RESOURCE_EXHAUSTED, nothing stored.
+  max_message_bytes: 8388608
+  # Most records in one SubmitResiduals; more gets INVALID_ARGUMENT, nothing stored.
+  max_batch_records: 10000
+
+log:
+  level: info  # trace, debug, info, warn, error
