@@ -201,6 +201,7 @@ void BM_BatchedKernel(benchmark::State& state) {
     certified_margins(q.problem.candidates, q.problem.predicted, params, out);
     benchmark::DoNotOptimize(out.data());
   }
+  state.SetLabel(batched_kernel_isa());
   const double pairs = valid_pairs(q) * static_cast<double>(state.iterations());
   state.counters["pair_margins_per_s"] = benchmark::Counter(pairs, benchmark::Counter::kIsRate);
   state.counters["ns_per_pair"] =
@@ -220,6 +221,7 @@ void BM_PlanningQuery(benchmark::State& state) {
       benchmark::DoNotOptimize(select_from_margins(q.problem, margins, settings).selection.index);
     }
   }
+  state.SetLabel(batched_kernel_isa());
   state.counters["queries_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -331,11 +333,15 @@ CLEARCERT_PACKED_LOOPS(avx2, __attribute__((target("arch=x86-64-v3"))), 4)
 CLEARCERT_PACKED_LOOPS(baseline, , 2)
 #undef CLEARCERT_PACKED_LOOPS
 
+// CLEARCERT_KERNEL_ISA=avx2 or =baseline narrows the choice (never widens it beyond what the
+// CPU has), so that tests and benchmarks can exercise the portable variants on any machine.
 const PackedLoops& packed_loops() {
-  static const PackedLoops& chosen = [&]() -> const PackedLoops& {
+  static const PackedLoops& chosen = []() -> const PackedLoops& {
+    const char* forced = std::getenv("CLEARCERT_KERNEL_ISA");
+    const std::string_view cap = forced ? forced : "avx512";
 #ifdef CLEARCERT_X86_DISPATCH
-    if (__builtin_cpu_supports("x86-64-v4")) return avx512_loops;
-    if (__builtin_cpu_supports("x86-64-v3")) return avx2_loops;
+    if (cap == "avx512" && __builtin_cpu_supports("x86-64-v4")) return avx512_loops;
+    if (cap != "baseline" && __builtin_cpu_supports("x86-64-v3")) return avx2_loops;
 #endif
     return baseline_loops;
   }();
@@ -428,6 +434,8 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
   }
   std::copy(margins.begin(), margins.end(), out.begin());
 }
+
+const char* batched_kernel_isa() { return packed_loops().isa; }
 
 // Single-trajectory margins go through the scalar pair functions, which share one gap
 // computation, so h_c ≤ h_sat ≤ d* also holds exactly for the trajectory minima.

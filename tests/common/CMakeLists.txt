@@ -15,6 +15,14 @@ clearcert_add_test(NAME common_tests
     trajectory_test.cpp
   LIBS clearcert::core box2d::box2d Boost::headers)
 
+# The batched kernel's narrower instruction-set variants, on whatever machine runs the tests.
+foreach(isa avx2 baseline)
+  add_test(NAME CertifiedMargins.Variant_${isa}
+    COMMAND common_tests --gtest_filter=CertifiedMargins.*:TrajectoryMargins.*)
+  set_tests_properties(CertifiedMargins.Variant_${isa} PROPERTIES
+    ENVIRONMENT CLEARCERT_KERNEL_ISA=${isa} TIMEOUT 300)
+endforeach()
+
 # Install/export: the core's own install rules (its build folder), into a fresh prefix, then a
 # consumer project built against that prefix only.
 set(consumer_flags "")

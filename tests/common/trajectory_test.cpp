@@ -5,9 +5,11 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "test_util.hpp"
@@ -167,6 +169,19 @@ TEST(CertifiedMargins, YawsOutsideThePackedTrigonometryRange) {
   // The scalar reference forms Δψ = ψ_B − ψ_A, which at |ψ| ≈ 6e6 rounds by ~1e-9 rad, i.e.
   // ~1e-8 m on boxes of this size: that, not the kernel, sets the tolerance here.
   expect_kernel_matches_definition(s, {{}, 10.0}, 1e-7);
+}
+
+TEST(CertifiedMargins, ReportsTheInstructionSetItRuns) {
+  const std::string isa = batched_kernel_isa();
+  EXPECT_TRUE(isa == "avx512" || isa == "avx2" || isa == "baseline") << isa;
+  if (const char* cap = std::getenv("CLEARCERT_KERNEL_ISA")) {
+    if (std::string(cap) == "baseline") {
+      EXPECT_EQ(isa, "baseline");
+    }
+    if (std::string(cap) == "avx2") {
+      EXPECT_NE(isa, "avx512");
+    }
+  }
 }
 
 TEST(TrajectoryMargins, AreMinimaOverValidPairsAndKeepLemma1) {

@@ -52,6 +52,12 @@ void validate(const MarginParams& params);
 void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
                        const MarginParams& params, std::span<double> out);
 
+// The instruction set certified_margins picked at run time for this machine: "avx512"
+// (x86-64-v4), "avx2" (x86-64-v3) or "baseline" (SSE2 / generic). For benchmark reports.
+// The environment variable CLEARCERT_KERNEL_ISA=avx2|baseline caps the choice (tests and
+// benchmarks use it to run the portable variants); all variants return the same margins.
+const char* batched_kernel_isa();
+
 // Single-trajectory forms (F must be 1): min over valid (j, k) of h_c, h_sat and d*.
 double trajectory_certified_margin(std::span<const Pose> ego, const Box& ego_box,
                                    const AgentFutures& agents, const MarginParams& params);
