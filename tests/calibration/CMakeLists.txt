@@ -26,3 +26,6 @@ if(TARGET clearcert)
 endif()
 clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.cpp
                    LIBS ${_calib_libs})
+find_package(gRPC CONFIG REQUIRED)
+clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.cpp
+                   LIBS ${_calib_libs} gRPC::grpc++)
