@@ -13,10 +13,14 @@ std::string at(const std::string& field, std::size_t i) {
   return field + "[" + std::to_string(i) + "]";
 }
 
-void require_finite_pose(const v1::Pose2D& p, const std::string& field) {
-  require(std::isfinite(p.x()), field + ".x", "must be finite");
-  require(std::isfinite(p.y()), field + ".y", "must be finite");
-  require(std::isfinite(p.yaw()), field + ".yaw", "must be finite");
+// The field name is built only on failure: this runs for every pose of every future.
+template <typename Field>
+void require_finite_pose(const v1::Pose2D& p, const Field& field, std::size_t k) {
+  if (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.yaw())) [[likely]] {
+    return;
+  }
+  const char* part = !std::isfinite(p.x()) ? ".x" : !std::isfinite(p.y()) ? ".y" : ".yaw";
+  throw InvalidArgument(at(field(), k) + part, "must be finite");
 }
 
 void require_box(const v1::BoxSize& b, const std::string& field) {
@@ -27,12 +31,15 @@ void require_box(const v1::BoxSize& b, const std::string& field) {
 }
 
 // Appends K validated poses, checking the count first (the "mismatched K" case).
-void append_poses(const std::vector<v1::Pose2D>& poses, std::size_t steps, const std::string& field,
+template <typename Field>
+void append_poses(const std::vector<v1::Pose2D>& poses, std::size_t steps, const Field& field,
                   std::vector<Pose>& out) {
-  require(poses.size() == steps, field,
-          "has " + std::to_string(poses.size()) + " poses, expected " + std::to_string(steps));
+  if (poses.size() != steps) [[unlikely]] {
+    throw InvalidArgument(field(), "has " + std::to_string(poses.size()) + " poses, expected " +
+                                       std::to_string(steps));
+  }
   for (std::size_t k = 0; k < steps; ++k) {
-    require_finite_pose(poses[k], at(field, k));
+    require_finite_pose(poses[k], field, k);
     out.push_back(to_core(poses[k]));
   }
 }
@@ -101,7 +108,9 @@ QueryData query_from_message(const v1::PlanningQuery& m, const QueryLimits& limi
               std::to_string(limits.max_steps));
   q.candidates.reserve(q.candidate_count * q.steps);
   for (std::size_t c = 0; c < candidates.size(); ++c) {
-    append_poses(candidates[c].poses(), q.steps, at("candidates", c) + ".poses", q.candidates);
+    append_poses(
+        candidates[c].poses(), q.steps, [c] { return at("candidates", c) + ".poses"; },
+        q.candidates);
   }
 
   if (m.has_native_index()) {
@@ -142,12 +151,14 @@ QueryData query_from_message(const v1::PlanningQuery& m, const QueryLimits& limi
   q.predicted.reserve(q.futures * q.agent_count * q.steps);
   for (std::size_t f = 0; f < q.futures; ++f) {
     for (std::size_t j = 0; j < agents.size(); ++j) {
-      const std::string field = at("agents", j);
       if (f == 0) {
-        append_poses(agents[j].nominal(), q.steps, field + ".nominal", q.predicted);
+        append_poses(
+            agents[j].nominal(), q.steps, [j] { return at("agents", j) + ".nominal"; },
+            q.predicted);
       } else {
-        append_poses(agents[j].samples()[f - 1].poses(), q.steps,
-                     at(field + ".samples", f - 1) + ".poses", q.predicted);
+        append_poses(
+            agents[j].samples()[f - 1].poses(), q.steps,
+            [j, f] { return at(at("agents", j) + ".samples", f - 1) + ".poses"; }, q.predicted);
       }
     }
   }
@@ -173,7 +184,8 @@ LoggedData outcome_from_message(const v1::Outcome& m, std::size_t steps,
     const std::string field = at("agents", j);
     require_box(a.box(), field + ".box");
     out.boxes.push_back(to_core(a.box()));
-    append_poses(a.poses(), steps, field + ".poses", out.poses);
+    append_poses(
+        a.poses(), steps, [&field] { return field + ".poses"; }, out.poses);
     append_valid(a.valid(), steps, field + ".valid", out.valid);
   }
   return out;
