@@ -128,19 +128,29 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
                      {"coverage", proportion(c.coverage)}});
   }
   j["coverage_curve"] = curve;
+  ordered_json tail = ordered_json::array();
+  for (const auto& t : r.tail) {
+    tail.push_back({{"statistic", t.statistic},
+                    {"eta", t.eta},
+                    {"windows_above_q_hat", t.windows},
+                    {"closest_unpredicted", t.unpredicted},
+                    {"closest_absent_at_plan", t.absent_at_plan}});
+  }
+  j["tail_attribution"] = tail;
   return j.dump(2) + "\n";
 }
 
 std::string residuals_csv(const StudyResult& r) {
   std::ostringstream o;
   o << "session,site,window,statistic,fingerprint,selected,native,m_hat,realized_hc,d_star,"
-       "residual,split,plan_time,fallback\n";
+       "residual,split,plan_time,fallback,closest_agent,closest_predicted\n";
   for (const auto& x : r.rows) {
     o << x.session << ',' << x.site << ',' << x.window << ',' << x.statistic << ',' << x.fingerprint
       << ',' << x.selected << ',' << (x.native ? std::to_string(*x.native) : std::string()) << ','
       << format::shortest(x.m_hat) << ',' << format::shortest(x.realized_hc) << ','
       << format::shortest(x.d_star) << ',' << format::shortest(x.residual) << ',' << x.split << ','
-      << format::shortest(x.plan_time) << ',' << (x.fallback ? 1 : 0) << '\n';
+      << format::shortest(x.plan_time) << ',' << (x.fallback ? 1 : 0) << ',' << x.closest_agent
+      << ',' << (x.closest_predicted ? 1 : 0) << '\n';
   }
   return o.str();
 }
@@ -221,6 +231,14 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
       << format::fixed(s.upper_bound, 4) << "] | " << format::fixed(s.mean_q_hat, 3) << " |\n";
   }
 
+  o << "\n## Who realizes the clearance where the residual exceeds q̂ (all sessions)\n\n";
+  o << "| Statistic | η | Windows with s > q̂ | Closest agent not predicted | of which absent at t "
+       "= 0 "
+       "|\n|---|---|---|---|---|\n";
+  for (const auto& t : r.tail) {
+    o << "| " << t.statistic << " | " << format::fixed(t.eta, 2) << " | " << t.windows << " | "
+      << t.unpredicted << " | " << t.absent_at_plan << " |\n";
+  }
   o << "\n## Coverage against target (primary split)\n\n![coverage](coverage.svg)\n\n";
   o << "| Statistic | 1 − η | q̂ [m] | Exact cov. [95 % CI] |\n|---|---|---|---|\n";
   for (const auto& c : r.curve) {

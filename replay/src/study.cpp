@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -33,6 +34,31 @@ std::vector<std::string> fingerprints_of(const ReplayConfig& config) {
   return out;
 }
 
+// The outcome agent with the smallest certified margin against the selected trajectory.
+struct Closest {
+  std::optional<std::size_t> index;
+};
+Closest closest_agent(std::span<const Pose> selected, const Box& ego_box,
+                      const OutcomeScenario& outcome, const MarginParams& margin) {
+  Closest out;
+  double best = std::numeric_limits<double>::infinity();
+  const std::size_t K = outcome.steps;
+  for (std::size_t j = 0; j < outcome.agent_ids.size(); ++j) {
+    const AgentFutures one{1,
+                           1,
+                           K,
+                           std::span<const Pose>(outcome.poses).subspan(j * K, K),
+                           std::span<const Box>(outcome.agent_boxes).subspan(j, 1),
+                           std::span<const std::uint8_t>(outcome.valid).subspan(j * K, K)};
+    const double m = trajectory_certified_margin(selected, ego_box, one, margin);
+    if (m < best) {
+      best = m;
+      out.index = j;
+    }
+  }
+  return out;
+}
+
 std::vector<ResidualRow> evaluate(const Window& window, const ReplayConfig& config,
                                   const std::vector<std::string>& fingerprints, StageTimes* times) {
   const QueryScenario& q = window.query;
@@ -53,6 +79,8 @@ std::vector<ResidualRow> evaluate(const Window& window, const ReplayConfig& conf
     const RealizedMargins r =
         realized_margins(problem.candidates.poses.subspan(sel * q.steps, q.steps), q.ego_box,
                          logged, config.margin, m_hat);
+    const Closest closest = closest_agent(problem.candidates.poses.subspan(sel * q.steps, q.steps),
+                                          q.ego_box, window.outcome, config.margin);
     if (times) times->realized += seconds_since(t0);
     ResidualRow row;
     row.session = q.session;
@@ -68,6 +96,13 @@ std::vector<ResidualRow> evaluate(const Window& window, const ReplayConfig& conf
     row.realized_hc = r.certified_margin;
     row.d_star = r.signed_distance;
     row.residual = r.residual;
+    if (closest.index) {
+      const std::size_t j = *closest.index;
+      row.closest_agent = window.outcome.agent_ids[j];
+      row.closest_predicted =
+          std::find(q.agent_ids.begin(), q.agent_ids.end(), row.closest_agent) != q.agent_ids.end();
+      row.closest_present_at_plan = window.outcome.valid[j * window.outcome.steps] != 0;
+    }
     rows.push_back(std::move(row));
   }
   return rows;
@@ -287,6 +322,19 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
       rs.mean_q_hat = q_sum[i * config.etas.size() + e] / v.size();
       result.repeated.push_back(rs);
     }
+  }
+
+  // What realizes the clearance where the residual exceeds q̂.
+  result.tail.clear();
+  for (const TableRow& t : result.table) {
+    TailAttribution a{t.statistic, t.eta};
+    for (const auto& row : result.rows) {
+      if (row.statistic != t.statistic || !(row.residual > t.q_hat)) continue;
+      ++a.windows;
+      a.unpredicted += !row.closest_predicted;
+      a.absent_at_plan += !row.closest_present_at_plan;
+    }
+    result.tail.push_back(a);
   }
 
   // Coverage against target on the primary split.

@@ -110,6 +110,17 @@ TEST(Study, RowsAreConsistent) {
     EXPECT_LE(row.realized_hc, row.d_star);  // Lemma 1 on the realized outcome
     EXPECT_LT(row.selected, 15u);
     EXPECT_TRUE(std::isfinite(row.m_hat));
+    EXPECT_GE(row.closest_agent, 0);  // eligibility guarantees an agent at t = 0
+    EXPECT_TRUE(!row.closest_predicted || row.closest_present_at_plan);
+  }
+  // Tail attribution counts the windows above each q̂.
+  ASSERT_EQ(r.tail.size(), r.table.size());
+  for (std::size_t i = 0; i < r.tail.size(); ++i) {
+    const auto above = std::count_if(r.rows.begin(), r.rows.end(), [&](const ResidualRow& row) {
+      return row.statistic == r.table[i].statistic && row.residual > r.table[i].q_hat;
+    });
+    EXPECT_EQ(r.tail[i].windows, static_cast<std::size_t>(above));
+    EXPECT_LE(r.tail[i].absent_at_plan, r.tail[i].unpredicted);
   }
 }
 

@@ -41,6 +41,10 @@ struct ResidualRow {
   double d_star = 0;       // d*(τ, O*)
   double residual = 0;     // m̂ − h_c(τ, O*)
   std::string split;       // "calibration" / "test" (empty before the split)
+  // Diagnostics: the logged agent that realizes h_c(τ, O*), and whether the predictor saw it.
+  std::int64_t closest_agent = -1;
+  bool closest_predicted = false;
+  bool closest_present_at_plan = false;  // logged at t = 0
 };
 
 // The rows of one window, one per statistic of the config, in config order.
@@ -116,6 +120,16 @@ struct CurvePoint {
   Proportion coverage;
 };
 
+// Who realizes the clearance in the windows whose residual exceeds q̂ (all sessions, q̂ of the
+// primary calibration split): a diagnostic of what the predictor cannot absorb.
+struct TailAttribution {
+  std::string statistic;
+  double eta = 0;
+  std::size_t windows = 0;         // residual > q̂
+  std::size_t unpredicted = 0;     // closest agent not among the predicted agents
+  std::size_t absent_at_plan = 0;  // closest agent not logged at t = 0 (entered later)
+};
+
 struct StudyResult {
   std::vector<ResidualRow> rows;  // every window × statistic, split filled in
   std::vector<std::string> statistics;
@@ -132,6 +146,7 @@ struct StudyResult {
   std::vector<Disagreement> disagreement;
   std::vector<RepeatedSplits> repeated;
   std::vector<CurvePoint> curve;
+  std::vector<TailAttribution> tail;
 };
 
 // Everything after the residual rows: split, Table I, sites, disagreement, repeated splits,
