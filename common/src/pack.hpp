@@ -1,4 +1,4 @@
-// Packs of doubles for the batched margin kernel (private to the core).
+// Packs of doubles (and floats) for the batched margin kernel (private to the core).
 //
 // GCC/Clang vector extensions: the arithmetic reads like scalar code, and the compiler emits
 // it for the enclosing function's target, one register per pack. The kernel is instantiated
@@ -13,47 +13,57 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace clearcert::detail {
 
 // A pack of W doubles and its same-sized integer pack (for sign and quadrant bits). W is the
-// register width of the instruction set: 8 for AVX-512, 4 for AVX2, 2 for SSE2.
-template <std::size_t W>
+// register width of the instruction set: 8 for AVX-512, 4 for AVX2, 2 for SSE2. Single
+// precision packs (2W floats per register) serve the kernel's pruning pass.
+template <class T, std::size_t W>
 struct PackTypes;
-template <>
-struct PackTypes<8> {
-  typedef double Pack __attribute__((vector_size(64)));
-  typedef std::int64_t Bits __attribute__((vector_size(64)));
-};
-template <>
-struct PackTypes<4> {
-  typedef double Pack __attribute__((vector_size(32)));
-  typedef std::int64_t Bits __attribute__((vector_size(32)));
-};
-template <>
-struct PackTypes<2> {
-  typedef double Pack __attribute__((vector_size(16)));
-  typedef std::int64_t Bits __attribute__((vector_size(16)));
-};
-template <std::size_t W>
-using Pack = typename PackTypes<W>::Pack;
-template <std::size_t W>
-using PackBits = typename PackTypes<W>::Bits;
+#define CLEARCERT_PACK_TYPES(T, W, I)                                          \
+  template <>                                                                  \
+  struct PackTypes<T, W> {                                                     \
+    typedef T Pack __attribute__((vector_size(W * sizeof(T))));                \
+    typedef I Bits __attribute__((vector_size(W * sizeof(T))));                \
+    static constexpr I kMagnitude = std::numeric_limits<I>::max(); /* ~sign */ \
+  };
+CLEARCERT_PACK_TYPES(double, 8, std::int64_t)
+CLEARCERT_PACK_TYPES(double, 4, std::int64_t)
+CLEARCERT_PACK_TYPES(double, 2, std::int64_t)
+CLEARCERT_PACK_TYPES(float, 16, std::int32_t)
+CLEARCERT_PACK_TYPES(float, 8, std::int32_t)
+CLEARCERT_PACK_TYPES(float, 4, std::int32_t)
+CLEARCERT_PACK_TYPES(float, 2, std::int32_t)
+#undef CLEARCERT_PACK_TYPES
 
-// Data rows are padded to this many lanes, a multiple of every pack width.
-constexpr std::size_t kRowAlign = 8;
+template <class T, std::size_t W>
+using PackOf = typename PackTypes<T, W>::Pack;
+template <std::size_t W>
+using Pack = PackOf<double, W>;
+template <std::size_t W>
+using PackBits = typename PackTypes<double, W>::Bits;
 
-template <class V>
-inline void load(V& out, const double* p) {
+// Data rows are padded to this many lanes, a multiple of every pack width (float or double).
+constexpr std::size_t kRowAlign = 16;
+
+template <class V, class T>
+inline void load(V& out, const T* p) {
   std::memcpy(&out, p, sizeof out);
 }
-template <class V>
-inline void store(double* p, const V& v) {
+template <class V, class T>
+inline void store(T* p, const V& v) {
   std::memcpy(p, &v, sizeof v);
 }
+template <class T, std::size_t W>
+inline void abs_of(PackOf<T, W>& v) {  // clears the sign bits: one instruction
+  using Types = PackTypes<T, W>;
+  v = reinterpret_cast<PackOf<T, W>>(reinterpret_cast<typename Types::Bits>(v) & Types::kMagnitude);
+}
 template <std::size_t W>
-inline void abs_of(Pack<W>& v) {  // clears the sign bits: one instruction
-  v = reinterpret_cast<Pack<W>>(reinterpret_cast<PackBits<W>>(v) & 0x7fffffffffffffff);
+inline void abs_of(Pack<W>& v) {
+  abs_of<double, W>(v);
 }
 
 // Angles up to this magnitude take the packed sin/cos below (2·|x|/π < 2^17 keeps the

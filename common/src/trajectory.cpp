@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -61,15 +62,17 @@ double min_over_pairs(std::span<const Pose> ego, const AgentFutures& agents, Pai
 
 // The batched kernel's working copy of a query: structure of arrays with the steps padded
 // to whole packs, and the trigonometry done once per pose rather than once per pair.
-struct PoseLanes {
-  std::vector<double> x, y, cos, sin;
+template <class T>
+struct Lanes {
+  std::vector<T> x, y, cos, sin;
   void resize(std::size_t n) {
-    x.assign(n, 0.0);
-    y.assign(n, 0.0);
-    cos.assign(n, 1.0);
-    sin.assign(n, 0.0);
+    x.assign(n, 0);
+    y.assign(n, 0);
+    cos.assign(n, 1);
+    sin.assign(n, 0);
   }
 };
+using PoseLanes = Lanes<double>;
 
 struct KernelInput {
   std::size_t candidates, futures, agents, steps, padded_steps;
@@ -78,14 +81,24 @@ struct KernelInput {
   std::vector<double> absent;  // [agent][padded step]: 0 if present, +∞ if absent or padding
   std::vector<double> half_length, half_width;  // L_B/2, W_B/2 per agent
   double ego_reach_s, ego_reach_d;              // R_A,s + μ_s, R_A,d + μ_d
-  double alpha, slack;                          // α and log 2/α = max(h_sat − h_c)
+  // The single-precision copy for the pruning pass, centred on the first ego pose, and the
+  // bound on its error in h_sat for the current future (0: the pass is off).
+  Lanes<float> ego_f, agent_f;
+  std::vector<float> absent_f, half_length_f, half_width_f;
+  double origin_x = 0, origin_y = 0, ego_extent = 0;
+  double float_error = 0;
+  double alpha, slack;  // α and log 2/α = max(h_sat − h_c)
 };
 
+// Whether any lane of a comparison result is set: its bytes OR-ed as 64-bit words, which
+// avoids a serial chain over the lanes.
 template <class Bits>
-bool any_lane(const Bits& mask, std::size_t lanes) {
-  bool any = false;
-  for (std::size_t l = 0; l < lanes; ++l) any |= mask[l] != 0;
-  return any;
+bool any_lane(const Bits& mask) {
+  std::uint64_t words[sizeof(Bits) / 8];
+  std::memcpy(words, &mask, sizeof words);
+  std::uint64_t any = 0;
+  for (std::uint64_t w : words) any |= w;
+  return any != 0;
 }
 
 // Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time, and
@@ -106,7 +119,7 @@ template <std::size_t W>
     detail::store(&lanes.cos[i], c);
     Pack magnitude = yaw;
     detail::abs_of<W>(magnitude);
-    if (any_lane(magnitude > detail::kPackTrigLimit, W)) {  // rare: beyond the packed range
+    if (any_lane(magnitude > detail::kPackTrigLimit)) {  // rare: beyond the packed range
       for (std::size_t l = 0; l < W; ++l) {
         if (!(magnitude[l] > detail::kPackTrigLimit)) continue;
         lanes.sin[i + l] = std::sin(yaw[l]);
@@ -117,6 +130,40 @@ template <std::size_t W>
   bool finite = true;
   for (std::size_t l = 0; l < W; ++l) finite &= finite_check[l] == 0;
   return finite;
+}
+
+// Single-precision copy of `from`, shifted by `origin` so that the coordinates are small, a
+// pack at a time; returns the largest |coordinate| over the present lanes (absent[i] == 0).
+template <std::size_t W>
+[[gnu::always_inline]] inline double to_float_lanes(const PoseLanes& from, const double* absent,
+                                                    double origin_x, double origin_y,
+                                                    Lanes<float>& to) {
+  using Pack = detail::Pack<W>;
+  using FloatPack = detail::PackOf<float, W>;
+  const std::size_t n = from.x.size();
+  if (to.x.size() != n) to.resize(n);
+  Pack largest = Pack{};
+  for (std::size_t i = 0; i < n; i += W) {
+    Pack x, y, c, s, gone;
+    detail::load(x, &from.x[i]);
+    detail::load(y, &from.y[i]);
+    detail::load(c, &from.cos[i]);
+    detail::load(s, &from.sin[i]);
+    detail::load(gone, absent + i);
+    x -= origin_x;
+    y -= origin_y;
+    detail::store(&to.x[i], __builtin_convertvector(x, FloatPack));
+    detail::store(&to.y[i], __builtin_convertvector(y, FloatPack));
+    detail::store(&to.cos[i], __builtin_convertvector(c, FloatPack));
+    detail::store(&to.sin[i], __builtin_convertvector(s, FloatPack));
+    detail::abs_of<W>(x);
+    detail::abs_of<W>(y);
+    const Pack extent = x > y ? x : y;
+    largest = (gone == 0.0) & (extent > largest) ? extent : largest;
+  }
+  double m = 0;
+  for (std::size_t l = 0; l < W; ++l) m = std::max(m, largest[l]);
+  return m;
 }
 
 // Copies poses (rows of `steps`) into lanes with rows padded to `padded` steps, with cos and
@@ -148,12 +195,14 @@ bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padd
   return rotations(lanes);
 }
 
-// Scratch space of one (candidate, future): each agent's lowest h_sat per pack lane, and the
-// gaps and h_sat of the one agent being searched.
+// Scratch space of one (candidate, future): each agent's lowest h_sat in single precision and
+// per pack lane in double, and the gaps and h_sat of the one agent being searched.
 struct Scratch {
+  std::vector<float> lowest_f;
   std::vector<double> lowest_sat, h_s, h_d, h_sat;
   explicit Scratch(const KernelInput& in)
-      : lowest_sat(in.agents * detail::kRowAlign),
+      : lowest_f(in.agents * detail::kRowAlign, 0.0f),
+        lowest_sat(in.agents * detail::kRowAlign),
         h_s(in.padded_steps),
         h_d(in.padded_steps),
         h_sat(in.padded_steps) {}
@@ -162,29 +211,32 @@ struct Scratch {
 // One candidate's and one agent's rows of the kernel input, as plain pointers so that the hot
 // loop keeps them in registers (the packed stores may alias anything, so the compiler would
 // otherwise reload them from the vectors for every agent).
+template <class T>
 struct PairRows {
-  const double *ego_x, *ego_y, *ego_cos, *ego_sin;
-  const double *agent_x, *agent_y, *agent_cos, *agent_sin, *absent;
-  double half_length, half_width;   // L_B/2, W_B/2
-  double ego_reach_s, ego_reach_d;  // R_A,s + μ_s, R_A,d + μ_d
+  const T *ego_x, *ego_y, *ego_cos, *ego_sin;
+  const T *agent_x, *agent_y, *agent_cos, *agent_sin, *absent;
+  T half_length, half_width;   // L_B/2, W_B/2
+  T ego_reach_s, ego_reach_d;  // R_A,s + μ_s, R_A,d + μ_d
 
-  PairRows(const KernelInput& in, std::size_t c)
-      : ego_x(&in.ego.x[c * in.padded_steps]),
-        ego_y(&in.ego.y[c * in.padded_steps]),
-        ego_cos(&in.ego.cos[c * in.padded_steps]),
-        ego_sin(&in.ego.sin[c * in.padded_steps]),
-        agent_x(in.agent.x.data()),
-        agent_y(in.agent.y.data()),
-        agent_cos(in.agent.cos.data()),
-        agent_sin(in.agent.sin.data()),
-        absent(in.absent.data()),
+  PairRows(const Lanes<T>& ego, const Lanes<T>& agent, const std::vector<T>& absent_flags,
+           const std::vector<T>& half_lengths, const std::vector<T>& half_widths,
+           const KernelInput& in, std::size_t c)
+      : ego_x(&ego.x[c * in.padded_steps]),
+        ego_y(&ego.y[c * in.padded_steps]),
+        ego_cos(&ego.cos[c * in.padded_steps]),
+        ego_sin(&ego.sin[c * in.padded_steps]),
+        agent_x(agent.x.data()),
+        agent_y(agent.y.data()),
+        agent_cos(agent.cos.data()),
+        agent_sin(agent.sin.data()),
+        absent(absent_flags.data()),
         half_length(0),
         half_width(0),
-        ego_reach_s(in.ego_reach_s),
-        ego_reach_d(in.ego_reach_d),
-        stride_(in.padded_steps),
-        half_lengths_(in.half_length.data()),
-        half_widths_(in.half_width.data()),
+        ego_reach_s(static_cast<T>(in.ego_reach_s)),
+        ego_reach_d(static_cast<T>(in.ego_reach_d)),
+        stride_(static_cast<std::ptrdiff_t>(in.padded_steps)),
+        half_lengths_(half_lengths.data()),
+        half_widths_(half_widths.data()),
         agent_(0) {}
 
   void select_agent(std::size_t j) {
@@ -201,19 +253,20 @@ struct PairRows {
 
  private:
   std::ptrdiff_t stride_;
-  const double *half_lengths_, *half_widths_;
+  const T *half_lengths_, *half_widths_;
   std::ptrdiff_t agent_;
 };
 
 // The axis gaps of eq. (1) at steps k … k+W−1, and h_sat there (+∞ where the agent is absent).
 // Both passes run exactly this code, so they see identical numbers. (Packs travel by
 // reference: by value their calling convention would differ per instruction set.)
-template <std::size_t W>
-[[gnu::always_inline]] inline void pack_gaps(const PairRows& r, std::size_t k,
-                                             detail::Pack<W>& gap_s, detail::Pack<W>& gap_d,
-                                             detail::Pack<W>& sat) {
+template <class T, std::size_t W>
+[[gnu::always_inline]] inline void pack_gaps(const PairRows<T>& r, std::size_t k,
+                                             detail::PackOf<T, W>& gap_s,
+                                             detail::PackOf<T, W>& gap_d,
+                                             detail::PackOf<T, W>& sat) {
   using detail::load;
-  using Pack = detail::Pack<W>;
+  using Pack = detail::PackOf<T, W>;
   Pack a_x, a_y, a_c, a_s, e_x, e_y, e_c, e_s, absent;
   load(a_x, r.agent_x + k);
   load(a_y, r.agent_y + k);
@@ -231,10 +284,10 @@ template <std::size_t W>
   Pack u_d = dy * e_c - dx * e_s;
   Pack cos_rel = a_c * e_c + a_s * e_s;
   Pack sin_rel = a_s * e_c - a_c * e_s;
-  detail::abs_of<W>(u_s);
-  detail::abs_of<W>(u_d);
-  detail::abs_of<W>(cos_rel);
-  detail::abs_of<W>(sin_rel);
+  detail::abs_of<T, W>(u_s);
+  detail::abs_of<T, W>(u_d);
+  detail::abs_of<T, W>(cos_rel);
+  detail::abs_of<T, W>(sin_rel);
   // h_r = |Δpᵀe_r| − (R_A,r + μ_r + R_B,r)
   gap_s = u_s - (r.ego_reach_s + r.half_length * cos_rel + r.half_width * sin_rel);
   gap_d = u_d - (r.ego_reach_d + r.half_length * sin_rel + r.half_width * cos_rel);
@@ -257,40 +310,84 @@ template <std::size_t W>
   double* h_s = scratch.h_s.data();
   double* h_d = scratch.h_d.data();
   double* h_sat = scratch.h_sat.data();
+  float* lowest_f = scratch.lowest_f.data();
 
-  // Pass 1.
-  PairRows rows(in, c);
+  // Pass 0, in single precision at twice the lanes: each agent's lowest h_sat to within
+  // ±float_error. An agent whose lowest h_sat is certainly above the lowest of all plus
+  // log2/α cannot hold a pair with h_c below the final minimum (h_c ≥ h_sat − log2/α), so
+  // the exact passes skip it; usually only one or two agents remain.
+  using FloatPack = detail::PackOf<float, 2 * W>;
+  float keep_below = std::numeric_limits<float>::infinity();  // agents entirely ≥ it skip
+  if (in.float_error > 0) {
+    PairRows<float> rows(in.ego_f, in.agent_f, in.absent_f, in.half_length_f, in.half_width_f, in,
+                         c);
+    FloatPack overall = FloatPack{} + std::numeric_limits<float>::infinity();
+    for (std::size_t j = 0; j < in.agents; ++j) {
+      rows.select_agent(j);
+      FloatPack lowest = FloatPack{} + std::numeric_limits<float>::infinity(), gap_s, gap_d, sat;
+      for (std::size_t k = 0; k < in.padded_steps; k += 2 * W) {
+        pack_gaps<float, 2 * W>(rows, k, gap_s, gap_d, sat);
+        lowest = sat < lowest ? sat : lowest;
+      }
+      detail::store(lowest_f + j * 2 * W, lowest);
+      overall = lowest < overall ? lowest : overall;
+    }
+    double nearest = kInf;
+    for (std::size_t l = 0; l < 2 * W; ++l) nearest = std::min(nearest, double{overall[l]});
+    if (nearest == kInf) return kInf;  // no valid pair
+    // Rounded up to a float, so that "every lane ≥ keep_below" implies the double bound.
+    const double bound = nearest + 2 * in.float_error + in.slack;
+    keep_below = static_cast<float>(bound);
+    if (double{keep_below} < bound) {
+      keep_below = std::nextafter(keep_below, std::numeric_limits<float>::infinity());
+    }
+  }
+
+  // Pass 1. `owner` records, per lane, the first agent that holds the lowest h_sat there.
+  using Bits = detail::PackBits<W>;
+  PairRows<double> rows(in.ego, in.agent, in.absent, in.half_length, in.half_width, in, c);
   Pack overall = Pack{} + kInf;
+  Bits owner = Bits{};
   for (std::size_t j = 0; j < in.agents; ++j) {
+    FloatPack lowest_single;
+    detail::load(lowest_single, lowest_f + j * 2 * W);
+    if (!any_lane(lowest_single < keep_below)) {
+      detail::store(lowest_sat + j * W, Pack{} + kInf);
+      continue;
+    }
     rows.select_agent(j);
     Pack lowest = Pack{} + kInf, gap_s, gap_d, sat;
     for (std::size_t k = 0; k < in.padded_steps; k += W) {
-      pack_gaps<W>(rows, k, gap_s, gap_d, sat);
+      pack_gaps<double, W>(rows, k, gap_s, gap_d, sat);
       lowest = sat < lowest ? sat : lowest;
     }
     detail::store(lowest_sat + j * W, lowest);
-    overall = lowest < overall ? lowest : overall;
+    const Bits lower = lowest < overall;
+    overall = lower ? lowest : overall;
+    owner = lower ? Bits{} + static_cast<std::int64_t>(j) : owner;
   }
-  double first = overall[0];
-  for (std::size_t l = 1; l < W; ++l) first = std::min(first, overall[l]);
+  std::size_t first_lane = 0;
+  for (std::size_t l = 1; l < W; ++l) {
+    const bool better = overall[l] < overall[first_lane] ||
+                        (overall[l] == overall[first_lane] && owner[l] < owner[first_lane]);
+    if (better) first_lane = l;
+  }
+  const double first = overall[first_lane];
   if (first == kInf) return kInf;  // no valid pair
 
-  // Pass 2: the pair of lowest h_sat first, then every pair that can still lower the min.
+  // Pass 2: the pair of lowest h_sat first, then every pair that can still lower the min,
+  // a pack of steps at a time (most packs hold none).
   const auto fill_buffer = [&](std::size_t j) {  // h_s, h_d and h_sat of agent j
     rows.select_agent(j);
     Pack gap_s, gap_d, sat;
     for (std::size_t k = 0; k < in.padded_steps; k += W) {
-      pack_gaps<W>(rows, k, gap_s, gap_d, sat);
+      pack_gaps<double, W>(rows, k, gap_s, gap_d, sat);
       detail::store(h_s + k, gap_s);
       detail::store(h_d + k, gap_d);
       detail::store(h_sat + k, sat);
     }
   };
-  std::size_t nearest = 0;
-  while (!std::any_of(lowest_sat + nearest * W, lowest_sat + (nearest + 1) * W,
-                      [&](double v) { return v == first; })) {
-    ++nearest;
-  }
+  const auto nearest = static_cast<std::size_t>(owner[first_lane]);
   fill_buffer(nearest);
   const std::size_t start =
       static_cast<std::size_t>(std::find(h_sat, h_sat + in.steps, first) - h_sat);
@@ -299,11 +396,16 @@ template <std::size_t W>
   for (std::size_t j = 0; j < in.agents; ++j) {
     Pack lowest;
     detail::load(lowest, lowest_sat + j * W);
-    if (!any_lane(lowest - in.slack < best, W)) continue;
+    if (!any_lane(lowest - in.slack < best)) continue;
     if (j != in_buffer) fill_buffer(in_buffer = j);
-    for (std::size_t k = 0; k < in.steps; ++k) {
-      if ((j == nearest && k == start) || h_sat[k] - in.slack >= best) continue;
-      best = std::min(best, smooth_margin(h_s[k], h_d[k], in.alpha));
+    for (std::size_t k = 0; k < in.padded_steps; k += W) {
+      Pack sat;
+      detail::load(sat, h_sat + k);
+      if (!any_lane(sat - in.slack < best)) continue;
+      for (std::size_t i = k; i < k + W; ++i) {
+        if ((j == nearest && i == start) || h_sat[i] - in.slack >= best) continue;
+        best = std::min(best, smooth_margin(h_s[i], h_d[i], in.alpha));
+      }
     }
   }
   return best;
@@ -314,16 +416,22 @@ template <std::size_t W>
 // the widest code the machine has.
 struct PackedLoops {
   bool (*rotations)(PoseLanes&);
+  double (*to_float)(const PoseLanes&, const double*, double, double, Lanes<float>&);
   double (*min_certified_margin)(const KernelInput&, std::size_t, Scratch&);
   const char* isa;
 };
 
 #define CLEARCERT_PACKED_LOOPS(name, attributes, width)                                            \
   attributes bool name##_rotations(PoseLanes& lanes) { return rotations_of<width>(lanes); }        \
+  attributes double name##_to_float(const PoseLanes& from, const double* absent, double x0,        \
+                                    double y0, Lanes<float>& to) {                                 \
+    return to_float_lanes<width>(from, absent, x0, y0, to);                                        \
+  }                                                                                                \
   attributes double name##_min_certified(const KernelInput& in, std::size_t c, Scratch& scratch) { \
     return min_certified_margin<width>(in, c, scratch);                                            \
   }                                                                                                \
-  constexpr PackedLoops name##_loops{name##_rotations, name##_min_certified, #name};
+  constexpr PackedLoops name##_loops{name##_rotations, name##_to_float, name##_min_certified,      \
+                                     #name};
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define CLEARCERT_X86_DISPATCH 1
@@ -371,7 +479,37 @@ KernelInput kernel_input(const EgoCandidates& ego, const AgentFutures& agents,
   in.ego_reach_d = 0.5 * ego.box.width + params.padding.lateral;
   in.alpha = params.alpha;
   in.slack = std::numbers::ln2 / params.alpha;
+
+  // Single-precision copies for the pruning pass, centred on the first ego pose.
+  in.origin_x = ego.poses[0].x;
+  in.origin_y = ego.poses[0].y;
+  std::vector<double> ego_padding(in.padded_steps, kInf);
+  std::fill(ego_padding.begin(), ego_padding.begin() + static_cast<std::ptrdiff_t>(K), 0.0);
+  std::vector<double> ego_absent;  // padding of every candidate's row
+  for (std::size_t c = 0; c < in.candidates; ++c) {
+    ego_absent.insert(ego_absent.end(), ego_padding.begin(), ego_padding.end());
+  }
+  in.ego_extent =
+      packed_loops().to_float(in.ego, ego_absent.data(), in.origin_x, in.origin_y, in.ego_f);
+  in.absent_f.assign(in.absent.begin(), in.absent.end());
+  in.half_length_f.assign(in.half_length.begin(), in.half_length.end());
+  in.half_width_f.assign(in.half_width.begin(), in.half_width.end());
   return in;
+}
+
+// A bound on |h_sat in single precision − h_sat in double| for the current future, or 0 to
+// turn the single-precision pass off. With u = 2^−24 and every coordinate within M of the
+// origin, the centre offset carries ≤ 4uM, its projection ≤ 20uM, R_B ≤ 10u(L_B + W_B)/2 and
+// the final subtraction ≤ 2u(|u_r| + R_A,r + μ_r + R_B,r); the bound below doubles the sum.
+void set_float_error(KernelInput& in, double agent_extent) {
+  const double extent = std::max(in.ego_extent, agent_extent);
+  double reach_b = 0;
+  for (std::size_t j = 0; j < in.agents; ++j) {
+    reach_b = std::max(reach_b, in.half_length[j] + in.half_width[j]);
+  }
+  const double reach_a = std::max(in.ego_reach_s, in.ego_reach_d);
+  const bool small = extent + reach_b + reach_a <= 1e6;  // far from float overflow or coarseness
+  in.float_error = small ? 0x1p-24 * (64 * extent + 32 * reach_b + 8 * reach_a) : 0.0;
 }
 
 }  // namespace
@@ -428,6 +566,8 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
                     agents.valid, loops.rotations, in.agent)) {
       validate(agents);  // throws, naming the first non-finite pose
     }
+    set_float_error(
+        in, loops.to_float(in.agent, in.absent.data(), in.origin_x, in.origin_y, in.agent_f));
     for (std::size_t c = 0; c < in.candidates; ++c) {
       margins[c * in.futures + f] = loops.min_certified_margin(in, c, scratch);
     }
