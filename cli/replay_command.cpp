@@ -57,10 +57,14 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
             << result.split.test.size() << " test sessions (" << result.windows << " windows from "
             << result.recordings << " recordings), rho = " << config.rho << "\n\n"
             << replay::format_table_one(result.table);
+  if (result.skipped_tracks) {
+    // Said even with --quiet: the study ran on less data than the directory holds.
+    std::cerr << "replay: skipped " << result.skipped_tracks << " malformed tracks ("
+              << result.skipped_rows << " rows)\n";
+  }
   if (!o.quiet) {
     std::cerr << "replay: " << result.sessions_eligible << " eligible of " << result.sessions_total
               << " sessions";
-    if (result.skipped_tracks) std::cerr << ", skipped " << result.skipped_tracks << " bad tracks";
     std::cerr << "; wrote " << o.out << "/{results.json,report.md,residuals.csv,coverage.svg} in "
               << seconds << " s\n";
   }

@@ -236,6 +236,22 @@ TEST(Study, OutputsAreWrittenWithTheSchema) {
             format_table_one(study().table));
 }
 
+TEST(Study, ForEachWindowVisitsWhatTheStudyEvaluates) {
+  TempDir dir;
+  const auto data = testing::link_recordings(dir, {kFew[0], kFew[2]});
+  std::size_t recordings = 0, windows = 0;
+  for_each_window(data, ScenarioConfig{}, {}, [&](const Recording& rec, std::vector<Window>& ws) {
+    ++recordings;
+    for (const auto& w : ws) EXPECT_EQ(w.query.session.rfind(rec.id() + "#", 0), 0u);
+    windows += ws.size();
+  });
+  EXPECT_EQ(recordings, 2u);
+  ReplayConfig c = small_config();
+  c.repeated_splits = 0;
+  c.etas = {0.5};
+  EXPECT_EQ(run_study(data, c).windows, windows);
+}
+
 TEST(Study, ConfigFileErrorsNameTheSetting) {
   TempDir dir;
   const ReplayConfig defaults;
