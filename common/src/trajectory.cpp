@@ -101,83 +101,73 @@ bool any_lane(const Bits& mask) {
   return any != 0;
 }
 
-// Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time, and
-// returns whether every x, y and yaw is finite (x − x is 0 exactly for finite x).
+// Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time; writes
+// the single-precision copy, shifted by the origin so that its coordinates are small, and
+// the largest |coordinate| over the present lanes (absent[i] == 0). Returns whether every x, y
+// and yaw is finite (x − x is 0 exactly for finite x).
 template <std::size_t W>
-[[gnu::always_inline]] inline bool rotations_of(PoseLanes& lanes) {
+[[gnu::always_inline]] inline bool prepare_lanes(PoseLanes& lanes, const double* absent,
+                                                 double origin_x, double origin_y,
+                                                 Lanes<float>& single, double& extent) {
   using Pack = detail::Pack<W>;
+  using FloatPack = detail::PackOf<float, W>;
   const std::size_t n = lanes.x.size();
-  Pack finite_check = Pack{};
+  if (single.x.size() != n) single.resize(n);
+  Pack finite_check = Pack{}, largest = Pack{};
   for (std::size_t i = 0; i < n; i += W) {
-    Pack x, y, yaw, s, c;
+    Pack x, y, yaw, s, c, gone;
     detail::load(x, &lanes.x[i]);
     detail::load(y, &lanes.y[i]);
     detail::load(yaw, &lanes.sin[i]);
+    detail::load(gone, absent + i);
     finite_check += (x - x) + (y - y) + (yaw - yaw);
     detail::sincos_pack<W>(yaw, s, c);
-    detail::store(&lanes.sin[i], s);
-    detail::store(&lanes.cos[i], c);
     Pack magnitude = yaw;
     detail::abs_of<W>(magnitude);
     if (any_lane(magnitude > detail::kPackTrigLimit)) {  // rare: beyond the packed range
       for (std::size_t l = 0; l < W; ++l) {
         if (!(magnitude[l] > detail::kPackTrigLimit)) continue;
-        lanes.sin[i + l] = std::sin(yaw[l]);
-        lanes.cos[i + l] = std::cos(yaw[l]);
+        s[l] = std::sin(yaw[l]);
+        c[l] = std::cos(yaw[l]);
       }
     }
+    detail::store(&lanes.sin[i], s);
+    detail::store(&lanes.cos[i], c);
+    x -= origin_x;
+    y -= origin_y;
+    detail::store(&single.x[i], __builtin_convertvector(x, FloatPack));
+    detail::store(&single.y[i], __builtin_convertvector(y, FloatPack));
+    detail::store(&single.cos[i], __builtin_convertvector(c, FloatPack));
+    detail::store(&single.sin[i], __builtin_convertvector(s, FloatPack));
+    detail::abs_of<W>(x);
+    detail::abs_of<W>(y);
+    const Pack reach = x > y ? x : y;
+    largest = (gone == 0.0) & (reach > largest) ? reach : largest;
   }
+  extent = 0;
   bool finite = true;
-  for (std::size_t l = 0; l < W; ++l) finite &= finite_check[l] == 0;
+  for (std::size_t l = 0; l < W; ++l) {
+    finite &= finite_check[l] == 0;
+    extent = std::max(extent, largest[l]);
+  }
   return finite;
 }
 
-// Single-precision copy of `from`, shifted by `origin` so that the coordinates are small, a
-// pack at a time; returns the largest |coordinate| over the present lanes (absent[i] == 0).
-template <std::size_t W>
-[[gnu::always_inline]] inline double to_float_lanes(const PoseLanes& from, const double* absent,
-                                                    double origin_x, double origin_y,
-                                                    Lanes<float>& to) {
-  using Pack = detail::Pack<W>;
-  using FloatPack = detail::PackOf<float, W>;
-  const std::size_t n = from.x.size();
-  if (to.x.size() != n) to.resize(n);
-  Pack largest = Pack{};
-  for (std::size_t i = 0; i < n; i += W) {
-    Pack x, y, c, s, gone;
-    detail::load(x, &from.x[i]);
-    detail::load(y, &from.y[i]);
-    detail::load(c, &from.cos[i]);
-    detail::load(s, &from.sin[i]);
-    detail::load(gone, absent + i);
-    x -= origin_x;
-    y -= origin_y;
-    detail::store(&to.x[i], __builtin_convertvector(x, FloatPack));
-    detail::store(&to.y[i], __builtin_convertvector(y, FloatPack));
-    detail::store(&to.cos[i], __builtin_convertvector(c, FloatPack));
-    detail::store(&to.sin[i], __builtin_convertvector(s, FloatPack));
-    detail::abs_of<W>(x);
-    detail::abs_of<W>(y);
-    const Pack extent = x > y ? x : y;
-    largest = (gone == 0.0) & (extent > largest) ? extent : largest;
-  }
-  double m = 0;
-  for (std::size_t l = 0; l < W; ++l) m = std::max(m, largest[l]);
-  return m;
-}
-
-// Copies poses (rows of `steps`) into lanes with rows padded to `padded` steps, with cos and
-// sin of the yaw. `valid` is empty or holds [row][step] flags; absent poses become the
-// neutral pose (0, 0, 0), whatever the caller left there. Returns whether every present pose
-// is finite, so that validating the futures costs no extra pass over them.
+// Copies poses (rows of `steps`) into lanes with rows padded to `padded` steps, then
+// prepare() adds cos, sin and the single-precision copy. `valid` is empty or holds
+// [row][step] flags; absent poses become the neutral pose (0, 0, 0), whatever the caller left
+// there. Returns whether every present pose is finite, so that validating the futures costs
+// no extra pass over them.
+using PrepareFn = bool (*)(PoseLanes&, const double*, double, double, Lanes<float>&, double&);
 bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padded,
-                std::span<const std::uint8_t> valid, bool (*rotations)(PoseLanes&),
-                PoseLanes& lanes) {
+                std::span<const std::uint8_t> valid, const double* absent, double origin_x,
+                double origin_y, PrepareFn prepare, PoseLanes& lanes, Lanes<float>& single,
+                double& extent) {
   const std::size_t rows = steps == 0 ? 0 : poses.size() / steps;
-  lanes.resize(rows * padded);
+  if (lanes.x.size() != rows * padded) lanes.resize(rows * padded);  // padding stays neutral
   double* __restrict x = lanes.x.data();
   double* __restrict y = lanes.y.data();
-  double* __restrict yaw = lanes.sin.data();  // rotations() turns it into (cos, sin)
+  double* __restrict yaw = lanes.sin.data();  // prepare() turns it into (cos, sin)
   for (std::size_t r = 0; r < rows; ++r) {
     const Pose* row = &poses[r * steps];
     const std::size_t base = r * padded;
@@ -192,7 +182,7 @@ bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padd
       x[base + k] = y[base + k] = yaw[base + k] = 0.0;
     }
   }
-  return rotations(lanes);
+  return prepare(lanes, absent, origin_x, origin_y, single, extent);
 }
 
 // Scratch space of one (candidate, future): each agent's lowest h_sat in single precision and
@@ -415,23 +405,20 @@ template <std::size_t W>
 // (x86-64-v4 = AVX-512, v3 = AVX2 + FMA, else the SSE2 baseline), so a portable build runs
 // the widest code the machine has.
 struct PackedLoops {
-  bool (*rotations)(PoseLanes&);
-  double (*to_float)(const PoseLanes&, const double*, double, double, Lanes<float>&);
+  PrepareFn prepare;
   double (*min_certified_margin)(const KernelInput&, std::size_t, Scratch&);
   const char* isa;
 };
 
 #define CLEARCERT_PACKED_LOOPS(name, attributes, width)                                            \
-  attributes bool name##_rotations(PoseLanes& lanes) { return rotations_of<width>(lanes); }        \
-  attributes double name##_to_float(const PoseLanes& from, const double* absent, double x0,        \
-                                    double y0, Lanes<float>& to) {                                 \
-    return to_float_lanes<width>(from, absent, x0, y0, to);                                        \
+  attributes bool name##_prepare(PoseLanes& lanes, const double* absent, double x0, double y0,     \
+                                 Lanes<float>& single, double& extent) {                           \
+    return prepare_lanes<width>(lanes, absent, x0, y0, single, extent);                            \
   }                                                                                                \
   attributes double name##_min_certified(const KernelInput& in, std::size_t c, Scratch& scratch) { \
     return min_certified_margin<width>(in, c, scratch);                                            \
   }                                                                                                \
-  constexpr PackedLoops name##_loops{name##_rotations, name##_to_float, name##_min_certified,      \
-                                     #name};
+  constexpr PackedLoops name##_loops{name##_prepare, name##_min_certified, #name};
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define CLEARCERT_X86_DISPATCH 1
@@ -466,7 +453,6 @@ KernelInput kernel_input(const EgoCandidates& ego, const AgentFutures& agents,
   in.padded_steps = (ego.steps + detail::kRowAlign - 1) / detail::kRowAlign * detail::kRowAlign;
   const std::size_t K = in.steps;
   const std::size_t J = in.agents;
-  fill_lanes(ego.poses, K, in.padded_steps, {}, packed_loops().rotations, in.ego);  // validated
   in.absent.assign(J * in.padded_steps, kInf);
   for (std::size_t j = 0; j < J; ++j) {
     for (std::size_t k = 0; k < K; ++k) {
@@ -480,17 +466,15 @@ KernelInput kernel_input(const EgoCandidates& ego, const AgentFutures& agents,
   in.alpha = params.alpha;
   in.slack = std::numbers::ln2 / params.alpha;
 
-  // Single-precision copies for the pruning pass, centred on the first ego pose.
+  // The single-precision copies are centred on the first ego pose.
   in.origin_x = ego.poses[0].x;
   in.origin_y = ego.poses[0].y;
-  std::vector<double> ego_padding(in.padded_steps, kInf);
-  std::fill(ego_padding.begin(), ego_padding.begin() + static_cast<std::ptrdiff_t>(K), 0.0);
-  std::vector<double> ego_absent;  // padding of every candidate's row
+  std::vector<double> ego_padding(in.candidates * in.padded_steps, kInf);
   for (std::size_t c = 0; c < in.candidates; ++c) {
-    ego_absent.insert(ego_absent.end(), ego_padding.begin(), ego_padding.end());
+    std::fill_n(ego_padding.begin() + static_cast<std::ptrdiff_t>(c * in.padded_steps), K, 0.0);
   }
-  in.ego_extent =
-      packed_loops().to_float(in.ego, ego_absent.data(), in.origin_x, in.origin_y, in.ego_f);
+  fill_lanes(ego.poses, K, in.padded_steps, {}, ego_padding.data(), in.origin_x, in.origin_y,
+             packed_loops().prepare, in.ego, in.ego_f, in.ego_extent);  // validated already
   in.absent_f.assign(in.absent.begin(), in.absent.end());
   in.half_length_f.assign(in.half_length.begin(), in.half_length.end());
   in.half_width_f.assign(in.half_width.begin(), in.half_width.end());
@@ -562,12 +546,13 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
   Scratch scratch(in);
   // Futures outer, candidates inner: one future's agents stay in cache across the candidates.
   for (std::size_t f = 0; f < in.futures; ++f) {
+    double agent_extent = 0;
     if (!fill_lanes(agents.poses.subspan(f * per_future, per_future), in.steps, in.padded_steps,
-                    agents.valid, loops.rotations, in.agent)) {
+                    agents.valid, in.absent.data(), in.origin_x, in.origin_y, loops.prepare,
+                    in.agent, in.agent_f, agent_extent)) {
       validate(agents);  // throws, naming the first non-finite pose
     }
-    set_float_error(
-        in, loops.to_float(in.agent, in.absent.data(), in.origin_x, in.origin_y, in.agent_f));
+    set_float_error(in, agent_extent);
     for (std::size_t c = 0; c < in.candidates; ++c) {
       margins[c * in.futures + f] = loops.min_certified_margin(in, c, scratch);
     }
