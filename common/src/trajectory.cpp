@@ -135,6 +135,9 @@ template <std::size_t W>
     detail::store(&lanes.cos[i], c);
     x -= origin_x;
     y -= origin_y;
+    // Keep the conversion in float range; beyond 1e6 m the single-precision pass is off anyway.
+    x = x > 1e30 ? 1e30 : (x < -1e30 ? -1e30 : x);
+    y = y > 1e30 ? 1e30 : (y < -1e30 ? -1e30 : y);
     detail::store(&single.x[i], __builtin_convertvector(x, FloatPack));
     detail::store(&single.y[i], __builtin_convertvector(y, FloatPack));
     detail::store(&single.cos[i], __builtin_convertvector(c, FloatPack));
@@ -286,8 +289,9 @@ template <class T, std::size_t W>
 
 // min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
 //
-// Pass 1 finds each agent's lowest h_sat per lane; this is where the time goes, so it stores
-// nothing. Pass 2 takes the log/exp only where it can matter: since
+// Pass 0 (single precision) drops the agents that are certainly too far to matter. Pass 1
+// finds each remaining agent's lowest h_sat per lane, storing nothing. Pass 2 takes the
+// log/exp only where it can matter: since
 // h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
 // h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
 // lowest h_sat, only agents with a pair below best + log2/α have their gaps recomputed and
@@ -341,7 +345,7 @@ template <std::size_t W>
   for (std::size_t j = 0; j < in.agents; ++j) {
     FloatPack lowest_single;
     detail::load(lowest_single, lowest_f + j * 2 * W);
-    if (!any_lane(lowest_single < keep_below)) {
+    if (in.float_error > 0 && !any_lane(lowest_single < keep_below)) {
       detail::store(lowest_sat + j * W, Pack{} + kInf);
       continue;
     }

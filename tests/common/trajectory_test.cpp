@@ -160,6 +160,22 @@ TEST(CertifiedMargins, AgentsAppearingAndDisappearingCountOnlyWhilePresent) {
   EXPECT_NEAR(out[0], 6 - std::numbers::ln2 / 10, 1e-12);
 }
 
+TEST(CertifiedMargins, MapCoordinatesFarFromTheOrigin) {
+  // UTM-like coordinates: the single-precision pruning pass works relative to the ego.
+  Scene utm = random_scene(12, 4, 6, 8, 41);
+  for (Pose& p : utm.ego_poses) p.x += 5.4e6, p.y += 3.2e5;
+  for (Pose& p : utm.agent_poses) p.x += 5.4e6, p.y += 3.2e5;
+  expect_kernel_matches_definition(utm, {{}, 10.0});
+  // An agent 2000 km away turns that pass off for its future; the result must not change.
+  Scene far = random_scene(13, 4, 6, 8, 41);
+  for (std::size_t k = 0; k < far.steps; ++k) {
+    Pose& p = far.agent_poses[(2 * far.agents + 3) * far.steps + k];  // future 2, agent 3
+    if (!std::isnan(p.x)) p.x += 2e6;
+  }
+  expect_kernel_matches_definition(far, {{}, 10.0});
+  expect_kernel_matches_definition(far, {{0.3, 0.3}, 1e-3});
+}
+
 TEST(CertifiedMargins, YawsOutsideThePackedTrigonometryRange) {
   Scene s = random_scene(8, 2, 2, 3, 11);
   for (Pose& p : s.agent_poses) {
