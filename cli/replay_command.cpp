@@ -35,8 +35,8 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   // Command-line options override the config file only where given.
   if (cmd.count("--seed")) config.seed = o.seed;
   if (cmd.count("--threads") || o.config.empty()) config.threads = o.threads;
-  if (o.samples) config.scenario.predictor.samples = o.samples;
-  if (o.splits) config.repeated_splits = o.splits;
+  if (cmd.count("--samples")) config.scenario.predictor.samples = o.samples;
+  if (cmd.count("--splits")) config.repeated_splits = o.splits;
   if (cmd.count("--rho")) config.rho = o.rho;
   if (o.every_second) config.scenario.sessions.every_second = true;
   if (o.skip_bad_tracks) config.skip_bad_tracks = true;

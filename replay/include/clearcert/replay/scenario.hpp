@@ -93,8 +93,8 @@ std::vector<Window> build_session_windows(const Recording& recording, const Sess
                                           const ScenarioConfig& config);
 
 // Every window of a data directory, recording by recording in path order, session by session.
-// `visit` is called once per recording with that recording's windows (so memory stays bounded)
-// and its number of skipped tracks. Single-threaded; the study parallelises over recordings.
+// `visit` is called once per recording with the recording (skipped_tracks included) and its
+// windows, so memory stays bounded. Single-threaded; the study parallelises over recordings.
 using RecordingVisitor =
     std::function<void(const Recording& recording, std::vector<Window>& windows)>;
 void for_each_window(const std::filesystem::path& data_dir, const ScenarioConfig& config,
