@@ -9,7 +9,8 @@
 #
 # Environment: CLEARCERT_BUILD_DIR (default build/release), CLEARCERT_DATA (default
 # ../shared/data/interaction), CLEARCERT_SEED (1), CLEARCERT_DEMO_OUT (default
-# $CLEARCERT_BUILD_DIR/demo), CLEARCERT_DDS_DOMAIN (default: derived from the pid).
+# $CLEARCERT_BUILD_DIR/demo), CLEARCERT_DDS_DOMAIN (default: derived from the pid),
+# CLEARCERT_DEMO_NO_BUILD (set: do not build, the binaries must exist).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
@@ -21,19 +22,22 @@ domain=${CLEARCERT_DDS_DOMAIN:-$((100 + $$ % 100))}
 
 bins=("$build/services/calibration/clearcert-calibration" "$build/services/evaluator/clearcert-evaluator"
       "$build/services/evaluator/clearcert-replay-planner" "$build/cli/clearcert")
-for b in "${bins[@]}"; do
-  if [[ ! -x $b ]]; then
-    echo "demo: building into $build"
+# Build (a no-op when up to date) unless told not to (the test that runs this script is
+# already inside a build).
+if [[ -z ${CLEARCERT_DEMO_NO_BUILD:-} ]]; then
+  if [[ ! -f $build/CMakeCache.txt ]]; then
+    echo "demo: configuring $build"
     if [[ $build == build/release ]]; then
       deploy/install-deps.sh
       cmake --preset release >/dev/null
     else
       cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
     fi
-    cmake --build "$build" --target clearcert clearcert-calibration clearcert-evaluator clearcert-replay-planner
-    break
   fi
-done
+  cmake --build "$build" --target clearcert clearcert-calibration clearcert-evaluator \
+    clearcert-replay-planner | grep -v '^ninja: no work to do' || true
+fi
+for b in "${bins[@]}"; do [[ -x $b ]] || { echo "demo: $b is missing"; exit 1; }; done
 calibration_bin=${bins[0]} evaluator_bin=${bins[1]} planner_bin=${bins[2]} clearcert_bin=${bins[3]}
 
 work=$(mktemp -d /tmp/clearcert-demo.XXXXXX)

@@ -23,6 +23,8 @@
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/replay_planner.hpp"
 #include "clearcert/replay/report.hpp"
+#include "clearcert/replay/sessions.hpp"
+#include "clearcert/replay/tracks.hpp"
 #include "clearcert/v1/certificate.h"
 
 namespace {
@@ -141,43 +143,48 @@ class Planner {
   // the operator's new version).
   Phase replay(const std::set<std::string>& sessions, bool until_certified) {
     Phase phase;
-    const std::size_t statistics = config_.statistics.size();
     rp::LoadOptions load;
     load.skip_bad_tracks = config_.skip_bad_tracks;
-    bool first = true;
-    rp::for_each_window(
-        options_.data, config_.scenario, load,
-        [&](const rp::Recording&, std::vector<rp::Window>& windows) {
-          for (const rp::Window& w : windows) {
-            if (sessions.count(w.query.session) == 0) continue;
-            const Key key{w.query.session, w.query.window};
-            clearcert::v1::PlanningQuery query =
-                ev::to_message(ev::query_data(w.query, options_.vehicle));
-            std::vector<clearcert::v1::Certificate> got;
-            const auto start = std::chrono::steady_clock::now();
-            for (;;) {
-              const std::size_t before = collector_.count(key);
-              query_writer_->write(&query);
-              got = collector_.wait_certificates(key, before, statistics, timeout_);
-              const bool all_ok = std::all_of(got.begin(), got.end(), [](const auto& c) {
-                return c.status() == clearcert::v1::OK;
-              });
-              if (!(first && until_certified) || all_ok) break;
-              if (std::chrono::steady_clock::now() - start > timeout_) {
-                throw std::runtime_error("the evaluator did not pick up a calibration version: " +
-                                         got.front().reason());
-              }
-              std::this_thread::sleep_for(std::chrono::milliseconds(200));
-            }
-            first = false;
-            for (auto& c : got) phase.certificates.push_back(std::move(c));
-            clearcert::v1::Outcome outcome = ev::to_message(
-                options_.vehicle, w.query.session, w.query.window, ev::logged_data(w.outcome));
-            outcome_writer_->write(&outcome);
-            ++phase.windows;
-          }
-        });
+    // Only the sessions of this phase are built (the other half would be wasted work); the
+    // order is the replay's: recordings by path, sessions in time order.
+    for (const auto& file : rp::find_track_files(options_.data)) {
+      const rp::Recording rec = rp::load_recording(file, load);
+      for (const rp::Session& session : rp::split_recording(rec, config_.scenario.sessions)) {
+        if (sessions.count(session.id) == 0) continue;
+        for (const rp::Window& w : rp::build_session_windows(rec, session, config_.scenario)) {
+          replay_window(w, until_certified && phase.windows == 0, phase);
+        }
+      }
+    }
     return phase;
+  }
+
+  // One window: its query, its certificates, its outcome. With `until_certified` the window is
+  // re-planned until every pipeline's certificate is OK.
+  void replay_window(const rp::Window& w, bool until_certified, Phase& phase) {
+    const std::size_t statistics = config_.statistics.size();
+    const Key key{w.query.session, w.query.window};
+    clearcert::v1::PlanningQuery query = ev::to_message(ev::query_data(w.query, options_.vehicle));
+    std::vector<clearcert::v1::Certificate> got;
+    const auto start = std::chrono::steady_clock::now();
+    for (;;) {
+      const std::size_t before = collector_.count(key);
+      query_writer_->write(&query);
+      got = collector_.wait_certificates(key, before, statistics, timeout_);
+      const bool all_ok = std::all_of(
+          got.begin(), got.end(), [](const auto& c) { return c.status() == clearcert::v1::OK; });
+      if (!until_certified || all_ok) break;
+      if (std::chrono::steady_clock::now() - start > timeout_) {
+        throw std::runtime_error("the evaluator did not pick up a calibration version: " +
+                                 got.front().reason());
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    for (auto& c : got) phase.certificates.push_back(std::move(c));
+    clearcert::v1::Outcome outcome = ev::to_message(options_.vehicle, w.query.session,
+                                                    w.query.window, ev::logged_data(w.outcome));
+    outcome_writer_->write(&outcome);
+    ++phase.windows;
   }
 
   // Residual rows of the given sessions, once `expected` of them (in total) arrived.

@@ -247,7 +247,12 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
            static_cast<std::uint32_t>(s.selected), s.plan_time_margin,
            std::vector<Pose>(first, first + static_cast<std::ptrdiff_t>(query.steps))});
     }
+    const std::uint64_t evicted = pending.evicted();
     pending.put({query.vehicle, query.session, query.window}, std::move(w), now);
+    if (pending.evicted() != evicted) {
+      spdlog::warn("residual loop: pending windows full ({}), evicted the oldest ({} in total)",
+                   config.pending.capacity, pending.evicted());
+    }
   }
 
   void run_outcomes() {
