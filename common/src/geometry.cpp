@@ -18,14 +18,16 @@ struct Vec2 {
 };
 
 // Projections of Δp on the ego axes and the agent's half-extents on them: the shared core of
-// every margin here, so that h_sat and the ego-axis terms of d* round identically.
+// every margin here, so that h_sat and the ego-axis terms of d* round identically. Both are
+// kept out of line: inlined copies could be contracted into FMAs differently (e.g. when built
+// with -march=native), and Lemma 1 in floating point needs the very same rounding.
 struct Projection {
   double u_s, u_d;          // Δpᵀe_s, Δpᵀe_d
   double cos_rel, sin_rel;  // cos Δψ, sin Δψ
   double reach_s, reach_d;  // R_B,s, R_B,d
 };
 
-Projection project(const Pose& ego, const Pose& agent, const Box& agent_box) {
+[[gnu::noinline]] Projection project(const Pose& ego, const Pose& agent, const Box& agent_box) {
   const double c = std::cos(ego.yaw);
   const double s = std::sin(ego.yaw);
   const double dx = agent.x - ego.x;
@@ -43,7 +45,8 @@ Projection project(const Pose& ego, const Pose& agent, const Box& agent_box) {
   return p;
 }
 
-AxisGaps gaps_of(const Projection& p, const Box& ego_box, const Padding& padding) {
+[[gnu::noinline]] AxisGaps gaps_of(const Projection& p, const Box& ego_box,
+                                   const Padding& padding) {
   return {std::abs(p.u_s) - 0.5 * ego_box.length - p.reach_s - padding.longitudinal,
           std::abs(p.u_d) - 0.5 * ego_box.width - p.reach_d - padding.lateral};
 }

@@ -189,16 +189,16 @@ bool fill_lanes(std::span<const Pose> poses, std::size_t steps, std::size_t padd
 }
 
 // Scratch space of one (candidate, future): each agent's lowest h_sat in single precision and
-// per pack lane in double, and the gaps and h_sat of the one agent being searched.
+// per pack lane in double, and the exact gaps and h_sat per [agent][padded step].
 struct Scratch {
   std::vector<float> lowest_f;
   std::vector<double> lowest_sat, h_s, h_d, h_sat;
   explicit Scratch(const KernelInput& in)
       : lowest_f(in.agents * detail::kRowAlign, 0.0f),
         lowest_sat(in.agents * detail::kRowAlign),
-        h_s(in.padded_steps),
-        h_d(in.padded_steps),
-        h_sat(in.padded_steps) {}
+        h_s(in.agents * in.padded_steps),
+        h_d(in.agents * in.padded_steps),
+        h_sat(in.agents * in.padded_steps) {}
 };
 
 // One candidate's and one agent's rows of the kernel input, as plain pointers so that the hot
@@ -251,8 +251,8 @@ struct PairRows {
 };
 
 // The axis gaps of eq. (1) at steps k … k+W−1, and h_sat there (+∞ where the agent is absent).
-// Both passes run exactly this code, so they see identical numbers. (Packs travel by
-// reference: by value their calling convention would differ per instruction set.)
+// (Packs travel by reference: by value their calling convention would differ per instruction
+// set.)
 template <class T, std::size_t W>
 [[gnu::always_inline]] inline void pack_gaps(const PairRows<T>& r, std::size_t k,
                                              detail::PackOf<T, W>& gap_s,
@@ -290,12 +290,11 @@ template <class T, std::size_t W>
 // min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
 //
 // Pass 0 (single precision) drops the agents that are certainly too far to matter. Pass 1
-// finds each remaining agent's lowest h_sat per lane, storing nothing. Pass 2 takes the
-// log/exp only where it can matter: since
+// computes the exact gaps of the others. Pass 2 takes the log/exp only where it can matter:
+// since
 // h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
 // h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
-// lowest h_sat, only agents with a pair below best + log2/α have their gaps recomputed and
-// searched, usually one or two.
+// lowest h_sat, only packs of steps with a pair below best + log2/α are searched.
 template <std::size_t W>
 [[gnu::always_inline]] inline double min_certified_margin(const KernelInput& in, std::size_t c,
                                                           Scratch& scratch) {
@@ -337,7 +336,9 @@ template <std::size_t W>
     }
   }
 
-  // Pass 1. `owner` records, per lane, the first agent that holds the lowest h_sat there.
+  // Pass 1: the exact gaps of the remaining agents, kept for pass 2 (so that both passes see
+  // the very same numbers), and each agent's lowest h_sat per lane. `owner` records, per
+  // lane, the first agent that holds the lowest h_sat there.
   using Bits = detail::PackBits<W>;
   PairRows<double> rows(in.ego, in.agent, in.absent, in.half_length, in.half_width, in, c);
   Pack overall = Pack{} + kInf;
@@ -350,9 +351,15 @@ template <std::size_t W>
       continue;
     }
     rows.select_agent(j);
+    double* row_s = h_s + j * in.padded_steps;
+    double* row_d = h_d + j * in.padded_steps;
+    double* row_sat = h_sat + j * in.padded_steps;
     Pack lowest = Pack{} + kInf, gap_s, gap_d, sat;
     for (std::size_t k = 0; k < in.padded_steps; k += W) {
       pack_gaps<double, W>(rows, k, gap_s, gap_d, sat);
+      detail::store(row_s + k, gap_s);
+      detail::store(row_d + k, gap_d);
+      detail::store(row_sat + k, sat);
       lowest = sat < lowest ? sat : lowest;
     }
     detail::store(lowest_sat + j * W, lowest);
@@ -371,33 +378,22 @@ template <std::size_t W>
 
   // Pass 2: the pair of lowest h_sat first, then every pair that can still lower the min,
   // a pack of steps at a time (most packs hold none).
-  const auto fill_buffer = [&](std::size_t j) {  // h_s, h_d and h_sat of agent j
-    rows.select_agent(j);
-    Pack gap_s, gap_d, sat;
-    for (std::size_t k = 0; k < in.padded_steps; k += W) {
-      pack_gaps<double, W>(rows, k, gap_s, gap_d, sat);
-      detail::store(h_s + k, gap_s);
-      detail::store(h_d + k, gap_d);
-      detail::store(h_sat + k, sat);
-    }
-  };
   const auto nearest = static_cast<std::size_t>(owner[first_lane]);
-  fill_buffer(nearest);
+  const double* nearest_sat = h_sat + nearest * in.padded_steps;
   const std::size_t start =
-      static_cast<std::size_t>(std::find(h_sat, h_sat + in.steps, first) - h_sat);
+      nearest * in.padded_steps +
+      static_cast<std::size_t>(std::find(nearest_sat, nearest_sat + in.steps, first) - nearest_sat);
   double best = smooth_margin(h_s[start], h_d[start], in.alpha);
-  std::size_t in_buffer = nearest;  // the agent whose gaps the buffers hold
   for (std::size_t j = 0; j < in.agents; ++j) {
     Pack lowest;
     detail::load(lowest, lowest_sat + j * W);
     if (!any_lane(lowest - in.slack < best)) continue;
-    if (j != in_buffer) fill_buffer(in_buffer = j);
-    for (std::size_t k = 0; k < in.padded_steps; k += W) {
+    for (std::size_t k = j * in.padded_steps; k < (j + 1) * in.padded_steps; k += W) {
       Pack sat;
       detail::load(sat, h_sat + k);
       if (!any_lane(sat - in.slack < best)) continue;
       for (std::size_t i = k; i < k + W; ++i) {
-        if ((j == nearest && i == start) || h_sat[i] - in.slack >= best) continue;
+        if (i == start || h_sat[i] - in.slack >= best) continue;
         best = std::min(best, smooth_margin(h_s[i], h_d[i], in.alpha));
       }
     }
