@@ -136,16 +136,18 @@ template <std::size_t W>
     x -= origin_x;
     y -= origin_y;
     // Keep the conversion in float range; beyond 1e6 m the single-precision pass is off anyway.
-    x = x > 1e30 ? 1e30 : (x < -1e30 ? -1e30 : x);
-    y = y > 1e30 ? 1e30 : (y < -1e30 ? -1e30 : y);
+    const Pack limit = Pack{} + 1e30, low = -limit;
+    x = x > limit ? limit : (x < low ? low : x);
+    y = y > limit ? limit : (y < low ? low : y);
     detail::store(&single.x[i], __builtin_convertvector(x, FloatPack));
     detail::store(&single.y[i], __builtin_convertvector(y, FloatPack));
     detail::store(&single.cos[i], __builtin_convertvector(c, FloatPack));
     detail::store(&single.sin[i], __builtin_convertvector(s, FloatPack));
     detail::abs_of<W>(x);
     detail::abs_of<W>(y);
-    const Pack reach = x > y ? x : y;
-    largest = (gone == 0.0) & (reach > largest) ? reach : largest;
+    Pack reach = x > y ? x : y;
+    reach = gone == 0.0 ? reach : Pack{};  // absent lanes do not count
+    largest = reach > largest ? reach : largest;
   }
   extent = 0;
   bool finite = true;
