@@ -2,3 +2,26 @@ find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
   SOURCES loader_test.cpp scenario_test.cpp study_test.cpp test_data.cpp
   LIBS clearcert_replay ZLIB::ZLIB)
+
+# The real `clearcert replay` binary on one site's recordings (6 files): it prints Table I,
+# writes the same results.json at 1 and 2 threads, and names a bad data directory.
+if(TARGET clearcert)
+  set(replay_site ${PROJECT_SOURCE_DIR}/../shared/data/interaction/DR_USA_Roundabout_SR)
+  set(replay_out ${CMAKE_CURRENT_BINARY_DIR}/cli-out)
+  add_test(NAME replay_cli_threads1
+    COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/t1 --threads 1 --quiet)
+  set_tests_properties(replay_cli_threads1 PROPERTIES FIXTURES_SETUP replay_cli
+    PASS_REGULAR_EXPRESSION "\\| cvar0\\.10 \\| 0\\.05 \\| ")
+  add_test(NAME replay_cli_threads2
+    COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/t2 --threads 2 --quiet)
+  set_tests_properties(replay_cli_threads2 PROPERTIES FIXTURES_SETUP replay_cli
+    PASS_REGULAR_EXPRESSION "\\| nominal \\| 0\\.10 \\| ")
+  add_test(NAME replay_cli_same_results
+    COMMAND ${CMAKE_COMMAND} -E compare_files ${replay_out}/t1/results.json
+            ${replay_out}/t2/results.json)
+  set_tests_properties(replay_cli_same_results PROPERTIES FIXTURES_REQUIRED replay_cli)
+  add_test(NAME replay_cli_bad_data
+    COMMAND clearcert replay --data ${replay_out}/no-such-dir --out ${replay_out}/bad --quiet)
+  set_tests_properties(replay_cli_bad_data PROPERTIES
+    PASS_REGULAR_EXPRESSION "no-such-dir: not a directory")
+endif()
