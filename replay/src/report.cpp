@@ -31,6 +31,9 @@ ordered_json table_json(const std::vector<TableRow>& rows) {
                    {"eta", r.eta},
                    {"q_hat", number(r.q_hat)},
                    {"q_hat_infinite", std::isinf(r.q_hat)},
+                   // ≥ 1 − η, or below it by no more than its sampling error (Wilson 95 %).
+                   {"coverage_at_target", r.metrics.coverage.value >= 1.0 - r.eta},
+                   {"coverage_within_sampling_error", r.metrics.coverage.upper >= 1.0 - r.eta},
                    {"coverage", r.metrics.coverage.value},
                    {"cert_rate", r.metrics.certificate_rate.value},
                    {"unit_fc", r.metrics.false_certification.value},
