@@ -90,15 +90,25 @@ struct KernelInput {
   double alpha, slack;  // α and log 2/α = max(h_sat − h_c)
 };
 
-// Whether any lane of a comparison result is set: its bytes OR-ed as 64-bit words, which
-// avoids a serial chain over the lanes.
+// Whether any lane of a comparison result is set: the mask, seen as 64-bit words, OR-folded
+// in halves (log2 steps in registers rather than a chain over the lanes).
 template <class Bits>
 bool any_lane(const Bits& mask) {
-  std::uint64_t words[sizeof(Bits) / 8];
-  std::memcpy(words, &mask, sizeof words);
-  std::uint64_t any = 0;
-  for (std::uint64_t w : words) any |= w;
-  return any != 0;
+  constexpr std::size_t kWords = sizeof(Bits) / 8;
+  using Words = detail::PackBits<kWords>;
+  Words w;
+  std::memcpy(&w, &mask, sizeof w);
+  if constexpr (kWords == 8) {
+    w |= __builtin_shufflevector(w, w, 4, 5, 6, 7, 0, 1, 2, 3);
+    w |= __builtin_shufflevector(w, w, 2, 3, 0, 1, 6, 7, 4, 5);
+    w |= __builtin_shufflevector(w, w, 1, 0, 3, 2, 5, 4, 7, 6);
+  } else if constexpr (kWords == 4) {
+    w |= __builtin_shufflevector(w, w, 2, 3, 0, 1);
+    w |= __builtin_shufflevector(w, w, 1, 0, 3, 2);
+  } else {
+    w |= __builtin_shufflevector(w, w, 1, 0);
+  }
+  return w[0] != 0;
 }
 
 // Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time; writes
