@@ -174,14 +174,15 @@ AgentFutures OutcomeScenario::logged() const {
 
 namespace {
 
-// The ego rules of one vehicle at one plan frame: a vehicle tracked through history and
-// horizon, moving at t = 0, with another agent within the radius at t = 0.
-bool eligible_ego(const Recording& rec, std::uint32_t idx, std::int64_t plan_frame,
-                  const ScenarioConfig& config) {
+// Plan-time ego rules of one vehicle: a vehicle with its full history, moving at t = 0, with
+// another agent within the radius at t = 0. Reads nothing after t = 0.
+bool plan_time_candidate(const Recording& rec, std::uint32_t idx, std::int64_t plan_frame,
+                         const ScenarioConfig& config) {
   const Track& t = rec.tracks[idx];
-  const std::int64_t from = plan_frame - history_frames(rec, config);
-  const std::int64_t to = plan_frame + horizon_frames(config);
-  if (!is_vehicle(t.agent_type) || !tracked_through(t, from, to)) return false;
+  if (!is_vehicle(t.agent_type) ||
+      !tracked_through(t, plan_frame - history_frames(rec, config), plan_frame)) {
+    return false;
+  }
   const TrackState* s = t.at_frame(plan_frame);
   if (speed_of(*s) < config.eligibility.min_ego_speed) return false;
   const double r2 = config.eligibility.radius * config.eligibility.radius;
@@ -194,22 +195,31 @@ bool eligible_ego(const Recording& rec, std::uint32_t idx, std::int64_t plan_fra
   return false;
 }
 
+// The ego's own route must cover the horizon: its future, nobody else's.
+bool route_covers_horizon(const Recording& rec, std::uint32_t idx, std::int64_t plan_frame,
+                          const ScenarioConfig& config) {
+  return tracked_through(rec.tracks[idx], plan_frame, plan_frame + horizon_frames(config));
+}
+
 }  // namespace
 
 std::optional<EgoChoice> choose_ego(const Recording& rec, const Session& session,
                                     std::uint32_t slot, std::int64_t plan_frame,
                                     const ScenarioConfig& config) {
+  // The draw sees plan-time information only; other vehicles' futures (even whether they are
+  // still logged in 4 s) cannot change which vehicle is drawn.
   const std::uint64_t seed = slot_seed(session, slot);
   std::optional<EgoChoice> best;
   std::uint64_t best_hash = std::numeric_limits<std::uint64_t>::max();
   for (const std::uint32_t idx : rec.present(plan_frame)) {
-    if (!eligible_ego(rec, idx, plan_frame, config)) continue;
+    if (!plan_time_candidate(rec, idx, plan_frame, config)) continue;
     const std::uint64_t h = mix_seed(seed, static_cast<std::uint64_t>(rec.tracks[idx].id));
     if (h < best_hash) {
       best_hash = h;
       best = EgoChoice{plan_frame, idx};
     }
   }
+  if (best && !route_covers_horizon(rec, best->track_index, plan_frame, config)) return {};
   return best;
 }
 
@@ -222,7 +232,8 @@ std::vector<Window> build_session_windows(const Recording& recording, const Sess
   std::optional<std::uint32_t> ego;
   for (std::uint32_t w = 0; w < frames.size(); ++w) {
     std::optional<EgoChoice> choice;
-    if (ego && eligible_ego(recording, *ego, frames[w], config)) {
+    if (ego && plan_time_candidate(recording, *ego, frames[w], config) &&
+        route_covers_horizon(recording, *ego, frames[w], config)) {
       choice = EgoChoice{frames[w], *ego};
     } else {
       choice = choose_ego(recording, session, w, frames[w], config);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 
 #include "clearcert/replay/study.hpp"
@@ -137,21 +138,34 @@ TEST(Scenario, EverySecondFollowsOneEgoWhileEligible) {
   EXPECT_LT(changes, windows.size() - 1);
 }
 
-// Moves every other agent's rows after the plan frame (positions, velocities, headings).
-Recording with_changed_future(const Recording& rec, std::int64_t ego_id, std::int64_t plan_frame) {
-  Recording out = rec;
-  for (Track& t : out.tracks) {
-    if (t.id == ego_id) continue;
-    for (TrackState& s : t.states) {
-      if (s.frame <= plan_frame) continue;
-      s.pose.x += 7.0;
-      s.pose.y -= 3.0;
-      s.pose.yaw += 1.0;
-      s.vx = -s.vx;
-      s.vy += 2.0;
+// The recording as a track file again, with every other agent's rows after the plan frame
+// changed: even-id agents are moved (positions, velocities, headings), odd-id agents vanish
+// (their rows after the plan frame are deleted). Same site and file name, so the same ids.
+std::filesystem::path with_changed_future(const testing::TempDir& dir, const Recording& rec,
+                                          std::int64_t ego_id, std::int64_t plan_frame) {
+  auto num = [](double v) {
+    char buf[64];
+    auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, ptr);
+  };
+  std::string csv = "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width\n";
+  for (const Track& t : rec.tracks) {
+    for (TrackState s : t.states) {
+      if (t.id != ego_id && s.frame > plan_frame) {
+        if (t.id % 2 != 0) continue;
+        s.pose.x += 7.0;
+        s.pose.y -= 3.0;
+        s.pose.yaw += 1.0;
+        s.vx = -s.vx;
+        s.vy += 2.0;
+      }
+      csv += std::to_string(t.id) + "," + std::to_string(s.frame) + "," +
+             std::to_string(std::llround(s.time * 1000.0)) + "," + t.agent_type + "," +
+             num(s.pose.x) + "," + num(s.pose.y) + "," + num(s.vx) + "," + num(s.vy) + "," +
+             num(s.pose.yaw) + "," + num(t.box.length) + "," + num(t.box.width) + "\n";
     }
   }
-  return out;
+  return dir.write(rec.site + "/" + rec.file, csv, true);
 }
 
 TEST(Scenario, NoFutureLeak) {
@@ -165,7 +179,10 @@ TEST(Scenario, NoFutureLeak) {
     const auto original = build_session_windows(rec, s, config.scenario);
     for (std::size_t wi = 0; wi < original.size(); wi += 8) {
       const Window& w = original[wi];
-      const Recording changed = with_changed_future(rec, w.query.ego_id, w.query.plan_frame);
+      testing::TempDir dir;
+      const Recording changed =
+          load_recording(with_changed_future(dir, rec, w.query.ego_id, w.query.plan_frame));
+      ASSERT_LT(changed.rows, rec.rows);  // the deletions reached the file
       const auto rebuilt = build_session_windows(changed, s, config.scenario);
       const auto it = std::find_if(rebuilt.begin(), rebuilt.end(), [&](const Window& x) {
         return x.query.window == w.query.window;

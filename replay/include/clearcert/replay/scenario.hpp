@@ -75,9 +75,10 @@ struct Window {
   OutcomeScenario outcome;
 };
 
-// The eligible (plan frame, ego) of one slot, or nullopt. Deterministic: among the vehicles
-// tracked through history and horizon, moving at t = 0 and with another agent within the
-// radius, the one with the smallest hash of (session id, slot, track id).
+// The eligible (plan frame, ego) of one slot, or nullopt. Deterministic and plan-time: among the
+// vehicles logged through the 1 s history, moving at t = 0 and with another agent within the
+// radius at t = 0, the one with the smallest hash of (session id, slot, track id) is drawn; the
+// slot is eligible when that vehicle's own route is logged through the horizon.
 struct EgoChoice {
   std::int64_t plan_frame;
   std::uint32_t track_index;  // into recording.tracks
