@@ -301,12 +301,12 @@ template <class T, std::size_t W>
 
 // min over valid (agent, step) of h_c for candidate c against the future in `in.agent`.
 //
-// Pass 0 (single precision) drops the agents that are certainly too far to matter. Pass 1
-// computes the exact gaps of the others. Pass 2 takes the log/exp only where it can matter:
-// since
-// h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a pair whose
-// h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from the pair of
-// lowest h_sat, only packs of steps with a pair below best + log2/α are searched.
+// Pass 0 (single precision) drops the agents that are certainly too far to matter, pass 1
+// computes the exact gaps of the others, and pass 2 takes the log/exp only where it can
+// matter: since h_sat − log2/α ≤ h_c ≤ h_sat (smooth_margin keeps both in floating point), a
+// pair whose h_sat − log2/α is not below the best h_c so far cannot lower it. Starting from
+// the pair of lowest h_sat, only packs of steps with a pair below best + log2/α are searched.
+// The result is exactly the minimum of smooth_margin over every valid pair's gaps.
 template <std::size_t W>
 [[gnu::always_inline]] inline double min_certified_margin(const KernelInput& in, std::size_t c,
                                                           Scratch& scratch) {
