@@ -140,7 +140,8 @@ TEST(Scenario, EverySecondFollowsOneEgoWhileEligible) {
 
 // The recording as a track file again, with every other agent's rows after the plan frame
 // changed: even-id agents are moved (positions, velocities, headings), odd-id agents vanish
-// (their rows after the plan frame are deleted). Same site and file name, so the same ids.
+// (their rows after the plan frame are deleted), and agents whose track ends within the horizon
+// get invented rows up to its end. Same site and file name, so the same ids.
 std::filesystem::path with_changed_future(const testing::TempDir& dir, const Recording& rec,
                                           std::int64_t ego_id, std::int64_t plan_frame) {
   auto num = [](double v) {
@@ -149,7 +150,21 @@ std::filesystem::path with_changed_future(const testing::TempDir& dir, const Rec
     return std::string(buf, ptr);
   };
   std::string csv = "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width\n";
-  for (const Track& t : rec.tracks) {
+  for (const Track& original : rec.tracks) {
+    Track t = original;
+    const TrackState last = t.states.back();
+    if (t.id != ego_id && t.id % 2 == 0 && last.frame >= plan_frame - 10 &&
+        last.frame < plan_frame + 40) {
+      for (std::int64_t f = last.frame + 1; f <= plan_frame + 40; ++f) {
+        TrackState s = last;
+        const double dt = 0.1 * static_cast<double>(f - last.frame);
+        s.frame = f;
+        s.time = last.time + dt;
+        s.pose.x += last.vx * dt;
+        s.pose.y += last.vy * dt;
+        t.states.push_back(s);
+      }
+    }
     for (TrackState s : t.states) {
       if (t.id != ego_id && s.frame > plan_frame) {
         if (t.id % 2 != 0) continue;
@@ -182,7 +197,7 @@ TEST(Scenario, NoFutureLeak) {
       testing::TempDir dir;
       const Recording changed =
           load_recording(with_changed_future(dir, rec, w.query.ego_id, w.query.plan_frame));
-      ASSERT_LT(changed.rows, rec.rows);  // the deletions reached the file
+      ASSERT_NE(changed.rows, rec.rows);  // the changes reached the file
       const auto rebuilt = build_session_windows(changed, s, config.scenario);
       const auto it = std::find_if(rebuilt.begin(), rebuilt.end(), [&](const Window& x) {
         return x.query.window == w.query.window;
