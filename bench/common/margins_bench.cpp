@@ -4,6 +4,7 @@
 //    Box2D's b2Distance (single precision) as the reference point.
 //  - BM_BatchedKernel: certified_margins on a planning query of the paper's size, in certified
 //    pair margins per second.
+//  - BM_Box2D_b2Distance_QueryPairs: b2Distance on the kernel's very pairs, for the ratio.
 //  - BM_PlanningQuery: the whole per-query core work: one kernel call, then m̂ and the selection
 //    for every statistic (nominal, CVaR 0.30, CVaR 0.10).
 #include <benchmark/benchmark.h>
@@ -13,6 +14,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -208,6 +210,63 @@ void BM_BatchedKernel(benchmark::State& state) {
       benchmark::Counter(pairs * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_BatchedKernel)->ArgName("alpha")->Arg(10)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+// b2Distance on exactly the kernel's valid pairs of the query above: shapes, proxies and
+// transforms are built once, so only the distance queries are timed.
+void BM_Box2D_b2Distance_QueryPairs(benchmark::State& state) {
+  const Query q = paper_size_query();
+  const auto transform = [](const Pose& p) {
+    b2Transform t;
+    t.Set(b2Vec2(static_cast<float>(p.x), static_cast<float>(p.y)), static_cast<float>(p.yaw));
+    return t;
+  };
+  b2PolygonShape ego_shape;
+  ego_shape.SetAsBox(static_cast<float>(kCar.length / 2), static_cast<float>(kCar.width / 2));
+  std::vector<b2PolygonShape> agent_shapes(kAgents);
+  for (std::size_t j = 0; j < kAgents; ++j) {
+    agent_shapes[j].SetAsBox(static_cast<float>(q.boxes[j].length / 2),
+                             static_cast<float>(q.boxes[j].width / 2));
+  }
+  b2DistanceProxy ego_proxy;
+  ego_proxy.Set(&ego_shape, 0);
+  std::vector<b2DistanceProxy> agent_proxies(kAgents);
+  for (std::size_t j = 0; j < kAgents; ++j) agent_proxies[j].Set(&agent_shapes[j], 0);
+  std::vector<b2Transform> ego_t, agent_t;
+  for (const Pose& p : q.ego_poses) ego_t.push_back(transform(p));
+  for (const Pose& p : q.agent_poses) agent_t.push_back(transform(p));
+  std::size_t pairs = 0;
+  for (auto _ : state) {
+    pairs = 0;
+    for (std::size_t c = 0; c < kCandidates; ++c) {
+      for (std::size_t f = 0; f <= kSamples; ++f) {
+        float best = std::numeric_limits<float>::infinity();
+        for (std::size_t j = 0; j < kAgents; ++j) {
+          for (std::size_t k = 0; k < kSteps; ++k) {
+            if (!q.valid[j * kSteps + k]) continue;
+            b2DistanceInput input;
+            input.proxyA = ego_proxy;
+            input.proxyB = agent_proxies[j];
+            input.transformA = ego_t[c * kSteps + k];
+            input.transformB = agent_t[(f * kAgents + j) * kSteps + k];
+            input.useRadii = false;
+            b2SimplexCache cache;
+            cache.count = 0;
+            b2DistanceOutput output;
+            b2Distance(&output, &cache, &input);
+            best = std::min(best, output.distance);
+            ++pairs;
+          }
+        }
+        benchmark::DoNotOptimize(best);
+      }
+    }
+  }
+  const double total = static_cast<double>(pairs) * static_cast<double>(state.iterations());
+  state.counters["pairs_per_s"] = benchmark::Counter(total, benchmark::Counter::kIsRate);
+  state.counters["ns_per_pair"] =
+      benchmark::Counter(total * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_Box2D_b2Distance_QueryPairs)->Unit(benchmark::kMillisecond);
 
 void BM_PlanningQuery(benchmark::State& state) {
   const Query q = paper_size_query();
