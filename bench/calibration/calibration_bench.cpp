@@ -7,6 +7,7 @@
 // The database lives in --dir (default: the current directory), on a real disk: fsync must
 // mean something.
 #include <sqlite3.h>
+#include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -25,6 +26,14 @@ namespace cal = clearcert::calibration;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+// User + system time of the whole process (client and in-process server).
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -163,6 +172,11 @@ int main(int argc, char** argv) {
   for (const char* d : {"raw", "service", "get", "freeze"})
     std::filesystem::create_directories(dir / d);
 
+  double load[3] = {0, 0, 0};
+  getloadavg(load, 3);
+  std::printf("machine: %u hardware threads, load average %.2f at start\n",
+              std::thread::hardware_concurrency(), load[0]);
+
   // 1. Ingest: SQLite alone, then the service, the same rows.
   const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
   const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
@@ -205,11 +219,13 @@ int main(int argc, char** argv) {
     }
     cal::CalibrationServer server(config);
     cal::Client client = client_of(server.port());
+    const double cpu_before = cpu_seconds();
     const auto t = Clock::now();
     const cal::VersionInfo v = client.freeze_version(
         {"b0b0b0b0b0b0b0b0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
-    std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s\n",
-                static_cast<unsigned long long>(v.n), seconds_since(t));
+    const double wall = seconds_since(t);
+    std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s wall, %.2f s CPU\n",
+                static_cast<unsigned long long>(v.n), wall, cpu_seconds() - cpu_before);
   }
   std::filesystem::remove_all(dir);
   return 0;

@@ -11,9 +11,9 @@
 
 namespace clearcert::calibration {
 
-// n, window count, quantiles (in the order of `etas`) and the sorted session set of the
-// windows; residual s = window_residual(m̂, h_c), unit score = max over the session's windows.
-VersionInfo compute_version(std::span<const StoredWindow> windows, std::span<const double> etas);
+// n, window count, quantiles (in the order of `etas`) and the session set (taken from `set`);
+// residual s = window_residual(m̂, h_c), unit score = max over the unit's windows.
+VersionInfo compute_version(WindowSet set, std::span<const double> etas);
 
 // Coverage, certificate rate and unit false certification with Wilson intervals.
 HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho);

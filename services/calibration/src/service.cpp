@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <set>
+#include <ctime>
 
 #include "calibration.hpp"
 #include "clearcert/conformal.hpp"
@@ -43,6 +43,13 @@ grpc::Status serve(const char* rpc, F&& body) {
   }
 }
 
+// CPU time of the calling thread: what a freeze costs, whatever else the machine runs.
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
 std::int64_t now_unix_ms() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -65,15 +72,13 @@ SessionSelection selection_of(const v1::SessionSelection& in, bool has, const st
 }
 
 // With an explicit list, every listed session must have stored windows.
-void require_listed_sessions_present(const SessionSelection& selection,
-                                     const std::vector<StoredWindow>& windows,
+void require_listed_sessions_present(const SessionSelection& selection, const WindowSet& set,
                                      const std::string& field) {
   const auto* list = std::get_if<SessionList>(&selection);
   if (!list) return;
-  std::set<std::string_view> present;
-  for (const StoredWindow& w : windows) present.insert(w.session);
   for (std::size_t i = 0; i < list->sessions.size(); ++i) {
-    require(present.count(list->sessions[i]) > 0, field + ".sessions[" + std::to_string(i) + "]",
+    require(std::binary_search(set.sessions.begin(), set.sessions.end(), list->sessions[i]),
+            field + ".sessions[" + std::to_string(i) + "]",
             "no residuals stored for session \"" + list->sessions[i] +
                 "\" with this fingerprint and statistic");
   }
@@ -144,24 +149,29 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
         selection_of(request->selection(), request->has_selection(), "selection", true);
     require(request->note().size() <= 4096, "note", "must be at most 4096 bytes");
 
-    const std::vector<StoredWindow> windows =
-        store_.list_windows(request->fingerprint(), statistic, selection);
+    const double t0 = thread_cpu_ms();
+    WindowSet windows = store_.list_windows(request->fingerprint(), statistic, selection);
     require_listed_sessions_present(selection, windows, "selection");
-    if (windows.empty()) {
+    const double t1 = thread_cpu_ms();
+    if (windows.windows.empty()) {
       throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
                     "no residuals stored for fingerprint " + request->fingerprint() +
                         ", statistic " + statistic + " and selection " + describe(selection)};
     }
-    VersionInfo v = compute_version(windows, etas);
+    VersionInfo v = compute_version(std::move(windows), etas);
+    const double t2 = thread_cpu_ms();
     v.fingerprint = request->fingerprint();
     v.statistic = statistic;
     v.created_at_unix_ms = now_unix_ms();
     v.note = request->note();
     v.selection = describe(selection);
     v.version = store_.create_version(v);
+    const double t3 = thread_cpu_ms();
     notifier_.notify();
-    spdlog::info("FreezeVersion: fingerprint {} version {} ({}, n = {}, {})", v.fingerprint,
-                 v.version, v.statistic, v.n, v.selection);
+    spdlog::info(
+        "FreezeVersion: fingerprint {} version {} ({}, n = {}, {}); CPU: read {:.0f} ms, "
+        "computed {:.0f} ms, stored {:.0f} ms",
+        v.fingerprint, v.version, v.statistic, v.n, v.selection, t1 - t0, t2 - t1, t3 - t2);
     v.sessions.clear();
     wire::to_proto(v, response->mutable_version());
   });
@@ -319,16 +329,17 @@ grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
     const VersionInfo v = require_version(store_, fingerprint, request->version());
     const Quantile& q = require_quantile(v, request->eta());
     const std::vector<std::string> calibration = store_.version_sessions(fingerprint, v.version);
-    std::vector<StoredWindow> windows = store_.list_windows(fingerprint, v.statistic, selection);
-    require_listed_sessions_present(selection, windows, "selection");
+    WindowSet set = store_.list_windows(fingerprint, v.statistic, selection);
+    require_listed_sessions_present(selection, set, "selection");
+    std::vector<StoredWindow>& windows = set.windows;
     auto in_calibration = [&](const StoredWindow& w) {
-      return std::binary_search(calibration.begin(), calibration.end(), w.session);
+      return std::binary_search(calibration.begin(), calibration.end(), set.sessions[w.unit]);
     };
     if (request->exclude_calibration_sessions()) {
       std::erase_if(windows, in_calibration);
     } else if (const auto it = std::find_if(windows.begin(), windows.end(), in_calibration);
                it != windows.end()) {
-      throw InvalidArgument("selection", "session \"" + it->session +
+      throw InvalidArgument("selection", "session \"" + set.sessions[it->unit] +
                                              "\" is in the calibration set of version " +
                                              std::to_string(v.version) +
                                              "; held-out sessions must be disjoint from it");

@@ -69,7 +69,7 @@ const std::vector<Migration>& migrations() {
         R"sql(CREATE TABLE version_sessions (
             fingerprint TEXT NOT NULL,
             version INTEGER NOT NULL,
-            sessions BLOB NOT NULL,
+            sessions BLOB NOT NULL,  -- front-coded, see encode_sessions
             PRIMARY KEY (fingerprint, version),
             FOREIGN KEY (fingerprint, version) REFERENCES versions (fingerprint, version))
             WITHOUT ROWID)sql",
@@ -116,6 +116,13 @@ void configure(Connection& c) {
   c.exec("PRAGMA foreign_keys=ON");
 }
 
+// Readers scan whole fingerprints (a freeze reads every window): memory-mapped pages and a
+// larger cache save a syscall and a copy per page.
+void configure_reader(Connection& c) {
+  c.exec("PRAGMA mmap_size=1073741824");
+  c.exec("PRAGMA cache_size=-65536");
+}
+
 void migrate(Connection& c) {
   c.exec(
       "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, "
@@ -144,22 +151,57 @@ void migrate(Connection& c) {
   tx.commit();
 }
 
-std::string join_sessions(const std::vector<std::string>& sessions) {
+// The exact session set of a version, front-coded: the ids are sorted, so each is stored as
+// (length of the prefix shared with the previous id, suffix length, suffix), lengths as
+// LEB128 varints. Replay-style ids ("site/file.csv.gz#17") shrink about tenfold, which keeps
+// a freeze over a million units to a few megabytes of writes.
+void put_varint(std::string& out, std::size_t v) {
+  while (v >= 0x80) {
+    out += static_cast<char>((v & 0x7f) | 0x80);
+    v >>= 7;
+  }
+  out += static_cast<char>(v);
+}
+
+std::size_t get_varint(std::string_view& in) {
+  std::size_t v = 0;
+  for (int shift = 0; !in.empty() && shift < 64; shift += 7) {
+    const auto byte = static_cast<unsigned char>(in.front());
+    in.remove_prefix(1);
+    v |= static_cast<std::size_t>(byte & 0x7f) << shift;
+    if (byte < 0x80) return v;
+  }
+  throw StoreError("sqlite: corrupt session set");
+}
+
+std::string encode_sessions(const std::vector<std::string>& sessions) {
   std::string out;
+  std::string_view previous;
   for (const std::string& s : sessions) {
-    if (!out.empty()) out += '\n';
-    out += s;
+    std::size_t shared = 0;
+    while (shared < previous.size() && shared < s.size() && previous[shared] == s[shared]) {
+      ++shared;
+    }
+    put_varint(out, shared);
+    put_varint(out, s.size() - shared);
+    out.append(s, shared);
+    previous = s;
   }
   return out;
 }
 
-std::vector<std::string> split_sessions(std::string_view blob) {
+std::vector<std::string> decode_sessions(std::string_view blob) {
   std::vector<std::string> out;
   while (!blob.empty()) {
-    const std::size_t end = blob.find('\n');
-    out.emplace_back(blob.substr(0, end));
-    if (end == std::string_view::npos) break;
-    blob.remove_prefix(end + 1);
+    const std::size_t shared = get_varint(blob);
+    const std::size_t suffix = get_varint(blob);
+    if ((!out.empty() ? out.back().size() : 0) < shared || blob.size() < suffix) {
+      throw StoreError("sqlite: corrupt session set");
+    }
+    std::string s = out.empty() ? std::string() : out.back().substr(0, shared);
+    s.append(blob.substr(0, suffix));
+    blob.remove_prefix(suffix);
+    out.push_back(std::move(s));
   }
   return out;
 }
@@ -218,16 +260,20 @@ class SqliteStore final : public ResidualStore {
     return me.result;
   }
 
-  std::vector<StoredWindow> list_windows(const std::string& fingerprint,
-                                         const std::string& statistic,
-                                         const SessionSelection& selection) override {
+  WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
+                         const SessionSelection& selection) override {
     Lease c(*this);
     Transaction tx(*c, Transaction::Kind::kRead);
-    std::vector<StoredWindow> out;
+    WindowSet out;
+    // Rows come ordered by session: a new unit whenever the session changes.
     auto read_all = [&](Statement& s) {
       while (s.step()) {
-        out.push_back({std::string(s.text(0)), static_cast<std::uint32_t>(s.int64(1)), s.real(2),
-                       s.real(3), s.real(4)});
+        const std::string_view session = s.text(0);
+        if (out.sessions.empty() || out.sessions.back() != session) {
+          out.sessions.emplace_back(session);
+        }
+        out.windows.push_back({out.sessions.size() - 1, static_cast<std::uint32_t>(s.int64(1)),
+                               s.real(2), s.real(3), s.real(4)});
       }
     };
     constexpr std::string_view kSelect =
@@ -309,7 +355,7 @@ class SqliteStore final : public ResidualStore {
     {
       Use sessions(writer_.prepare(
           "INSERT INTO version_sessions (fingerprint, version, sessions) VALUES (?1, ?2, ?3)"));
-      sessions->bind(1, v.fingerprint).bind(2, number).bind_blob(3, join_sessions(v.sessions));
+      sessions->bind(1, v.fingerprint).bind(2, number).bind_blob(3, encode_sessions(v.sessions));
       sessions->run();
     }
     tx.commit();
@@ -368,7 +414,7 @@ class SqliteStore final : public ResidualStore {
         "SELECT sessions FROM version_sessions WHERE fingerprint = ?1 AND version = ?2"));
     s->bind(1, fingerprint).bind(2, static_cast<std::int64_t>(version));
     if (!s->step()) throw NotFound("version " + std::to_string(version) + " not found");
-    return split_sessions(s->text(0));
+    return decode_sessions(s->text(0));
   }
 
   std::optional<std::uint64_t> set_alias(const std::string& fingerprint, const std::string& alias,
@@ -502,7 +548,10 @@ class SqliteStore final : public ResidualStore {
         c_ = std::move(store_.pool_.back());
         store_.pool_.pop_back();
       }
-      if (!c_) c_ = std::make_unique<Connection>(store_.path_, store_.busy_timeout_ms_);
+      if (!c_) {
+        c_ = std::make_unique<Connection>(store_.path_, store_.busy_timeout_ms_);
+        configure_reader(*c_);
+      }
     }
     ~Lease() {
       std::lock_guard lock(store_.pool_mutex_);

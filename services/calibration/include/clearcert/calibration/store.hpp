@@ -37,13 +37,20 @@ class NotFound : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// One stored window, as the conformal core needs it.
+// One stored window, as the conformal core needs it; `unit` indexes WindowSet::sessions.
 struct StoredWindow {
-  std::string session;
+  std::size_t unit = 0;
   std::uint32_t window = 0;
   double plan_time_margin = 0;           // m̂
   double realized_certified_margin = 0;  // h_c(τ, O*)
   double realized_distance = 0;          // d*
+};
+
+// Windows grouped by unit: sessions[u] is the session of unit u (ascending), windows are
+// ordered by unit, then window.
+struct WindowSet {
+  std::vector<std::string> sessions;
+  std::vector<StoredWindow> windows;
 };
 
 class ResidualStore {
@@ -52,11 +59,10 @@ class ResidualStore {
 
   virtual SubmitResult append_residuals(std::span<const ResidualRecord> records) = 0;
 
-  // The windows of the selected sessions of one fingerprint and statistic, ordered by session,
-  // then window. An explicit list selects exactly the listed sessions that have windows.
-  virtual std::vector<StoredWindow> list_windows(const std::string& fingerprint,
-                                                 const std::string& statistic,
-                                                 const SessionSelection& selection) = 0;
+  // The windows of the selected sessions of one fingerprint and statistic. An explicit list
+  // selects exactly the listed sessions that have windows.
+  virtual WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
+                                 const SessionSelection& selection) = 0;
 
   // Stores `version` (its `version` field is ignored; `sessions` is the exact session set)
   // under the next number of its fingerprint and returns that number.
