@@ -346,9 +346,9 @@ TEST(SignedDistance, MatchesBox2DWithinSinglePrecision) {
     cache.count = 0;
     b2DistanceOutput output;
     b2Distance(&output, &cache, &input);
-    // float rounding of coordinates up to ~60 m and of the angles (~4e-6 m), plus Box2D's own
-    // linear slop in its termination test.
-    EXPECT_NEAR(d, output.distance, 2e-5 * (1 + d)) << d;
+    // Single precision: relative rounding of ~1e-7 on coordinates, angles and the distance
+    // itself; observed deviations stay below 2e-6·(1 + d*) (5e-7·(1 + d*) is exceeded).
+    EXPECT_NEAR(d, output.distance, 2e-6 * (1 + d)) << d;
     ++compared;
   }
   EXPECT_GE(compared, 2000u);
