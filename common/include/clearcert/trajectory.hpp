@@ -55,7 +55,7 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
 // The instruction set certified_margins picked at run time for this machine: "avx512"
 // (x86-64-v4), "avx2" (x86-64-v3) or "baseline" (SSE2 / generic). For benchmark reports.
 // The environment variable CLEARCERT_KERNEL_ISA=avx2|baseline caps the choice (tests and
-// benchmarks use it to run the portable variants); all variants return the same margins.
+// benchmarks use it to run the portable variants); the variants agree to within rounding.
 const char* batched_kernel_isa();
 
 // Single-trajectory forms (F must be 1): min over valid (j, k) of h_c, h_sat and d*.
