@@ -179,8 +179,16 @@ int main(int argc, char** argv) {
 
   // 1. Ingest: SQLite alone, then the service, the same rows.
   const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
+  const double cpu0 = cpu_seconds();
   const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
+  const double cpu1 = cpu_seconds();
   const double service = service_rows_per_second(dir / "service", records, 4);
+  const double cpu2 = cpu_seconds();
+  const double n = static_cast<double>(records.size());
+  std::printf(
+      "ingest CPU (process user+sys, client and server): raw SQLite %.2f us/row | service %.2f "
+      "us/row | ratio %.2f\n",
+      (cpu1 - cpu0) / n * 1e6, (cpu2 - cpu1) / n * 1e6, (cpu2 - cpu1) / (cpu1 - cpu0));
   std::printf(
       "ingest, durable acks, 1000-row batches: raw SQLite %.0f rows/s | service (4 clients) %.0f "
       "rows/s | service/raw %.2f\n",

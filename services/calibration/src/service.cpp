@@ -124,9 +124,10 @@ grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
                 std::to_string(max_batch_records_));
     std::vector<ResidualRecord> records;
     records.reserve(n);
+    StatisticNames statistics;  // a batch has one or a few statistics: parse each once
     for (std::size_t i = 0; i < n; ++i) {
       records.push_back(wire::from_proto(request->records(static_cast<int>(i))));
-      validate_record(records.back(), i);
+      validate_record(records.back(), i, statistics);
     }
     const SubmitResult r = store_.append_residuals(records);
     response->set_stored(r.stored);

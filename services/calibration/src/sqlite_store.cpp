@@ -490,18 +490,18 @@ class SqliteStore final : public ResidualStore {
         "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
         "ON CONFLICT DO NOTHING");
     for (const ResidualRecord& r : b.records) {
-      Use s(insert);
-      s->bind(1, r.fingerprint)
-          .bind(2, r.statistic)
-          .bind(3, r.session)
+      Use s(insert);  // the records outlive the step: bind their strings without copies
+      s->bind_view(1, r.fingerprint)
+          .bind_view(2, r.statistic)
+          .bind_view(3, r.session)
           .bind(4, std::int64_t{r.window})
-          .bind(5, r.vehicle)
+          .bind_view(5, r.vehicle)
           .bind(6, r.plan_time_margin)
           .bind(7, r.realized_certified_margin)
           .bind(8, r.realized_distance)
           .bind(9, r.plan_time)
-          .bind(10, r.site)
-          .bind(11, r.city)
+          .bind_view(10, r.site)
+          .bind_view(11, r.city)
           .bind(12, received);
       s->run();
       if (sqlite3_changes(writer_.handle()) > 0) {

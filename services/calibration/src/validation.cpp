@@ -42,10 +42,14 @@ std::string canonical_statistic(const std::string& name, const std::string& fiel
   }
 }
 
-void validate_record(ResidualRecord& r, std::size_t index) {
+void validate_record(ResidualRecord& r, std::size_t index, StatisticNames& names) {
   const std::string at = "records[" + std::to_string(index) + "].";
   validate_fingerprint(r.fingerprint, at + "fingerprint");
-  r.statistic = canonical_statistic(r.statistic, at + "statistic");
+  auto known = names.find(r.statistic);
+  if (known == names.end()) {
+    known = names.emplace(r.statistic, canonical_statistic(r.statistic, at + "statistic")).first;
+  }
+  r.statistic = known->second;
   validate_id(r.vehicle, at + "vehicle");
   validate_id(r.session, at + "session");
   require_finite(r.plan_time_margin, at + "plan_time_margin");

@@ -3,6 +3,7 @@
 // stored, and returns the canonical form where there is one.
 #pragma once
 
+#include <map>
 #include <span>
 #include <string>
 #include <vector>
@@ -15,8 +16,10 @@ namespace clearcert::calibration {
 void validate_fingerprint(const std::string& fingerprint, const std::string& field);
 // A statistic_name() (e.g. "cvar0.3"); returns the canonical name ("cvar0.30").
 std::string canonical_statistic(const std::string& name, const std::string& field);
+// Canonical names of the statistic names seen so far (parse each distinct name once).
+using StatisticNames = std::map<std::string, std::string, std::less<>>;
 // Every field of the record; canonicalizes its statistic in place.
-void validate_record(ResidualRecord& record, std::size_t index);
+void validate_record(ResidualRecord& record, std::size_t index, StatisticNames& names);
 // Non-empty, each in (0, 1), no repeats.
 void validate_etas(std::span<const double> etas, const std::string& field);
 // Non-empty explicit lists of valid session ids, tag keys "site"/"city", finite ranges.

@@ -23,7 +23,9 @@ class Statement {
   Statement& operator=(const Statement&) = delete;
 
   // Binds are 1-based, as in SQL's ?1, ?2 ...
-  Statement& bind(int index, std::string_view text);
+  Statement& bind(int index, std::string_view text);  // copied
+  // Not copied: `text` must stay valid until the statement is reset.
+  Statement& bind_view(int index, std::string_view text);
   Statement& bind(int index, double value);
   Statement& bind(int index, std::int64_t value);
   Statement& bind_null(int index);
