@@ -103,6 +103,8 @@ struct Options {
   std::string out = "demo-out";
   std::string continue_file;
   int timeout_seconds = 120;
+  std::string security_dir;  // make-pki.sh output; identity "planner"
+  std::string identity = "planner";
   bool skip_bad_tracks = false;
 };
 
@@ -118,6 +120,17 @@ class Planner {
     ev::DdsSettings settings;
     settings.domain_id = o.domain_id;
     settings.qos_file = o.qos_file;
+    if (!o.security_dir.empty()) {
+      const std::filesystem::path d = o.security_dir;
+      auto& s = settings.security;
+      s.enabled = true;
+      s.identity_ca = d / "identity_ca.pem";
+      s.identity_certificate = d / (o.identity + "_cert.pem");
+      s.private_key = d / (o.identity + "_key.pem");
+      s.permissions_ca = d / "permissions_ca.pem";
+      s.governance = d / "governance.p7s";
+      s.permissions = d / (o.identity + "_permissions.p7s");
+    }
     participant_ = std::make_unique<ev::DdsParticipant>(settings, "clearcert-replay-planner");
     participant_->register_clearcert_topics();
     query_writer_ = participant_->writer("query");
@@ -324,6 +337,10 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", o.timeout_seconds,
                  "seconds to wait for matching, certificates, "
                  "residuals")
+      ->capture_default_str();
+  app.add_option("--security-dir", o.security_dir,
+                 "DDS Security on, with the files deploy/dds-security/make-pki.sh wrote here");
+  app.add_option("--identity", o.identity, "participant name in --security-dir")
       ->capture_default_str();
   app.add_flag("--skip-bad-tracks", o.skip_bad_tracks, "skip malformed tracks instead of failing");
   CLI11_PARSE(app, argc, argv);

@@ -197,6 +197,25 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
   }
 
+  // The QoS of deploy/qos/clearcert.xml made visible: a planner that stops querying (deadline)
+  // or whose participant vanished (liveliness) is logged; nothing else changes — certificates
+  // are only ever answers to queries.
+  void on_requested_deadline_missed(
+      dds::DataReader* reader,
+      const eprosima::fastrtps::RequestedDeadlineMissedStatus& status) override {
+    if (reader == query_reader && status.total_count_change > 0) {
+      spdlog::warn("dds: a planner missed its query deadline ({} times in total)",
+                   status.total_count);
+    }
+  }
+
+  void on_liveliness_changed(dds::DataReader* reader,
+                             const eprosima::fastrtps::LivelinessChangedStatus& status) override {
+    if (reader == query_reader && status.not_alive_count_change > 0) {
+      spdlog::warn("dds: a planner lost liveliness ({} alive)", status.alive_count);
+    }
+  }
+
   void handle_query(const v1::PlanningQuery& message) {
     const auto start = Clock::now();
     std::vector<v1::Certificate> certificates;
