@@ -88,7 +88,7 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
   const auto config_file = write_config(config, dir.path() / "calibration.yaml");
   const auto port_file = dir.path() / "port";
   std::mt19937 rng(20261213);
-  std::uniform_int_distribution<int> delay_ms(5, 120);
+  std::uniform_int_distribution<int> delay_ms(0, 80);
 
   std::vector<int> acknowledged;  // batch numbers
   std::vector<int> unacknowledged;
@@ -109,6 +109,7 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
     }
     Client client = connect_insecure(server.port(), kVehicleToken);
     std::atomic<bool> stop{false};
+    std::atomic<int> acknowledged_this_round{0};
     std::thread ingest([&] {
       while (!stop) {
         const int b = next_batch++;
@@ -117,12 +118,17 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
         try {
           client.submit_residuals(records);
           acknowledged.push_back(b);
+          ++acknowledged_this_round;
         } catch (const RpcError&) {
           unacknowledged.push_back(b);  // in flight when the server died
           return;
         }
       }
     });
+    // Kill during ingest: once this server has acknowledged something, at a random moment.
+    for (int i = 0; i < 10'000 && acknowledged_this_round == 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
     server.kill_hard();
     stop = true;
@@ -132,6 +138,7 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
   const auto& db = config.database;
   EXPECT_EQ(sql_text(db, "PRAGMA integrity_check"), "ok");
   ASSERT_GE(acknowledged.size(), 10u) << "too little ingest to test anything";
+  EXPECT_FALSE(unacknowledged.empty()) << "no kill landed during a call";
   std::int64_t expected = kBatch;  // the final batch
   for (int b : acknowledged) {
     EXPECT_EQ(sql_int(db, kCountSession + "'" + session_prefix(b) + "0000'"), kBatch)
