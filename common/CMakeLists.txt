@@ -21,7 +21,6 @@ target_include_directories(clearcert_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(clearcert_core PRIVATE OpenSSL::Crypto)
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS clearcert_core EXPORT clearcertTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
