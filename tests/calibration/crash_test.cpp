@@ -59,22 +59,16 @@ class ServerProcess {
     }
     throw std::runtime_error("server did not start");
   }
-  int kill_hard() {
-    kill(pid_, SIGKILL);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-  int terminate() {
-    kill(pid_, SIGTERM);
+  // Sends `signal` and reaps the process; returns its wait status.
+  int stop(int signal) {
+    kill(pid_, signal);
     int status = 0;
     waitpid(pid_, &status, 0);
     pid_ = -1;
     return status;
   }
   ~ServerProcess() {
-    if (pid_ > 0) kill_hard();
+    if (pid_ > 0) stop(SIGKILL);
   }
 
  private:
@@ -103,7 +97,7 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
         client.submit_residuals(make_records("crashfingerprint", "nominal", 1, kBatch, 0, "final"));
       }
       // Clients are gone first: gRPC's shutdown waits out its grace period for open channels.
-      const int status = server.terminate();
+      const int status = server.stop(SIGTERM);
       EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
       break;
     }
@@ -130,7 +124,7 @@ TEST(CalibrationCrash, KilledServerKeepsEveryAcknowledgedResidualExactlyOnce) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
-    server.kill_hard();
+    server.stop(SIGKILL);
     stop = true;
     ingest.join();
   }

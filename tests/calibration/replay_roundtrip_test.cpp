@@ -16,13 +16,6 @@
 namespace clearcert::calibration::testing {
 namespace {
 
-std::string read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 int run(const std::string& command) { return std::system(command.c_str()); }
 
 TEST(CalibrationReplayRoundTrip, QHatEqualsTheReplaysForTheSameCalibrationSessions) {
@@ -45,7 +38,7 @@ TEST(CalibrationReplayRoundTrip, QHatEqualsTheReplaysForTheSameCalibrationSessio
   ASSERT_EQ(run(cli + " replay --quiet --threads 1 --splits 10 --data '" + sites.string() +
                 "' --out '" + out.string() + "' > /dev/null"),
             0);
-  const nlohmann::json results = nlohmann::json::parse(read(out / "results.json"));
+  const nlohmann::json results = nlohmann::json::parse(read_file(out / "results.json"));
 
   TestServer t;
   const std::string calib =
@@ -54,7 +47,7 @@ TEST(CalibrationReplayRoundTrip, QHatEqualsTheReplaysForTheSameCalibrationSessio
   ASSERT_EQ(run("CLEARCERT_TOKEN=" + std::string(kVehicleToken) + " " + calib + "submit '" + csv +
                 "' > '" + (dir.path() / "submit.txt").string() + "'"),
             0);
-  EXPECT_NE(read(dir.path() / "submit.txt").find("already stored 0"), std::string::npos);
+  EXPECT_NE(read_file(dir.path() / "submit.txt").find("already stored 0"), std::string::npos);
 
   int checked = 0;
   for (const auto& [statistic, fingerprint] : results["fingerprints"].items()) {
@@ -64,7 +57,7 @@ TEST(CalibrationReplayRoundTrip, QHatEqualsTheReplaysForTheSameCalibrationSessio
                   " --eta 0.1 --eta 0.05 --sessions-from '" + csv + "' --split calibration > '" +
                   listing.string() + "'"),
               0);
-    EXPECT_NE(read(listing).find("version 1 "), std::string::npos) << read(listing);
+    EXPECT_NE(read_file(listing).find("version 1 "), std::string::npos) << read_file(listing);
     for (const auto& row : results["results"]) {
       if (row["statistic"] != statistic) continue;
       const double eta = row["eta"];

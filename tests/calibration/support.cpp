@@ -6,6 +6,7 @@
 
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 namespace clearcert::calibration::testing {
@@ -89,6 +90,13 @@ std::vector<ResidualRecord> make_records(const std::string& fingerprint,
     }
   }
   return out;
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 namespace {

@@ -40,6 +40,8 @@ std::vector<ResidualRecord> make_records(const std::string& fingerprint,
                                          const std::string& statistic, int sessions, int windows,
                                          std::uint64_t seed, const std::string& prefix = "s");
 
+std::string read_file(const std::filesystem::path& path);
+
 // First column of the first row of `sql` on the database file, as an integer or text.
 std::int64_t sql_int(const std::filesystem::path& db, const std::string& sql);
 std::string sql_text(const std::filesystem::path& db, const std::string& sql);

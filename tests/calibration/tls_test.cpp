@@ -13,13 +13,6 @@
 namespace clearcert::calibration::testing {
 namespace {
 
-std::string read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 void make_certs(const std::filesystem::path& dir) {
   const std::string command = std::string(CLEARCERT_SOURCE_DIR) +
                               "/deploy/certs/make-dev-certs.sh '" + dir.string() +
@@ -46,7 +39,7 @@ TEST(CalibrationTls, CertificatesAndTokens) {
   config.tls_certificate = dir.path() / "certs/server.crt";
   config.tls_key = dir.path() / "certs/server.key";
   CalibrationServer server(config);
-  const std::string ca = read(dir.path() / "certs/ca.crt");
+  const std::string ca = read_file(dir.path() / "certs/ca.crt");
   const auto records = make_records("tlsfingerprint01", "nominal", 3, 2, 1);
 
   EXPECT_EQ(connect_tls(server.port(), ca, kVehicleToken).submit_residuals(records).stored, 6u);
@@ -60,8 +53,9 @@ TEST(CalibrationTls, CertificatesAndTokens) {
   };
   EXPECT_EQ(code_of(connect_tls(server.port(), ca, "")), StatusCode::kUnauthenticated);
   EXPECT_EQ(code_of(connect_tls(server.port(), ca, "guess")), StatusCode::kUnauthenticated);
-  EXPECT_EQ(code_of(connect_tls(server.port(), read(dir.path() / "other/ca.crt"), kVehicleToken)),
-            StatusCode::kUnavailable);
+  EXPECT_EQ(
+      code_of(connect_tls(server.port(), read_file(dir.path() / "other/ca.crt"), kVehicleToken)),
+      StatusCode::kUnavailable);
   EXPECT_EQ(code_of(connect_insecure(server.port(), kVehicleToken)), StatusCode::kUnavailable);
   EXPECT_EQ(sql_int(config.database, "SELECT count(*) FROM residuals"), 6);
 }

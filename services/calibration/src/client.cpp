@@ -104,8 +104,14 @@ struct Client::Impl {
   ConnectOptions options;
   std::shared_ptr<v1::Calibration::Stub> stub;
 
-  void prepare(grpc::ClientContext& context, bool unary) const {
-    clearcert::calibration::prepare(context, options, unary);
+  // One blocking call of a unary stub method, with the token and the deadline.
+  template <typename Request, typename Response>
+  void call(grpc::Status (v1::Calibration::Stub::*method)(grpc::ClientContext*, const Request&,
+                                                          Response*),
+            const Request& request, Response* response) const {
+    grpc::ClientContext context;
+    prepare(context, options, /*unary=*/true);
+    check(((*stub).*method)(&context, request, response));
   }
 };
 
@@ -141,9 +147,7 @@ SubmitResult Client::submit_residuals(std::span<const ResidualRecord> records) {
   request.mutable_records()->Reserve(static_cast<int>(records.size()));
   for (const ResidualRecord& r : records) wire::to_proto(r, request.add_records());
   v1::SubmitResidualsResponse response;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->SubmitResiduals(&context, request, &response));
+  impl_->call(&v1::Calibration::Stub::SubmitResiduals, request, &response);
   return {response.stored(), response.duplicates()};
 }
 
@@ -155,9 +159,7 @@ VersionInfo Client::freeze_version(const FreezeRequest& in) {
   wire::to_proto(in.selection, request.mutable_selection());
   request.set_note(in.note);
   v1::FreezeVersionResponse response;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->FreezeVersion(&context, request, &response));
+  impl_->call(&v1::Calibration::Stub::FreezeVersion, request, &response);
   return wire::from_proto(response.version());
 }
 
@@ -169,9 +171,7 @@ Calibration Client::get_calibration(const std::string& fingerprint, const std::s
   request.set_eta(eta);
   set_ref(ref, &request);
   v1::GetCalibrationResponse r;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->GetCalibration(&context, request, &r));
+  impl_->call(&v1::Calibration::Stub::GetCalibration, request, &r);
   return {r.fingerprint(), r.statistic(),
           r.version(),     r.eta(),
           r.n(),           r.k() == 0 ? std::nullopt : std::optional<std::uint64_t>(r.k()),
@@ -183,9 +183,7 @@ VersionList Client::list_versions(const std::string& fingerprint, bool include_s
   request.set_fingerprint(fingerprint);
   request.set_include_sessions(include_sessions);
   v1::ListVersionsResponse response;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->ListVersions(&context, request, &response));
+  impl_->call(&v1::Calibration::Stub::ListVersions, request, &response);
   VersionList out;
   for (const v1::CalibrationVersion& v : response.versions()) {
     out.versions.push_back(wire::from_proto(v));
@@ -201,9 +199,7 @@ std::optional<std::uint64_t> Client::set_alias(const std::string& fingerprint,
   request.set_alias(alias);
   request.set_version(version);
   v1::SetAliasResponse response;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->SetAlias(&context, request, &response));
+  impl_->call(&v1::Calibration::Stub::SetAlias, request, &response);
   if (response.previous_version() == 0) return std::nullopt;
   return response.previous_version();
 }
@@ -217,9 +213,7 @@ HeldOutMetrics Client::evaluate_version(const EvaluateRequest& in) {
   wire::to_proto(in.selection, request.mutable_selection());
   request.set_exclude_calibration_sessions(in.exclude_calibration_sessions);
   v1::EvaluateVersionResponse r;
-  grpc::ClientContext context;
-  impl_->prepare(context, true);
-  check(impl_->stub->EvaluateVersion(&context, request, &r));
+  impl_->call(&v1::Calibration::Stub::EvaluateVersion, request, &r);
   return {r.q_hat(),
           r.units(),
           r.windows(),

@@ -24,7 +24,7 @@ struct Failure {
 
 // The one place where exceptions become wire status.
 template <typename F>
-grpc::Status serve(const char* rpc, F&& body) {
+grpc::Status run_mapped(const char* rpc, F&& body) {
   try {
     body();
     return grpc::Status::OK;
@@ -110,13 +110,17 @@ CalibrationService::CalibrationService(ResidualStore& store, Authorizer authoriz
                                        std::size_t max_batch_records)
     : store_(store), authorizer_(std::move(authorizer)), max_batch_records_(max_batch_records) {}
 
+template <typename F>
+grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
+                                       const char* rpc, F&& body) {
+  if (grpc::Status s = authorizer_.check(context, role, rpc); !s.ok()) return s;
+  return run_mapped(rpc, std::forward<F>(body));
+}
+
 grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
                                                  const v1::SubmitResidualsRequest* request,
                                                  v1::SubmitResidualsResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "SubmitResiduals"); !s.ok()) {
-    return s;
-  }
-  return serve("SubmitResiduals", [&] {
+  return serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
     const std::size_t n = static_cast<std::size_t>(request->records_size());
     require(n > 0, "records", "must not be empty");
     require(n <= max_batch_records_, "records",
@@ -138,10 +142,7 @@ grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
 grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
                                                const v1::FreezeVersionRequest* request,
                                                v1::FreezeVersionResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "FreezeVersion"); !s.ok()) {
-    return s;
-  }
-  return serve("FreezeVersion", [&] {
+  return serve(*context, Role::kOperator, "FreezeVersion", [&] {
     validate_fingerprint(request->fingerprint(), "fingerprint");
     const std::string statistic = canonical_statistic(request->statistic(), "statistic");
     const std::vector<double> etas(request->etas().begin(), request->etas().end());
@@ -181,10 +182,7 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
 grpc::Status CalibrationService::GetCalibration(grpc::ServerContext* context,
                                                 const v1::GetCalibrationRequest* request,
                                                 v1::GetCalibrationResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "GetCalibration"); !s.ok()) {
-    return s;
-  }
-  return serve("GetCalibration", [&] {
+  return serve(*context, Role::kVehicle, "GetCalibration", [&] {
     const std::string& fingerprint = request->fingerprint();
     validate_fingerprint(fingerprint, "fingerprint");
     const std::string statistic = canonical_statistic(request->statistic(), "statistic");
@@ -235,10 +233,7 @@ grpc::Status CalibrationService::GetCalibration(grpc::ServerContext* context,
 grpc::Status CalibrationService::ListVersions(grpc::ServerContext* context,
                                               const v1::ListVersionsRequest* request,
                                               v1::ListVersionsResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "ListVersions"); !s.ok()) {
-    return s;
-  }
-  return serve("ListVersions", [&] {
+  return serve(*context, Role::kVehicle, "ListVersions", [&] {
     validate_fingerprint(request->fingerprint(), "fingerprint");
     for (VersionInfo& v : store_.list_versions(request->fingerprint())) {
       if (request->include_sessions()) {
@@ -257,10 +252,7 @@ grpc::Status CalibrationService::ListVersions(grpc::ServerContext* context,
 grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
                                           const v1::SetAliasRequest* request,
                                           v1::SetAliasResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "SetAlias"); !s.ok()) {
-    return s;
-  }
-  return serve("SetAlias", [&] {
+  return serve(*context, Role::kOperator, "SetAlias", [&] {
     validate_fingerprint(request->fingerprint(), "fingerprint");
     validate_alias(request->alias(), "alias", /*allow_latest=*/false);
     require(request->version() > 0, "version", "must be at least 1");
@@ -277,10 +269,7 @@ grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
 grpc::Status CalibrationService::WatchCalibration(
     grpc::ServerContext* context, const v1::WatchCalibrationRequest* request,
     grpc::ServerWriter<v1::CalibrationVersion>* writer) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kVehicle, "WatchCalibration"); !s.ok()) {
-    return s;
-  }
-  return serve("WatchCalibration", [&] {
+  return serve(*context, Role::kVehicle, "WatchCalibration", [&] {
     const std::string& fingerprint = request->fingerprint();
     validate_fingerprint(fingerprint, "fingerprint");
     validate_alias(request->alias(), "alias", /*allow_latest=*/true);
@@ -315,10 +304,7 @@ grpc::Status CalibrationService::WatchCalibration(
 grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
                                                  const v1::EvaluateVersionRequest* request,
                                                  v1::EvaluateVersionResponse* response) {
-  if (grpc::Status s = authorizer_.check(*context, Role::kOperator, "EvaluateVersion"); !s.ok()) {
-    return s;
-  }
-  return serve("EvaluateVersion", [&] {
+  return serve(*context, Role::kOperator, "EvaluateVersion", [&] {
     const std::string& fingerprint = request->fingerprint();
     validate_fingerprint(fingerprint, "fingerprint");
     require(request->version() > 0, "version", "must be at least 1");

@@ -38,6 +38,10 @@ class CalibrationService final : public v1::Calibration::Service {
                                v1::EvaluateVersionResponse* response) override;
 
  private:
+  // Authorizes `role`, then runs `body`, mapping its exceptions to a status.
+  template <typename F>
+  grpc::Status serve(const grpc::ServerContext& context, Role role, const char* rpc, F&& body);
+
   ResidualStore& store_;
   Authorizer authorizer_;
   std::size_t max_batch_records_;
