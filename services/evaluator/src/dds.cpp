@@ -181,3 +181,14 @@ bool wait_for_writers(dds::DataReader* reader, std::size_t count,
 }
 
 }  // namespace clearcert::evaluator
+
+#if defined(__SANITIZE_ADDRESS__)
+// Sanitizer defaults for every binary that talks DDS (they live here because every such binary
+// links this file). Both findings are inside Debian's libfastrtps 2.9, not in our code:
+// deleting a DataReader frees its StatisticsReaderImpl through the wrong type (ASan's
+// new-delete-type-mismatch), and the PKI-DH plugin does not free the OpenSSL objects of a
+// refused handshake (the security test refuses two participants). Flags given in ASAN_OPTIONS
+// still win over these defaults.
+extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
+extern "C" const char* __lsan_default_suppressions() { return "leak:libcrypto.so\n"; }
+#endif

@@ -203,7 +203,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
   void on_requested_deadline_missed(
       dds::DataReader* reader,
       const eprosima::fastrtps::RequestedDeadlineMissedStatus& status) override {
-    if (reader == query_reader && status.total_count_change > 0) {
+    const auto total = static_cast<std::uint64_t>(status.total_count);
+    // Logged at the 1st, 2nd, 4th, 8th ... miss: a paused planner must not flood the log.
+    if (reader == query_reader && status.total_count_change > 0 && (total & (total - 1)) == 0) {
       spdlog::warn("dds: a planner missed its query deadline ({} times in total)",
                    status.total_count);
     }
