@@ -8,6 +8,7 @@
 // (the benchmark starts its own evaluator child: `bench_evaluator --serve DOMAIN`).
 #include <spawn.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -40,6 +41,13 @@ namespace ev = clearcert::evaluator;
 using Clock = std::chrono::steady_clock;
 using eprosima::fastrtps::types::ReturnCode_t;
 
+// CPU time of this thread: on a shared, loaded machine wall time mostly measures the scheduler.
+double thread_cpu_us() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e6 + static_cast<double>(t.tv_nsec) / 1e3;
+}
+
 struct Summary {
   double p50_us, p99_us, max_us;
 };
@@ -60,6 +68,16 @@ ev::DdsSettings settings(int domain) {
   return s;
 }
 
+void report(const char* what, const std::vector<double>& wall, const std::vector<double>& cpu,
+            std::size_t sink) {
+  const Summary w = summarize(wall);
+  const Summary c = summarize(cpu);
+  std::printf(
+      "compute  %-22s n=%zu  wall p50 %.1f us p99 %.1f us max %.1f us | thread CPU p50 %.1f us "
+      "p99 %.1f us max %.1f us  (sink %zu)\n",
+      what, wall.size(), w.p50_us, w.p99_us, w.max_us, c.p50_us, c.p99_us, c.max_us, sink % 2);
+}
+
 void compute(std::size_t iterations) {
   const clearcert::replay::ReplayConfig defaults;
   const auto pipelines = ev::make_pipelines(defaults);
@@ -68,36 +86,38 @@ void compute(std::size_t iterations) {
   std::vector<clearcert::v1::PlanningQuery> messages;
   for (std::uint64_t s = 0; s < 16; ++s) messages.push_back(ev::to_message(ev::synthetic_query(s)));
   {  // the boundary alone: validation and conversion of the message
-    std::vector<double> us;
+    std::vector<double> us, cpu;
     std::size_t sink = 0;
     for (std::size_t i = 0; i < iterations; ++i) {
+      const double c0 = thread_cpu_us();
       const auto t0 = Clock::now();
       const ev::QueryData q =
           ev::query_from_message(messages[i % messages.size()], ev::QueryLimits{});
       us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      cpu.push_back(thread_cpu_us() - c0);
       sink += q.steps;
     }
-    const Summary s = summarize(us);
-    std::printf("compute  %-22s n=%zu  p50 %.1f us  p99 %.1f us  max %.1f us  (sink %zu)\n",
-                "validate+convert only", us.size(), s.p50_us, s.p99_us, s.max_us, sink % 2);
+    report("validate+convert only", us, cpu, sink);
   }
   for (const bool all : {false, true}) {
-    std::vector<double> us;
+    std::vector<double> us, cpu;
     std::size_t sink = 0;
     for (std::size_t i = 0; i < iterations + 50; ++i) {
       auto& m = messages[i % messages.size()];
       m.statistic(all ? "" : "cvar0.30");
+      const double c0 = thread_cpu_us();
       const auto t0 = Clock::now();
       const ev::QueryData q = ev::query_from_message(m, ev::QueryLimits{});
       const auto r = ev::certify_query(q, pipelines, state, calibration, t0);
       const auto t1 = Clock::now();
+      const double c1 = thread_cpu_us();
       sink += r.selections[0].selected;
-      if (i >= 50) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      if (i >= 50) {
+        us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+        cpu.push_back(c1 - c0);
+      }
     }
-    const Summary s = summarize(us);
-    std::printf("compute  %-22s n=%zu  p50 %.1f us  p99 %.1f us  max %.1f us  (sink %zu)\n",
-                all ? "3 pipelines" : "1 pipeline (cvar0.30)", us.size(), s.p50_us, s.p99_us,
-                s.max_us, sink % 2);
+    report(all ? "3 pipelines" : "1 pipeline (cvar0.30)", us, cpu, sink);
   }
 }
 
