@@ -25,32 +25,20 @@ void make_pki(const std::filesystem::path& out, const std::vector<std::string>& 
   ASSERT_EQ(p.wait(), 0);
 }
 
-SecuritySettings identity(const std::filesystem::path& dir, const std::string& name) {
-  SecuritySettings s;
-  s.enabled = true;
-  s.identity_ca = dir / "identity_ca.pem";
-  s.identity_certificate = dir / (name + "_cert.pem");
-  s.private_key = dir / (name + "_key.pem");
-  s.permissions_ca = dir / "permissions_ca.pem";
-  s.governance = dir / "governance.p7s";
-  s.permissions = dir / (name + "_permissions.p7s");
-  return s;
-}
-
 TEST(EvaluatorSecurity, OnlyAParticipantWithValidCredentialsIsServed) {
   TempDir dir;
   make_pki(dir.path / "fleet", {"evaluator", "planner"});
   make_pki(dir.path / "intruder", {"planner"});  // self-consistent, but another CA
 
   EvaluatorConfig config = testing::test_config(dir.path);
-  config.dds.security = identity(dir.path / "fleet", "evaluator");
+  config.dds.security = make_pki_identity(dir.path / "fleet", "evaluator");
   EvaluatorService service(config);
 
   DdsSettings plain = testing::test_dds_settings();
   DdsSettings intruder_settings = plain;
-  intruder_settings.security = identity(dir.path / "intruder", "planner");
+  intruder_settings.security = make_pki_identity(dir.path / "intruder", "planner");
   DdsSettings fleet_settings = plain;
-  fleet_settings.security = identity(dir.path / "fleet", "planner");
+  fleet_settings.security = make_pki_identity(dir.path / "fleet", "planner");
 
   Planner unauthenticated(plain, "no-credentials");
   Planner intruder(intruder_settings, "intruder");

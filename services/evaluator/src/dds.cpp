@@ -57,6 +57,18 @@ void enable_security(dds::DomainParticipantQos& qos, const SecuritySettings& s) 
 
 }  // namespace
 
+SecuritySettings make_pki_identity(const std::filesystem::path& dir, const std::string& name) {
+  SecuritySettings s;
+  s.enabled = true;
+  s.identity_ca = dir / "identity_ca.pem";
+  s.identity_certificate = dir / (name + "_cert.pem");
+  s.private_key = dir / (name + "_key.pem");
+  s.permissions_ca = dir / "permissions_ca.pem";
+  s.governance = dir / "governance.p7s";
+  s.permissions = dir / (name + "_permissions.p7s");
+  return s;
+}
+
 std::string writer_profile(const std::string& short_name) {
   return "clearcert_" + short_name + "_writer";
 }

@@ -121,15 +121,7 @@ class Planner {
     settings.domain_id = o.domain_id;
     settings.qos_file = o.qos_file;
     if (!o.security_dir.empty()) {
-      const std::filesystem::path d = o.security_dir;
-      auto& s = settings.security;
-      s.enabled = true;
-      s.identity_ca = d / "identity_ca.pem";
-      s.identity_certificate = d / (o.identity + "_cert.pem");
-      s.private_key = d / (o.identity + "_key.pem");
-      s.permissions_ca = d / "permissions_ca.pem";
-      s.governance = d / "governance.p7s";
-      s.permissions = d / (o.identity + "_permissions.p7s");
+      settings.security = ev::make_pki_identity(o.security_dir, o.identity);
     }
     participant_ = std::make_unique<ev::DdsParticipant>(settings, "clearcert-replay-planner");
     participant_->register_clearcert_topics();

@@ -28,6 +28,11 @@ inline constexpr const char* kResidualTopic = "clearcert/v1/residual";
 std::string writer_profile(const std::string& topic_short_name);
 std::string reader_profile(const std::string& topic_short_name);
 
+// Security enabled with the files deploy/dds-security/make-pki.sh writes into `dir` for the
+// participant `name` (<name>_cert.pem, <name>_key.pem, <name>_permissions.p7s and the shared
+// CAs and governance).
+SecuritySettings make_pki_identity(const std::filesystem::path& dir, const std::string& name);
+
 class DdsParticipant {
  public:
   // Throws std::runtime_error when the profiles or the security files cannot be loaded.
