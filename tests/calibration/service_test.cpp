@@ -258,7 +258,12 @@ TEST(CalibrationService, NewResidualsNeverChangeAnExistingVersion) {
             SQLITE_OK);
   EXPECT_NE(sqlite3_exec(db, "DELETE FROM versions", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(db);
-  EXPECT_EQ(t.vehicle.get_calibration(kFp, kStat, 0.1, std::uint64_t{1}).q_hat, q1);
+  // A second server on the same file has no cached versions: it reads version 1 afresh.
+  CalibrationServer fresh(t.config);
+  EXPECT_EQ(connect_insecure(fresh.port(), kVehicleToken)
+                .get_calibration(kFp, kStat, 0.1, std::uint64_t{1})
+                .q_hat,
+            q1);
 }
 
 TEST(CalibrationService, AliasesMoveAndRollBack) {

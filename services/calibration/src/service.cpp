@@ -84,9 +84,9 @@ void require_listed_sessions_present(const SessionSelection& selection, const Wi
   }
 }
 
-VersionInfo require_version(ResidualStore& store, const std::string& fingerprint,
+VersionInfo require_version(VersionCache& versions, const std::string& fingerprint,
                             std::uint64_t version) {
-  std::optional<VersionInfo> v = store.get_version(fingerprint, version);
+  std::optional<VersionInfo> v = versions.get(fingerprint, version);
   if (!v) {
     throw NotFound("version " + std::to_string(version) + " of fingerprint " + fingerprint +
                    " does not exist");
@@ -108,7 +108,10 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
 
 CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
                                        std::size_t max_batch_records)
-    : store_(store), authorizer_(std::move(authorizer)), max_batch_records_(max_batch_records) {}
+    : store_(store),
+      authorizer_(std::move(authorizer)),
+      max_batch_records_(max_batch_records),
+      versions_(store) {}
 
 template <typename F>
 grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
@@ -191,7 +194,7 @@ grpc::Status CalibrationService::GetCalibration(grpc::ServerContext* context,
     switch (request->ref_case()) {
       case v1::GetCalibrationRequest::kVersion:
         require(request->version() > 0, "version", "must be at least 1");
-        v = require_version(store_, fingerprint, request->version());
+        v = require_version(versions_, fingerprint, request->version());
         break;
       case v1::GetCalibrationRequest::kAlias: {
         validate_alias(request->alias(), "alias", /*allow_latest=*/false);
@@ -200,7 +203,7 @@ grpc::Status CalibrationService::GetCalibration(grpc::ServerContext* context,
           throw NotFound("alias \"" + request->alias() + "\" is not set for fingerprint " +
                          fingerprint);
         }
-        v = require_version(store_, fingerprint, *target);
+        v = require_version(versions_, fingerprint, *target);
         break;
       }
       case v1::GetCalibrationRequest::kLatest:
@@ -284,7 +287,7 @@ grpc::Status CalibrationService::WatchCalibration(
       if (latest) {
         current = store_.latest_version(fingerprint, std::nullopt);
       } else if (const auto target = store_.get_alias(fingerprint, request->alias())) {
-        current = store_.get_version(fingerprint, *target);
+        current = versions_.get(fingerprint, *target);
       }
       if (current && current->version != sent) {
         v1::CalibrationVersion message;
@@ -313,7 +316,7 @@ grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
     const SessionSelection selection =
         selection_of(request->selection(), request->has_selection(), "selection", false);
 
-    const VersionInfo v = require_version(store_, fingerprint, request->version());
+    const VersionInfo v = require_version(versions_, fingerprint, request->version());
     const Quantile& q = require_quantile(v, request->eta());
     const std::vector<std::string> calibration = store_.version_sessions(fingerprint, v.version);
     WindowSet set = store_.list_windows(fingerprint, v.statistic, selection);

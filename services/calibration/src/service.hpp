@@ -8,6 +8,7 @@
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
 #include "notifier.hpp"
+#include "version_cache.hpp"
 
 namespace clearcert::calibration {
 
@@ -45,6 +46,7 @@ class CalibrationService final : public v1::Calibration::Service {
   ResidualStore& store_;
   Authorizer authorizer_;
   std::size_t max_batch_records_;
+  VersionCache versions_;
   ChangeNotifier notifier_;
 };
 
