@@ -25,12 +25,15 @@ endif()
 
 add_subdirectory(common)
 
-# Parts that later issues add; each builds only once its folder exists.
-foreach(part proto idl replay services/calibration services/evaluator cli)
-  if(CLEARCERT_BUILD_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
-endforeach()
+# The shells around the core: recorded-traffic replay, the two services and the CLI.
+if(CLEARCERT_BUILD_SERVICES)
+  add_subdirectory(proto)
+  add_subdirectory(idl)
+  add_subdirectory(replay)
+  add_subdirectory(services/calibration)
+  add_subdirectory(services/evaluator)
+  add_subdirectory(cli)
+endif()
 
 if(CLEARCERT_BUILD_TESTS)
   enable_testing()

@@ -4,6 +4,5 @@ find_package(CLI11 REQUIRED)
 add_executable(clearcert main.cpp replay_command.cpp calib_command.cpp)
 target_compile_options(clearcert PRIVATE ${CLEARCERT_WARNINGS})
 target_link_libraries(clearcert PRIVATE clearcert::core CLI11::CLI11
-  $<TARGET_NAME_IF_EXISTS:clearcert_replay>
-  $<TARGET_NAME_IF_EXISTS:clearcert_calibration_client>)
+  clearcert_replay clearcert_calibration_client)
 install(TARGETS clearcert RUNTIME DESTINATION bin)
