@@ -102,9 +102,12 @@ double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }
 
 }  // namespace
 
+bool is_finite(const Pose& pose) noexcept {
+  return std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.yaw);
+}
+
 void validate_pose(const Pose& pose, std::string_view field) {
-  // The field name is only built on failure: this runs for every pose of every query.
-  if (std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.yaw)) return;
+  if (is_finite(pose)) return;
   const std::string f(field);
   require_finite(pose.x, f + ".x");
   require_finite(pose.y, f + ".y");

@@ -36,10 +36,6 @@ void validate_shape(const AgentFutures& a) {
   }
 }
 
-bool finite(const Pose& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.yaw);
-}
-
 void validate_single(std::span<const Pose> ego, const Box& ego_box, const AgentFutures& agents) {
   validate(EgoCandidates{1, ego.size(), ego, ego_box});
   validate(agents);
@@ -517,7 +513,7 @@ void validate(const EgoCandidates& ego) {
           "must hold count x steps poses");
   validate_box(ego.box, "ego_box");
   for (std::size_t i = 0; i < ego.poses.size(); ++i) {
-    if (finite(ego.poses[i])) continue;  // the field name is only built for the error
+    if (is_finite(ego.poses[i])) continue;
     validate_pose(ego.poses[i], "candidates[" + std::to_string(i / ego.steps) + "].poses[" +
                                     std::to_string(i % ego.steps) + "]");
   }
@@ -530,7 +526,7 @@ void validate(const AgentFutures& a) {
     for (std::size_t j = 0; j < a.agents; ++j) {
       for (std::size_t k = 0; k < a.steps; ++k, ++pose) {
         // Absent poses carry no meaning and are never read.
-        if (finite(*pose) || !present(a, j, k)) continue;
+        if (is_finite(*pose) || !present(a, j, k)) continue;
         validate_pose(*pose, "futures[" + std::to_string(f) + "].agents[" + std::to_string(j) +
                                  "].poses[" + std::to_string(k) + "]");
       }

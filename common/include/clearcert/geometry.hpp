@@ -65,9 +65,9 @@ struct MarginAndGradient {
   PoseGradient gradient;
 };
 
-MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box,
-                                            const Pose& agent, const Box& agent_box,
-                                            const Padding& padding, double alpha);
+MarginAndGradient certified_margin_gradient(const Pose& ego, const Box& ego_box, const Pose& agent,
+                                            const Box& agent_box, const Padding& padding,
+                                            double alpha);
 
 // Exact signed distance d* between the two rectangles: the Euclidean distance when they are
 // disjoint, 0 when they touch, minus the penetration depth (the largest signed gap over all
@@ -76,7 +76,9 @@ double signed_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
                        const Box& agent_box);
 
 // Argument checks shared by every entry point that takes poses and boxes; `field` names the
-// argument in the error ("ego", "agents[2].box", ...).
+// argument in the error ("ego", "agents[2].box", ...). Loops over many poses test is_finite
+// first, so that an indexed field name is only built for the error.
+bool is_finite(const Pose& pose) noexcept;
 void validate_pose(const Pose& pose, std::string_view field);
 void validate_box(const Box& box, std::string_view field);
 void validate_padding(const Padding& padding);
