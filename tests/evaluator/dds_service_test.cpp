@@ -80,6 +80,23 @@ TEST(EvaluatorDds, StatisticFieldSelectsOnePipeline) {
   EXPECT_EQ(certificates[0].status(), v1::NO_CALIBRATION);
 }
 
+// Discovery matches the two ends of a topic independently, so a planner can see the
+// evaluator's certificate writer before that writer sees the planner's reader. Certificates
+// written in that window must still arrive: the certificate topic is TRANSIENT_LOCAL.
+TEST(EvaluatorDds, CertificateWrittenBeforeAReaderMatchedStillReachesIt) {
+  TempDir dir;
+  EvaluatorService service(testing::test_config(dir.path));
+  Planner first(testing::test_dds_settings(), "first-planner");
+  ASSERT_TRUE(first.wait_matched());
+  first.publish(to_message(synthetic_query(11, small_size())));
+  ASSERT_EQ(first.certificates(3).size(), 3u);
+
+  Planner late(testing::test_dds_settings(), "late-planner");  // joins after the writes
+  const auto certificates = late.certificates(3);
+  ASSERT_EQ(certificates.size(), 3u);
+  EXPECT_EQ(certificates[0].session_id(), synthetic_query(11, small_size()).session);
+}
+
 struct BadCase {
   std::string name;
   std::function<void(v1::PlanningQuery&)> spoil;

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 extern char** environ;
@@ -31,7 +33,26 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path, ec);
 }
 
-int test_domain_id() { return 1 + static_cast<int>(getpid() % 200); }
+// CTest runs tests in parallel, and two DDS tests on one domain would answer each other's
+// queries. Each test process takes a domain nobody else holds: an exclusive lock on a file per
+// domain, kept until the process exits (the kernel releases it even after kill -9).
+int test_domain_id() {
+  static const int domain = [] {
+    constexpr int kDomains = 200;
+    const int first = static_cast<int>(getpid() % kDomains);
+    for (int i = 0; i < kDomains; ++i) {
+      const int d = 1 + (first + i) % kDomains;
+      const auto lock = std::filesystem::temp_directory_path() /
+                        ("clearcert-test-dds-domain-" + std::to_string(d) + ".lock");
+      const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // fd stays open: the lock is held
+      close(fd);
+    }
+    throw std::runtime_error("every test DDS domain is held by another process");
+  }();
+  return domain;
+}
 
 DdsSettings test_dds_settings() {
   DdsSettings s;
