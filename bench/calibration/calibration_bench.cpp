@@ -64,7 +64,8 @@ void check(int rc, sqlite3* db, const char* what) {
   }
 }
 
-// SQLite alone: the service's own table and pragmas, one prepared INSERT, 1 000-row
+// SQLite alone: the service's own tables and pragmas and the statements its writer runs (a
+// session's id looked up or made once per run of its windows, one INSERT per row), 1 000-row
 // transactions, one thread (SQLite has one writer).
 double raw_sqlite_rows_per_second(const std::filesystem::path& path,
                                   const std::vector<cal::ResidualRecord>& records) {
@@ -74,43 +75,68 @@ double raw_sqlite_rows_per_second(const std::filesystem::path& path,
   check(sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL", nullptr, nullptr,
                      nullptr),
         db, "pragma");
-  sqlite3_stmt* insert = nullptr;
-  check(sqlite3_prepare_v2(db,
-                           "INSERT INTO residuals (fingerprint, statistic, session, window_index, "
-                           "vehicle, plan_time_margin, realized_certified_margin, "
-                           "realized_distance, plan_time, site, city, received_at_unix_ms) VALUES "
-                           "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
-                           "ON CONFLICT DO NOTHING",
-                           -1, &insert, nullptr),
-        db, "prepare");
+  auto prepare = [&](const char* sql) {
+    sqlite3_stmt* s = nullptr;
+    check(sqlite3_prepare_v2(db, sql, -1, &s, nullptr), db, sql);
+    return s;
+  };
+  sqlite3_stmt* find_session =
+      prepare("SELECT id FROM sessions WHERE partition_id = ?1 AND session = ?2");
+  sqlite3_stmt* add_session =
+      prepare("INSERT INTO sessions (partition_id, session) VALUES (?1, ?2)");
+  sqlite3_stmt* insert = prepare(
+      "INSERT INTO residual_windows (partition_id, session_id, window_index, vehicle, "
+      "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
+      "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) "
+      "ON CONFLICT DO NOTHING");
+  const auto text = [](sqlite3_stmt* s, int i, const std::string& v) {
+    sqlite3_bind_text(s, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC);
+  };
   const auto start = Clock::now();
+  check(
+      sqlite3_exec(
+          db,
+          "INSERT INTO partitions (fingerprint, statistic) VALUES ('a7f3dab546d09f99', 'cvar0.30')",
+          nullptr, nullptr, nullptr),
+      db, "partition");
+  const sqlite3_int64 partition = sqlite3_last_insert_rowid(db);
+  sqlite3_int64 session = 0;
   for (std::size_t i = 0; i < records.size(); i += 1000) {
     check(sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), db, "begin");
     for (std::size_t j = i; j < std::min(records.size(), i + 1000); ++j) {
       const cal::ResidualRecord& r = records[j];
-      sqlite3_bind_text(insert, 1, r.fingerprint.data(), static_cast<int>(r.fingerprint.size()),
-                        SQLITE_STATIC);
-      sqlite3_bind_text(insert, 2, r.statistic.data(), static_cast<int>(r.statistic.size()),
-                        SQLITE_STATIC);
-      sqlite3_bind_text(insert, 3, r.session.data(), static_cast<int>(r.session.size()),
-                        SQLITE_STATIC);
-      sqlite3_bind_int64(insert, 4, r.window);
-      sqlite3_bind_text(insert, 5, r.vehicle.data(), static_cast<int>(r.vehicle.size()),
-                        SQLITE_STATIC);
-      sqlite3_bind_double(insert, 6, r.plan_time_margin);
-      sqlite3_bind_double(insert, 7, r.realized_certified_margin);
-      sqlite3_bind_double(insert, 8, r.realized_distance);
-      sqlite3_bind_double(insert, 9, r.plan_time);
-      sqlite3_bind_text(insert, 10, r.site.data(), static_cast<int>(r.site.size()), SQLITE_STATIC);
-      sqlite3_bind_text(insert, 11, r.city.data(), static_cast<int>(r.city.size()), SQLITE_STATIC);
-      sqlite3_bind_int64(insert, 12, 0);
+      if (j == i || r.session != records[j - 1].session) {
+        sqlite3_bind_int64(find_session, 1, partition);
+        text(find_session, 2, r.session);
+        if (sqlite3_step(find_session) == SQLITE_ROW) {
+          session = sqlite3_column_int64(find_session, 0);
+        } else {
+          sqlite3_bind_int64(add_session, 1, partition);
+          text(add_session, 2, r.session);
+          check(sqlite3_step(add_session), db, "add session");
+          sqlite3_reset(add_session);
+          session = sqlite3_last_insert_rowid(db);
+        }
+        sqlite3_reset(find_session);
+      }
+      sqlite3_bind_int64(insert, 1, partition);
+      sqlite3_bind_int64(insert, 2, session);
+      sqlite3_bind_int64(insert, 3, r.window);
+      text(insert, 4, r.vehicle);
+      sqlite3_bind_double(insert, 5, r.plan_time_margin);
+      sqlite3_bind_double(insert, 6, r.realized_certified_margin);
+      sqlite3_bind_double(insert, 7, r.realized_distance);
+      sqlite3_bind_double(insert, 8, r.plan_time);
+      text(insert, 9, r.site);
+      text(insert, 10, r.city);
+      sqlite3_bind_int64(insert, 11, 0);
       check(sqlite3_step(insert), db, "insert");
       sqlite3_reset(insert);
     }
     check(sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr), db, "commit");
   }
   const double elapsed = seconds_since(start);
-  sqlite3_finalize(insert);
+  for (sqlite3_stmt* s : {find_session, add_session, insert}) sqlite3_finalize(s);
   sqlite3_close(db);
   return static_cast<double>(records.size()) / elapsed;
 }

@@ -29,3 +29,5 @@ clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.
 find_package(gRPC CONFIG REQUIRED)
 clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.cpp
                    LIBS ${_calib_libs} gRPC::grpc++)
+clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
+                   LIBS ${_calib_libs})

@@ -7,7 +7,9 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <limits>
 #include <mutex>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -100,6 +102,58 @@ const std::vector<Migration>& migrations() {
             BEGIN SELECT RAISE(ABORT, 'calibration versions are immutable'); END)sql",
         R"sql(CREATE TRIGGER version_sessions_no_delete BEFORE DELETE ON version_sessions
             BEGIN SELECT RAISE(ABORT, 'calibration versions are immutable'); END)sql"}},
+      // Residual keys become small integers. A text key (fingerprint, statistic, session,
+      // window) puts each new session of a batch at its own place in the B-tree: about 6 us of
+      // CPU per row in SQLite alone. Integer ids handed out in arrival order append instead
+      // (about 2.5 us). The view keeps the old shape for operators' SQL.
+      {2,
+       "residual keys as partition and session ids",
+       {R"sql(CREATE TABLE partitions (
+            id INTEGER PRIMARY KEY,
+            fingerprint TEXT NOT NULL,
+            statistic TEXT NOT NULL,
+            UNIQUE (fingerprint, statistic)))sql",
+        R"sql(CREATE TABLE sessions (
+            id INTEGER PRIMARY KEY,
+            partition_id INTEGER NOT NULL REFERENCES partitions (id),
+            session TEXT NOT NULL,
+            UNIQUE (partition_id, session)))sql",
+        // No foreign key on the hot table: the writer takes both ids from the tables above in
+        // the same transaction, and a check per row would cost a lookup per row.
+        R"sql(CREATE TABLE residual_windows (
+            partition_id INTEGER NOT NULL,
+            session_id INTEGER NOT NULL,
+            window_index INTEGER NOT NULL,
+            vehicle TEXT NOT NULL,
+            plan_time_margin REAL NOT NULL,
+            realized_certified_margin REAL NOT NULL,
+            realized_distance REAL NOT NULL,
+            plan_time REAL NOT NULL,
+            site TEXT NOT NULL,
+            city TEXT NOT NULL,
+            received_at_unix_ms INTEGER NOT NULL,
+            PRIMARY KEY (partition_id, session_id, window_index)) WITHOUT ROWID)sql",
+        R"sql(INSERT INTO partitions (fingerprint, statistic)
+            SELECT DISTINCT fingerprint, statistic FROM residuals ORDER BY 1, 2)sql",
+        R"sql(INSERT INTO sessions (partition_id, session)
+            SELECT DISTINCT p.id, r.session FROM residuals r
+            JOIN partitions p ON p.fingerprint = r.fingerprint AND p.statistic = r.statistic
+            ORDER BY 1, 2)sql",
+        R"sql(INSERT INTO residual_windows
+            SELECT p.id, s.id, r.window_index, r.vehicle, r.plan_time_margin,
+                   r.realized_certified_margin, r.realized_distance, r.plan_time, r.site,
+                   r.city, r.received_at_unix_ms
+            FROM residuals r
+            JOIN partitions p ON p.fingerprint = r.fingerprint AND p.statistic = r.statistic
+            JOIN sessions s ON s.partition_id = p.id AND s.session = r.session)sql",
+        R"sql(DROP TABLE residuals)sql",
+        R"sql(CREATE VIEW residuals AS
+            SELECT p.fingerprint, p.statistic, s.session, w.window_index, w.vehicle,
+                   w.plan_time_margin, w.realized_certified_margin, w.realized_distance,
+                   w.plan_time, w.site, w.city, w.received_at_unix_ms
+            FROM residual_windows w
+            JOIN partitions p ON p.id = w.partition_id
+            JOIN sessions s ON s.id = w.session_id)sql"}},
   };
   return kMigrations;
 }
@@ -265,51 +319,18 @@ class SqliteStore final : public ResidualStore {
     Lease c(*this);
     Transaction tx(*c, Transaction::Kind::kRead);
     WindowSet out;
-    // Rows come ordered by session: a new unit whenever the session changes.
-    auto read_all = [&](Statement& s) {
-      while (s.step()) {
-        const std::string_view session = s.text(0);
-        if (out.sessions.empty() || out.sessions.back() != session) {
-          out.sessions.emplace_back(session);
-        }
-        out.windows.push_back({out.sessions.size() - 1, static_cast<std::uint32_t>(s.int64(1)),
-                               s.real(2), s.real(3), s.real(4)});
-      }
-    };
-    constexpr std::string_view kSelect =
-        "SELECT session, window_index, plan_time_margin, realized_certified_margin, "
-        "realized_distance FROM residuals WHERE fingerprint = ?1 AND statistic = ?2 ";
-    if (std::holds_alternative<AllSessions>(selection)) {
-      Use s(c->prepare(std::string(kSelect) + "ORDER BY session, window_index"));
+    std::optional<std::int64_t> partition;
+    {
+      Use s(c->prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
       s->bind(1, fingerprint).bind(2, statistic);
-      read_all(*s);
-    } else if (const auto* list = std::get_if<SessionList>(&selection)) {
-      std::vector<std::string> sessions = list->sessions;
-      std::sort(sessions.begin(), sessions.end());
-      sessions.erase(std::unique(sessions.begin(), sessions.end()), sessions.end());
-      Statement& one = c->prepare(std::string(kSelect) + "AND session = ?3 ORDER BY window_index");
-      for (const std::string& session : sessions) {
-        Use s(one);
-        s->bind(1, fingerprint).bind(2, statistic).bind(3, session);
-        read_all(one);
+      if (s->step()) partition = s->int64(0);
+    }
+    if (partition) {
+      if (const auto* list = std::get_if<SessionList>(&selection)) {
+        out = listed_windows(*c, *partition, list->sessions);
+      } else {
+        out = partition_windows(*c, *partition, selection);
       }
-    } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
-      // Column names cannot be bound; the key picks one of two fixed statements.
-      const std::string column = tag->key == "city" ? "city" : "site";
-      Use s(c->prepare(std::string(kSelect) +
-                       "AND session IN (SELECT session FROM residuals WHERE fingerprint = ?1 AND "
-                       "statistic = ?2 AND " +
-                       column + " = ?3) ORDER BY session, window_index"));
-      s->bind(1, fingerprint).bind(2, statistic).bind(3, tag->value);
-      read_all(*s);
-    } else {
-      const auto& range = std::get<TimeRange>(selection);
-      Use s(c->prepare(std::string(kSelect) +
-                       "AND session IN (SELECT session FROM residuals WHERE fingerprint = ?1 AND "
-                       "statistic = ?2 GROUP BY session HAVING MIN(plan_time) >= ?3 AND "
-                       "MAX(plan_time) < ?4) ORDER BY session, window_index"));
-      s->bind(1, fingerprint).bind(2, statistic).bind(3, range.start).bind(4, range.end);
-      read_all(*s);
     }
     tx.commit();
     return out;
@@ -483,26 +504,61 @@ class SqliteStore final : public ResidualStore {
     bool done = false;
   };
 
+  // The id of a partition (fingerprint, statistic) and of a session in it, made on first use
+  // inside the caller's transaction (a rolled-back batch takes its new ids with it).
+  std::int64_t partition_id(std::string_view fingerprint, std::string_view statistic) {
+    {
+      Use find(
+          writer_.prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
+      find->bind_view(1, fingerprint).bind_view(2, statistic);
+      if (find->step()) return find->int64(0);
+    }
+    Use add(writer_.prepare("INSERT INTO partitions (fingerprint, statistic) VALUES (?1, ?2)"));
+    add->bind_view(1, fingerprint).bind_view(2, statistic);
+    add->run();
+    return sqlite3_last_insert_rowid(writer_.handle());
+  }
+
+  std::int64_t session_id(std::int64_t partition, std::string_view session) {
+    {
+      Use find(writer_.prepare("SELECT id FROM sessions WHERE partition_id = ?1 AND session = ?2"));
+      find->bind(1, partition).bind_view(2, session);
+      if (find->step()) return find->int64(0);
+    }
+    Use add(writer_.prepare("INSERT INTO sessions (partition_id, session) VALUES (?1, ?2)"));
+    add->bind(1, partition).bind_view(2, session);
+    add->run();
+    return sqlite3_last_insert_rowid(writer_.handle());
+  }
+
   void insert_batch(PendingBatch& b, std::int64_t received) {
     Statement& insert = writer_.prepare(
-        "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
+        "INSERT INTO residual_windows (partition_id, session_id, window_index, vehicle, "
         "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
-        "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) "
+        "received_at_unix_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) "
         "ON CONFLICT DO NOTHING");
+    // A batch holds runs of one session's windows: the ids are looked up once per run.
+    const ResidualRecord* run = nullptr;
+    std::int64_t partition = 0;
+    std::int64_t session = 0;
     for (const ResidualRecord& r : b.records) {
+      const bool same_partition =
+          run && r.fingerprint == run->fingerprint && r.statistic == run->statistic;
+      if (!same_partition) partition = partition_id(r.fingerprint, r.statistic);
+      if (!same_partition || r.session != run->session) session = session_id(partition, r.session);
+      run = &r;
       Use s(insert);  // the records outlive the step: bind their strings without copies
-      s->bind_view(1, r.fingerprint)
-          .bind_view(2, r.statistic)
-          .bind_view(3, r.session)
-          .bind(4, std::int64_t{r.window})
-          .bind_view(5, r.vehicle)
-          .bind(6, r.plan_time_margin)
-          .bind(7, r.realized_certified_margin)
-          .bind(8, r.realized_distance)
-          .bind(9, r.plan_time)
-          .bind_view(10, r.site)
-          .bind_view(11, r.city)
-          .bind(12, received);
+      s->bind(1, partition)
+          .bind(2, session)
+          .bind(3, std::int64_t{r.window})
+          .bind_view(4, r.vehicle)
+          .bind(5, r.plan_time_margin)
+          .bind(6, r.realized_certified_margin)
+          .bind(7, r.realized_distance)
+          .bind(8, r.plan_time)
+          .bind_view(9, r.site)
+          .bind_view(10, r.city)
+          .bind(11, received);
       s->run();
       if (sqlite3_changes(writer_.handle()) > 0) {
         ++b.result.stored;
@@ -564,6 +620,141 @@ class SqliteStore final : public ResidualStore {
     SqliteStore& store_;
     std::unique_ptr<Connection> c_;
   };
+
+  // What read_window reads: the first columns of every window query.
+  static constexpr std::string_view kWindowColumns =
+      "SELECT session_id, window_index, plan_time_margin, realized_certified_margin, "
+      "realized_distance";
+
+  static StoredWindow read_window(const Statement& s, std::size_t unit) {
+    return {unit, static_cast<std::uint32_t>(s.int64(1)), s.real(2), s.real(3), s.real(4)};
+  }
+
+  // The listed sessions that have windows, one index lookup and one range scan each.
+  static WindowSet listed_windows(Connection& c, std::int64_t partition,
+                                  std::vector<std::string> sessions) {
+    std::sort(sessions.begin(), sessions.end());
+    sessions.erase(std::unique(sessions.begin(), sessions.end()), sessions.end());
+    Statement& find = c.prepare("SELECT id FROM sessions WHERE partition_id = ?1 AND session = ?2");
+    Statement& rows =
+        c.prepare(std::string(kWindowColumns) +
+                  " FROM residual_windows WHERE partition_id = ?1 AND session_id = ?2 "
+                  "ORDER BY window_index");
+    WindowSet out;
+    for (std::string& session : sessions) {
+      std::int64_t id = 0;
+      {
+        Use f(find);
+        f->bind(1, partition).bind(2, session);
+        if (!f->step()) continue;
+        id = f->int64(0);
+      }
+      Use r(rows);
+      r->bind(1, partition).bind(2, id);
+      bool first = true;
+      while (r->step()) {
+        if (first) out.sessions.push_back(std::move(session));
+        first = false;
+        out.windows.push_back(read_window(*r, out.sessions.size() - 1));
+      }
+    }
+    return out;
+  }
+
+  // Every session of the partition that the selection (all, a tag, a time range) keeps, in
+  // name order. Session ids follow arrival, not names, and a seek per session would cost more
+  // than all the rest, so: the names come in order from their index, the windows in id order
+  // from one sequential scan, and a counting sort puts them in name order.
+  static WindowSet partition_windows(Connection& c, std::int64_t partition,
+                                     const SessionSelection& selection) {
+    WindowSet out;
+    std::vector<std::pair<std::int64_t, std::size_t>> by_id;  // (session id, unit), by id
+    {
+      // Sized up front: on this VM a page fault costs more than the row that touches it.
+      Use s(c.prepare("SELECT COUNT(*) FROM sessions WHERE partition_id = ?1"));
+      s->bind(1, partition);
+      const auto sessions = static_cast<std::size_t>(s->step() ? s->int64(0) : 0);
+      out.sessions.reserve(sessions);
+      by_id.reserve(sessions);
+    }
+    {
+      Use s(c.prepare("SELECT id, session FROM sessions WHERE partition_id = ?1 ORDER BY session"));
+      s->bind(1, partition);
+      while (s->step()) {
+        by_id.emplace_back(s->int64(0), out.sessions.size());
+        out.sessions.emplace_back(s->text(1));
+      }
+    }
+    std::sort(by_id.begin(), by_id.end());
+
+    // One pass in id order. StoredWindow::unit holds the position in by_id for now.
+    const auto* tag = std::get_if<TagSelection>(&selection);
+    const auto* range = std::get_if<TimeRange>(&selection);
+    // Column names cannot be bound; the tag key picks one of two fixed statements.
+    const std::string filter = tag     ? (tag->key == "city" ? ", city" : ", site")
+                               : range ? ", plan_time"
+                                       : "";
+    const std::size_t n = by_id.size();
+    std::vector<std::size_t> count(n, 0);
+    std::vector<char> kept(n, tag || range ? 0 : 1);
+    std::vector<double> earliest(range ? n : 0, std::numeric_limits<double>::infinity());
+    std::vector<double> latest(range ? n : 0, -std::numeric_limits<double>::infinity());
+    std::vector<StoredWindow> rows;
+    rows.reserve(n);
+    {
+      Use s(c.prepare(std::string(kWindowColumns) + filter +
+                      " FROM residual_windows WHERE partition_id = ?1 "
+                      "ORDER BY session_id, window_index"));
+      s->bind(1, partition);
+      std::size_t p = 0;
+      while (s->step()) {
+        const std::int64_t id = s->int64(0);
+        while (p < n && by_id[p].first < id) ++p;  // ids ascend: a merge, no search
+        if (p == n || by_id[p].first != id) {
+          throw StoreError("sqlite: a residual window of unknown session id " + std::to_string(id));
+        }
+        rows.push_back(read_window(*s, p));
+        ++count[p];
+        if (tag && s->text(5) == tag->value) kept[p] = 1;
+        if (range) {
+          earliest[p] = std::min(earliest[p], s->real(5));
+          latest[p] = std::max(latest[p], s->real(5));
+        }
+      }
+    }
+    if (range) {
+      for (std::size_t p = 0; p < n; ++p) {
+        kept[p] = earliest[p] >= range->start && latest[p] < range->end;
+      }
+    }
+
+    // Where each kept session's windows start, in name order; drop the others.
+    std::vector<std::size_t> position(n);  // unit -> position in by_id
+    for (std::size_t p = 0; p < n; ++p) position[by_id[p].second] = p;
+    std::vector<std::size_t> first(n);     // by position
+    std::vector<std::size_t> renumber(n);  // by position
+    std::size_t units = 0;
+    std::size_t total = 0;
+    for (std::size_t u = 0; u < n; ++u) {
+      const std::size_t p = position[u];
+      if (!kept[p] || count[p] == 0) continue;
+      renumber[p] = units;
+      first[p] = total;
+      total += count[p];
+      if (units != u) out.sessions[units] = std::move(out.sessions[u]);
+      ++units;
+    }
+    out.sessions.resize(units);
+    // A session's windows come in window order, so filling its slots in order keeps it.
+    out.windows.resize(total);
+    for (StoredWindow& w : rows) {
+      const std::size_t p = w.unit;
+      if (!kept[p]) continue;
+      w.unit = renumber[p];
+      out.windows[first[p]++] = w;
+    }
+    return out;
+  }
 
   static std::optional<std::uint64_t> alias_of(Connection& c, const std::string& fingerprint,
                                                const std::string& alias) {

@@ -1,0 +1,215 @@
+// The SQLite store on its own, on real database files: reading back in session-name order
+// whatever the arrival order, every kind of selection, and the migration of a database that
+// the previous release wrote.
+#include "clearcert/calibration/sqlite_store.hpp"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "support.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+using testing::sql_int;
+using testing::sql_text;
+using testing::TempDir;
+
+// What list_windows must return, computed from the records by brute force.
+WindowSet expected_windows(
+    const std::vector<ResidualRecord>& records, const std::string& fingerprint,
+    const std::string& statistic,
+    const std::function<bool(const std::vector<const ResidualRecord*>&)>& keep_session) {
+  std::map<std::string, std::map<std::uint32_t, const ResidualRecord*>> by_session;
+  for (const ResidualRecord& r : records) {
+    if (r.fingerprint != fingerprint || r.statistic != statistic) continue;
+    by_session[r.session].emplace(r.window, &r);  // the first write of a key wins
+  }
+  WindowSet out;
+  for (const auto& [session, windows] : by_session) {
+    std::vector<const ResidualRecord*> rows;
+    for (const auto& [window, r] : windows) rows.push_back(r);
+    if (!keep_session(rows)) continue;
+    out.sessions.push_back(session);
+    for (const ResidualRecord* r : rows) {
+      out.windows.push_back({out.sessions.size() - 1, r->window, r->plan_time_margin,
+                             r->realized_certified_margin, r->realized_distance});
+    }
+  }
+  return out;
+}
+
+void expect_equal(const WindowSet& actual, const WindowSet& expected) {
+  ASSERT_EQ(actual.sessions, expected.sessions);
+  ASSERT_EQ(actual.windows.size(), expected.windows.size());
+  for (std::size_t i = 0; i < expected.windows.size(); ++i) {
+    const StoredWindow& a = actual.windows[i];
+    const StoredWindow& e = expected.windows[i];
+    EXPECT_EQ(std::tie(a.unit, a.window, a.plan_time_margin, a.realized_certified_margin,
+                       a.realized_distance),
+              std::tie(e.unit, e.window, e.plan_time_margin, e.realized_certified_margin,
+                       e.realized_distance))
+        << "window " << i;
+  }
+}
+
+// Sessions arrive in a shuffled order, in several batches, with one session's windows split
+// across batches and interleaved with other sessions': the stored ids follow arrival, the
+// reads must follow names.
+TEST(SqliteStore, ReadsInSessionNameOrderWhateverTheArrivalOrder) {
+  TempDir dir;
+  auto store = open_sqlite_store(dir.path() / "store.sqlite");
+  std::vector<ResidualRecord> records;
+  std::mt19937_64 rng(7);
+  for (int s = 0; s < 60; ++s) {
+    for (std::uint32_t w = 0; w < 1 + static_cast<std::uint32_t>(s % 4); ++w) {
+      for (const char* statistic : {"nominal", "cvar0.30"}) {
+        ResidualRecord r;
+        r.fingerprint = "ffffffffffffffff";
+        r.statistic = statistic;
+        r.vehicle = "vehicle-" + std::to_string(s % 5);
+        r.session =
+            (s % 3 == 0 ? "DR_CHN_Roundabout_LN/t.csv#" : "DR_USA_Intersection_EP0/t.csv#") +
+            std::to_string(s);
+        r.window = w;
+        r.plan_time_margin = std::uniform_real_distribution<double>(0, 3)(rng);
+        r.realized_certified_margin = std::uniform_real_distribution<double>(-1, 3)(rng);
+        r.realized_distance = r.realized_certified_margin + 0.1;
+        r.plan_time = 100.0 * s + w;
+        r.site = s % 3 == 0 ? "DR_CHN_Roundabout_LN" : "DR_USA_Intersection_EP0";
+        r.city = s % 2 == 0 ? "even" : "odd";
+        records.push_back(r);
+      }
+    }
+  }
+  std::shuffle(records.begin(), records.end(), rng);
+  for (std::size_t i = 0; i < records.size(); i += 37) {
+    const std::size_t n = std::min<std::size_t>(37, records.size() - i);
+    const SubmitResult result = store->append_residuals(std::span(records).subspan(i, n));
+    EXPECT_EQ(result.stored, n);
+  }
+  EXPECT_EQ(store->append_residuals(records).duplicates, records.size());
+
+  const auto all = [](const auto&) { return true; };
+  expect_equal(store->list_windows("ffffffffffffffff", "cvar0.30", AllSessions{}),
+               expected_windows(records, "ffffffffffffffff", "cvar0.30", all));
+  expect_equal(store->list_windows("ffffffffffffffff", "nominal", AllSessions{}),
+               expected_windows(records, "ffffffffffffffff", "nominal", all));
+
+  expect_equal(store->list_windows("ffffffffffffffff", "nominal",
+                                   TagSelection{"site", "DR_CHN_Roundabout_LN"}),
+               expected_windows(records, "ffffffffffffffff", "nominal", [](const auto& rows) {
+                 return rows.front()->site == "DR_CHN_Roundabout_LN";
+               }));
+  expect_equal(store->list_windows("ffffffffffffffff", "nominal", TagSelection{"city", "odd"}),
+               expected_windows(records, "ffffffffffffffff", "nominal",
+                                [](const auto& rows) { return rows.front()->city == "odd"; }));
+
+  // [1000, 3002): sessions 10..29 lie inside; session 30 starts at 3000 but ends at 3002.
+  expect_equal(store->list_windows("ffffffffffffffff", "nominal", TimeRange{1000, 3002}),
+               expected_windows(records, "ffffffffffffffff", "nominal", [](const auto& rows) {
+                 return rows.front()->plan_time >= 1000 && rows.back()->plan_time < 3002;
+               }));
+
+  const std::vector<std::string> listed = {"DR_USA_Intersection_EP0/t.csv#7",
+                                           "DR_CHN_Roundabout_LN/t.csv#3", "no such session",
+                                           "DR_CHN_Roundabout_LN/t.csv#3"};
+  expect_equal(store->list_windows("ffffffffffffffff", "nominal", SessionList{listed}),
+               expected_windows(records, "ffffffffffffffff", "nominal", [&](const auto& rows) {
+                 return std::find(listed.begin(), listed.end(), rows.front()->session) !=
+                        listed.end();
+               }));
+
+  EXPECT_TRUE(store->list_windows("0000000000000000", "nominal", AllSessions{}).sessions.empty());
+}
+
+// One row of the residual table of a database, for comparing before and after a migration.
+using Row = std::tuple<std::string, std::string, std::string, std::int64_t, std::string, double,
+                       double, double, double, std::string, std::string, std::int64_t>;
+
+std::vector<Row> residual_rows(const std::filesystem::path& db) {
+  sqlite3* handle = nullptr;
+  EXPECT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
+  sqlite3_stmt* s = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(handle,
+                               "SELECT fingerprint, statistic, session, window_index, vehicle, "
+                               "plan_time_margin, realized_certified_margin, realized_distance, "
+                               "plan_time, site, city, received_at_unix_ms FROM residuals ORDER BY "
+                               "fingerprint, statistic, session, window_index",
+                               -1, &s, nullptr),
+            SQLITE_OK);
+  std::vector<Row> rows;
+  const auto text = [&](int i) {
+    return std::string(reinterpret_cast<const char*>(sqlite3_column_text(s, i)));
+  };
+  while (sqlite3_step(s) == SQLITE_ROW) {
+    rows.emplace_back(text(0), text(1), text(2), sqlite3_column_int64(s, 3), text(4),
+                      sqlite3_column_double(s, 5), sqlite3_column_double(s, 6),
+                      sqlite3_column_double(s, 7), sqlite3_column_double(s, 8), text(9), text(10),
+                      sqlite3_column_int64(s, 11));
+  }
+  sqlite3_finalize(s);
+  sqlite3_close(handle);
+  return rows;
+}
+
+TEST(SqliteStore, MigratesADatabaseOfThePreviousRelease) {
+  TempDir dir;
+  const auto db = dir.path() / "v1.sqlite";
+  {
+    sqlite3* handle = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
+    const std::string dump = testing::read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
+                                                "tests/calibration/data/schema_v1.sql");
+    ASSERT_EQ(sqlite3_exec(handle, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(handle);
+    sqlite3_close(handle);
+  }
+  ASSERT_EQ(sql_int(db, "SELECT MAX(version) FROM schema_migrations"), 1);
+  const std::vector<Row> before = residual_rows(db);
+  ASSERT_EQ(before.size(), 144u);
+
+  auto store = open_sqlite_store(db);
+  EXPECT_EQ(sql_int(db, "SELECT MAX(version) FROM schema_migrations"), sqlite_schema_version());
+  EXPECT_EQ(sql_int(db, "PRAGMA user_version"), sqlite_schema_version());
+  EXPECT_EQ(residual_rows(db), before);  // through the view, every column as it was
+  EXPECT_EQ(sql_text(db, "PRAGMA integrity_check"), "ok");
+
+  // The version, its session set and the alias survive; so does idempotency.
+  const auto version = store->get_version("aaaaaaaaaaaaaaaa", 1);
+  ASSERT_TRUE(version.has_value());
+  EXPECT_EQ(version->n, 12u);
+  EXPECT_EQ(store->version_sessions("aaaaaaaaaaaaaaaa", 1).size(), 12u);
+  EXPECT_EQ(store->get_alias("aaaaaaaaaaaaaaaa", "production"), std::optional<std::uint64_t>(1));
+  const WindowSet windows = store->list_windows("aaaaaaaaaaaaaaaa", "nominal", AllSessions{});
+  EXPECT_EQ(windows.sessions, store->version_sessions("aaaaaaaaaaaaaaaa", 1));
+  EXPECT_EQ(windows.windows.size(), 36u);
+
+  ResidualRecord again;
+  again.fingerprint = "bbbbbbbbbbbbbbbb";
+  again.statistic = "cvar0.30";
+  again.vehicle = "vehicle-1";
+  again.session = "DR_USA_Intersection_MA/vehicle_tracks_00.csv.gz#1";
+  again.window = 2;
+  again.plan_time_margin = 99;  // differs: the first write wins
+  ResidualRecord fresh = again;
+  fresh.window = 3;
+  const SubmitResult result = store->append_residuals(std::vector{again, fresh});
+  EXPECT_EQ(result.duplicates, 1u);
+  EXPECT_EQ(result.stored, 1u);
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 145);
+
+  // Opening again applies nothing twice.
+  store.reset();
+  store = open_sqlite_store(db);
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM schema_migrations"), sqlite_schema_version());
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 145);
+}
+
+}  // namespace
+}  // namespace clearcert::calibration
