@@ -200,6 +200,93 @@ TEST(CertifiedMargins, ReportsTheInstructionSetItRuns) {
   }
 }
 
+// Pass 0 has two loop shapes, picked by the number of candidates and steps: candidates in
+// the pack lanes (many candidates, e.g. the paper's 15 × 41) and steps in the lanes (few
+// candidates, many steps). Both only prune, so each candidate's margins must come out the
+// same, to the bit, whether it is computed with the others or alone.
+void expect_same_bits_one_candidate_at_a_time(const Scene& s, const MarginParams& m) {
+  std::vector<double> all(s.candidates * s.futures);
+  certified_margins(s.ego(), s.futures_view(), m, all);
+  for (std::size_t c = 0; c < s.candidates; ++c) {
+    const EgoCandidates one{1, s.steps, std::span(s.ego_poses).subspan(c * s.steps, s.steps),
+                            s.ego_box};
+    std::vector<double> alone(s.futures);
+    certified_margins(one, s.futures_view(), m, alone);
+    for (std::size_t f = 0; f < s.futures; ++f) {
+      EXPECT_EQ(all[c * s.futures + f], alone[f]) << "c=" << c << " f=" << f;
+    }
+  }
+}
+
+TEST(CertifiedMargins, BothLoopShapesGiveTheSameBits) {
+  const std::size_t shapes[][2] = {{15, 41}, {16, 41}, {17, 9}, {33, 41}, {15, 1}, {2, 41}};
+  for (std::size_t i = 0; i < std::size(shapes); ++i) {
+    const Scene s = random_scene(300 + i, shapes[i][0], 4, 9, shapes[i][1]);
+    for (const double alpha : {1e-3, 10.0, 1e6}) {
+      expect_kernel_matches_definition(s, {{0.2, 0.1}, alpha});
+      expect_same_bits_one_candidate_at_a_time(s, {{0.2, 0.1}, alpha});
+    }
+  }
+}
+
+// Adversarial for the pruning. The pair of lowest h_sat need not hold the lowest h_c: with
+// aligned 4 × 2 boxes, an agent P diagonally off the ego with h_s = h_d = g has h_c = g, while
+// an agent Q beside it with h_d = g + δ and h_s ≪ h_d has h_c = g + δ − log2/α. So with δ just
+// below log2/α, Q holds the minimum although its h_sat is larger, and pass 0 must keep pairs
+// up to its threshold (nearest + 2·float error + log2/α), not less. Each candidate has its own
+// P and Q (δ per future: just below, at, just above log2/α, and well inside), and candidates
+// are spaced up to 4e5 m from the origin of the single-precision pass (the first ego pose),
+// where rounding in single precision is centimetres, so that its error term matters too.
+TEST(CertifiedMargins, NearTiesAtThePruningThresholds) {
+  const std::size_t C = 15, K = 9, F = 6;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
+  for (const double spacing : {0.0, 30.0, 3e4}) {
+    for (const double alpha : {10.0, 1e3}) {
+      const double slack = std::numbers::ln2 / alpha;
+      const double deltas[F] = {slack * (1 - 1e-6), slack * (1 - 1e-3), slack,
+                                slack * (1 + 1e-6), slack / 2,          slack * (1 - 1e-2)};
+      Scene s{C, F, 2 * C, K, {}, {}, {}, {}, kCar};
+      for (std::size_t c = 0; c < C; ++c) {
+        const double x0 = 5.4e6 + spacing * static_cast<double>(c), y0 = 3.2e5 - spacing * 0.3;
+        for (std::size_t k = 0; k < K; ++k) {
+          s.ego_poses.push_back({x0 + 1.2 * static_cast<double>(k), y0 + jitter(rng), 0.0});
+        }
+      }
+      s.boxes.assign(2 * C, kCar);
+      for (std::size_t f = 0; f < F; ++f) {
+        for (std::size_t j = 0; j < 2 * C; ++j) {
+          for (std::size_t k = 0; k < K; ++k) {
+            const Pose& e = s.ego_poses[(j / 2) * K + k];
+            const double g = 1 + 0.01 * static_cast<double>(k);  // the gap, changing over time
+            // P (even j) diagonally off the ego, h_s = h_d = g; Q (odd j) beside it, h_d = g + δ.
+            if (j % 2 == 0) {
+              s.agent_poses.push_back({e.x + 4 + g, e.y + 2 + g, 0.0});
+            } else {
+              s.agent_poses.push_back({e.x + jitter(rng), e.y - 2 - g - deltas[f], 0.0});
+            }
+          }
+        }
+      }
+      const MarginParams m{{}, alpha};
+      expect_kernel_matches_definition(s, m);
+      expect_same_bits_one_candidate_at_a_time(s, m);
+    }
+  }
+}
+
+// Candidates in the lanes with the single-precision pass off for one future (an agent
+// 2000 km away): that future goes through the exact pass over every pair.
+TEST(CertifiedMargins, CandidatesInLanesWithThePassOff) {
+  Scene far = random_scene(14, 15, 4, 8, 41);
+  for (std::size_t k = 0; k < far.steps; ++k) {
+    Pose& p = far.agent_poses[(1 * far.agents + 5) * far.steps + k];  // future 1, agent 5
+    if (!std::isnan(p.x)) p.y -= 2e6;
+  }
+  expect_kernel_matches_definition(far, {{}, 10.0});
+  expect_kernel_matches_definition(far, {{0.3, 0.3}, 1e-3});
+}
+
 TEST(TrajectoryMargins, AreMinimaOverValidPairsAndKeepLemma1) {
   for (std::uint64_t seed = 0; seed < 20; ++seed) {
     const Scene s = random_scene(200 + seed, 1, 1, 6, 17);
