@@ -31,3 +31,33 @@ clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.
                    LIBS ${_calib_libs} gRPC::grpc++)
 clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
                    LIBS ${_calib_libs})
+
+# A client of the standard reflection service the server also serves, generated from the
+# definition in Debian's grpc-proto package.
+find_package(Protobuf REQUIRED)
+find_path(CLEARCERT_GRPC_PROTO_DIR grpc/reflection/v1alpha/reflection.proto
+          PATHS /usr/share/grpc-proto REQUIRED)
+set(_std_out ${CMAKE_CURRENT_BINARY_DIR}/gen)
+set(_std_proto grpc/reflection/v1alpha/reflection)
+set(_std_generated ${_std_out}/${_std_proto}.pb.cc ${_std_out}/${_std_proto}.pb.h
+                   ${_std_out}/${_std_proto}.grpc.pb.cc ${_std_out}/${_std_proto}.grpc.pb.h)
+add_custom_command(
+  OUTPUT ${_std_generated}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${_std_out}
+  COMMAND protobuf::protoc
+    --proto_path=${CLEARCERT_GRPC_PROTO_DIR}
+    --cpp_out=${_std_out}
+    --grpc_out=${_std_out}
+    --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+    ${CLEARCERT_GRPC_PROTO_DIR}/${_std_proto}.proto
+  DEPENDS ${CLEARCERT_GRPC_PROTO_DIR}/${_std_proto}.proto protobuf::protoc gRPC::grpc_cpp_plugin
+  COMMENT "protoc + grpc_cpp_plugin: ${_std_proto} (grpc-proto)"
+  VERBATIM)
+add_library(calibration_test_reflection_proto STATIC ${_std_generated})
+target_include_directories(calibration_test_reflection_proto SYSTEM PUBLIC ${_std_out})
+target_link_libraries(calibration_test_reflection_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+clearcert_add_test(NAME calibration_reflection_test SOURCES reflection_test.cpp
+                   LIBS calibration_test_reflection_proto)
+target_compile_definitions(calibration_reflection_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_reflection_test clearcert-calibration)
