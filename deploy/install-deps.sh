@@ -4,7 +4,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates openssl libssl-dev
-  libfastrtps-dev fastddsgen fastdds-tools
+  libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsqlite3-dev sqlite3 libeigen3-dev libbox2d-dev libboost-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
