@@ -107,14 +107,14 @@ void Planner::publish(const v1::Outcome& outcome) {
 
 void Planner::on_data_available(dds::DataReader* reader) {
   dds::SampleInfo info;
-  if (reader == certificate_reader_) {
+  if (reads_topic(reader, kCertificateTopic)) {
     v1::Certificate c;
     while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       std::lock_guard lock(mutex_);
       certificates_.push_back(c);
     }
-  } else if (reader == residual_reader_) {
+  } else if (reads_topic(reader, kResidualTopic)) {
     v1::ResidualReport r;
     while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;

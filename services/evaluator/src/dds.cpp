@@ -170,6 +170,10 @@ bool wait_until(Matched matched, std::size_t count, std::chrono::milliseconds ti
 }
 }  // namespace
 
+bool reads_topic(const dds::DataReader* reader, const char* topic) {
+  return reader->get_topicdescription()->get_name() == topic;
+}
+
 bool wait_for_readers(dds::DataWriter* writer, std::size_t count,
                       std::chrono::milliseconds timeout) {
   return wait_until(

@@ -43,14 +43,14 @@ class Collector : public dds::DataReaderListener {
 
   void on_data_available(dds::DataReader* reader) override {
     dds::SampleInfo info;
-    if (reader == certificates) {
+    if (ev::reads_topic(reader, ev::kCertificateTopic)) {
       clearcert::v1::Certificate c;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
         std::lock_guard lock(mutex_);
         by_window_[{c.session_id(), c.window_id()}].push_back(c);
       }
-    } else if (reader == residuals) {
+    } else if (ev::reads_topic(reader, ev::kResidualTopic)) {
       clearcert::v1::ResidualReport r;
       while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;

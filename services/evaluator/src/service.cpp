@@ -178,12 +178,12 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   void on_data_available(dds::DataReader* reader) override {
     dds::SampleInfo info;
-    if (reader == query_reader) {
+    if (reads_topic(reader, kQueryTopic)) {
       v1::PlanningQuery query;
       while (reader->take_next_sample(&query, &info) == ReturnCode_t::RETCODE_OK) {
         if (info.valid_data) handle_query(query);
       }
-    } else if (reader == outcome_reader) {
+    } else if (reads_topic(reader, kOutcomeTopic)) {
       v1::Outcome outcome;
       while (reader->take_next_sample(&outcome, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
@@ -205,7 +205,8 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       const eprosima::fastrtps::RequestedDeadlineMissedStatus& status) override {
     const auto total = static_cast<std::uint64_t>(status.total_count);
     // Logged at the 1st, 2nd, 4th, 8th ... miss: a paused planner must not flood the log.
-    if (reader == query_reader && status.total_count_change > 0 && (total & (total - 1)) == 0) {
+    if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0 &&
+        (total & (total - 1)) == 0) {
       spdlog::warn("dds: a planner missed its query deadline ({} times in total)",
                    status.total_count);
     }
@@ -213,7 +214,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   void on_liveliness_changed(dds::DataReader* reader,
                              const eprosima::fastrtps::LivelinessChangedStatus& status) override {
-    if (reader == query_reader && status.not_alive_count_change > 0) {
+    if (reads_topic(reader, kQueryTopic) && status.not_alive_count_change > 0) {
       spdlog::warn("dds: a planner lost liveliness ({} alive)", status.alive_count);
     }
   }

@@ -64,6 +64,11 @@ class DdsParticipant {
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
 };
 
+// Whether `reader` reads `topic` (one of the k*Topic names above). Listeners dispatch on
+// this, never on a DataReader* they stored: a TRANSIENT_LOCAL reader can be handed its first
+// samples, and call its listener, before the call that creates it has returned.
+bool reads_topic(const eprosima::fastdds::dds::DataReader* reader, const char* topic);
+
 // Waits until `writer` has at least `count` matched readers; false on timeout.
 bool wait_for_readers(eprosima::fastdds::dds::DataWriter* writer, std::size_t count,
                       std::chrono::milliseconds timeout);
