@@ -28,6 +28,8 @@
 #include <dds/dds.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <ifaddrs.h>
+#include <net/if.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/file.h>
@@ -358,7 +360,25 @@ class Cyclone {
   dds_entity_t domain_ = 0, participant_ = 0, query_writer_ = 0, certificate_reader_ = 0;
 };
 
+// The discovery above needs an IPv4 interface that is up, not loopback, and multicast-capable.
+bool has_multicast_interface() {
+  ifaddrs* all = nullptr;
+  if (getifaddrs(&all) != 0) return false;
+  bool found = false;
+  for (const ifaddrs* i = all; i != nullptr && !found; i = i->ifa_next) {
+    const unsigned flags = i->ifa_flags;
+    found = i->ifa_addr != nullptr && i->ifa_addr->sa_family == AF_INET && (flags & IFF_UP) &&
+            (flags & IFF_MULTICAST) && !(flags & IFF_LOOPBACK);
+  }
+  freeifaddrs(all);
+  return found;
+}
+
 TEST(CycloneInterop, CycloneQueryGetsAFastDdsCertificate) {
+  if (!has_multicast_interface()) {
+    GTEST_SKIP() << "no IPv4 interface that is up, non-loopback and multicast-capable: "
+                    "Cyclone and Fast DDS cannot discover each other here (see the top comment)";
+  }
   const auto started = std::chrono::steady_clock::now();
   TempDir dir;
   const int domain = test_domain_id();
