@@ -8,6 +8,7 @@ function(clearcert_add_test)
   add_executable(${T_NAME} ${T_SOURCES})
   target_compile_options(${T_NAME} PRIVATE ${CLEARCERT_WARNINGS})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
+  target_include_directories(${T_NAME} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR})  # shared test helpers
   target_compile_definitions(${T_NAME} PRIVATE
     CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CLEARCERT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -3,6 +3,7 @@ add_library(clearcert_evaluator_test_harness STATIC harness.cpp)
 target_compile_options(clearcert_evaluator_test_harness PRIVATE ${CLEARCERT_WARNINGS})
 target_compile_definitions(clearcert_evaluator_test_harness PRIVATE
   CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(clearcert_evaluator_test_harness PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(clearcert_evaluator_test_harness PUBLIC clearcert_evaluator
   clearcert_calibration_service clearcert_calibration_client)
 

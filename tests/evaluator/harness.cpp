@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,6 +16,7 @@
 extern char** environ;
 
 #include "clearcert/calibration/config.hpp"
+#include "dds_test_domain.hpp"
 
 namespace clearcert::evaluator::testing {
 namespace dds = eprosima::fastdds::dds;
@@ -33,26 +33,7 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path, ec);
 }
 
-// CTest runs tests in parallel, and two DDS tests on one domain would answer each other's
-// queries. Each test process takes a domain nobody else holds: an exclusive lock on a file per
-// domain, kept until the process exits (the kernel releases it even after kill -9).
-int test_domain_id() {
-  static const int domain = [] {
-    constexpr int kDomains = 200;
-    const int first = static_cast<int>(getpid() % kDomains);
-    for (int i = 0; i < kDomains; ++i) {
-      const int d = 1 + (first + i) % kDomains;
-      const auto lock = std::filesystem::temp_directory_path() /
-                        ("clearcert-test-dds-domain-" + std::to_string(d) + ".lock");
-      const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-      if (fd < 0) continue;
-      if (flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // fd stays open: the lock is held
-      close(fd);
-    }
-    throw std::runtime_error("every test DDS domain is held by another process");
-  }();
-  return domain;
-}
+int test_domain_id() { return clearcert::testing::dds_test_domain(); }
 
 DdsSettings test_dds_settings() {
   DdsSettings s;

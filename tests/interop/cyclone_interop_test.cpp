@@ -32,7 +32,6 @@
 #include <net/if.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -50,6 +49,7 @@
 
 #include "clearcert/v1/certificate.h"
 #include "clearcert/v1/query.h"
+#include "dds_test_domain.hpp"
 
 extern char** environ;
 
@@ -63,25 +63,7 @@ constexpr const char* kCycloneConfig =
     "<General><Interfaces><NetworkInterface autodetermine=\"true\"/></Interfaces></General>"
     "</Domain></CycloneDDS>";
 
-// The same scheme as tests/evaluator/harness.cpp (which links Fast DDS, so it is not reused
-// here): an exclusive lock on one file per domain, held until the process exits.
-int test_domain_id() {
-  static const int domain = [] {
-    constexpr int kDomains = 200;
-    const int first = static_cast<int>(getpid() % kDomains);
-    for (int i = 0; i < kDomains; ++i) {
-      const int d = 1 + (first + i) % kDomains;
-      const auto lock =
-          fs::temp_directory_path() / ("clearcert-test-dds-domain-" + std::to_string(d) + ".lock");
-      const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-      if (fd < 0) continue;
-      if (flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // fd stays open: the lock is held
-      close(fd);
-    }
-    throw std::runtime_error("every test DDS domain is held by another process");
-  }();
-  return domain;
-}
+int test_domain_id() { return clearcert::testing::dds_test_domain(); }
 
 struct TempDir {
   TempDir() {
