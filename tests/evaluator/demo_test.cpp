@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "dds_test_domain.hpp"
 #include "harness.hpp"
 
 namespace clearcert::evaluator {
@@ -69,7 +70,7 @@ TEST(EvaluatorDemo, PrintsTheSameTableOneAsClearcertReplay) {
   Process demo({"/bin/bash", CLEARCERT_SOURCE_DIR "/deploy/local/demo.sh"}, dir.path / "demo.log",
                {"CLEARCERT_BUILD_DIR=" CLEARCERT_BINARY_DIR, "CLEARCERT_DATA=" + data.string(),
                 "CLEARCERT_SEED=3", "CLEARCERT_DEMO_OUT=" + (dir.path / "demo").string(),
-                "CLEARCERT_DDS_DOMAIN=" + std::to_string(testing::test_domain_id()),
+                "CLEARCERT_DDS_DOMAIN=" + std::to_string(clearcert::testing::dds_test_domain()),
                 "CLEARCERT_DEMO_NO_BUILD=1"});
   const int status = demo.wait();
   const auto demo_log = lines(dir.path / "demo.log");

@@ -33,11 +33,9 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path, ec);
 }
 
-int test_domain_id() { return clearcert::testing::dds_test_domain(); }
-
 DdsSettings test_dds_settings() {
   DdsSettings s;
-  s.domain_id = test_domain_id();
+  s.domain_id = clearcert::testing::dds_test_domain();
   s.qos_file = std::filesystem::path(CLEARCERT_SOURCE_DIR) / "deploy/qos/clearcert.xml";
   return s;
 }

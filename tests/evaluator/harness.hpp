@@ -30,9 +30,6 @@ struct TempDir {
   std::filesystem::path path;
 };
 
-// A DDS domain id derived from the pid, so parallel ctest processes do not cross-talk.
-int test_domain_id();
-
 // Calibration disabled unless `calibration_port` > 0; spool in `dir`.
 EvaluatorConfig test_config(const std::filesystem::path& dir, int calibration_port = 0);
 DdsSettings test_dds_settings();

@@ -63,8 +63,6 @@ constexpr const char* kCycloneConfig =
     "<General><Interfaces><NetworkInterface autodetermine=\"true\"/></Interfaces></General>"
     "</Domain></CycloneDDS>";
 
-int test_domain_id() { return clearcert::testing::dds_test_domain(); }
-
 struct TempDir {
   TempDir() {
     std::random_device rd;
@@ -363,7 +361,7 @@ TEST(CycloneInterop, CycloneQueryGetsAFastDdsCertificate) {
   }
   const auto started = std::chrono::steady_clock::now();
   TempDir dir;
-  const int domain = test_domain_id();
+  const int domain = clearcert::testing::dds_test_domain();
   Evaluator evaluator(write_evaluator_yaml(dir.path, domain), dir.path / "evaluator.log");
   ASSERT_TRUE(evaluator.wait_ready(8s)) << evaluator.log();
 
