@@ -8,6 +8,7 @@
 #include "clearcert/replay/config.hpp"
 #include "clearcert/replay/progress.hpp"
 #include "clearcert/replay/report.hpp"
+#include "clearcert/replay/sessions.hpp"
 #include "clearcert/replay/study.hpp"
 #include "clearcert/replay/tracks.hpp"
 #include "commands.hpp"
@@ -19,6 +20,7 @@ struct ReplayOptions {
   std::string data = "../shared/data/interaction";
   std::string out = "replay-out";
   std::string config;
+  std::string sessions = "fixed";
   std::uint64_t seed = 1;
   std::size_t threads = 2;
   std::size_t samples = 0;
@@ -38,6 +40,10 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   if (cmd.count("--samples")) config.scenario.predictor.samples = o.samples;
   if (cmd.count("--splits")) config.repeated_splits = o.splits;
   if (cmd.count("--rho")) config.rho = o.rho;
+  if (cmd.count("--sessions")) {
+    // CLI11 has already checked the name, so the parse cannot fail here.
+    config.scenario.sessions.mode = *replay::parse_session_mode(o.sessions);
+  }
   if (o.every_second) config.scenario.sessions.every_second = true;
   if (o.skip_bad_tracks) config.skip_bad_tracks = true;
   replay::validate(config);
@@ -103,6 +109,12 @@ void add_replay_command(CLI::App& app) {
                   "Number of random splits for the validity table (default 200)");
   cmd->add_option("--rho", options->rho,
                   "Requested clearance buffer rho >= 0 in metres (default 0)");
+  cmd->add_option("--sessions", options->sessions,
+                  "Session mode: fixed (complete 30 s segments of each recording) or "
+                  "per-recording (each recording is one session, for datasets of short scenes; "
+                  "changes the fingerprint)")
+      ->check(CLI::IsMember({"fixed", "per-recording"}))
+      ->capture_default_str();
   cmd->add_flag("--windows-every-second", options->every_second,
                 "One planning window every 1 s of each session instead of one per session; "
                 "each session is scored by the maximum over its windows");

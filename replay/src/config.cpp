@@ -94,8 +94,11 @@ void validate(const ReplayConfig& c) {
   require(s.sessions.history_seconds >= 0, "sessions.history_seconds", "must be non-negative");
   require(s.sessions.slot_seconds > 0, "sessions.slot_seconds", "must be positive");
   require(s.sessions.horizon_seconds > 0, "sessions.horizon_seconds", "must be positive");
-  require(s.sessions.history_seconds + s.sessions.horizon_seconds < s.sessions.session_seconds,
-          "sessions.session_seconds", "must exceed history + horizon");
+  // A per-recording session has no set length: a short one merely has no slot.
+  if (s.sessions.mode == SessionMode::kFixedLength) {
+    require(s.sessions.history_seconds + s.sessions.horizon_seconds < s.sessions.session_seconds,
+            "sessions.session_seconds", "must exceed history + horizon");
+  }
   require(s.eligibility.radius > 0, "eligibility.radius", "must be positive");
   require(s.eligibility.min_ego_speed >= 0, "eligibility.min_ego_speed", "must be non-negative");
   const auto& p = s.proposals;
@@ -152,12 +155,18 @@ ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& 
               [&](Reader r) {
                 r.object("sessions",
                          [&](Reader x) {
-                           x.field("session_seconds", s.sessions.session_seconds)
+                           std::string mode = session_mode_name(s.sessions.mode);
+                           x.field("mode", mode)
+                               .field("session_seconds", s.sessions.session_seconds)
                                .field("history_seconds", s.sessions.history_seconds)
                                .field("horizon_seconds", s.sessions.horizon_seconds)
                                .field("slot_seconds", s.sessions.slot_seconds)
                                .field("every_second", s.sessions.every_second)
                                .done();
+                           const auto parsed = parse_session_mode(mode);
+                           require(parsed.has_value(), x.key("mode"),
+                                   "must be \"fixed\" or \"per-recording\", got \"" + mode + "\"");
+                           s.sessions.mode = *parsed;
                          })
                     .object("eligibility",
                             [&](Reader x) {
@@ -274,10 +283,15 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
   out.selector = c.selector;
   std::ostringstream elig;
   elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
-       << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed)
-       << ";session=" << format::shortest(s.sessions.session_seconds)
-       << ";slot=" << format::shortest(s.sessions.slot_seconds)
+       << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed);
+  // The mode decides which windows exist. It is written only when not the default, so every
+  // fixed-length fingerprint is the one computed before the mode existed; a per-recording
+  // session has no length, so session_seconds (ignored there) is left out.
+  const bool per_recording = s.sessions.mode == SessionMode::kPerRecording;
+  if (!per_recording) elig << ";session=" << format::shortest(s.sessions.session_seconds);
+  elig << ";slot=" << format::shortest(s.sessions.slot_seconds)
        << ";windows=" << (s.sessions.every_second ? "every_slot" : "first_slot");
+  if (per_recording) elig << ";sessions=per_recording";
   out.eligibility = elig.str();
   out.horizon_steps = p.steps;
   out.step_seconds = p.step_seconds;

@@ -73,17 +73,23 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
                {"windows", r.windows},
                {"skipped_tracks", r.skipped_tracks},
                {"skipped_rows", r.skipped_rows}};
-  j["protocol"] = {{"seed", config.seed},
-                   {"rho", config.rho},
-                   {"etas", config.etas},
-                   {"repeated_splits", config.repeated_splits},
-                   {"samples", config.scenario.predictor.samples},
-                   {"max_agents", config.scenario.predictor.max_agents},
-                   {"eligibility_radius", config.scenario.eligibility.radius},
-                   {"windows_every_second", config.scenario.sessions.every_second},
-                   {"alpha", config.margin.alpha},
-                   {"selector", selector_name(config.selector.kind)},
-                   {"gate", config.selector.gate}};
+  ordered_json protocol = {{"seed", config.seed},
+                           {"rho", config.rho},
+                           {"etas", config.etas},
+                           {"repeated_splits", config.repeated_splits},
+                           {"samples", config.scenario.predictor.samples},
+                           {"max_agents", config.scenario.predictor.max_agents},
+                           {"eligibility_radius", config.scenario.eligibility.radius},
+                           {"windows_every_second", config.scenario.sessions.every_second}};
+  // Written only outside the default, so a default run's results.json stays what it was (and an
+  // older results.json without the key, which ran fixed-length sessions, reads the same way).
+  if (config.scenario.sessions.mode != SessionMode::kFixedLength) {
+    protocol["sessions_mode"] = session_mode_name(config.scenario.sessions.mode);
+  }
+  protocol["alpha"] = config.margin.alpha;
+  protocol["selector"] = selector_name(config.selector.kind);
+  protocol["gate"] = config.selector.gate;
+  j["protocol"] = protocol;
   ordered_json fp = ordered_json::object();
   for (std::size_t i = 0; i < r.statistics.size(); ++i) fp[r.statistics[i]] = r.fingerprints[i];
   j["fingerprints"] = fp;
@@ -161,9 +167,12 @@ std::string residuals_csv(const StudyResult& r) {
 std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   std::ostringstream o;
   o << "# clearcert replay — the paper's Table I on recorded traffic\n\n";
-  o << "Recordings: " << r.recordings << "; complete 30 s sessions: " << r.sessions_total
-    << "; eligible sessions: " << r.sessions_eligible << "; windows: " << r.windows
-    << "; skipped tracks: " << r.skipped_tracks << ".\n";
+  o << "Recordings: " << r.recordings
+    << (config.scenario.sessions.mode == SessionMode::kPerRecording
+            ? "; sessions (one per recording): "
+            : "; complete 30 s sessions: ")
+    << r.sessions_total << "; eligible sessions: " << r.sessions_eligible
+    << "; windows: " << r.windows << "; skipped tracks: " << r.skipped_tracks << ".\n";
   o << "Split (seed " << config.seed << "): " << r.split.calibration.size() << " calibration and "
     << r.split.test.size()
     << " test sessions, session-disjoint. ρ = " << format::shortest(config.rho)

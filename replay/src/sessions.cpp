@@ -11,10 +11,27 @@ std::int64_t frames_of(double seconds, const Recording& recording) {
 
 }  // namespace
 
+std::string session_mode_name(SessionMode mode) {
+  return mode == SessionMode::kPerRecording ? "per-recording" : "fixed";
+}
+
+std::optional<SessionMode> parse_session_mode(std::string_view name) {
+  if (name == "fixed") return SessionMode::kFixedLength;
+  if (name == "per-recording") return SessionMode::kPerRecording;
+  return std::nullopt;
+}
+
 std::vector<Session> split_recording(const Recording& recording, const SessionConfig& config) {
   std::vector<Session> out;
+  if (recording.last_frame < recording.first_frame) return out;
+  if (config.mode == SessionMode::kPerRecording) {
+    // A recording too short for a slot still is a session; it just has no window.
+    out.push_back(
+        {recording.id() + "#0", recording.site, 0, recording.first_frame, recording.last_frame});
+    return out;
+  }
   const std::int64_t length = frames_of(config.session_seconds, recording);
-  if (length <= 0 || recording.last_frame < recording.first_frame) return out;
+  if (length <= 0) return out;
   for (std::uint32_t i = 0;; ++i) {
     const std::int64_t first = recording.first_frame + length * i;
     const std::int64_t last = first + length - 1;
