@@ -1,6 +1,6 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
-  SOURCES loader_test.cpp scenario_test.cpp study_test.cpp test_data.cpp
+  SOURCES loader_test.cpp scenario_test.cpp sessions_test.cpp study_test.cpp test_data.cpp
   LIBS clearcert_replay ZLIB::ZLIB)
 
 # The real `clearcert replay` binary on one site's recordings (6 files): it prints Table I,

@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 namespace clearcert::replay::testing {
@@ -49,6 +50,18 @@ std::filesystem::path link_recordings(const TempDir& dir, const std::vector<std:
     std::filesystem::create_symlink(target, link);
   }
   return root;
+}
+
+std::string moving_vehicles_csv(std::int64_t frames, std::size_t vehicles, double speed) {
+  std::ostringstream o;
+  o << "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width\n";
+  for (std::size_t v = 0; v < vehicles; ++v) {
+    for (std::int64_t f = 1; f <= frames; ++f) {
+      o << v + 1 << ',' << f << ',' << 100 * f << ",car," << 6.0 * v + speed * 0.1 * f << ','
+        << 3.5 * v << ',' << speed << ",0,0,4.5,1.8\n";
+    }
+  }
+  return o.str();
 }
 
 }  // namespace clearcert::replay::testing

@@ -2,6 +2,8 @@
 // that is removed when the test ends.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -29,5 +31,10 @@ class TempDir {
 
 // A data directory of symlinks (not copies) to a few real recordings, "SITE/FILE" each.
 std::filesystem::path link_recordings(const TempDir& dir, const std::vector<std::string>& ids);
+
+// A synthetic track file (header + rows) of `vehicles` cars logged at frames 1…frames
+// (timestamp 100 ms · frame), driving side by side along +x at `speed` m/s, 3.5 m apart: every
+// one moves and has a neighbour within the eligibility radius at every frame.
+std::string moving_vehicles_csv(std::int64_t frames, std::size_t vehicles, double speed);
 
 }  // namespace clearcert::replay::testing
