@@ -6,6 +6,13 @@ clearcert_add_test(NAME replay_tests
 # The real `clearcert replay` binary on one site's recordings (6 files): it prints Table I,
 # writes the same results.json at 1 and 2 threads, and names a bad data directory.
 if(TARGET clearcert)
+  # `--sessions` through the binary, on track files the test writes itself.
+  clearcert_add_test(NAME replay_cli_test SOURCES sessions_cli_test.cpp test_data.cpp
+    LIBS ZLIB::ZLIB)
+  target_compile_definitions(replay_cli_test PRIVATE
+    CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
+  add_dependencies(replay_cli_test clearcert)
+
   set(replay_site ${PROJECT_SOURCE_DIR}/../shared/data/interaction/DR_USA_Roundabout_SR)
   set(replay_out ${CMAKE_CURRENT_BINARY_DIR}/cli-out)
   add_test(NAME replay_cli_threads1

@@ -1,0 +1,108 @@
+// `clearcert replay --sessions` through the real binary on synthetic short scenes: the option
+// sets the mode, wins over --config, and a bad value is named (on the command line by CLI11,
+// in the config file by its setting).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "test_data.hpp"
+
+namespace clearcert::replay {
+namespace {
+
+using testing::TempDir;
+
+struct CliRun {
+  int status = -1;     // exit code
+  std::string output;  // stdout and stderr
+};
+
+CliRun run(const std::string& args) {
+  const std::string command = std::string(CLEARCERT_CLI_BINARY) + " replay " + args + " 2>&1";
+  CliRun r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  char buffer[4096];
+  std::size_t n;
+  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream o;
+  o << in.rdbuf();
+  return o.str();
+}
+
+// Four 8–15 s scenes: no 30 s session, one session each per recording.
+struct Scenes {
+  TempDir dir;
+  std::filesystem::path data = dir.path() / "data";
+  std::string common;
+  Scenes() {
+    const std::int64_t frames[] = {80, 100, 120, 150};
+    for (std::size_t i = 0; i < 4; ++i) {
+      dir.write("data/SCENES/clip_" + std::to_string(i) + ".csv",
+                testing::moving_vehicles_csv(frames[i], 3, 7.0 + i));
+    }
+    common = "--data " + data.string() + " --threads 1 --splits 5 --quiet";
+  }
+  std::string out(const char* name) const { return " --out " + (dir.path() / name).string(); }
+};
+
+TEST(ReplayCli, SessionsPerRecordingRunsShortScenes) {
+  Scenes s;
+  const CliRun r = run(s.common + s.out("per") + " --sessions per-recording");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("2 calibration / 2 test sessions (4 windows from 4 recordings)"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(read(s.dir.path() / "per" / "results.json").find(R"("sessions_mode": "per-recording")"),
+            std::string::npos);
+  // The default is fixed-length sessions, of which these scenes have none.
+  const CliRun fixed = run(s.common + s.out("fixed"));
+  EXPECT_EQ(fixed.status, 2);
+  EXPECT_NE(fixed.output.find("holds no eligible planning window"), std::string::npos)
+      << fixed.output;
+}
+
+TEST(ReplayCli, SessionsOptionWinsOverTheConfigFile) {
+  Scenes s;
+  const auto config =
+      s.dir.write("per.json", R"({"scenario": {"sessions": {"mode": "per-recording"}}})");
+  const CliRun from_file = run(s.common + s.out("a") + " --config " + config.string());
+  ASSERT_EQ(from_file.status, 0) << from_file.output;
+  EXPECT_NE(read(s.dir.path() / "a" / "results.json").find(R"("sessions_mode": "per-recording")"),
+            std::string::npos);
+  const CliRun overridden =
+      run(s.common + s.out("b") + " --config " + config.string() + " --sessions fixed");
+  EXPECT_EQ(overridden.status, 2);
+  EXPECT_NE(overridden.output.find("holds no eligible planning window"), std::string::npos)
+      << overridden.output;
+}
+
+TEST(ReplayCli, BadSessionsValueIsNamed) {
+  Scenes s;
+  const CliRun cli = run(s.common + s.out("c") + " --sessions per_recording");
+  EXPECT_NE(cli.status, 0);
+  EXPECT_NE(cli.output.find("--sessions: per_recording not in {fixed,per-recording}"),
+            std::string::npos)
+      << cli.output;
+  const auto config = s.dir.write("bad.json", R"({"scenario": {"sessions": {"mode": "short"}}})");
+  const CliRun file = run(s.common + s.out("d") + " --config " + config.string());
+  EXPECT_EQ(file.status, 2);
+  EXPECT_NE(file.output.find("clearcert: invalid argument: config.scenario.sessions.mode: must be "
+                             "\"fixed\" or \"per-recording\", got \"short\""),
+            std::string::npos)
+      << file.output;
+}
+
+}  // namespace
+}  // namespace clearcert::replay
