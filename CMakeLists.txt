@@ -25,11 +25,12 @@ endif()
 
 add_subdirectory(common)
 
-# The shells around the core: recorded-traffic replay, the two services and the CLI.
+# The shells around the core: recorded-traffic replay, the SUMO world, the two services and the CLI.
 if(CLEARCERT_BUILD_SERVICES)
   add_subdirectory(proto)
   add_subdirectory(idl)
   add_subdirectory(replay)
+  add_subdirectory(sumo)
   add_subdirectory(services/calibration)
   add_subdirectory(services/evaluator)
   add_subdirectory(cli)

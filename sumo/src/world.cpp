@@ -1,0 +1,446 @@
+#include "clearcert/sumo/world.hpp"
+
+#include <openssl/evp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "clearcert/error.hpp"
+#include "clearcert/sumo/fcd.hpp"
+#include "clearcert/sumo/process.hpp"
+#include "clearcert/sumo/recording_writer.hpp"
+#include "clearcert/sumo/site.hpp"
+#include "clearcert/sumo/vehicle_types.hpp"
+
+namespace clearcert::sumo {
+namespace {
+
+// Bumped whenever the conversion changes what a recording holds: part of the inputs hash.
+constexpr const char* kGenerator = "clearcert-simulate/v1";
+constexpr double kStepSeconds = 0.1;
+
+std::string read_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string sha256_hex(const std::string& data) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(data.data(), data.size(), digest, &length, EVP_sha256(), nullptr);
+  std::ostringstream hex;
+  for (unsigned int i = 0; i < length; ++i) {
+    hex << std::hex << std::setw(2) << std::setfill('0') << static_cast<int>(digest[i]);
+  }
+  return hex.str();
+}
+
+// SUMO's --seed is an int: a seed for (world seed, site, recording) in [0, 2^31).
+int run_seed(std::uint64_t seed, const std::string& site, std::size_t recording) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : site) h = (h ^ c) * 0x100000001b3ULL;
+  std::uint64_t z = seed * 0x9e3779b97f4a7c15ULL ^ h ^ (recording + 1) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return static_cast<int>((z ^ (z >> 31)) & 0x7fffffffULL);
+}
+
+std::string tail_of(const std::filesystem::path& log, std::size_t lines = 8) {
+  std::ifstream in(log);
+  std::vector<std::string> all;
+  for (std::string line; std::getline(in, line);) all.push_back(line);
+  std::string out;
+  for (std::size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i) {
+    out += "\n  " + all[i];
+  }
+  return out;
+}
+
+void run_or_throw(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                  const std::string& what,
+                  const std::function<void(std::string_view)>& on_output = {}) {
+  const int status = run_program(argv, log, on_output);
+  if (status != 0) {
+    throw std::runtime_error(what + ": " + argv[0] + " failed (exit status " +
+                             std::to_string(status) + "), " + log.string() + ":" + tail_of(log));
+  }
+}
+
+// SUMO heads every file it writes with a comment holding the date and the absolute paths of
+// its inputs; the network kept in the world drops it, so that the world's bytes depend only on
+// its inputs.
+std::string without_generated_comment(const std::string& xml) {
+  const auto begin = xml.find("<!-- generated on");
+  if (begin == std::string::npos) return xml;
+  const auto end = xml.find("-->", begin);
+  if (end == std::string::npos) return xml;
+  auto after = end + 3;
+  while (after < xml.size() && (xml[after] == '\n' || xml[after] == '\r')) ++after;
+  return xml.substr(0, begin) + xml.substr(after);
+}
+
+struct Tools {
+  std::string sumo, netconvert, duarouter, python, random_trips;
+};
+
+Tools find_tools() {
+  auto need = [](const char* program, const char* package) {
+    const auto p = find_program(program);
+    if (!p) {
+      throw std::runtime_error(std::string(program) + ": not found on PATH; install the Debian " +
+                               "package '" + package + "' (deploy/install-deps.sh does)");
+    }
+    return p->string();
+  };
+  Tools t;
+  t.sumo = need("sumo", "sumo");
+  t.netconvert = need("netconvert", "sumo");
+  t.duarouter = need("duarouter", "sumo");
+  t.python = need("python3", "python3");
+  const char* home = std::getenv("SUMO_HOME");
+  t.random_trips = (std::filesystem::path(home) / "tools" / "randomTrips.py").string();
+  if (!std::filesystem::is_regular_file(t.random_trips)) {
+    throw std::runtime_error(t.random_trips + ": not found; install the Debian package "
+                             "'sumo-tools' (deploy/install-deps.sh does)");
+  }
+  return t;
+}
+
+std::string sumo_version(const Tools& tools, const std::filesystem::path& work) {
+  const auto log = work / "sumo-version.log";
+  run_or_throw({tools.sumo, "--version"}, log, "sumo --version");
+  const std::string text = read_file(log);
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex(R"(Version ([0-9][^\s]*))"))) {
+    throw std::runtime_error("sumo --version: no version in its output");
+  }
+  return m[1];
+}
+
+// Vehicles SUMO teleported (jam) or reported in a collision: their tracks jump or overlap.
+std::set<std::string> removed_vehicles(const std::filesystem::path& error_log) {
+  static const std::regex teleport(R"(Teleporting vehicle '([^']+)')");
+  static const std::regex collision(R"(Vehicle '([^']+)'; collision with vehicle '([^']+)')");
+  std::set<std::string> out;
+  std::ifstream in(error_log);
+  for (std::string line; std::getline(in, line);) {
+    std::smatch m;
+    if (std::regex_search(line, m, teleport)) out.insert(m[1]);
+    if (std::regex_search(line, m, collision)) out.insert(m[1]), out.insert(m[2]);
+  }
+  return out;
+}
+
+struct Job {
+  std::size_t site = 0;
+  std::size_t index = 0;  // recording within the site
+  double seconds = 0;     // recorded length
+};
+
+struct RecordingResult {
+  std::size_t vehicles = 0, removed = 0, rows = 0;
+};
+
+// Removes a directory tree on scope exit unless released.
+struct TreeGuard {
+  std::filesystem::path path;
+  ~TreeGuard() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+};
+
+// Runs `work(i)` for i in [0, n) on `threads` threads; the first exception stops the rest and
+// is rethrown.
+void parallel_for(std::size_t n, std::size_t threads, const std::function<void(std::size_t)>& work) {
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto worker = [&] {
+    for (std::size_t i; !failed && (i = next++) < n;) {
+      try {
+        work(i);
+      } catch (...) {
+        std::lock_guard lock(mutex);
+        if (!error) error = std::current_exception();
+        failed = true;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+void validate(const WorldOptions& o) {
+  if (o.out.empty()) throw InvalidArgument("out", "must name a directory");
+  if (!std::isfinite(o.minutes) || o.minutes <= 0) {
+    throw InvalidArgument("minutes", "must be a positive number of minutes");
+  }
+  if (o.minutes > 24 * 60) throw InvalidArgument("minutes", "must be at most 1440 (a day) per site");
+  if (!std::isfinite(o.recording_minutes) || o.recording_minutes < 0.5) {
+    throw InvalidArgument("recording_minutes", "must be at least 0.5");
+  }
+}
+
+nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s) {
+  nlohmann::json sites = nlohmann::json::array();
+  for (const auto& site : s.sites) {
+    sites.push_back({{"name", site.name},
+                     {"kind", site.kind},
+                     {"recordings", site.recordings},
+                     {"vehicles", site.vehicles},
+                     {"removed_vehicles", site.removed},
+                     {"rows", site.rows}});
+  }
+  return {{"source", "sumo"},
+          {"generator", kGenerator},
+          {"sumo_version", s.sumo_version},
+          {"seed", o.seed},
+          {"minutes_per_site", o.minutes},
+          {"recording_minutes", o.recording_minutes},
+          {"step_seconds", kStepSeconds},
+          {"inputs_sha256", s.inputs_sha256},
+          {"sites", sites}};
+}
+
+WorldSummary summary_from_json(const nlohmann::json& j) {
+  WorldSummary s;
+  s.sumo_version = j.at("sumo_version");
+  s.inputs_sha256 = j.at("inputs_sha256");
+  for (const auto& site : j.at("sites")) {
+    s.sites.push_back({site.at("name"), site.at("kind"), site.at("recordings"),
+                       site.at("vehicles"), site.at("removed_vehicles"), site.at("rows")});
+  }
+  return s;
+}
+
+}  // namespace
+
+WorldSummary generate_world(const WorldOptions& options, const WorldProgress& progress) {
+  validate(options);
+  setenv("SUMO_HOME", "/usr/share/sumo", /*overwrite=*/0);  // before any thread starts
+  const Tools tools = find_tools();
+
+  std::vector<Site> sites = load_sites(options.sites_root.empty() ? default_sites_root()
+                                                                  : options.sites_root);
+  if (!options.sites.empty()) {
+    std::vector<Site> chosen;
+    for (const auto& name : options.sites) {
+      const auto it = std::find_if(sites.begin(), sites.end(), [&](const Site& s) { return s.name == name; });
+      if (it == sites.end()) {
+        std::string known;
+        for (const auto& s : sites) known += (known.empty() ? "" : ", ") + s.name;
+        throw InvalidArgument("sites", "unknown site '" + name + "' (known: " + known + ")");
+      }
+      if (std::none_of(chosen.begin(), chosen.end(), [&](const Site& s) { return s.name == name; })) {
+        chosen.push_back(*it);
+      }
+    }
+    sites = chosen;
+  }
+
+  const auto out = std::filesystem::absolute(options.out).lexically_normal();
+  const auto manifest = out / "world.json";
+  const bool out_exists = std::filesystem::exists(out);
+  if (out_exists && !std::filesystem::is_directory(out)) {
+    throw InvalidArgument("out", out.string() + " exists and is not a directory");
+  }
+  if (out_exists && !std::filesystem::is_empty(out) && !std::filesystem::exists(manifest)) {
+    throw InvalidArgument("out", out.string() +
+                                     " exists and holds no world.json: not a world to replace");
+  }
+
+  std::filesystem::create_directories(out.parent_path());
+  const auto staging = out.parent_path() / ("." + out.filename().string() + ".tmp-" +
+                                            std::to_string(::getpid()));
+  std::filesystem::remove_all(staging);
+  TreeGuard staging_guard{staging};
+  const auto work = staging / ".work";
+  std::filesystem::create_directories(work);
+  std::filesystem::create_directories(staging / "maps");
+
+  WorldSummary summary;
+  summary.sumo_version = sumo_version(tools, work);
+  {
+    std::ostringstream key;
+    key << kGenerator << "\nsumo " << summary.sumo_version << "\nseed " << options.seed
+        << "\nminutes " << options.minutes << "\nrecording_minutes " << options.recording_minutes
+        << "\n";
+    for (const auto& site : sites) {
+      std::vector<std::filesystem::path> files;
+      for (const auto& e : std::filesystem::recursive_directory_iterator(site.directory)) {
+        if (e.is_regular_file()) files.push_back(e.path());
+      }
+      std::sort(files.begin(), files.end());
+      key << "site " << site.name << "\n";
+      for (const auto& f : files) {
+        key << f.lexically_relative(site.directory).string() << " " << sha256_hex(read_file(f)) << "\n";
+      }
+    }
+    summary.inputs_sha256 = sha256_hex(key.str());
+  }
+  if (!options.force && std::filesystem::exists(manifest)) {
+    try {
+      const auto j = nlohmann::json::parse(read_file(manifest));
+      if (j.value("inputs_sha256", "") == summary.inputs_sha256) {
+        WorldSummary reused = summary_from_json(j);
+        reused.reused = true;
+        return reused;
+      }
+    } catch (const nlohmann::json::exception&) {
+      // Not a world this version wrote: regenerate it.
+    }
+  }
+
+  const std::size_t threads =
+      options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::map<std::string, Box>> types(sites.size());
+  std::vector<std::filesystem::path> nets(sites.size());
+  for (std::size_t s = 0; s < sites.size(); ++s) {
+    types[s] = load_vehicle_types(sites[s].additional);
+    nets[s] = work / (sites[s].name + ".net.xml");
+  }
+
+  std::vector<Job> jobs;
+  const double recorded = options.minutes * 60.0;
+  const double longest = options.recording_minutes * 60.0;
+  for (std::size_t s = 0; s < sites.size(); ++s) {
+    double left = recorded;
+    for (std::size_t r = 0; left > 1e-9; ++r) {
+      jobs.push_back({s, r, std::min(left, longest)});
+      left -= longest;
+    }
+  }
+  std::mutex progress_mutex;
+  std::size_t done = 0;
+  const std::size_t total = sites.size() + jobs.size();
+  auto step_done = [&] {
+    std::lock_guard lock(progress_mutex);
+    ++done;
+    if (progress) progress(done, total);
+  };
+  if (progress) progress(0, total);
+
+  parallel_for(sites.size(), threads, [&](std::size_t s) {
+    const auto dir = work / sites[s].name;
+    std::filesystem::create_directories(dir);
+    run_or_throw({tools.netconvert, "-c", sites[s].netconvert_config.string(), "-o",
+                  nets[s].string(), "--seed", std::to_string(run_seed(options.seed, sites[s].name, 0))},
+                 dir / "netconvert.log", "site " + sites[s].name);
+    const std::string net = read_file(nets[s]);
+    std::ofstream(staging / "maps" / (sites[s].name + ".net.xml"), std::ios::binary)
+        << without_generated_comment(net);
+    std::filesystem::create_directories(staging / sites[s].name);
+    step_done();
+  });
+
+  std::vector<RecordingResult> results(jobs.size());
+  parallel_for(jobs.size(), threads, [&](std::size_t j) {
+    const Job& job = jobs[j];
+    const Site& site = sites[job.site];
+    char name[64];
+    std::snprintf(name, sizeof name, "vehicle_tracks_%03zu", job.index);
+    const auto dir = work / site.name / name;
+    std::filesystem::create_directories(dir);
+    const std::string what = "site " + site.name + ", recording " + name;
+    const std::string seed = std::to_string(run_seed(options.seed, site.name, job.index));
+    const auto warmup_frames = static_cast<std::int64_t>(std::llround(site.warmup_seconds / kStepSeconds));
+    const auto frames = static_cast<std::int64_t>(std::llround(job.seconds / kStepSeconds));
+    std::ostringstream end_time;  // exclusive: SUMO does not run the step at --end
+    end_time << (warmup_frames + frames + 1) * kStepSeconds;
+    const auto trips = dir / "trips.xml", routes = dir / "routes.xml", log = dir / "tools.log";
+
+    std::vector<std::string> random_trips{tools.python, tools.random_trips, "-n", nets[job.site].string(),
+                                          "-o", trips.string(), "--seed", seed, "--begin", "0",
+                                          "--end", end_time.str()};
+    random_trips.insert(random_trips.end(), site.random_trips_args.begin(), site.random_trips_args.end());
+    run_or_throw(random_trips, log, what);
+    run_or_throw({tools.duarouter, "-n", nets[job.site].string(), "--route-files", trips.string(),
+                  "--additional-files", site.additional.string(), "-o", routes.string(),
+                  "--vtype-output", (dir / "vtypes.out.xml").string(), "--seed", seed,
+                  "--ignore-errors", "--no-step-log", "--no-warnings"},
+                 log, what);
+
+    RecordingWriter writer(kStepSeconds);
+    std::string id, type;
+    FcdParser parser([&](const FcdSample& s) {
+      const std::int64_t frame = std::llround(s.time / kStepSeconds) - warmup_frames;
+      if (frame < 1 || frame > frames) return;
+      type.assign(s.type);
+      const auto box = types[job.site].find(type);
+      if (box == types[job.site].end()) {
+        throw std::runtime_error(what + ": vehicle type '" + type + "' has no vType in " +
+                                 site.additional.string());
+      }
+      id.assign(s.id);
+      writer.add(id, type, box->second, frame,
+                 box_centre_pose(s.x, s.y, s.angle_degrees, box->second.length), s.speed);
+    });
+    std::ostringstream fcd_begin;
+    fcd_begin << (warmup_frames + 1) * kStepSeconds;
+    const auto errors = dir / "sumo-errors.log";
+    std::vector<std::string> sumo{tools.sumo, "-n", nets[job.site].string(), "-r", routes.string(),
+                                  "--additional-files", site.additional.string(), "--step-length",
+                                  "0.1", "--seed", seed, "--begin", "0", "--end", end_time.str(),
+                                  "--fcd-output", "/dev/fd/3", "--fcd-output.attributes",
+                                  "x,y,angle,speed,type", "--device.fcd.begin", fcd_begin.str(),
+                                  "--no-step-log", "--duration-log.disable", "--error-log",
+                                  errors.string()};
+    sumo.insert(sumo.end(), site.sumo_args.begin(), site.sumo_args.end());
+    run_or_throw(sumo, dir / "sumo.log", what, [&](std::string_view chunk) { parser.feed(chunk); });
+    parser.feed({}, /*last=*/true);
+
+    const std::set<std::string> removed = removed_vehicles(errors);
+    RecordingResult& r = results[j];
+    r.rows = writer.write(staging / site.name / (std::string(name) + ".csv.gz"), removed);
+    r.vehicles = writer.vehicles();
+    for (const auto& v : removed) r.removed += writer.has(v);
+    r.vehicles -= r.removed;
+    step_done();
+  });
+
+  for (std::size_t s = 0; s < sites.size(); ++s) {
+    SiteSummary site{sites[s].name, sites[s].kind};
+    for (std::size_t j = 0; j < jobs.size(); ++j) {
+      if (jobs[j].site != s) continue;
+      ++site.recordings;
+      site.vehicles += results[j].vehicles;
+      site.removed += results[j].removed;
+      site.rows += results[j].rows;
+    }
+    summary.sites.push_back(site);
+  }
+  std::filesystem::remove_all(work);
+  std::ofstream(staging / "world.json") << summary_json(options, summary).dump(2) << "\n";
+
+  // Into place: the old world (if any) is moved aside first and removed only once the new one
+  // stands where it stood.
+  TreeGuard old_guard;
+  if (out_exists) {
+    old_guard.path = out.parent_path() / ("." + out.filename().string() + ".old-" +
+                                          std::to_string(::getpid()));
+    std::filesystem::rename(out, old_guard.path);
+  }
+  std::filesystem::rename(staging, out);
+  staging_guard.path.clear();
+  return summary;
+}
+
+}  // namespace clearcert::sumo
