@@ -5,6 +5,7 @@ find_package(Threads REQUIRED)
 
 add_library(clearcert_replay
   src/config.cpp
+  src/data_source.cpp
   src/native.cpp
   src/predictor.cpp
   src/progress.cpp

@@ -67,12 +67,17 @@ void write_atomically(const std::filesystem::path& path, const std::string& cont
 std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   ordered_json j;
   j["tool"] = "clearcert replay";
-  j["data"] = {{"recordings", r.recordings},
+  j["data"] = {{"source", r.data.source}};
+  if (r.data.simulated()) {
+    j["data"]["sumo_version"] = r.data.sumo_version;
+    j["data"]["seed"] = r.data.seed ? ordered_json(*r.data.seed) : ordered_json();
+  }
+  j["data"].update(ordered_json{{"recordings", r.recordings},
                {"sessions_total", r.sessions_total},
                {"sessions_eligible", r.sessions_eligible},
                {"windows", r.windows},
                {"skipped_tracks", r.skipped_tracks},
-               {"skipped_rows", r.skipped_rows}};
+               {"skipped_rows", r.skipped_rows}});
   ordered_json protocol = {{"seed", config.seed},
                            {"rho", config.rho},
                            {"etas", config.etas},
@@ -80,12 +85,8 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
                            {"samples", config.scenario.predictor.samples},
                            {"max_agents", config.scenario.predictor.max_agents},
                            {"eligibility_radius", config.scenario.eligibility.radius},
-                           {"windows_every_second", config.scenario.sessions.every_second}};
-  // Written only outside the default, so a default run's results.json stays what it was (and an
-  // older results.json without the key, which ran fixed-length sessions, reads the same way).
-  if (config.scenario.sessions.mode != SessionMode::kFixedLength) {
-    protocol["sessions_mode"] = session_mode_name(config.scenario.sessions.mode);
-  }
+                           {"windows_every_second", config.scenario.sessions.every_second},
+                           {"sessions_mode", session_mode_name(config.scenario.sessions.mode)}};
   protocol["alpha"] = config.margin.alpha;
   protocol["selector"] = selector_name(config.selector.kind);
   protocol["gate"] = config.selector.gate;
@@ -166,7 +167,11 @@ std::string residuals_csv(const StudyResult& r) {
 
 std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   std::ostringstream o;
-  o << "# clearcert replay — the paper's Table I on recorded traffic\n\n";
+  o << "# clearcert replay — the paper's Table I on " << r.data.describe() << "\n\n";
+  if (r.data.simulated()) {
+    o << "The traffic is simulated by SUMO (`clearcert simulate`), not recorded: these numbers "
+         "say how the method behaves on SUMO's drivers, not on real ones.\n\n";
+  }
   o << "Recordings: " << r.recordings
     << (config.scenario.sessions.mode == SessionMode::kPerRecording
             ? "; sessions (one per recording): "

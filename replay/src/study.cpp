@@ -351,6 +351,7 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
                       const ProgressFn& progress, StageTimes* times) {
   validate(config);
   const auto files = find_track_files(data_dir);
+  const DataSource data = describe_data(data_dir);
   const auto fingerprints = fingerprints_of(config);
   struct PerFile {
     std::vector<ResidualRow> rows;
@@ -407,6 +408,7 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
   if (error) std::rethrow_exception(error);
 
   StudyResult result;
+  result.data = data;
   result.recordings = files.size();
   for (auto& f : per_file) {
     result.sessions_total += f.sessions;

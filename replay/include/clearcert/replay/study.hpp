@@ -21,6 +21,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/replay/config.hpp"
+#include "clearcert/replay/data_source.hpp"
 #include "clearcert/replay/scenario.hpp"
 
 namespace clearcert::replay {
@@ -131,6 +132,7 @@ struct TailAttribution {
 };
 
 struct StudyResult {
+  DataSource data;                // recorded or simulated (said in every output)
   std::vector<ResidualRow> rows;  // every window × statistic, split filled in
   std::vector<std::string> statistics;
   std::vector<std::string> fingerprints;  // per statistic
