@@ -17,7 +17,7 @@ namespace clearcert::cli {
 namespace {
 
 struct ReplayOptions {
-  std::string data = "../shared/data/interaction";
+  std::string data;
   std::string out = "replay-out";
   std::string config;
   std::string sessions = "fixed";
@@ -59,7 +59,7 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-  std::cout << "Table I — " << result.split.calibration.size() << " calibration / "
+  std::cout << "Table I on " << result.data.describe() << " — " << result.split.calibration.size() << " calibration / "
             << result.split.test.size() << " test sessions (" << result.windows << " windows from "
             << result.recordings << " recordings), rho = " << config.rho << "\n\n"
             << replay::format_table_one(result.table);
@@ -82,13 +82,14 @@ void add_replay_command(CLI::App& app) {
   auto options = std::make_shared<ReplayOptions>();
   CLI::App* cmd = app.add_subcommand(
       "replay",
-      "Run the paper's certification study on recorded INTERACTION traffic: sessions, planning "
+      "Run the paper's certification study on recorded or simulated traffic: sessions, planning "
       "queries, selection, realized clearance, split-conformal calibration; writes results.json, "
       "report.md, residuals.csv and coverage.svg and prints Table I");
   cmd->add_option("--data", options->data,
-                  "Directory of INTERACTION track files (*.csv, *.csv.gz), searched recursively; "
-                  "one file is one recording, its parent directory the site")
-      ->capture_default_str();
+                  "Directory of track files in the INTERACTION format (*.csv, *.csv.gz; recorded "
+                  "traffic, or a world from `clearcert simulate`), searched recursively; one file "
+                  "is one recording, its parent directory the site")
+      ->required();
   cmd->add_option("--out", options->out, "Output directory (created if missing)")
       ->capture_default_str();
   cmd->add_option("--seed", options->seed,
