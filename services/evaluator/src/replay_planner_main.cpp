@@ -94,7 +94,7 @@ class Collector : public dds::DataReaderListener {
 };
 
 struct Options {
-  std::string data = "../shared/data/interaction";
+  std::string data;
   std::string replay_config;
   std::uint64_t seed = 1;
   int domain_id = 0;
@@ -313,7 +313,10 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"clearcert-replay-planner: replays recorded traffic as PlanningQuery messages"};
   Options o;
-  app.add_option("--data", o.data, "directory of INTERACTION track files")->capture_default_str();
+  app.add_option("--data", o.data,
+                 "directory of track files in the INTERACTION format (recorded, or a SUMO world "
+                 "from `clearcert simulate`)")
+      ->required();
   app.add_option("--config", o.replay_config, "replay JSON overrides (as for clearcert replay)");
   app.add_option("--seed", o.seed, "calibration/test split seed")->capture_default_str();
   app.add_option("--domain-id", o.domain_id, "DDS domain id")->capture_default_str();
