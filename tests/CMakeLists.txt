@@ -1,23 +1,41 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# clearcert_add_test(NAME name SOURCES ... LIBS ...): one GoogleTest binary, its tests
-# discovered by CTest.
+# The SUMO world the tests replay where they need traffic: made at test time (a few seconds)
+# by `clearcert simulate`, reused while its inputs are unchanged. Recorded INTERACTION data is
+# optional: $CLEARCERT_DATA_DIR (default ../shared/data) at run time; its tests skip without it.
+set(CLEARCERT_TEST_WORLD ${CMAKE_BINARY_DIR}/tests/sumo-world)
+
+# clearcert_add_test(NAME name SOURCES ... LIBS ... [WORLD]): one GoogleTest binary, its tests
+# discovered by CTest; WORLD: they need the SUMO world.
 function(clearcert_add_test)
-  cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "WORLD" "NAME" "SOURCES;LIBS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_compile_options(${T_NAME} PRIVATE ${CLEARCERT_WARNINGS})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
   target_include_directories(${T_NAME} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR})  # shared test helpers
   target_compile_definitions(${T_NAME} PRIVATE
     CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    CLEARCERT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    CLEARCERT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    CLEARCERT_SUMO_WORLD="${CLEARCERT_TEST_WORLD}")
+  set(fixture "")
+  if(T_WORLD)
+    set(fixture FIXTURES_REQUIRED sumo_world)
+  endif()
+  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${fixture})
 endfunction()
+
+if(CLEARCERT_BUILD_SERVICES)
+  add_test(NAME sumo_world
+    COMMAND clearcert simulate --out ${CLEARCERT_TEST_WORLD} --minutes 8 --recording-minutes 4
+            --seed 7 --quiet)
+  set_tests_properties(sumo_world PROPERTIES FIXTURES_SETUP sumo_world TIMEOUT 300)
+endif()
 
 add_subdirectory(common)
 if(CLEARCERT_BUILD_SERVICES)
   add_subdirectory(replay)
+  add_subdirectory(sumo)
   add_subdirectory(calibration)
   add_subdirectory(evaluator)
   add_subdirectory(interop)

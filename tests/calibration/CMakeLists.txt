@@ -19,7 +19,7 @@ add_dependencies(calibration_crash_test clearcert-calibration)
 if(TARGET clearcert)
   find_package(nlohmann_json REQUIRED)
   clearcert_add_test(NAME calibration_replay_test SOURCES replay_roundtrip_test.cpp support.cpp
-                     LIBS ${_calib_libs} nlohmann_json::nlohmann_json)
+                     LIBS ${_calib_libs} nlohmann_json::nlohmann_json WORLD)
   target_compile_definitions(calibration_replay_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(calibration_replay_test clearcert)

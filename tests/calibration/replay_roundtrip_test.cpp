@@ -1,5 +1,5 @@
-// The round trip on recorded traffic, through the real programs: `clearcert replay` on
-// four INTERACTION sites, `clearcert calib submit` of its residuals.csv to a real server,
+// The round trip through the real programs: `clearcert replay` on the SUMO test world
+// (three sites, 48 sessions), `clearcert calib submit` of its residuals.csv to a real server,
 // `clearcert calib freeze` at η = 0.1 and 0.05 on the replay's calibration sessions, then
 // GetCalibration: q̂ equals what the replay computed (results.json), for every statistic; and
 // EvaluateVersion on the replay's test sessions reproduces its coverage, certificate rate and
@@ -23,20 +23,10 @@ namespace {
 int run(const std::string& command) { return std::system(command.c_str()); }
 
 TEST(CalibrationReplayRoundTrip, QHatEqualsTheReplaysForTheSameCalibrationSessions) {
-  const std::filesystem::path data = std::filesystem::path(CLEARCERT_DATA_DIR) / "interaction";
-  if (!std::filesystem::exists(data)) GTEST_SKIP() << "no recorded data at " << data;
+  // Enough calibration sessions (≥ 19) that η = 0.05 gives a finite q̂.
+  const std::filesystem::path sites = CLEARCERT_SUMO_WORLD;
+  ASSERT_TRUE(std::filesystem::exists(sites / "world.json")) << "run with ctest (fixture sumo_world)";
   TempDir dir;
-  // Four small sites (about 80 calibration sessions), so that η = 0.05 gives a finite q̂.
-  const auto sites = dir.path() / "sites";
-  std::filesystem::create_directories(sites);
-  for (const char* site : {"DR_USA_Intersection_EP0", "DR_USA_Intersection_EP1",
-                           "DR_USA_Roundabout_SR", "DR_USA_Roundabout_EP"}) {
-    // Real directories (the site is the parent's name) of linked recordings.
-    std::filesystem::create_directory(sites / site);
-    for (const auto& f : std::filesystem::directory_iterator(data / site)) {
-      std::filesystem::create_symlink(f.path(), sites / site / f.path().filename());
-    }
-  }
   const std::string cli = CLEARCERT_CLI_BINARY;
   const auto out = dir.path() / "replay";
   ASSERT_EQ(run(cli + " replay --quiet --threads 1 --splits 10 --data '" + sites.string() +

@@ -23,7 +23,7 @@ add_dependencies(evaluator_process_test clearcert-evaluator)
 
 clearcert_add_test(NAME evaluator_demo_test
   SOURCES demo_test.cpp
-  LIBS clearcert_evaluator_test_harness)
+  LIBS clearcert_evaluator_test_harness WORLD)
 target_compile_definitions(evaluator_demo_test PRIVATE
   CLEARCERT_CLI_BIN="$<TARGET_FILE:clearcert>"
   CLEARCERT_BINARY_DIR="${PROJECT_BINARY_DIR}")

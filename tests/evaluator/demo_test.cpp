@@ -50,17 +50,18 @@ std::map<std::string, std::string> residual_rows(const std::vector<std::filesyst
 
 TEST(EvaluatorDemo, PrintsTheSameTableOneAsClearcertReplay) {
   TempDir dir;
-  // A few real recordings of different sites, linked (not copied) into a data dir.
-  const std::filesystem::path source = std::filesystem::path(CLEARCERT_DATA_DIR) / "interaction";
+  // One recording of each site of the SUMO test world, linked (not copied) into a data dir.
+  const std::filesystem::path source = CLEARCERT_SUMO_WORLD;
   const auto data = dir.path / "data";
-  for (const char* file : {"DR_USA_Roundabout_SR/vehicle_tracks_000.csv.gz",
-                           "DR_USA_Intersection_MA/vehicle_tracks_002.csv.gz",
-                           "DR_USA_Roundabout_FT/vehicle_tracks_003.csv.gz"}) {
+  for (const char* file : {"SUMO_Highway_Merge/vehicle_tracks_000.csv.gz",
+                           "SUMO_Intersection_Signalised/vehicle_tracks_000.csv.gz",
+                           "SUMO_Roundabout/vehicle_tracks_000.csv.gz"}) {
     const auto target = data / file;
     std::filesystem::create_directories(target.parent_path());
     ASSERT_TRUE(std::filesystem::exists(source / file)) << file;
     std::filesystem::create_symlink(source / file, target);
   }
+  std::filesystem::create_symlink(source / "world.json", data / "world.json");
 
   Process replay({CLEARCERT_CLI_BIN, "replay", "--data", data.string(), "--seed", "3", "--out",
                   (dir.path / "replay").string(), "--quiet", "--splits", "10"},
@@ -76,6 +77,7 @@ TEST(EvaluatorDemo, PrintsTheSameTableOneAsClearcertReplay) {
   const auto demo_log = lines(dir.path / "demo.log");
   ASSERT_EQ(status, 0) << (demo_log.empty() ? "" : demo_log.back());
 
+  EXPECT_EQ(demo_log.at(0).rfind("demo: data: simulated traffic (SUMO ", 0), 0u) << demo_log.at(0);
   const auto expected = table_lines(lines(dir.path / "replay" / "report.md"));
   const auto got = table_lines(lines(dir.path / "demo" / "table1.md"));
   ASSERT_GE(got.size(), 8u);  // header, rule, 3 statistics × 2 η

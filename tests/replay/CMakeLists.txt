@@ -1,27 +1,30 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
   SOURCES loader_test.cpp scenario_test.cpp sessions_test.cpp study_test.cpp test_data.cpp
-  LIBS clearcert_replay ZLIB::ZLIB)
+  LIBS clearcert_replay ZLIB::ZLIB WORLD)
 
-# The real `clearcert replay` binary on one site's recordings (6 files): it prints Table I,
-# writes the same results.json at 1 and 2 threads, and names a bad data directory.
+# The real `clearcert replay` binary on one site of the SUMO test world (2 recordings): it
+# prints Table I, writes the same results.json at 1 and 2 threads, and names a bad data
+# directory.
 if(TARGET clearcert)
   # `--sessions` through the binary, on track files the test writes itself.
   clearcert_add_test(NAME replay_cli_test SOURCES sessions_cli_test.cpp test_data.cpp
-    LIBS ZLIB::ZLIB)
+    LIBS clearcert_replay ZLIB::ZLIB)
   target_compile_definitions(replay_cli_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(replay_cli_test clearcert)
 
-  set(replay_site ${PROJECT_SOURCE_DIR}/../shared/data/interaction/DR_USA_Roundabout_SR)
+  set(replay_site ${CLEARCERT_TEST_WORLD}/SUMO_Intersection_Signalised)
   set(replay_out ${CMAKE_CURRENT_BINARY_DIR}/cli-out)
   add_test(NAME replay_cli_threads1
     COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/t1 --threads 1 --quiet)
   set_tests_properties(replay_cli_threads1 PROPERTIES FIXTURES_SETUP replay_cli
+    FIXTURES_REQUIRED sumo_world
     PASS_REGULAR_EXPRESSION "\\| cvar0\\.10 \\| 0\\.05 \\| ")
   add_test(NAME replay_cli_threads2
     COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/t2 --threads 2 --quiet)
   set_tests_properties(replay_cli_threads2 PROPERTIES FIXTURES_SETUP replay_cli
+    FIXTURES_REQUIRED sumo_world
     PASS_REGULAR_EXPRESSION "\\| nominal \\| 0\\.10 \\| ")
   add_test(NAME replay_cli_same_results
     COMMAND ${CMAKE_COMMAND} -E compare_files ${replay_out}/t1/results.json

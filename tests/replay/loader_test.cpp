@@ -18,6 +18,7 @@ const std::string kHeader =
     "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width\n";
 
 TEST(Loader, RealRecordingCountsAndKnownTrack) {
+  CLEARCERT_SKIP_WITHOUT_RECORDINGS();
   // zcat .../DR_USA_Roundabout_FT/vehicle_tracks_001.csv.gz: 17999 rows, 134 tracks, track 7
   // has 111 rows, frame 100 = "7,100,10000,car,1030.134,1011.028,-6.574,1.508,2.916,4.54,1.92".
   const Recording rec =
@@ -57,6 +58,7 @@ TEST(Loader, RealRecordingCountsAndKnownTrack) {
 }
 
 TEST(Loader, CrlfFileWithoutFinalNewline) {
+  CLEARCERT_SKIP_WITHOUT_RECORDINGS();
   // zcat .../DR_USA_Intersection_EP1/vehicle_tracks_005.csv.gz: CRLF, 35659 rows, 114 tracks,
   // the last line has no line break.
   const Recording rec =
@@ -154,6 +156,10 @@ TEST(Loader, MissingDirectoryAndEmptyDirectory) {
   EXPECT_THROW(find_track_files(dir.path() / "nope"), TrackFileError);
   EXPECT_THROW(find_track_files(dir.path()), TrackFileError);
   EXPECT_THROW(load_recording(dir.path() / "nope.csv.gz"), TrackFileError);
+}
+
+TEST(Loader, FindsEveryRecordingOfTheDataset) {
+  CLEARCERT_SKIP_WITHOUT_RECORDINGS();
   EXPECT_EQ(find_track_files(interaction_dir()).size(), 97u);
 }
 

@@ -1,5 +1,5 @@
-// Planning windows built from a real recording: shapes, the nominal predictor, determinism,
-// and the no-future-leak property (other agents' future rows change no query, no prediction
+// Planning windows built from a recording (recorded and simulated traffic alike): shapes, the
+// nominal predictor, determinism, and the no-future-leak property (other agents' future rows change no query, no prediction
 // and no selection — only the realized outcome).
 #include "clearcert/replay/scenario.hpp"
 
@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <map>
+#include <set>
 
 #include "clearcert/replay/study.hpp"
 #include "test_data.hpp"
@@ -15,11 +17,25 @@
 namespace clearcert::replay {
 namespace {
 
-const Recording& ft001() {
-  static const Recording rec = load_recording(testing::interaction_dir() / "DR_USA_Roundabout_FT" /
-                                              "vehicle_tracks_001.csv.gz");
-  return rec;
-}
+using testing::Traffic;
+
+class Scenario : public testing::TrafficTest {
+ protected:
+  const Recording& rec() {
+    static std::map<Traffic, Recording> cache;
+    auto it = cache.find(GetParam());
+    if (it == cache.end()) {
+      it = cache.emplace(GetParam(), load_recording(testing::sample_recording(GetParam()))).first;
+    }
+    return it->second;
+  }
+  // The sessions tests look at: the first, the middle one, the last.
+  std::vector<Session> sessions(const SessionConfig& config) {
+    const auto all = split_recording(rec(), config);
+    EXPECT_GE(all.size(), 5u);
+    return all;
+  }
+};
 
 bool same(const std::vector<Pose>& a, const std::vector<Pose>& b) {
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](auto& p, auto& q) {
@@ -40,11 +56,12 @@ void expect_same_query(const QueryScenario& a, const QueryScenario& b) {
   EXPECT_EQ(a.native_scores, b.native_scores);
 }
 
-TEST(Scenario, WindowsHaveTheProtocolShape) {
-  const Recording& rec = ft001();
+TEST_P(Scenario, WindowsHaveTheProtocolShape) {
+  const Recording& rec = this->rec();
   const ScenarioConfig config;
   std::size_t windows = 0;
-  for (const Session& s : split_recording(rec, config.sessions)) {
+  const auto all = sessions(config.sessions);
+  for (const Session& s : all) {
     for (const Window& w : build_session_windows(rec, s, config)) {
       ++windows;
       const QueryScenario& q = w.query;
@@ -88,13 +105,13 @@ TEST(Scenario, WindowsHaveTheProtocolShape) {
       EXPECT_NO_THROW(validate(w.outcome.logged()));
     }
   }
-  EXPECT_EQ(windows, 10u);  // one per session by default
+  EXPECT_EQ(windows, all.size());  // one per session by default: busy traffic, all eligible
 }
 
-TEST(Scenario, SameInputsGiveIdenticalWindows) {
-  const Recording& rec = ft001();
+TEST_P(Scenario, SameInputsGiveIdenticalWindows) {
+  const Recording& rec = this->rec();
   ScenarioConfig config;
-  const Session s = split_recording(rec, config.sessions)[2];
+  const Session s = sessions(config.sessions)[2];
   const auto a = build_session_windows(rec, s, config);
   const auto b = build_session_windows(rec, s, config);
   ASSERT_EQ(a.size(), b.size());
@@ -105,11 +122,12 @@ TEST(Scenario, SameInputsGiveIdenticalWindows) {
   EXPECT_NE(q.predicted[JK + 40].x, q.predicted[40].x);
 }
 
-TEST(Scenario, EverySecondFollowsOneEgoWhileEligible) {
-  const Recording& rec = ft001();
+TEST_P(Scenario, EverySecondFollowsOneEgoWhileEligible) {
+  const Recording& rec = this->rec();
   ScenarioConfig config;
   config.sessions.every_second = true;
-  const Session s = split_recording(rec, config.sessions)[5];
+  const auto all = sessions(config.sessions);
+  const Session s = all[all.size() / 2];
   const auto windows = build_session_windows(rec, s, config);
   ASSERT_GT(windows.size(), 10u);
   std::size_t changes = 0;
@@ -138,12 +156,14 @@ TEST(Scenario, EverySecondFollowsOneEgoWhileEligible) {
   EXPECT_LT(changes, windows.size() - 1);
 }
 
-// The recording as a track file again, with every other agent's rows after the plan frame
-// changed: even-id agents are moved (positions, velocities, headings), odd-id agents vanish
+// The recording as a track file again, with the rows after the plan frame changed for every
+// agent that is not one of `egos` (the session's egos up to now: their own routes are what a
+// planner drives along, read by design): even-id agents are moved (positions, velocities, headings), odd-id agents vanish
 // (their rows after the plan frame are deleted), and agents whose track ends within the horizon
 // get invented rows up to its end. Same site and file name, so the same ids.
 std::filesystem::path with_changed_future(const testing::TempDir& dir, const Recording& rec,
-                                          std::int64_t ego_id, std::int64_t plan_frame) {
+                                          const std::set<std::int64_t>& egos,
+                                          std::int64_t plan_frame) {
   auto num = [](double v) {
     char buf[64];
     auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
@@ -153,7 +173,8 @@ std::filesystem::path with_changed_future(const testing::TempDir& dir, const Rec
   for (const Track& original : rec.tracks) {
     Track t = original;
     const TrackState last = t.states.back();
-    if (t.id != ego_id && t.id % 2 == 0 && last.frame >= plan_frame - 10 &&
+    const bool ego = egos.count(t.id) > 0;
+    if (!ego && t.id % 2 == 0 && last.frame >= plan_frame - 10 &&
         last.frame < plan_frame + 40) {
       for (std::int64_t f = last.frame + 1; f <= plan_frame + 40; ++f) {
         TrackState s = last;
@@ -166,7 +187,7 @@ std::filesystem::path with_changed_future(const testing::TempDir& dir, const Rec
       }
     }
     for (TrackState s : t.states) {
-      if (t.id != ego_id && s.frame > plan_frame) {
+      if (!ego && s.frame > plan_frame) {
         if (t.id % 2 != 0) continue;
         s.pose.x += 7.0;
         s.pose.y -= 3.0;
@@ -183,20 +204,33 @@ std::filesystem::path with_changed_future(const testing::TempDir& dir, const Rec
   return dir.write(rec.site + "/" + rec.file, csv, true);
 }
 
-TEST(Scenario, NoFutureLeak) {
-  const Recording& rec = ft001();
+TEST_P(Scenario, NoFutureLeak) {
+  const Recording& rec = this->rec();
   ReplayConfig config;
   config.scenario.sessions.every_second = true;
   std::size_t checked = 0, outcome_changed = 0;
-  const auto sessions = split_recording(rec, config.scenario.sessions);
-  for (std::size_t si : {0u, 4u, 9u}) {
-    const Session& s = sessions[si];
+  const auto all = sessions(config.scenario.sessions);
+  for (std::size_t si : {std::size_t{0}, all.size() / 2, all.size() - 1}) {
+    const Session& s = all[si];
     const auto original = build_session_windows(rec, s, config.scenario);
     for (std::size_t wi = 0; wi < original.size(); wi += 8) {
       const Window& w = original[wi];
+      // The only future rows a decision up to now may read are the routes of the vehicles drawn
+      // as ego at the slots up to now (a drawn vehicle whose route does not cover the horizon
+      // leaves its slot ineligible). With a zero horizon choose_ego names the drawn vehicle.
+      std::set<std::int64_t> egos;
+      ScenarioConfig draw_only = config.scenario;
+      draw_only.proposals.steps = 1;  // the horizon the route must cover: t = 0 only
+      const auto frames = slot_frames(s, rec, config.scenario.sessions);
+      for (std::uint32_t slot = 0; slot <= w.query.window; ++slot) {
+        if (const auto drawn = choose_ego(rec, s, slot, frames[slot], draw_only)) {
+          egos.insert(rec.tracks[drawn->track_index].id);
+        }
+      }
+      for (std::size_t i = 0; i <= wi; ++i) egos.insert(original[i].query.ego_id);
       testing::TempDir dir;
       const Recording changed =
-          load_recording(with_changed_future(dir, rec, w.query.ego_id, w.query.plan_frame));
+          load_recording(with_changed_future(dir, rec, egos, w.query.plan_frame));
       ASSERT_NE(changed.rows, rec.rows);  // the changes reached the file
       const auto rebuilt = build_session_windows(changed, s, config.scenario);
       const auto it = std::find_if(rebuilt.begin(), rebuilt.end(), [&](const Window& x) {
@@ -220,11 +254,11 @@ TEST(Scenario, NoFutureLeak) {
   EXPECT_GT(outcome_changed, 0u);
 }
 
-TEST(Scenario, PastRowsDoChangeTheQuery) {
+TEST_P(Scenario, PastRowsDoChangeTheQuery) {
   // The comparison above can fail: moving another agent's state at t = 0 changes the prediction.
-  const Recording& rec = ft001();
+  const Recording& rec = this->rec();
   const ScenarioConfig config;
-  const Session s = split_recording(rec, config.sessions)[1];
+  const Session s = sessions(config.sessions)[1];
   const Window w = build_session_windows(rec, s, config).at(0);
   Recording changed = rec;
   for (Track& t : changed.tracks) {
@@ -236,6 +270,10 @@ TEST(Scenario, PastRowsDoChangeTheQuery) {
   const Window v = build_session_windows(changed, s, config).at(0);
   EXPECT_FALSE(same(w.query.predicted, v.query.predicted));
 }
+
+INSTANTIATE_TEST_SUITE_P(Traffic, Scenario,
+                         ::testing::Values(Traffic::kRecorded, Traffic::kSumo),
+                         testing::traffic_name);
 
 }  // namespace
 }  // namespace clearcert::replay

@@ -1,4 +1,4 @@
-// The study end to end on a few real recordings: determinism across runs and thread counts,
+// The study end to end on a few recordings (recorded and simulated traffic): determinism across runs and thread counts,
 // and the report's invariants recomputed by hand from the residual rows.
 #include "clearcert/replay/study.hpp"
 
@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -20,14 +21,7 @@ namespace clearcert::replay {
 namespace {
 
 using testing::TempDir;
-
-// Six short recordings of four sites: 27 complete sessions.
-const std::vector<std::string> kFew = {"DR_USA_Roundabout_SR/vehicle_tracks_004.csv.gz",
-                                       "DR_USA_Roundabout_SR/vehicle_tracks_009.csv.gz",
-                                       "DR_USA_Intersection_GL/vehicle_tracks_031.csv.gz",
-                                       "DR_USA_Roundabout_FT/vehicle_tracks_013.csv.gz",
-                                       "DR_USA_Roundabout_FT/vehicle_tracks_001.csv.gz",
-                                       "DR_USA_Intersection_EP0/vehicle_tracks_007.csv.gz"};
+using testing::Traffic;
 
 ReplayConfig small_config() {
   ReplayConfig c;
@@ -36,20 +30,29 @@ ReplayConfig small_config() {
   return c;
 }
 
+// Six recordings of each source: recorded, four sites and 27 complete sessions; simulated,
+// three sites and 48 sessions (tests/CMakeLists.txt makes that world).
 struct Fixture {
+  explicit Fixture(Traffic traffic)
+      : data(testing::link_recordings(dir, testing::few_recordings(traffic), traffic)),
+        result(run_study(data, small_config())) {}
   TempDir dir;
-  std::filesystem::path data = testing::link_recordings(dir, kFew);
+  std::filesystem::path data;
+  StudyResult result;
 };
 
-Fixture& fixture() {
-  static Fixture f;
-  return f;
-}
-
-const StudyResult& study() {
-  static const StudyResult r = run_study(fixture().data, small_config());
-  return r;
-}
+class Study : public testing::TrafficTest {
+ protected:
+  Fixture& fixture() {
+    static std::map<Traffic, std::unique_ptr<Fixture>> cache;
+    auto& f = cache[GetParam()];
+    if (!f) f = std::make_unique<Fixture>(GetParam());
+    return *f;
+  }
+  const StudyResult& study() { return fixture().result; }
+  std::vector<std::string> few(std::size_t n) { return testing::few_recordings(GetParam(), n); }
+  std::size_t expected_sessions() const { return GetParam() == Traffic::kRecorded ? 27 : 48; }
+};
 
 std::string read(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -58,7 +61,7 @@ std::string read(const std::filesystem::path& p) {
   return o.str();
 }
 
-TEST(Study, DeterministicAcrossRunsAndThreadCounts) {
+TEST_P(Study, DeterministicAcrossRunsAndThreadCounts) {
   ReplayConfig two = small_config();
   two.threads = 2;
   const std::string a = results_json(study(), small_config());
@@ -75,10 +78,10 @@ TEST(Study, DeterministicAcrossRunsAndThreadCounts) {
   EXPECT_NE(r3.split.calibration, study().split.calibration);
 }
 
-TEST(Study, SessionsSplitDisjointly) {
+TEST_P(Study, SessionsSplitDisjointly) {
   const StudyResult& r = study();
   EXPECT_EQ(r.recordings, 6u);
-  EXPECT_EQ(r.sessions_total, 27u);
+  EXPECT_EQ(r.sessions_total, expected_sessions());
   EXPECT_GT(r.sessions_eligible, 20u);
   EXPECT_EQ(r.split.calibration.size() + r.split.test.size(), r.sessions_eligible);
   EXPECT_EQ(r.split.calibration.size(), r.sessions_eligible / 2);
@@ -97,7 +100,7 @@ TEST(Study, SessionsSplitDisjointly) {
   EXPECT_EQ(s1.test.size(), 3u);
 }
 
-TEST(Study, RowsAreConsistent) {
+TEST_P(Study, RowsAreConsistent) {
   const StudyResult& r = study();
   ASSERT_EQ(r.rows.size(), r.windows * 3);
   const ReplayConfig c = small_config();
@@ -170,7 +173,7 @@ void check_invariants(const StudyResult& r, const ReplayConfig& c) {
   EXPECT_GT(finite, 0u);
 }
 
-TEST(Study, ReportInvariantsHold) {
+TEST_P(Study, ReportInvariantsHold) {
   check_invariants(study(), small_config());
   const StudyResult& r = study();
   // Per site: each site's sessions split between its own calibration and test halves.
@@ -196,19 +199,19 @@ TEST(Study, ReportInvariantsHold) {
   }
 }
 
-TEST(Study, WindowsEverySecondScoreTheUnitMaximum) {
+TEST_P(Study, WindowsEverySecondScoreTheUnitMaximum) {
   ReplayConfig c = small_config();
   c.scenario.sessions.every_second = true;
   c.repeated_splits = 0;
   c.etas = {0.5, 0.3};  // three calibration sessions: finite ranks
   TempDir dir;
-  const auto data = testing::link_recordings(dir, {kFew[0], kFew[1], kFew[3]});
+  const auto data = testing::link_recordings(dir, few(3), GetParam());
   const StudyResult r = run_study(data, c);
   EXPECT_GT(r.windows, 3 * r.sessions_eligible);
   check_invariants(r, c);
 }
 
-TEST(Study, OutputsAreWrittenWithTheSchema) {
+TEST_P(Study, OutputsAreWrittenWithTheSchema) {
   TempDir out;
   write_outputs(study(), small_config(), out.path() / "o");
   const std::string csv = read(out.path() / "o" / "residuals.csv");
@@ -225,9 +228,22 @@ TEST(Study, OutputsAreWrittenWithTheSchema) {
         "\"disagreement\"", "\"repeated_splits\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key;
   }
+  EXPECT_NE(json.find(R"("sessions_mode": "fixed")"), std::string::npos);
+  // Simulated traffic says so, in results.json and in the report's first line.
+  const bool sumo = GetParam() == Traffic::kSumo;
+  EXPECT_NE(json.find(sumo ? R"("source": "sumo",
+    "sumo_version": "1.15.0",
+    "seed": 7,)"
+                           : R"("source": "recordings",)"),
+            std::string::npos)
+      << json.substr(0, 300);
   const std::string svg = read(out.path() / "o" / "coverage.svg");
   EXPECT_NE(svg.find("cvar0.10"), std::string::npos);
-  EXPECT_NE(read(out.path() / "o" / "report.md").find("## Table I"), std::string::npos);
+  const std::string report = read(out.path() / "o" / "report.md");
+  EXPECT_NE(report.find("## Table I"), std::string::npos);
+  EXPECT_EQ(report.substr(0, report.find('\n')),
+            std::string("# clearcert replay — the paper's Table I on ") +
+                (sumo ? "simulated traffic (SUMO 1.15.0, seed 7)" : "recorded traffic"));
   // Table I from raw rows (what a demo receives over the wire) is the report's table.
   std::vector<ResidualRow> cal, test;
   for (const auto& row : study().rows) (row.split == "calibration" ? cal : test).push_back(row);
@@ -236,9 +252,9 @@ TEST(Study, OutputsAreWrittenWithTheSchema) {
             format_table_one(study().table));
 }
 
-TEST(Study, ForEachWindowVisitsWhatTheStudyEvaluates) {
+TEST_P(Study, ForEachWindowVisitsWhatTheStudyEvaluates) {
   TempDir dir;
-  const auto data = testing::link_recordings(dir, {kFew[0], kFew[2]});
+  const auto data = testing::link_recordings(dir, few(2), GetParam());
   std::size_t recordings = 0, windows = 0;
   for_each_window(data, ScenarioConfig{}, {}, [&](const Recording& rec, std::vector<Window>& ws) {
     ++recordings;
@@ -252,7 +268,7 @@ TEST(Study, ForEachWindowVisitsWhatTheStudyEvaluates) {
   EXPECT_EQ(run_study(data, c).windows, windows);
 }
 
-TEST(Study, ConfigFileErrorsNameTheSetting) {
+TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {
   TempDir dir;
   const ReplayConfig defaults;
   const auto bad_key = dir.write("a.json", R"({"scenario": {"predictor": {"sample": 3}}})");
@@ -274,6 +290,9 @@ TEST(Study, ConfigFileErrorsNameTheSetting) {
   EXPECT_NE(pipeline_fingerprint(pipeline_config(c, c.statistics[0])),
             pipeline_fingerprint(pipeline_config(defaults, c.statistics[0])));
 }
+
+INSTANTIATE_TEST_SUITE_P(Traffic, Study, ::testing::Values(Traffic::kRecorded, Traffic::kSumo),
+                         testing::traffic_name);
 
 }  // namespace
 }  // namespace clearcert::replay

@@ -3,15 +3,69 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 
+#include "clearcert/replay/tracks.hpp"
+
 namespace clearcert::replay::testing {
 
 std::filesystem::path interaction_dir() {
-  return std::filesystem::path(CLEARCERT_DATA_DIR) / "interaction";
+  const char* env = std::getenv("CLEARCERT_DATA_DIR");
+  return std::filesystem::path(env && *env ? env : CLEARCERT_DATA_DIR) / "interaction";
+}
+
+bool have_recordings() {
+  std::error_code ec;
+  return std::filesystem::is_directory(interaction_dir(), ec) &&
+         !std::filesystem::is_empty(interaction_dir(), ec);
+}
+
+std::filesystem::path sumo_world_dir() { return CLEARCERT_SUMO_WORLD; }
+
+std::filesystem::path traffic_root(Traffic traffic) {
+  return traffic == Traffic::kRecorded ? interaction_dir() : sumo_world_dir();
+}
+
+std::vector<std::string> few_recordings(Traffic traffic, std::size_t n) {
+  std::vector<std::string> ids;
+  if (traffic == Traffic::kRecorded) {
+    // Six short recordings of four sites: 27 complete sessions.
+    ids = {"DR_USA_Roundabout_SR/vehicle_tracks_004.csv.gz",
+           "DR_USA_Roundabout_SR/vehicle_tracks_009.csv.gz",
+           "DR_USA_Intersection_GL/vehicle_tracks_031.csv.gz",
+           "DR_USA_Roundabout_FT/vehicle_tracks_013.csv.gz",
+           "DR_USA_Roundabout_FT/vehicle_tracks_001.csv.gz",
+           "DR_USA_Intersection_EP0/vehicle_tracks_007.csv.gz"};
+  } else {
+    for (const auto& file : find_track_files(sumo_world_dir())) {
+      ids.push_back(file.parent_path().filename().string() + "/" + file.filename().string());
+    }
+  }
+  if (ids.size() > n) ids.resize(n);
+  return ids;
+}
+
+std::filesystem::path sample_recording(Traffic traffic) {
+  return traffic == Traffic::kRecorded
+             ? interaction_dir() / "DR_USA_Roundabout_FT" / "vehicle_tracks_001.csv.gz"
+             : sumo_world_dir() / "SUMO_Roundabout" / "vehicle_tracks_000.csv.gz";
+}
+
+void TrafficTest::SetUp() {
+  if (GetParam() == Traffic::kRecorded) CLEARCERT_SKIP_WITHOUT_RECORDINGS();
+  if (GetParam() == Traffic::kSumo && !std::filesystem::exists(sumo_world_dir() / "world.json")) {
+    FAIL() << "no SUMO world at " << sumo_world_dir()
+           << ": run the tests with ctest (its fixture sumo_world makes it)";
+  }
+}
+
+std::string traffic_name(const ::testing::TestParamInfo<Traffic>& info) {
+  return info.param == Traffic::kRecorded ? "Recorded" : "Sumo";
 }
 
 TempDir::TempDir() {
@@ -41,13 +95,18 @@ std::filesystem::path TempDir::write(const std::string& relative, const std::str
   return file;
 }
 
-std::filesystem::path link_recordings(const TempDir& dir, const std::vector<std::string>& ids) {
+std::filesystem::path link_recordings(const TempDir& dir, const std::vector<std::string>& ids,
+                                      Traffic traffic) {
   const auto root = dir.path() / "interaction";
   for (const auto& id : ids) {
-    const auto target = interaction_dir() / id;
+    const auto target = traffic_root(traffic) / id;
     const auto link = root / id;
     std::filesystem::create_directories(link.parent_path());
     std::filesystem::create_symlink(target, link);
+  }
+  // A world's manifest too: the data is then known to be simulated, as the world itself.
+  if (traffic == Traffic::kSumo) {
+    std::filesystem::create_symlink(sumo_world_dir() / "world.json", root / "world.json");
   }
   return root;
 }

@@ -1,0 +1,22 @@
+# The SUMO world: the FCD conversion and the recording format without SUMO, then real SUMO runs
+# (determinism, removal of teleported vehicles, nothing half-written) and the test world the
+# other suites replay.
+find_package(nlohmann_json REQUIRED)
+clearcert_add_test(NAME sumo_tests
+  SOURCES fcd_test.cpp recording_writer_test.cpp world_test.cpp
+  LIBS clearcert_sumo clearcert_replay nlohmann_json::nlohmann_json WORLD)
+target_compile_definitions(sumo_tests PRIVATE
+  CLEARCERT_SUMO_SITES="${PROJECT_SOURCE_DIR}/sumo/sites")
+
+# A machine without SUMO gets an error naming the program and the package.
+if(TARGET clearcert)
+  add_test(NAME simulate_cli_without_sumo
+    COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/no-sumo --minutes 1 --quiet)
+  set_tests_properties(simulate_cli_without_sumo PROPERTIES
+    ENVIRONMENT "PATH=${CMAKE_CURRENT_BINARY_DIR}/empty-path"
+    PASS_REGULAR_EXPRESSION "sumo: not found on PATH; install the Debian package 'sumo'")
+  add_test(NAME simulate_cli_bad_minutes
+    COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --minutes -3 --quiet)
+  set_tests_properties(simulate_cli_bad_minutes PROPERTIES
+    PASS_REGULAR_EXPRESSION "invalid argument: minutes: must be a positive number of minutes")
+endif()

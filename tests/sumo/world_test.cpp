@@ -1,0 +1,211 @@
+// Real SUMO runs: the test world the other suites replay, determinism, reuse, removal of
+// teleported vehicles, and a failed run that leaves nothing behind.
+#include "clearcert/sumo/world.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "clearcert/error.hpp"
+#include "clearcert/replay/tracks.hpp"
+#include "clearcert/sumo/vehicle_types.hpp"
+
+namespace clearcert::sumo {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+  fs::path path = fs::temp_directory_path() / ("clearcert-world-" + std::to_string(getpid()) +
+                                               "-" + std::to_string(std::random_device{}()));
+  TempDir() { fs::create_directories(path); }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+std::string bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream o;
+  o << in.rdbuf();
+  return o.str();
+}
+
+// Every file under `root` (relative path -> bytes).
+std::map<std::string, std::string> tree(const fs::path& root) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    if (e.is_regular_file()) out[e.path().lexically_relative(root).string()] = bytes(e.path());
+  }
+  return out;
+}
+
+// A recorded track is physical: consecutive frames, no jump a teleport would leave.
+void expect_continuous(const replay::Recording& rec) {
+  for (const auto& t : rec.tracks) {
+    for (std::size_t i = 1; i < t.states.size(); ++i) {
+      const auto& a = t.states[i - 1];
+      const auto& b = t.states[i];
+      ASSERT_EQ(b.frame, a.frame + 1) << rec.id() << " track " << t.id;
+      ASSERT_LT(std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y), 5.0)
+          << rec.id() << " track " << t.id << " frame " << b.frame;
+    }
+  }
+}
+
+WorldOptions small(const fs::path& out, std::vector<std::string> sites, double minutes = 1.0) {
+  WorldOptions o;
+  o.out = out;
+  o.sites_root = CLEARCERT_SUMO_SITES;
+  o.sites = std::move(sites);
+  o.minutes = minutes;
+  o.seed = 5;
+  return o;
+}
+
+TEST(SumoWorld, TheTestWorldIsRecordingsTheReplayReads) {
+  const fs::path world = CLEARCERT_SUMO_WORLD;
+  ASSERT_TRUE(fs::exists(world / "world.json")) << "run with ctest (fixture sumo_world)";
+  const auto manifest = nlohmann::json::parse(bytes(world / "world.json"));
+  EXPECT_EQ(manifest["source"], "sumo");
+  EXPECT_EQ(manifest["seed"], 7);
+  ASSERT_EQ(manifest["sites"].size(), 3u);
+  for (const auto& site : manifest["sites"]) {
+    const std::string name = site["name"];
+    SCOPED_TRACE(name);
+    EXPECT_TRUE(fs::is_regular_file(world / "maps" / (name + ".net.xml")));
+    const auto types = load_vehicle_types(fs::path(CLEARCERT_SUMO_SITES) / name / "vtypes.add.xml");
+    EXPECT_EQ(site["recordings"], 2u);
+    EXPECT_LE(site["removed_vehicles"].get<std::size_t>(), 3u);  // no gridlock
+    std::size_t rows = 0, vehicles = 0;
+    for (int r = 0; r < 2; ++r) {
+      const auto rec = replay::load_recording(world / name /
+                                              ("vehicle_tracks_00" + std::to_string(r) + ".csv.gz"));
+      rows += rec.rows;
+      vehicles += rec.tracks.size();
+      EXPECT_EQ(rec.first_frame, 1);
+      EXPECT_EQ(rec.last_frame, 2400);  // 4 minutes at 10 Hz
+      expect_continuous(rec);
+      for (const auto& t : rec.tracks) {
+        const auto type = types.find(t.agent_type);
+        ASSERT_NE(type, types.end()) << t.agent_type;
+        EXPECT_DOUBLE_EQ(t.box.length, type->second.length);
+        EXPECT_DOUBLE_EQ(t.box.width, type->second.width);
+      }
+      // Mixed traffic: more than one type of vehicle.
+      std::set<std::string> kinds;
+      for (const auto& t : rec.tracks) kinds.insert(t.agent_type);
+      EXPECT_GE(kinds.size(), 2u);
+    }
+    EXPECT_EQ(site["rows"].get<std::size_t>(), rows);
+    EXPECT_EQ(site["vehicles"].get<std::size_t>(), vehicles);
+  }
+}
+
+TEST(SumoWorld, SameSeedSameBytesAtAnyThreadCountAnotherSeedOtherTraffic) {
+  TempDir dir;
+  WorldOptions a = small(dir.path / "a", {"SUMO_Roundabout", "SUMO_Highway_Merge"});
+  a.threads = 1;
+  WorldOptions b = a;
+  b.out = dir.path / "b";
+  b.threads = 2;
+  const WorldSummary sa = generate_world(a);
+  generate_world(b);
+  EXPECT_FALSE(sa.reused);
+  EXPECT_EQ(tree(a.out), tree(b.out));
+  EXPECT_EQ(tree(a.out).size(), 5u);  // 2 recordings, 2 networks, world.json
+
+  WorldOptions c = a;
+  c.out = dir.path / "c";
+  c.seed = 6;
+  generate_world(c);
+  const std::string file = "SUMO_Roundabout/vehicle_tracks_000.csv.gz";
+  EXPECT_NE(bytes(a.out / file), bytes(c.out / file));
+  EXPECT_EQ(bytes(a.out / "maps/SUMO_Roundabout.net.xml"), bytes(c.out / "maps/SUMO_Roundabout.net.xml"));
+
+  // The same inputs again: reused as they are; --force makes them anew, byte for byte.
+  EXPECT_TRUE(generate_world(a).reused);
+  a.force = true;
+  EXPECT_FALSE(generate_world(a).reused);
+  EXPECT_EQ(tree(a.out), tree(b.out));
+}
+
+TEST(SumoWorld, TeleportedVehiclesAreRemovedAndCounted) {
+  // A site whose drivers give up after 1 s of waiting: SUMO teleports many of them.
+  TempDir dir;
+  const fs::path sites = dir.path / "sites";
+  fs::create_directories(sites);
+  fs::copy(fs::path(CLEARCERT_SUMO_SITES) / "SUMO_Intersection_Signalised",
+           sites / "SUMO_Intersection_Signalised", fs::copy_options::recursive);
+  std::ofstream(sites / "SUMO_Intersection_Signalised" / "site.yaml", std::ios::app)
+      << "sumo_args:\n  - --time-to-teleport=1\n";
+  WorldOptions o = small(dir.path / "w", {});
+  o.sites_root = sites;
+  const WorldSummary s = generate_world(o);
+  ASSERT_EQ(s.sites.size(), 1u);
+  EXPECT_GT(s.sites[0].removed, 0u);
+  const auto rec =
+      replay::load_recording(o.out / "SUMO_Intersection_Signalised" / "vehicle_tracks_000.csv.gz");
+  EXPECT_EQ(rec.tracks.size(), s.sites[0].vehicles);
+  expect_continuous(rec);
+}
+
+TEST(SumoWorld, AFailedRunLeavesTheOutputAsItWas) {
+  TempDir dir;
+  const fs::path sites = dir.path / "sites";
+  fs::create_directories(sites);
+  fs::copy(fs::path(CLEARCERT_SUMO_SITES) / "SUMO_Roundabout", sites / "SUMO_Roundabout",
+           fs::copy_options::recursive);
+  WorldOptions o = small(dir.path / "w", {});
+  o.sites_root = sites;
+  generate_world(o);
+  const auto before = tree(o.out);
+
+  // Break the site: netconvert fails, and nothing of the new run may remain.
+  fs::remove(sites / "SUMO_Roundabout" / "site.edg.xml");
+  o.force = true;
+  try {
+    generate_world(o);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("netconvert failed"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(tree(o.out), before);
+  std::size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path)) ++entries;
+  EXPECT_EQ(entries, 2u);  // sites/ and w/: no staging directory left
+
+  o.out = dir.path / "fresh";
+  EXPECT_THROW(generate_world(o), std::runtime_error);
+  EXPECT_FALSE(fs::exists(o.out));
+}
+
+TEST(SumoWorld, BadOptionsNameTheOption) {
+  TempDir dir;
+  auto field_of = [](const WorldOptions& o) {
+    try {
+      generate_world(o);
+    } catch (const InvalidArgument& e) {
+      return e.field();
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(field_of(small(dir.path / "w", {"SUMO_Nowhere"})), "sites");
+  WorldOptions zero = small(dir.path / "w", {});
+  zero.minutes = 0;
+  EXPECT_EQ(field_of(zero), "minutes");
+  zero.minutes = std::nan("");
+  EXPECT_EQ(field_of(zero), "minutes");
+  // An existing directory that is not a world is never replaced.
+  std::ofstream(dir.path / "notes.txt") << "mine";
+  EXPECT_EQ(field_of(small(dir.path, {"SUMO_Roundabout"})), "out");
+  EXPECT_EQ(bytes(dir.path / "notes.txt"), "mine");
+}
+
+}  // namespace
+}  // namespace clearcert::sumo
