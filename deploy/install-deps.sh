@@ -9,6 +9,7 @@ packages=(
   libsqlite3-dev sqlite3 libeigen3-dev libbox2d-dev libboost-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  sumo sumo-tools python3 libexpat1-dev
 )
 
 missing=()

@@ -1,9 +1,18 @@
 #!/usr/bin/env bash
-# The README's main job: install dependencies, build, and run the full-stack demo on the
-# bundled recordings (calibration service + evaluator + replay planner on loopback), which
-# prints the paper's Table I. Arguments are passed as environment overrides, see demo.sh.
+# The README's main job: install dependencies, build, and run the full-stack demo
+# (calibration service + evaluator + replay planner on loopback), which prints the paper's
+# Table I. The traffic: CLEARCERT_DATA, else ../shared/data/interaction when present, else the
+# built-in SUMO world (generated under build/release/world). The first line says which.
+# Other settings are environment overrides, see deploy/local/demo.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+build=build/release
+source deploy/local/data-source.sh
+if [[ -n $data_builtin ]]; then
+  echo "clearcert main job on simulated traffic: the built-in SUMO world ($data; no recordings given)"
+else
+  echo "clearcert main job on $( [[ $data_kind == sumo ]] && echo simulated || echo recorded ) traffic: $data"
+fi
 deploy/install-deps.sh
 cmake --preset release
 cmake --build --preset release

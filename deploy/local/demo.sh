@@ -8,14 +8,14 @@
 # `clearcert replay` on the same data and seed (tests/evaluator checks that).
 #
 # Environment: CLEARCERT_BUILD_DIR (default build/release), CLEARCERT_DATA (default
-# ../shared/data/interaction), CLEARCERT_SEED (1), CLEARCERT_DEMO_OUT (default
+# ../shared/data/interaction when present, else the SUMO world generated into
+# $CLEARCERT_BUILD_DIR/world, see data-source.sh), CLEARCERT_SEED (1), CLEARCERT_DEMO_OUT (default
 # $CLEARCERT_BUILD_DIR/demo), CLEARCERT_DDS_DOMAIN (default: derived from the pid),
 # CLEARCERT_DEMO_NO_BUILD (set: do not build, the binaries must exist).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
 build=${CLEARCERT_BUILD_DIR:-build/release}
-data=${CLEARCERT_DATA:-../shared/data/interaction}
 seed=${CLEARCERT_SEED:-1}
 out=${CLEARCERT_DEMO_OUT:-$build/demo}
 domain=${CLEARCERT_DDS_DOMAIN:-$((100 + $$ % 100))}
@@ -39,6 +39,20 @@ if [[ -z ${CLEARCERT_DEMO_NO_BUILD:-} ]]; then
 fi
 for b in "${bins[@]}"; do [[ -x $b ]] || { echo "demo: $b is missing"; exit 1; }; done
 calibration_bin=${bins[0]} evaluator_bin=${bins[1]} planner_bin=${bins[2]} clearcert_bin=${bins[3]}
+
+source deploy/local/data-source.sh
+if [[ -n $data_builtin ]]; then
+  # The built-in world: made once, reused while its inputs (sites, seed, SUMO) are unchanged.
+  "$clearcert_bin" simulate --out "$data" --seed 1 --quiet | sed -n '1s/^/demo: /p'
+fi
+if [[ $data_kind == sumo ]]; then
+  world=$(tr -d '\n' <"$data/world.json")
+  version=$(sed -n 's/.*"sumo_version": *"\([^"]*\)".*/\1/p' <<<"$world")
+  world_seed=$(sed -n 's/.*"seed": *\([0-9]*\).*/\1/p' <<<"$world")
+  echo "demo: data: simulated traffic (SUMO $version, seed $world_seed) in $data"
+else
+  echo "demo: data: recorded traffic in $data"
+fi
 
 work=$(mktemp -d /tmp/clearcert-demo.XXXXXX)
 pids=()
