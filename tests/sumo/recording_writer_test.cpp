@@ -2,24 +2,17 @@
 #include "clearcert/sumo/recording_writer.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <fstream>
-#include <random>
 #include <sstream>
 
 #include "clearcert/replay/tracks.hpp"
+#include "temp_dir.hpp"
 
 namespace clearcert::sumo {
 namespace {
 
-struct TempDir {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("clearcert-sumo-" + std::to_string(getpid()) + "-" +
-                                std::to_string(std::random_device{}()));
-  TempDir() { std::filesystem::create_directories(path); }
-  ~TempDir() { std::filesystem::remove_all(path); }
-};
+using testing::TempDir;
 
 std::string bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -3,31 +3,25 @@
 #include "clearcert/sumo/world.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <set>
 #include <nlohmann/json.hpp>
-#include <random>
+#include <set>
 #include <sstream>
 
 #include "clearcert/error.hpp"
 #include "clearcert/replay/tracks.hpp"
 #include "clearcert/sumo/vehicle_types.hpp"
+#include "temp_dir.hpp"
 
 namespace clearcert::sumo {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path = fs::temp_directory_path() / ("clearcert-world-" + std::to_string(getpid()) +
-                                               "-" + std::to_string(std::random_device{}()));
-  TempDir() { fs::create_directories(path); }
-  ~TempDir() { fs::remove_all(path); }
-};
+using testing::TempDir;
 
 std::string bytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
