@@ -53,8 +53,9 @@ void add_simulate_command(CLI::App& app) {
       "writes DIR/<SITE>/vehicle_tracks_NNN.csv.gz, DIR/maps/<SITE>.net.xml, DIR/world.json");
   cmd->add_option("--out", options->world.out, "Output directory (replaced as a whole)")
       ->required();
-  cmd->add_option("--seed", options->world.seed, "Seed of every SUMO run (the same seed and "
-                                                 "inputs give byte-identical recordings)")
+  cmd->add_option("--seed", options->world.seed,
+                  "Seed of every SUMO run (the same seed and "
+                  "inputs give byte-identical recordings)")
       ->capture_default_str();
   cmd->add_option("--minutes", options->world.minutes,
                   "Recorded minutes per site (after SUMO's warm-up)")

@@ -2,14 +2,13 @@
 
 #include <expat.h>
 
+#include <Eigen/Core>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <stdexcept>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "clearcert/error.hpp"
 
@@ -71,12 +70,18 @@ void FcdParser::State::on_start(void* user, const XML_Char* name, const XML_Char
     for (auto a = attributes; *a; a += 2) {
       const char* key = a[0];
       const char* value = a[1];
-      if (std::strcmp(key, "id") == 0) sample.id = value, seen |= 1;
-      else if (std::strcmp(key, "x") == 0) sample.x = number(value, "x", line), seen |= 2;
-      else if (std::strcmp(key, "y") == 0) sample.y = number(value, "y", line), seen |= 4;
-      else if (std::strcmp(key, "angle") == 0) sample.angle_degrees = number(value, "angle", line), seen |= 8;
-      else if (std::strcmp(key, "speed") == 0) sample.speed = number(value, "speed", line), seen |= 16;
-      else if (std::strcmp(key, "type") == 0) sample.type = value, seen |= 32;
+      if (std::strcmp(key, "id") == 0)
+        sample.id = value, seen |= 1;
+      else if (std::strcmp(key, "x") == 0)
+        sample.x = number(value, "x", line), seen |= 2;
+      else if (std::strcmp(key, "y") == 0)
+        sample.y = number(value, "y", line), seen |= 4;
+      else if (std::strcmp(key, "angle") == 0)
+        sample.angle_degrees = number(value, "angle", line), seen |= 8;
+      else if (std::strcmp(key, "speed") == 0)
+        sample.speed = number(value, "speed", line), seen |= 16;
+      else if (std::strcmp(key, "type") == 0)
+        sample.type = value, seen |= 32;
     }
     if (seen != 63) {
       throw InvalidArgument("fcd line " + std::to_string(line) + ".vehicle",
@@ -105,8 +110,9 @@ void FcdParser::feed(std::string_view chunk, bool last) {
                                 last ? XML_TRUE : XML_FALSE);
   if (state_->error) std::rethrow_exception(state_->error);
   if (status != XML_STATUS_OK) {
-    throw std::runtime_error("fcd line " + std::to_string(XML_GetCurrentLineNumber(state_->parser)) +
-                             ": " + XML_ErrorString(XML_GetErrorCode(state_->parser)));
+    throw std::runtime_error("fcd line " +
+                             std::to_string(XML_GetCurrentLineNumber(state_->parser)) + ": " +
+                             XML_ErrorString(XML_GetErrorCode(state_->parser)));
   }
 }
 

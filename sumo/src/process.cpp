@@ -63,7 +63,8 @@ int run_program(const std::vector<std::string>& argv, const std::filesystem::pat
   Fd read_end, write_end;
   if (on_output) {
     int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe: " + std::string(std::strerror(errno)));
+    if (::pipe2(fds, O_CLOEXEC) != 0)
+      throw std::runtime_error("pipe: " + std::string(std::strerror(errno)));
     read_end.fd = fds[0];
     write_end.fd = fds[1];
     if (write_end.fd == 3) {  // dup2(3, 3) would keep O_CLOEXEC and close it at exec

@@ -13,8 +13,8 @@ namespace {
 void append_fixed(std::string& out, double value, int digits) {
   char buffer[64];
   if (value == 0) value = 0;  // no "-0.000"
-  auto [end, ec] = std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::fixed,
-                                 digits);
+  auto [end, ec] =
+      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::fixed, digits);
   if (ec != std::errc()) throw std::runtime_error("recording: cannot format a number");
   std::string_view text(buffer, static_cast<std::size_t>(end - buffer));
   if (text.find_first_not_of("-0.") == std::string_view::npos && text.front() == '-') {

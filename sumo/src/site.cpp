@@ -40,8 +40,8 @@ Site load_site(const std::filesystem::path& directory) {
   if (!root.IsMap()) throw InvalidArgument(manifest, "must be a mapping");
   for (const auto& entry : root) {
     const auto key = entry.first.as<std::string>();
-    static const char* kKeys[] = {"kind", "netconvert", "additional", "warmup_seconds",
-                                  "random_trips", "sumo_args"};
+    static const char* kKeys[] = {"kind",           "netconvert",   "additional",
+                                  "warmup_seconds", "random_trips", "sumo_args"};
     if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) ==
         std::end(kKeys)) {
       throw InvalidArgument(manifest + ": " + key, "unknown key");

@@ -39,9 +39,12 @@ void on_start(void* user, const XML_Char* name, const XML_Char** attributes) {
   try {
     const char *id = nullptr, *length = nullptr, *width = nullptr;
     for (auto a = attributes; *a; a += 2) {
-      if (std::strcmp(a[0], "id") == 0) id = a[1];
-      else if (std::strcmp(a[0], "length") == 0) length = a[1];
-      else if (std::strcmp(a[0], "width") == 0) width = a[1];
+      if (std::strcmp(a[0], "id") == 0)
+        id = a[1];
+      else if (std::strcmp(a[0], "length") == 0)
+        length = a[1];
+      else if (std::strcmp(a[0], "width") == 0)
+        width = a[1];
     }
     if (!id) throw InvalidArgument(r.file + ": vType.id", "must be given");
     r.types[id] = Box{dimension(r, id, "length", length), dimension(r, id, "width", width)};

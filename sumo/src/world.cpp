@@ -113,7 +113,8 @@ Tools find_tools() {
   const char* home = std::getenv("SUMO_HOME");
   t.random_trips = (std::filesystem::path(home) / "tools" / "randomTrips.py").string();
   if (!std::filesystem::is_regular_file(t.random_trips)) {
-    throw std::runtime_error(t.random_trips + ": not found; install the Debian package "
+    throw std::runtime_error(t.random_trips +
+                             ": not found; install the Debian package "
                              "'sumo-tools' (deploy/install-deps.sh does)");
   }
   return t;
@@ -165,7 +166,8 @@ struct TreeGuard {
 
 // Runs `work(i)` for i in [0, n) on `threads` threads; the first exception stops the rest and
 // is rethrown.
-void parallel_for(std::size_t n, std::size_t threads, const std::function<void(std::size_t)>& work) {
+void parallel_for(std::size_t n, std::size_t threads,
+                  const std::function<void(std::size_t)>& work) {
   std::atomic<std::size_t> next{0};
   std::atomic<bool> failed{false};
   std::exception_ptr error;
@@ -193,7 +195,8 @@ void validate(const WorldOptions& o) {
   if (!std::isfinite(o.minutes) || o.minutes <= 0) {
     throw InvalidArgument("minutes", "must be a positive number of minutes");
   }
-  if (o.minutes > 24 * 60) throw InvalidArgument("minutes", "must be at most 1440 (a day) per site");
+  if (o.minutes > 24 * 60)
+    throw InvalidArgument("minutes", "must be at most 1440 (a day) per site");
   if (!std::isfinite(o.recording_minutes) || o.recording_minutes < 0.5) {
     throw InvalidArgument("recording_minutes", "must be at least 0.5");
   }
@@ -225,8 +228,8 @@ WorldSummary summary_from_json(const nlohmann::json& j) {
   s.sumo_version = j.at("sumo_version");
   s.inputs_sha256 = j.at("inputs_sha256");
   for (const auto& site : j.at("sites")) {
-    s.sites.push_back({site.at("name"), site.at("kind"), site.at("recordings"),
-                       site.at("vehicles"), site.at("removed_vehicles"), site.at("rows")});
+    s.sites.push_back({site.at("name"), site.at("kind"), site.at("recordings"), site.at("vehicles"),
+                       site.at("removed_vehicles"), site.at("rows")});
   }
   return s;
 }
@@ -238,18 +241,20 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   setenv("SUMO_HOME", "/usr/share/sumo", /*overwrite=*/0);  // before any thread starts
   const Tools tools = find_tools();
 
-  std::vector<Site> sites = load_sites(options.sites_root.empty() ? default_sites_root()
-                                                                  : options.sites_root);
+  std::vector<Site> sites =
+      load_sites(options.sites_root.empty() ? default_sites_root() : options.sites_root);
   if (!options.sites.empty()) {
     std::vector<Site> chosen;
     for (const auto& name : options.sites) {
-      const auto it = std::find_if(sites.begin(), sites.end(), [&](const Site& s) { return s.name == name; });
+      const auto it =
+          std::find_if(sites.begin(), sites.end(), [&](const Site& s) { return s.name == name; });
       if (it == sites.end()) {
         std::string known;
         for (const auto& s : sites) known += (known.empty() ? "" : ", ") + s.name;
         throw InvalidArgument("sites", "unknown site '" + name + "' (known: " + known + ")");
       }
-      if (std::none_of(chosen.begin(), chosen.end(), [&](const Site& s) { return s.name == name; })) {
+      if (std::none_of(chosen.begin(), chosen.end(),
+                       [&](const Site& s) { return s.name == name; })) {
         chosen.push_back(*it);
       }
     }
@@ -263,13 +268,13 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     throw InvalidArgument("out", out.string() + " exists and is not a directory");
   }
   if (out_exists && !std::filesystem::is_empty(out) && !std::filesystem::exists(manifest)) {
-    throw InvalidArgument("out", out.string() +
-                                     " exists and holds no world.json: not a world to replace");
+    throw InvalidArgument("out",
+                          out.string() + " exists and holds no world.json: not a world to replace");
   }
 
   std::filesystem::create_directories(out.parent_path());
-  const auto staging = out.parent_path() / ("." + out.filename().string() + ".tmp-" +
-                                            std::to_string(::getpid()));
+  const auto staging =
+      out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()));
   std::filesystem::remove_all(staging);
   TreeGuard staging_guard{staging};
   const auto work = staging / ".work";
@@ -291,7 +296,8 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
       std::sort(files.begin(), files.end());
       key << "site " << site.name << "\n";
       for (const auto& f : files) {
-        key << f.lexically_relative(site.directory).string() << " " << sha256_hex(read_file(f)) << "\n";
+        key << f.lexically_relative(site.directory).string() << " " << sha256_hex(read_file(f))
+            << "\n";
       }
     }
     summary.inputs_sha256 = sha256_hex(key.str());
@@ -341,9 +347,10 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   parallel_for(sites.size(), threads, [&](std::size_t s) {
     const auto dir = work / sites[s].name;
     std::filesystem::create_directories(dir);
-    run_or_throw({tools.netconvert, "-c", sites[s].netconvert_config.string(), "-o",
-                  nets[s].string(), "--seed", std::to_string(run_seed(options.seed, sites[s].name, 0))},
-                 dir / "netconvert.log", "site " + sites[s].name);
+    run_or_throw(
+        {tools.netconvert, "-c", sites[s].netconvert_config.string(), "-o", nets[s].string(),
+         "--seed", std::to_string(run_seed(options.seed, sites[s].name, 0))},
+        dir / "netconvert.log", "site " + sites[s].name);
     const std::string net = read_file(nets[s]);
     std::ofstream(staging / "maps" / (sites[s].name + ".net.xml"), std::ios::binary)
         << without_generated_comment(net);
@@ -361,16 +368,21 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     std::filesystem::create_directories(dir);
     const std::string what = "site " + site.name + ", recording " + name;
     const std::string seed = std::to_string(run_seed(options.seed, site.name, job.index));
-    const auto warmup_frames = static_cast<std::int64_t>(std::llround(site.warmup_seconds / kStepSeconds));
+    const auto warmup_frames =
+        static_cast<std::int64_t>(std::llround(site.warmup_seconds / kStepSeconds));
     const auto frames = static_cast<std::int64_t>(std::llround(job.seconds / kStepSeconds));
     std::ostringstream end_time;  // exclusive: SUMO does not run the step at --end
     end_time << (warmup_frames + frames + 1) * kStepSeconds;
     const auto trips = dir / "trips.xml", routes = dir / "routes.xml", log = dir / "tools.log";
 
-    std::vector<std::string> random_trips{tools.python, tools.random_trips, "-n", nets[job.site].string(),
-                                          "-o", trips.string(), "--seed", seed, "--begin", "0",
-                                          "--end", end_time.str()};
-    random_trips.insert(random_trips.end(), site.random_trips_args.begin(), site.random_trips_args.end());
+    std::vector<std::string> random_trips{tools.python, tools.random_trips,
+                                          "-n",         nets[job.site].string(),
+                                          "-o",         trips.string(),
+                                          "--seed",     seed,
+                                          "--begin",    "0",
+                                          "--end",      end_time.str()};
+    random_trips.insert(random_trips.end(), site.random_trips_args.begin(),
+                        site.random_trips_args.end());
     run_or_throw(random_trips, log, what);
     run_or_throw({tools.duarouter, "-n", nets[job.site].string(), "--route-files", trips.string(),
                   "--additional-files", site.additional.string(), "-o", routes.string(),
@@ -396,12 +408,30 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     std::ostringstream fcd_begin;
     fcd_begin << (warmup_frames + 1) * kStepSeconds;
     const auto errors = dir / "sumo-errors.log";
-    std::vector<std::string> sumo{tools.sumo, "-n", nets[job.site].string(), "-r", routes.string(),
-                                  "--additional-files", site.additional.string(), "--step-length",
-                                  "0.1", "--seed", seed, "--begin", "0", "--end", end_time.str(),
-                                  "--fcd-output", "/dev/fd/3", "--fcd-output.attributes",
-                                  "x,y,angle,speed,type", "--device.fcd.begin", fcd_begin.str(),
-                                  "--no-step-log", "--duration-log.disable", "--error-log",
+    std::vector<std::string> sumo{tools.sumo,
+                                  "-n",
+                                  nets[job.site].string(),
+                                  "-r",
+                                  routes.string(),
+                                  "--additional-files",
+                                  site.additional.string(),
+                                  "--step-length",
+                                  "0.1",
+                                  "--seed",
+                                  seed,
+                                  "--begin",
+                                  "0",
+                                  "--end",
+                                  end_time.str(),
+                                  "--fcd-output",
+                                  "/dev/fd/3",
+                                  "--fcd-output.attributes",
+                                  "x,y,angle,speed,type",
+                                  "--device.fcd.begin",
+                                  fcd_begin.str(),
+                                  "--no-step-log",
+                                  "--duration-log.disable",
+                                  "--error-log",
                                   errors.string()};
     sumo.insert(sumo.end(), site.sumo_args.begin(), site.sumo_args.end());
     run_or_throw(sumo, dir / "sumo.log", what, [&](std::string_view chunk) { parser.feed(chunk); });
@@ -434,8 +464,8 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   // stands where it stood.
   TreeGuard old_guard;
   if (out_exists) {
-    old_guard.path = out.parent_path() / ("." + out.filename().string() + ".old-" +
-                                          std::to_string(::getpid()));
+    old_guard.path =
+        out.parent_path() / ("." + out.filename().string() + ".old-" + std::to_string(::getpid()));
     std::filesystem::rename(out, old_guard.path);
   }
   std::filesystem::rename(staging, out);

@@ -8,13 +8,13 @@
 // that only needs traffic runs everywhere.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace clearcert::replay::testing {
 
@@ -34,10 +34,10 @@ std::vector<std::string> few_recordings(Traffic traffic, std::size_t n = 6);
 std::filesystem::path sample_recording(Traffic traffic);
 
 // Skips the calling test, saying why, when there is no recorded data.
-#define CLEARCERT_SKIP_WITHOUT_RECORDINGS()                                               \
-  if (!::clearcert::replay::testing::have_recordings())                                  \
-  GTEST_SKIP() << "no recorded INTERACTION data at "                                     \
-               << ::clearcert::replay::testing::interaction_dir()                       \
+#define CLEARCERT_SKIP_WITHOUT_RECORDINGS()                       \
+  if (!::clearcert::replay::testing::have_recordings())           \
+  GTEST_SKIP() << "no recorded INTERACTION data at "              \
+               << ::clearcert::replay::testing::interaction_dir() \
                << " (set CLEARCERT_DATA_DIR to a copy of the dataset to run this test)"
 
 // A test parametrized by the traffic source; tests of recorded data skip without recordings.

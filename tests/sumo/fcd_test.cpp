@@ -77,14 +77,16 @@ TEST(FcdParser, ReadsEveryVehicleOfEveryTimestepWhateverTheChunks) {
 TEST(FcdParser, AVehicleWithoutPositionOrABrokenDocumentIsAnError) {
   FcdParser missing([](const FcdSample&) {});
   try {
-    missing.feed(R"(<fcd-export><timestep time="0"><vehicle id="a" x="1" angle="0" speed="0" type="car"/>)");
+    missing.feed(
+        R"(<fcd-export><timestep time="0"><vehicle id="a" x="1" angle="0" speed="0" type="car"/>)");
     FAIL();
   } catch (const InvalidArgument& e) {
     EXPECT_EQ(e.field(), "fcd line 1.vehicle");
   }
   FcdParser nan([](const FcdSample&) {});
   try {
-    nan.feed(R"(<fcd-export><timestep time="0"><vehicle id="a" x="nan" y="0" angle="0" speed="0" type="car"/>)");
+    nan.feed(
+        R"(<fcd-export><timestep time="0"><vehicle id="a" x="nan" y="0" angle="0" speed="0" type="car"/>)");
     FAIL();
   } catch (const InvalidArgument& e) {
     EXPECT_EQ(e.field(), "fcd line 1.x");

@@ -10,9 +10,9 @@
 namespace clearcert::sumo::testing {
 
 struct TempDir {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("clearcert-sumo-" + std::to_string(getpid()) + "-" +
-                                std::to_string(std::random_device{}()));
+  std::filesystem::path path =
+      std::filesystem::temp_directory_path() /
+      ("clearcert-sumo-" + std::to_string(getpid()) + "-" + std::to_string(std::random_device{}()));
   TempDir() { std::filesystem::create_directories(path); }
   ~TempDir() { std::filesystem::remove_all(path); }
   TempDir(const TempDir&) = delete;

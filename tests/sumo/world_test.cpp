@@ -78,8 +78,8 @@ TEST(SumoWorld, TheTestWorldIsRecordingsTheReplayReads) {
     EXPECT_LE(site["removed_vehicles"].get<std::size_t>(), 3u);  // no gridlock
     std::size_t rows = 0, vehicles = 0;
     for (int r = 0; r < 2; ++r) {
-      const auto rec = replay::load_recording(world / name /
-                                              ("vehicle_tracks_00" + std::to_string(r) + ".csv.gz"));
+      const auto rec = replay::load_recording(
+          world / name / ("vehicle_tracks_00" + std::to_string(r) + ".csv.gz"));
       rows += rec.rows;
       vehicles += rec.tracks.size();
       EXPECT_EQ(rec.first_frame, 1);
@@ -120,7 +120,8 @@ TEST(SumoWorld, SameSeedSameBytesAtAnyThreadCountAnotherSeedOtherTraffic) {
   generate_world(c);
   const std::string file = "SUMO_Roundabout/vehicle_tracks_000.csv.gz";
   EXPECT_NE(bytes(a.out / file), bytes(c.out / file));
-  EXPECT_EQ(bytes(a.out / "maps/SUMO_Roundabout.net.xml"), bytes(c.out / "maps/SUMO_Roundabout.net.xml"));
+  EXPECT_EQ(bytes(a.out / "maps/SUMO_Roundabout.net.xml"),
+            bytes(c.out / "maps/SUMO_Roundabout.net.xml"));
 
   // The same inputs again: reused as they are; --force makes them anew, byte for byte.
   EXPECT_TRUE(generate_world(a).reused);

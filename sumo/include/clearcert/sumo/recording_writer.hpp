@@ -22,8 +22,8 @@ class RecordingWriter {
   // `frame` counts from 1 at the first recorded step; one frame is `frame_seconds`.
   explicit RecordingWriter(double frame_seconds = 0.1) : frame_seconds_(frame_seconds) {}
 
-  void add(const std::string& vehicle, const std::string& type, const Box& box,
-           std::int64_t frame, const Pose& pose, double speed);
+  void add(const std::string& vehicle, const std::string& type, const Box& box, std::int64_t frame,
+           const Pose& pose, double speed);
 
   // Writes every vehicle not in `removed`; returns the number of rows written.
   std::size_t write(const std::filesystem::path& file, const std::set<std::string>& removed) const;
