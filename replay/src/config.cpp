@@ -121,8 +121,14 @@ void validate(const ReplayConfig& c) {
   require(p.idm_a_max > 0 && p.idm_b > 0 && p.max_deceleration > 0, "proposals.idm_a_max",
           "a_max, b and max_deceleration must be positive");
   const auto& pr = s.predictor;
+  // Upper limits: a window holds (1 + samples) × max_agents × steps poses, so a typo such as
+  // --samples 100000000 must be an error naming the setting, not an allocation failure.
   require(pr.max_agents >= 1, "predictor.max_agents", "must be at least 1");
+  require(pr.max_agents <= kMaxPredictedAgents, "predictor.max_agents",
+          "must be at most " + std::to_string(kMaxPredictedAgents));
   require(pr.samples >= 1, "predictor.samples", "must be at least 1");
+  require(pr.samples <= kMaxSamples, "predictor.samples",
+          "must be at most " + std::to_string(kMaxSamples));
   require(pr.w_constant_velocity >= 0 && pr.w_history_trend >= 0 && pr.w_brake >= 0 &&
               pr.w_turn >= 0 &&
               pr.w_constant_velocity + pr.w_history_trend + pr.w_brake + pr.w_turn > 0,

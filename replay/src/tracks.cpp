@@ -46,6 +46,14 @@ std::string read_all(const std::filesystem::path& path) {
     if (n == 0) break;
     out.append(buffer.data(), static_cast<std::size_t>(n));
   }
+  // A gzip file cut short (a truncated copy or download) decompresses to a shorter, valid
+  // looking recording; only zlib's state says the stream never reached its end.
+  int status = Z_OK;
+  const char* message = gzerror(file.get(), &status);
+  if (status != Z_OK) {
+    throw TrackFileError(path.string(), 0, "",
+                         std::string("truncated or corrupt gzip: ") + (message ? message : ""));
+  }
   return out;
 }
 

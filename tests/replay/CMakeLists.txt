@@ -30,6 +30,11 @@ if(TARGET clearcert)
     COMMAND ${CMAKE_COMMAND} -E compare_files ${replay_out}/t1/results.json
             ${replay_out}/t2/results.json)
   set_tests_properties(replay_cli_same_results PROPERTIES FIXTURES_REQUIRED replay_cli)
+  add_test(NAME replay_cli_huge_samples
+    COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/huge --samples 100000000
+            --quiet)
+  set_tests_properties(replay_cli_huge_samples PROPERTIES
+    PASS_REGULAR_EXPRESSION "invalid argument: predictor.samples: must be at most 4096")
   add_test(NAME replay_cli_bad_data
     COMMAND clearcert replay --data ${replay_out}/no-such-dir --out ${replay_out}/bad --quiet)
   set_tests_properties(replay_cli_bad_data PROPERTIES

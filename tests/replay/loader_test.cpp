@@ -158,6 +158,32 @@ TEST(Loader, MissingDirectoryAndEmptyDirectory) {
   EXPECT_THROW(load_recording(dir.path() / "nope.csv.gz"), TrackFileError);
 }
 
+TEST(Loader, AGzipFileCutShortIsRejectedNamingTheFile) {
+  // A truncated copy: the cut lands where the decompressed text ends at a row boundary or
+  // inside a row; either way zlib knows the stream never ended, and so must the loader.
+  TempDir dir;
+  std::string csv = kHeader;
+  for (int f = 1; f <= 4000; ++f) {
+    csv += "1," + std::to_string(f) + "," + std::to_string(100 * f) +
+           ",car," + std::to_string(f * 0.37) + ",2.5,3.7,0,0,4.5,1.8\n";
+  }
+  const auto whole = dir.write("S/whole.csv.gz", csv, /*gzip=*/true);
+  EXPECT_EQ(load_recording(whole).rows, 4000u);
+  const auto size = std::filesystem::file_size(whole);
+  for (const auto keep : {size / 2, size - 9, size - 1}) {  // 8-byte trailer: CRC and length
+    const auto cut = dir.path() / "S" / ("cut" + std::to_string(keep) + ".csv.gz");
+    std::filesystem::copy_file(whole, cut);
+    std::filesystem::resize_file(cut, keep);
+    try {
+      load_recording(cut);
+      FAIL() << "a file cut to " << keep << " of " << size << " bytes was read";
+    } catch (const TrackFileError& e) {
+      EXPECT_EQ(e.file(), cut.string());
+      EXPECT_NE(e.reason().find("truncated or corrupt gzip"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Loader, FindsEveryRecordingOfTheDataset) {
   CLEARCERT_SKIP_WITHOUT_RECORDINGS();
   EXPECT_EQ(find_track_files(interaction_dir()).size(), 97u);

@@ -278,6 +278,18 @@ TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {
   } catch (const InvalidArgument& e) {
     EXPECT_EQ(e.field(), "config.scenario.predictor.sample");
   }
+  // Limits that keep a typo from becoming an allocation failure.
+  ReplayConfig huge = defaults;
+  huge.scenario.predictor.samples = 100000000;
+  try {
+    validate(huge);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(std::string(e.what()), "predictor.samples: must be at most 4096");
+  }
+  huge = defaults;
+  huge.scenario.predictor.max_agents = 100000;
+  EXPECT_THROW(validate(huge), InvalidArgument);
   const auto bad_value = dir.write("b.json", R"({"etas": [0.1, 1.5]})");
   EXPECT_THROW(load_config(bad_value, defaults), InvalidArgument);
   const auto good = dir.write(

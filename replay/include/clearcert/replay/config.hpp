@@ -43,6 +43,10 @@ struct ProposalConfig {
   double step_seconds = 0.1;
 };
 
+// Limits that validate() enforces: beyond them one window's futures alone take gigabytes.
+inline constexpr std::size_t kMaxSamples = 4096;
+inline constexpr std::size_t kMaxPredictedAgents = 256;
+
 // The predictor: nominal constant velocity plus N joint samples from a mode mixture with
 // noise on acceleration and yaw rate (docs/replay.md states the model).
 struct PredictorConfig {
