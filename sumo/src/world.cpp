@@ -11,7 +11,7 @@
 #include <iomanip>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <regex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -120,27 +120,46 @@ Tools find_tools() {
   return t;
 }
 
+// The text between `prefix` and the next quote in `line` from `from` on, and where it ends.
+std::optional<std::pair<std::string, std::size_t>> quoted_after(const std::string& line,
+                                                                std::string_view prefix,
+                                                                std::size_t from = 0) {
+  const auto begin = line.find(prefix, from);
+  if (begin == std::string::npos) return std::nullopt;
+  const auto start = begin + prefix.size();
+  const auto end = line.find('\'', start);
+  if (end == std::string::npos) return std::nullopt;
+  return std::pair{line.substr(start, end - start), end + 1};
+}
+
 std::string sumo_version(const Tools& tools, const std::filesystem::path& work) {
   const auto log = work / "sumo-version.log";
   run_or_throw({tools.sumo, "--version"}, log, "sumo --version");
-  const std::string text = read_file(log);
-  std::smatch m;
-  if (!std::regex_search(text, m, std::regex(R"(Version ([0-9][^\s]*))"))) {
+  const std::string text = read_file(log);  // "Eclipse SUMO sumo Version 1.15.0\n ..."
+  const auto at = text.find("Version ");
+  const auto start = at == std::string::npos ? at : at + 8;
+  const auto end = start == std::string::npos ? start : text.find_first_of(" \t\r\n", start);
+  if (start == std::string::npos || end == start || start >= text.size()) {
     throw std::runtime_error("sumo --version: no version in its output");
   }
-  return m[1];
+  return text.substr(start, end - start);
 }
 
 // Vehicles SUMO teleported (jam) or reported in a collision: their tracks jump or overlap.
+//   Warning: Teleporting vehicle 'v'; waited too long (jam), lane='e_0', time=61.00.
+//   Warning: Vehicle 'a'; collision with vehicle 'b', lane='e_0', gap=-1.00, time=3.10 ...
 std::set<std::string> removed_vehicles(const std::filesystem::path& error_log) {
-  static const std::regex teleport(R"(Teleporting vehicle '([^']+)')");
-  static const std::regex collision(R"(Vehicle '([^']+)'; collision with vehicle '([^']+)')");
   std::set<std::string> out;
   std::ifstream in(error_log);
   for (std::string line; std::getline(in, line);) {
-    std::smatch m;
-    if (std::regex_search(line, m, teleport)) out.insert(m[1]);
-    if (std::regex_search(line, m, collision)) out.insert(m[1]), out.insert(m[2]);
+    if (const auto v = quoted_after(line, "Teleporting vehicle '")) out.insert(v->first);
+    if (line.find("collision with vehicle '") == std::string::npos) continue;
+    if (const auto a = quoted_after(line, "Vehicle '")) {
+      out.insert(a->first);
+      if (const auto b = quoted_after(line, "collision with vehicle '", a->second)) {
+        out.insert(b->first);
+      }
+    }
   }
   return out;
 }
