@@ -100,15 +100,20 @@ TEST(EvaluatorDds, CertificateWrittenBeforeAReaderMatchedStillReachesIt) {
 struct BadCase {
   std::string name;
   std::function<void(v1::PlanningQuery&)> spoil;
-  std::string field;  // the reason must name it
+  std::string field;           // the reason must name it: a field of PlanningQuery
+  bool bad_statistic = false;  // then one Certificate holding the statistic as sent
 };
 
+// The wire's error contract (docs/evaluator.md, "What a Certificate holds"): a rejected query
+// gets one INVALID_QUERY Certificate per pipeline it asked for, each naming its statistic and
+// fingerprint, the reason "field: why" naming the message's own field; nothing certified.
 TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing) {
   TempDir dir;
   EvaluatorConfig config = testing::test_config(dir.path);
   config.limits.max_agents = 4;
   config.limits.max_samples = 16;
   EvaluatorService service(config);
+  const std::vector<Pipeline> pipelines = make_pipelines(config.pipeline);
   Planner planner(testing::test_dds_settings());
   ASSERT_TRUE(planner.wait_matched());
 
@@ -128,35 +133,70 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
          for (auto& a : m.agents()) a.samples().push_back(a.samples()[0]);
        },
        "agents[0].samples"},
-      {"unknown statistic", [](v1::PlanningQuery& m) { m.statistic("median"); }, "statistic"},
-      {"unserved statistic", [](v1::PlanningQuery& m) { m.statistic("cvar0.50"); }, "statistic"},
+      {"unknown statistic", [](v1::PlanningQuery& m) { m.statistic("median"); }, "statistic", true},
+      {"unserved statistic", [](v1::PlanningQuery& m) { m.statistic("cvar0.50"); }, "statistic",
+       true},
+      {"beta out of range", [](v1::PlanningQuery& m) { m.statistic("cvar1.5"); }, "statistic",
+       true},
       {"native index out of range", [](v1::PlanningQuery& m) { m.native_index(99); },
        "native_index"},
       {"bad ego box", [](v1::PlanningQuery& m) { m.ego_box().width(-1); }, "ego_box.width"},
+      {"zero step", [](v1::PlanningQuery& m) { m.step_seconds(0); }, "step_seconds"},
+      {"short valid mask", [](v1::PlanningQuery& m) { m.agents()[2].valid().pop_back(); },
+       "agents[2].valid"},
   };
+  std::size_t expected = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {
     QueryData q = synthetic_query(100 + i, small_size());
     q.window = static_cast<std::uint32_t>(i);
     v1::PlanningQuery m = to_message(q);
+    ASSERT_EQ(m.statistic(), "");  // asks for every pipeline
     cases[i].spoil(m);
     planner.publish(m);
+    expected += cases[i].bad_statistic ? 1 : pipelines.size();
   }
-  const auto certificates = planner.certificates(cases.size());
-  ASSERT_EQ(certificates.size(), cases.size());
+  const auto certificates = planner.certificates(expected);
+  ASSERT_EQ(certificates.size(), expected);
+  std::map<std::uint32_t, std::vector<v1::Certificate>> by_window;
+  for (const auto& c : certificates) by_window[c.window_id()].push_back(c);
   for (std::size_t i = 0; i < cases.size(); ++i) {
-    const v1::Certificate& c = certificates[i];
-    EXPECT_EQ(c.window_id(), i);
-    EXPECT_EQ(c.status(), v1::INVALID_QUERY) << cases[i].name;
-    EXPECT_FALSE(c.certified());
-    EXPECT_EQ(c.reason().rfind(cases[i].field + ":", 0), 0u) << cases[i].name << ": " << c.reason();
+    SCOPED_TRACE(cases[i].name);
+    const auto& answer = by_window[static_cast<std::uint32_t>(i)];
+    ASSERT_EQ(answer.size(), cases[i].bad_statistic ? 1 : pipelines.size());
+    for (std::size_t k = 0; k < answer.size(); ++k) {
+      const v1::Certificate& c = answer[k];
+      EXPECT_EQ(c.status(), v1::INVALID_QUERY);
+      EXPECT_FALSE(c.certified());
+      EXPECT_EQ(c.reason().rfind(cases[i].field + ": ", 0), 0u) << c.reason();
+      EXPECT_EQ(c.q_hat(), kInf);
+      EXPECT_EQ(c.lower_bound(), -kInf);
+      EXPECT_TRUE(std::isnan(c.plan_time_margin()));
+      EXPECT_TRUE(c.plan_time_margins().empty());
+      EXPECT_EQ(c.calibration_version(), -1);
+      EXPECT_EQ(c.eta(), config.calibration.eta);
+      if (cases[i].bad_statistic) {
+        EXPECT_FALSE(c.statistic().empty());  // as sent
+        EXPECT_TRUE(c.fingerprint().empty());
+      } else {
+        EXPECT_EQ(c.statistic(), pipelines[k].statistic_name);
+        EXPECT_EQ(c.fingerprint(), pipelines[k].fingerprint);
+      }
+    }
   }
-  // Still serving.
+  EXPECT_EQ(by_window[8].at(0).statistic(), "cvar1.5");
+  EXPECT_EQ(by_window[8].at(0).reason(),
+            "statistic: 'cvar1.5' is not a statistic: its β must be in (0, 1]");
+  // Still serving; a valid query without a calibration: NO_CALIBRATION naming the
+  // Certificate's own field.
   QueryData good = synthetic_query(5, small_size());
   good.window = 1000;
   planner.publish(to_message(good));
-  const auto after = planner.certificates(cases.size() + 3);
-  ASSERT_EQ(after.size(), cases.size() + 3);
-  EXPECT_EQ(by_statistic(after, "nominal", 1000).status(), v1::NO_CALIBRATION);
+  const auto after = planner.certificates(expected + 3);
+  ASSERT_EQ(after.size(), expected + 3);
+  const v1::Certificate& none = by_statistic(after, "nominal", 1000);
+  EXPECT_EQ(none.status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(none.reason().rfind("calibration_version: no version of fingerprint ", 0), 0u)
+      << none.reason();
   EXPECT_EQ(service.stats().invalid_queries, cases.size());
 }
 
@@ -251,6 +291,8 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
   } while (last.status() == v1::OK &&
            std::chrono::steady_clock::now() - lost < std::chrono::seconds(10));
   EXPECT_EQ(last.status(), v1::STALE_CALIBRATION) << last.reason();
+  EXPECT_EQ(last.reason().rfind("calibration_version: the watch stream of version ", 0), 0u)
+      << last.reason();
   EXPECT_FALSE(last.certified());
   EXPECT_EQ(last.q_hat(), expected_q_hat);  // reported, not applied
   EXPECT_GE(std::chrono::steady_clock::now() - lost, std::chrono::milliseconds(900));

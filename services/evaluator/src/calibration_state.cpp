@@ -47,18 +47,19 @@ CalibrationView CalibrationState::view(const std::string& fingerprint,
   CalibrationView v;
   auto it = entries_.find(fingerprint);
   if (it == entries_.end()) {
-    v.reason = "calibration: no pipeline with fingerprint " + fingerprint;
+    v.reason = "fingerprint: this evaluator runs no pipeline with fingerprint " + fingerprint;
     return v;
   }
   const Entry& e = it->second;
   if (!e.version) {
-    v.reason = "calibration: no version for fingerprint " + fingerprint + " yet";
+    v.reason = "calibration_version: no version of fingerprint " + fingerprint +
+               " on the watched alias yet";
     return v;
   }
   v.version = e.version->version;
   if (!e.version->q_hat) {
     std::ostringstream s;
-    s << "calibration: version " << v.version << " has no q_hat for eta " << eta_;
+    s << "q_hat: version " << v.version << " has no q̂ for eta " << eta_;
     v.reason = s.str();
     return v;
   }
@@ -66,8 +67,11 @@ CalibrationView CalibrationState::view(const std::string& fingerprint,
   if (!e.connected && now - e.lost_since > stale_after_) {
     v.status = CalibrationStatus::kStale;
     const auto lost = std::chrono::duration_cast<std::chrono::milliseconds>(now - e.lost_since);
-    v.reason = "calibration: stream lost " + std::to_string(lost.count() / 1000.0) +
-               " s ago, longer than the allowed age";
+    const auto allowed = std::chrono::duration_cast<std::chrono::milliseconds>(stale_after_);
+    std::ostringstream s;
+    s << "calibration_version: the watch stream of version " << v.version << " was lost "
+      << lost.count() / 1000.0 << " s ago (stale after " << allowed.count() / 1000.0 << " s)";
+    v.reason = s.str();
     return v;
   }
   v.status = CalibrationStatus::kOk;

@@ -31,7 +31,15 @@ std::vector<std::size_t> requested_pipelines(const std::string& statistic,
     for (std::size_t i = 0; i < pipelines.size(); ++i) out.push_back(i);
     return out;
   }
-  const std::string name = statistic_name(parse_statistic(statistic));
+  std::string name;
+  try {
+    name = statistic_name(parse_statistic(statistic));
+  } catch (const InvalidArgument& e) {
+    // The core names its own struct's field (statistic.beta); the planner sent a string.
+    throw InvalidArgument("statistic", "'" + statistic + "' is not a statistic: " +
+                                           (e.field() == "statistic.beta" ? "its β " : "") +
+                                           e.reason());
+  }
   for (std::size_t i = 0; i < pipelines.size(); ++i) {
     if (pipelines[i].statistic_name == name) out.push_back(i);
   }
@@ -88,21 +96,41 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
   return out;
 }
 
-v1::Certificate invalid_query_certificate(const v1::PlanningQuery& message,
-                                          const std::string& reason) {
+std::vector<v1::Certificate> rejected_query_certificates(const v1::PlanningQuery& message,
+                                                         std::span<const Pipeline> pipelines,
+                                                         const CalibrationSettings& settings,
+                                                         v1::CertificateStatus status,
+                                                         const std::string& reason) {
   v1::Certificate c;
   c.vehicle_id(message.vehicle_id());
   c.session_id(message.session_id());
   c.window_id(message.window_id());
   c.plan_time(message.plan_time());
-  c.statistic(message.statistic());
-  c.status(v1::INVALID_QUERY);
+  c.status(status);
   c.reason(reason);
+  c.plan_time_margin(std::numeric_limits<double>::quiet_NaN());
   c.q_hat(kInf);
-  c.lower_bound(-kInf);
+  c.eta(settings.eta);
+  c.rho(settings.rho);
+  c.calibration_alias(settings.alias);
   c.calibration_version(-1);
+  c.lower_bound(-kInf);
   c.certified(false);
-  return c;
+
+  std::vector<std::size_t> wanted;
+  try {
+    wanted = requested_pipelines(message.statistic(), pipelines);
+  } catch (const InvalidArgument&) {
+    c.statistic(message.statistic());  // the bad field itself, as sent
+    return {c};
+  }
+  std::vector<v1::Certificate> out;
+  for (std::size_t index : wanted) {
+    c.statistic(pipelines[index].statistic_name);
+    c.fingerprint(pipelines[index].fingerprint);
+    out.push_back(c);
+  }
+  return out;
 }
 
 }  // namespace clearcert::evaluator

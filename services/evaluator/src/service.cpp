@@ -233,13 +233,14 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       invalid = true;
       spdlog::warn("query {} {} #{}: INVALID_QUERY {}", message.vehicle_id(), message.session_id(),
                    message.window_id(), e.what());
-      certificates.push_back(invalid_query_certificate(message, e.what()));
+      certificates = rejected_query_certificates(message, pipelines, config.calibration,
+                                                 v1::INVALID_QUERY, e.what());
     } catch (const std::exception& e) {
       spdlog::error("query {} {} #{}: {}", message.vehicle_id(), message.session_id(),
                     message.window_id(), e.what());
-      v1::Certificate c = invalid_query_certificate(message, e.what());
-      c.status(v1::INTERNAL_ERROR);
-      certificates = {c};
+      certificates =
+          rejected_query_certificates(message, pipelines, config.calibration, v1::INTERNAL_ERROR,
+                                      std::string("evaluator: ") + e.what());
     }
     const auto elapsed = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start);
     std::uint64_t certified = 0;

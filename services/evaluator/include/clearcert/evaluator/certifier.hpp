@@ -30,8 +30,8 @@ struct CertifiedQuery {
 };
 
 // Pipelines a query asks for: all for an empty statistic, else the one whose statistic_name
-// matches (any decimal β is accepted, "cvar0.3" = "cvar0.30"). Throws InvalidArgument
-// ("statistic", ...) for an unknown or unserved statistic.
+// matches (any decimal β is accepted, "cvar0.3" = "cvar0.30"). Throws InvalidArgument naming
+// the message's field `statistic` for a malformed, out-of-range ("cvar1.5") or unserved one.
 std::vector<std::size_t> requested_pipelines(const std::string& statistic,
                                              std::span<const Pipeline> pipelines);
 
@@ -40,9 +40,16 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
                              const CalibrationState& calibration,
                              const CalibrationSettings& settings, Clock::time_point now);
 
-// The answer to a rejected query: status INVALID_QUERY, `reason` = "field: why", the
-// message's keys echoed back, nothing certified.
-v1::Certificate invalid_query_certificate(const v1::PlanningQuery& message,
-                                          const std::string& reason);
+// The answer to a query that was not evaluated (`status` INVALID_QUERY or INTERNAL_ERROR,
+// `reason` = "field: why"): the message's keys echoed back and one Certificate per pipeline
+// the query asked for, each with its statistic and fingerprint — so an empty `statistic`
+// never appears on a Certificate. When `statistic` itself is the bad field, one Certificate
+// holding it as sent, with no fingerprint. Nothing certified: no margins (plan_time_margin
+// NaN), q̂ +∞, lower bound −∞, calibration_version −1; η, ρ and the alias as configured.
+std::vector<v1::Certificate> rejected_query_certificates(const v1::PlanningQuery& message,
+                                                         std::span<const Pipeline> pipelines,
+                                                         const CalibrationSettings& settings,
+                                                         v1::CertificateStatus status,
+                                                         const std::string& reason);
 
 }  // namespace clearcert::evaluator
