@@ -3,9 +3,12 @@
 //               and certify for every pipeline) for the paper-size query, p50/p99;
 //   latency   — planner publish → certificate received, the evaluator in another process,
 //               loopback with the shared-memory transport, p50/p99;
-//   sustained — 10 vehicles × 10 queries/s for a while, counting lost certificates.
-// Usage: bench_evaluator [compute|latency|sustained|all] [--iterations N] [--seconds S]
-// (the benchmark starts its own evaluator child: `bench_evaluator --serve DOMAIN`).
+//   sustained — 10 vehicles × 10 queries/s for a while, counting lost certificates;
+//   udp       — paper-size queries at 10 Hz for --seconds with shared memory off (the path of
+//               every planner on another host or of another vendor), once with the shipped
+//               profile's 4 MiB socket buffers and once with the kernel's default, p50/p99/lost.
+// Usage: bench_evaluator [compute|latency|sustained|udp|all] [--iterations N] [--seconds S]
+// (the benchmark starts its own evaluator child: `bench_evaluator --serve DOMAIN QOS PROFILE`).
 #include <spawn.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -17,11 +20,15 @@
 #include <condition_variable>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -61,10 +68,14 @@ Summary summarize(std::vector<double> us) {
   return {at(0.50), at(0.99), us.back()};
 }
 
-ev::DdsSettings settings(int domain) {
+const std::string kShippedQos = std::string(CLEARCERT_SOURCE_DIR) + "/deploy/qos/clearcert.xml";
+
+ev::DdsSettings settings(int domain, const std::string& qos_file = kShippedQos,
+                         const std::string& profile = "clearcert_participant") {
   ev::DdsSettings s;
   s.domain_id = domain;
-  s.qos_file = std::string(CLEARCERT_SOURCE_DIR) + "/deploy/qos/clearcert.xml";
+  s.qos_file = qos_file;
+  s.participant_profile = profile;
   return s;
 }
 
@@ -125,8 +136,10 @@ void compute(std::size_t iterations) {
 class Client : public dds::DataReaderListener {
  public:
   // Counts only the certificates of `vehicle` (every client reads the whole topic).
-  Client(int domain, const std::string& name, std::string vehicle)
-      : participant_(std::make_unique<ev::DdsParticipant>(settings(domain), name)),
+  Client(int domain, const std::string& name, std::string vehicle,
+         const ev::DdsSettings& dds_settings = {})
+      : participant_(std::make_unique<ev::DdsParticipant>(
+            dds_settings.qos_file.empty() ? settings(domain) : dds_settings, name)),
         vehicle_(std::move(vehicle)) {
     participant_->register_clearcert_topics();
     writer_ = participant_->writer("query");
@@ -152,6 +165,14 @@ class Client : public dds::DataReaderListener {
       ++count_;
       cv_.notify_all();
     }
+  }
+
+  // When the certificate of (vehicle, window) arrived, if it did.
+  std::optional<Clock::time_point> received(const std::string& vehicle, std::uint32_t window) {
+    std::lock_guard lock(mutex_);
+    const auto it = received_.find({vehicle, window});
+    if (it == received_.end()) return std::nullopt;
+    return it->second;
   }
 
   bool wait_for(const std::string& vehicle, std::uint32_t window, Clock::time_point& at,
@@ -180,11 +201,13 @@ class Client : public dds::DataReaderListener {
 
 struct Server {
   pid_t pid = -1;
-  explicit Server(int domain) {
+  explicit Server(int domain, const std::string& qos_file = kShippedQos,
+                  const std::string& profile = "clearcert_participant") {
     const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
     const std::string d = std::to_string(domain);
-    std::vector<char*> argv{const_cast<char*>(self.c_str()), const_cast<char*>("--serve"),
-                            const_cast<char*>(d.c_str()), nullptr};
+    std::vector<char*> argv{const_cast<char*>(self.c_str()),    const_cast<char*>("--serve"),
+                            const_cast<char*>(d.c_str()),       const_cast<char*>(qos_file.c_str()),
+                            const_cast<char*>(profile.c_str()), nullptr};
     if (posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
       throw std::runtime_error("cannot start the evaluator child");
     }
@@ -270,12 +293,94 @@ void sustained(int domain, double seconds) {
       expected * kVehicles - std::min(received, expected * kVehicles));
 }
 
+// One planner on UDP only, paper-size queries at 10 Hz for `seconds`, against the evaluator
+// child already serving on the same profile. Certificates still missing 10 s after the last
+// query are lost. Runs in a process of its own: Fast DDS keeps one XML profile registry per
+// process, and the first file loaded would win.
+int udp_client(int domain, const std::string& qos_file, double seconds, const std::string& label) {
+  Client client(domain, "bench-planner-udp", "vehicle-udp",
+                settings(domain, qos_file, "clearcert_participant_udp"));
+  if (!client.wait_matched()) throw std::runtime_error("no evaluator matched over UDP");
+  auto m = ev::to_message(ev::synthetic_query(7, {}, "vehicle-udp"));
+  m.statistic("cvar0.30");
+  constexpr double kRate = 10.0;
+  const auto n = static_cast<std::uint32_t>(seconds * kRate);
+  std::vector<Clock::time_point> sent(n);
+  const auto start = Clock::now();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    std::this_thread::sleep_until(start + std::chrono::duration<double>(i / kRate));
+    m.window_id(i);
+    sent[i] = Clock::now();
+    client.publish(m);
+  }
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  while (client.count() < n && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::vector<double> us;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (const auto at = client.received("vehicle-udp", i)) {
+      us.push_back(std::chrono::duration<double, std::micro>(*at - sent[i]).count());
+    }
+  }
+  const Summary s = us.empty() ? Summary{0, 0, 0} : summarize(us);
+  std::printf(
+      "latency  publish->certificate, paper-size query, other process, UDP only, 10 Hz, %s  "
+      "n=%u  answered %zu  lost %zu  p50 %.1f us  p99 %.1f us  max %.1f us\n",
+      label.c_str(), n, us.size(), n - us.size(), s.p50_us, s.p99_us, s.max_us);
+  std::fflush(stdout);
+  return 0;
+}
+
+void run_child(const std::vector<std::string>& args) {
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  std::vector<char*> argv{const_cast<char*>(self.c_str())};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    throw std::runtime_error("cannot start the planner child");
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error("the UDP planner child failed");
+  }
+}
+
+// Side by side in one run: the shipped profile, then a copy of it without the socket buffer
+// sizes (the kernel's default, net.core.rmem_default), evaluator and planner alike.
+void udp(int domain, double seconds) {
+  std::ifstream in(kShippedQos);
+  std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const char* tag : {"sendBufferSize", "receiveBufferSize"}) {
+    const auto open = xml.find(std::string("<") + tag + ">");
+    const auto close = xml.find(std::string("</") + tag + ">", open);
+    if (open == std::string::npos || close == std::string::npos) {
+      throw std::runtime_error(std::string("the shipped profile sets no ") + tag);
+    }
+    xml.erase(open, close + std::strlen(tag) + 3 - open);
+  }
+  const std::string copy = "/tmp/clearcert-bench-qos-" + std::to_string(getpid()) + ".xml";
+  std::ofstream(copy) << xml;
+  const std::pair<std::string, std::string> runs[] = {
+      {kShippedQos, "socket buffers 4 MiB (shipped profile)"},
+      {copy, "kernel-default socket buffers"}};
+  int d = domain;
+  for (const auto& [qos, label] : runs) {
+    Server server(d, qos, "clearcert_participant_udp");
+    run_child({"--udp-client", std::to_string(d), qos, std::to_string(seconds), label});
+    ++d;
+  }
+  std::filesystem::remove(copy);
+}
+
 volatile std::sig_atomic_t g_stop = 0;
 
-int serve(int domain) {
+int serve(int domain, const std::string& qos_file, const std::string& profile) {
   std::signal(SIGTERM, [](int) { g_stop = 1; });
   ev::EvaluatorConfig config;
-  config.dds = settings(domain);
+  config.dds = settings(domain, qos_file, profile);
   config.calibration.enabled = false;
   config.spool.path = "/tmp/clearcert-bench-spool-" + std::to_string(getpid()) + ".sqlite";
   config.log_level = "warn";
@@ -291,7 +396,15 @@ int serve(int domain) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
-  if (args.size() == 2 && args[0] == "--serve") return serve(std::stoi(args[1]));
+  if (args.size() == 4 && args[0] == "--serve") return serve(std::stoi(args[1]), args[2], args[3]);
+  if (args.size() == 5 && args[0] == "--udp-client") {
+    try {
+      return udp_client(std::stoi(args[1]), args[2], std::stod(args[3]), args[4]);
+    } catch (const std::exception& e) {
+      std::cerr << "bench_evaluator: " << e.what() << "\n";
+      return 1;
+    }
+  }
   std::string mode = "all";
   std::size_t iterations = 2000;
   double seconds = 20;
@@ -309,6 +422,7 @@ int main(int argc, char** argv) {
     if (mode == "compute" || mode == "all") compute(iterations);
     if (mode == "latency" || mode == "all") latency(domain, iterations);
     if (mode == "sustained" || mode == "all") sustained(domain, seconds);
+    if (mode == "udp" || mode == "all") udp(domain + 1, seconds);
   } catch (const std::exception& e) {
     std::cerr << "bench_evaluator: " << e.what() << "\n";
     return 1;

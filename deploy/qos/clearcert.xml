@@ -15,9 +15,17 @@
         <type>SHM</type>
         <segment_size>8388608</segment_size>
       </transport_descriptor>
+      <!-- A paper-size PlanningQuery is ≈ 0.8 MB, ≈ 13 UDP fragments of 64 KB: with the
+           kernel's default socket buffer (net.core.rmem_default, 208 KiB) one query overflows
+           it, the lost fragments take seconds to repair and KEEP_LAST drops what queued up.
+           4 MiB holds a few queries. The kernel caps it at net.core.rmem_max / wmem_max
+           (deploy/sysctl/90-clearcert.conf raises them; docs/evaluator.md, "Large queries
+           over UDP"). -->
       <transport_descriptor>
         <transport_id>clearcert_udp</transport_id>
         <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -25,6 +33,23 @@
       <rtps>
         <userTransports>
           <transport_id>clearcert_shm</transport_id>
+          <transport_id>clearcert_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- The same participant without shared memory: every sample over UDPv4, as between
+         hosts, between vendors, or between containers that share no /dev/shm. -->
+    <participant profile_name="clearcert_participant_udp">
+      <rtps>
+        <userTransports>
           <transport_id>clearcert_udp</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -41,7 +41,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -141,17 +143,25 @@ Seq borrow(std::vector<T>& v) {
   return s;
 }
 
+// C candidates of K poses, J agents of N sampled futures; the default is a small query, the
+// paper's is 15 × 41 poses and 12 agents × 64 futures (≈ 0.8 MB on the wire).
+struct QuerySize {
+  std::size_t candidates = 3, steps = 11, agents = 2, samples = 4;
+};
+
 struct CycloneQuery {
-  static constexpr std::size_t kCandidates = 3, kSteps = 11, kAgents = 2, kSamples = 4;
+  using Size = QuerySize;
   static constexpr double kDt = 0.1;
 
   std::string vehicle = "cyclone-vehicle-7", session = "cyclone#3", site = "interop",
               statistic;  // empty: every pipeline
   std::uint32_t window = 42;
+  Size size;
   std::vector<std::vector<clearcert_v1_Pose2D>> candidate_poses;
   std::vector<clearcert_v1_PoseSequence> candidates;
+  std::vector<std::string> ids;
   std::vector<std::vector<clearcert_v1_Pose2D>> nominal;
-  std::vector<std::array<bool, kSteps>> valid;
+  std::vector<std::unique_ptr<bool[]>> valid;
   std::vector<std::vector<std::vector<clearcert_v1_Pose2D>>> sample_poses;
   std::vector<std::vector<clearcert_v1_PoseSequence>> samples;
   std::vector<clearcert_v1_QueryAgent> agents;
@@ -160,32 +170,38 @@ struct CycloneQuery {
 
   CycloneQuery(const CycloneQuery&) = delete;  // msg points into the members
   CycloneQuery& operator=(const CycloneQuery&) = delete;
-  CycloneQuery() {
-    // Ego drives along +x at 6, 9 or 12 m/s in its lane (y = 0).
-    for (std::size_t c = 0; c < kCandidates; ++c) {
-      const double v = 6.0 + 3.0 * static_cast<double>(c);
+  explicit CycloneQuery(Size s = {}, std::string stat = "") : statistic(std::move(stat)), size(s) {
+    const std::size_t C = size.candidates, K = size.steps, J = size.agents, N = size.samples;
+    // Ego drives along +x at 6, 9, 12, ... m/s in its lane (y = 0).
+    for (std::size_t c = 0; c < C; ++c) {
+      const double v = 6.0 + 3.0 * static_cast<double>(c % 5);
+      const double y = 0.5 * (static_cast<double>(c / 5) - 1.0);  // lateral offsets
       auto& poses = candidate_poses.emplace_back();
-      for (std::size_t k = 0; k < kSteps; ++k) {
-        poses.push_back({v * kDt * static_cast<double>(k), 0.0, 0.0});
+      for (std::size_t k = 0; k < K; ++k) {
+        poses.push_back({v * kDt * static_cast<double>(k), y, 0.0});
       }
     }
-    // A lead car 25 m ahead in the ego lane at 8 m/s; an oncoming car in the next lane.
-    const double start_x[kAgents] = {25.0, 60.0}, lane_y[kAgents] = {0.0, 3.5},
-                 speed[kAgents] = {8.0, -10.0}, yaw[kAgents] = {0.0, M_PI};
-    for (std::size_t j = 0; j < kAgents; ++j) {
+    // Agent 0: a lead car 25 m ahead in the ego lane at 8 m/s; agent 1: an oncoming car in the
+    // next lane; further agents farther ahead, alternately.
+    for (std::size_t j = 0; j < J; ++j) {
+      const bool oncoming = j % 2 == 1;
+      const double start_x = 25.0 + 35.0 * static_cast<double>(j);
+      const double lane_y = oncoming ? 3.5 : 0.0, speed = oncoming ? -10.0 : 8.0;
+      const double yaw = oncoming ? M_PI : 0.0;
+      ids.push_back(j == 0 ? "lead" : j == 1 ? "oncoming" : "agent-" + std::to_string(j));
       auto& n = nominal.emplace_back();
-      valid.emplace_back().fill(true);
-      auto& s = sample_poses.emplace_back();
-      for (std::size_t k = 0; k < kSteps; ++k) {
-        n.push_back({start_x[j] + speed[j] * kDt * static_cast<double>(k), lane_y[j], yaw[j]});
+      auto& mask = valid.emplace_back(std::make_unique<bool[]>(K));
+      std::fill(mask.get(), mask.get() + K, true);
+      auto& f_all = sample_poses.emplace_back();
+      for (std::size_t k = 0; k < K; ++k) {
+        n.push_back({start_x + speed * kDt * static_cast<double>(k), lane_y, yaw});
       }
-      for (std::size_t i = 0; i < kSamples; ++i) {
-        auto& f = s.emplace_back();
-        const double dv = (static_cast<double>(i) - 1.5) * 0.5;  // a spread of speeds
+      for (std::size_t i = 0; i < N; ++i) {
+        auto& f = f_all.emplace_back();
+        const double dv = (static_cast<double>(i % 4) - 1.5) * 0.5;  // a spread of speeds
         const double dy = (static_cast<double>(i % 2) - 0.5) * 0.2;
-        for (std::size_t k = 0; k < kSteps; ++k) {
-          f.push_back({start_x[j] + (speed[j] + dv) * kDt * static_cast<double>(k), lane_y[j] + dy,
-                       yaw[j]});
+        for (std::size_t k = 0; k < K; ++k) {
+          f.push_back({start_x + (speed + dv) * kDt * static_cast<double>(k), lane_y + dy, yaw});
         }
       }
     }
@@ -193,17 +209,17 @@ struct CycloneQuery {
     for (auto& p : candidate_poses) {
       candidates.push_back({borrow<dds_sequence_clearcert_v1_Pose2D>(p)});
     }
-    for (std::size_t j = 0; j < kAgents; ++j) {
+    for (std::size_t j = 0; j < J; ++j) {
       auto& seqs = samples.emplace_back();
       for (auto& f : sample_poses[j]) seqs.push_back({borrow<dds_sequence_clearcert_v1_Pose2D>(f)});
     }
-    for (std::size_t j = 0; j < kAgents; ++j) {
+    for (std::size_t j = 0; j < J; ++j) {
       clearcert_v1_QueryAgent a{};
-      a.id = const_cast<char*>(j == 0 ? "lead" : "oncoming");
+      a.id = ids[j].data();
       a.box = {4.5, 1.8};
       a.nominal = borrow<dds_sequence_clearcert_v1_Pose2D>(nominal[j]);
-      a.valid._maximum = a.valid._length = static_cast<uint32_t>(kSteps);
-      a.valid._buffer = valid[j].data();
+      a.valid._maximum = a.valid._length = static_cast<uint32_t>(K);
+      a.valid._buffer = valid[j].get();
       a.valid._release = false;
       a.samples = borrow<dds_sequence_clearcert_v1_PoseSequence>(samples[j]);
       agents.push_back(a);
@@ -386,15 +402,50 @@ TEST(CycloneInterop, CycloneQueryGetsAFastDdsCertificate) {
     EXPECT_EQ(c.status, clearcert_v1_NO_CALIBRATION) << c.reason;
     EXPECT_FALSE(c.certified);
     EXPECT_FALSE(c.fingerprint.empty());
-    ASSERT_EQ(c.margins.size(), CycloneQuery::kCandidates);
+    ASSERT_EQ(c.margins.size(), query.size.candidates);
     for (const double m : c.margins) EXPECT_TRUE(std::isfinite(m)) << m;
-    EXPECT_LT(c.selected_index, CycloneQuery::kCandidates);
+    EXPECT_LT(c.selected_index, query.size.candidates);
     EXPECT_EQ(c.margin, c.margins[c.selected_index]);
     EXPECT_TRUE(std::isinf(c.q_hat) && c.q_hat > 0) << c.q_hat;
   }
   std::sort(statistics.begin(), statistics.end());
   EXPECT_EQ(statistics, (std::vector<std::string>{"cvar0.10", "cvar0.30", "nominal"}));
   EXPECT_LT(std::chrono::steady_clock::now() - started, 10s);
+}
+
+// The path every planner on another host or of another vendor takes: paper-size queries
+// (≈ 0.8 MB, fragmented) over UDP at 10 Hz, every one answered. With the kernel's default
+// receive buffer on the evaluator most were lost (19–25 of 200 answered); the shipped profile
+// sizes the socket buffers (deploy/qos/clearcert.xml).
+TEST(CycloneInterop, PaperSizeQueriesAt10HzAreAllAnswered) {
+  if (!has_multicast_interface()) {
+    GTEST_SKIP() << "no IPv4 interface that is up, non-loopback and multicast-capable: "
+                    "Cyclone and Fast DDS cannot discover each other here (see the top comment)";
+  }
+  TempDir dir;
+  const int domain = clearcert::testing::dds_test_domain();
+  Evaluator evaluator(write_evaluator_yaml(dir.path, domain), dir.path / "evaluator.log");
+  ASSERT_TRUE(evaluator.wait_ready(8s)) << evaluator.log();
+  Cyclone cyclone(domain);
+  ASSERT_TRUE(cyclone.wait_matched(8s)) << evaluator.log();
+
+  CycloneQuery query({15, 41, 12, 64}, "cvar0.30");
+  constexpr std::uint32_t kQueries = 50;  // 5 s at 10 Hz
+  const auto start = std::chrono::steady_clock::now();
+  for (std::uint32_t i = 0; i < kQueries; ++i) {
+    std::this_thread::sleep_until(start + i * 100ms);
+    query.msg.window_id = i;
+    ASSERT_EQ(cyclone.write(query.msg), DDS_RETCODE_OK) << "query " << i;
+  }
+  const auto certificates = cyclone.certificates(kQueries, 10s);
+  std::set<std::uint32_t> answered;
+  for (const auto& c : certificates) {
+    EXPECT_EQ(c.statistic, "cvar0.30");
+    EXPECT_EQ(c.status, clearcert_v1_NO_CALIBRATION) << c.reason;
+    EXPECT_EQ(c.margins.size(), 15u);
+    answered.insert(c.window);
+  }
+  EXPECT_EQ(answered.size(), kQueries) << evaluator.log();
 }
 
 }  // namespace
