@@ -422,6 +422,14 @@ TEST(CycloneInterop, PaperSizeQueriesAt10HzAreAllAnswered) {
     GTEST_SKIP() << "no IPv4 interface that is up, non-loopback and multicast-capable: "
                     "Cyclone and Fast DDS cannot discover each other here (see the top comment)";
   }
+  // The profile's 4 MiB buffers take effect only up to the kernel's maximum.
+  long rmem_max = 0;
+  std::ifstream("/proc/sys/net/core/rmem_max") >> rmem_max;
+  if (rmem_max < 4194304) {
+    GTEST_SKIP() << "net.core.rmem_max is " << rmem_max
+                 << " bytes: the kernel caps the profile's 4 MiB socket buffers; raise it with "
+                    "deploy/sysctl/90-clearcert.conf (docs/evaluator.md)";
+  }
   TempDir dir;
   const int domain = clearcert::testing::dds_test_domain();
   Evaluator evaluator(write_evaluator_yaml(dir.path, domain), dir.path / "evaluator.log");
