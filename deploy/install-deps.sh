@@ -10,6 +10,7 @@ packages=(
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   sumo sumo-tools python3 libexpat1-dev
+  clang libclang-rt-14-dev
 )
 
 missing=()

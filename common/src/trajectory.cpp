@@ -622,7 +622,9 @@ template <std::size_t W>
   double* h_s = scratch.h_s.data();
   double* h_d = scratch.h_d.data();
   double* h_sat = scratch.h_sat.data();
-  const float* lowest_f = scratch.lowest_f.data() + c;  // [agent][candidate_stride]
+  // [agent][candidate_stride], indexed only for agents that exist: a query without agents
+  // leaves it empty, and offsetting its null data() would be undefined.
+  const float* lowest_f = scratch.lowest_f.data();
   const float threshold = scratch.threshold[c];
   const bool pruned = in.float_error > 0;
 
@@ -634,7 +636,7 @@ template <std::size_t W>
   Pack overall = Pack{} + kInf;
   Bits owner = Bits{};
   for (std::size_t j = 0; j < in.agents; ++j) {
-    if (pruned && !(lowest_f[j * in.candidate_stride] < threshold)) {
+    if (pruned && !(lowest_f[j * in.candidate_stride + c] < threshold)) {
       detail::store(lowest_sat + j * W, Pack{} + kInf);
       continue;
     }
@@ -724,7 +726,10 @@ struct PackedLoops {
   constexpr PackedLoops name##_loops{name##_fill, name##_lowest_single, name##_min_certified,      \
                                      2 * (width), #name};
 
-#if defined(__x86_64__) && defined(__GNUC__)
+// GCC's x86-64 micro-architecture levels; clang 14 has neither the target("arch=x86-64-vN")
+// attribute nor the __builtin_cpu_supports level names, so a clang build (the fuzzers) runs
+// the portable loops.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define CLEARCERT_X86_DISPATCH 1
 CLEARCERT_PACKED_LOOPS(avx512, __attribute__((target("arch=x86-64-v4"))), 8)
 CLEARCERT_PACKED_LOOPS(avx2, __attribute__((target("arch=x86-64-v3"))), 4)
@@ -737,7 +742,7 @@ CLEARCERT_PACKED_LOOPS(baseline, , 2)
 const PackedLoops& packed_loops() {
   static const PackedLoops& chosen = []() -> const PackedLoops& {
     const char* forced = std::getenv("CLEARCERT_KERNEL_ISA");
-    const std::string_view cap = forced ? forced : "avx512";
+    [[maybe_unused]] const std::string_view cap = forced ? forced : "avx512";
 #ifdef CLEARCERT_X86_DISPATCH
     if (cap == "avx512" && __builtin_cpu_supports("x86-64-v4")) return avx512_loops;
     if (cap != "baseline" && __builtin_cpu_supports("x86-64-v3")) return avx2_loops;

@@ -57,6 +57,9 @@ std::string read_all(const std::filesystem::path& path) {
   return out;
 }
 
+// ≈ 11.6 days at 10 Hz: far beyond any recording, small enough for the frame index.
+constexpr std::int64_t kMaxFrame = 9'999'999;
+
 enum Column { kTrack, kFrame, kTimestamp, kType, kX, kY, kVx, kVy, kPsi, kLength, kWidth, kCount };
 constexpr std::array<std::string_view, kCount> kNames{
     "track_id", "frame_id", "timestamp_ms", "agent_type", "x",    "y",
@@ -134,11 +137,15 @@ const Track* Recording::find(std::int64_t track_id) const {
 }
 
 Recording load_recording(const std::filesystem::path& path, const LoadOptions& options) {
-  const std::string name = path.string();
-  const std::string text = read_all(path);
+  return parse_recording(read_all(path), path.parent_path().filename().string(),
+                         path.filename().string(), path.string(), options);
+}
+
+Recording parse_recording(std::string_view text, const std::string& site, const std::string& file,
+                          const std::string& name, const LoadOptions& options) {
   Recording rec;
-  rec.file = path.filename().string();
-  rec.site = path.parent_path().filename().string();
+  rec.file = file;
+  rec.site = site;
 
   std::size_t pos = 0;
   std::size_t line_no = 0;
@@ -205,6 +212,13 @@ Recording load_recording(const std::filesystem::path& path, const LoadOptions& o
     const std::array<Column, 7> numeric{kX, kY, kVx, kVy, kPsi, kLength, kWidth};
     if (!parse_number(fields[column[kFrame]], s.frame)) {
       fail("frame_id", cat({"not an integer: '", fields[column[kFrame]], "'"}));
+      continue;
+    }
+    // The frame index holds one entry per frame of the recording's span: an unbounded frame
+    // id (a corrupt row) would allocate without bound.
+    if (s.frame < 0 || s.frame > kMaxFrame) {
+      fail("frame_id", cat({"must be in [0, ", std::to_string(kMaxFrame), "], got '",
+                            fields[column[kFrame]], "'"}));
       continue;
     }
     if (!parse_number(fields[column[kTimestamp]], ts) || !std::isfinite(ts)) {

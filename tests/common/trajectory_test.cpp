@@ -136,6 +136,8 @@ TEST(CertifiedMargins, NoValidPairIsInfinite) {
   std::vector<double> out(6, 0.0);
   certified_margins(s.ego(), s.futures_view(), {}, out);
   for (double v : out) EXPECT_EQ(v, kInf);
+  // No agents at all: the scratch arrays are empty (the fuzzer found a null pointer offset
+  // here under clang's UBSan, which GCC's does not report; tests/fuzz keeps that input).
   Scene empty = random_scene(6, 2, 1, 0, 5);
   std::vector<double> none(2, 0.0);
   certified_margins(empty.ego(), empty.futures_view(), {}, none);

@@ -100,6 +100,26 @@ TEST(EvaluatorCertifier, UnknownStatisticIsAnInvalidArgument) {
   EXPECT_EQ(field_of([&] { requested_pipelines("mean", pipelines); }), "statistic");
 }
 
+// Found by tests/fuzz/planning_query_fuzz: a query without sampled futures passed the boundary
+// and the core then rejected it for CVaR, naming its own field (predicted.futures).
+TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
+  const replay::ReplayConfig defaults;
+  const auto pipelines = make_pipelines(defaults);
+  const CalibrationState state({}, 10s, 0.1);
+  QueryData q = synthetic_query(4, {5, 11, 3, 0});  // three agents, no samples
+  q.statistic = "cvar0.30";
+  EXPECT_EQ(field_of([&] { certify_query(q, pipelines, state, {}, Clock::now()); }),
+            "agents[0].samples");
+  q.statistic = "";  // every pipeline, CVaR among them
+  EXPECT_EQ(field_of([&] { certify_query(q, pipelines, state, {}, Clock::now()); }),
+            "agents[0].samples");
+  q.statistic = "nominal";  // needs no samples
+  EXPECT_EQ(certify_query(q, pipelines, state, {}, Clock::now()).certificates.size(), 1u);
+  QueryData none = synthetic_query(4, {5, 11, 0, 0});  // no agents at all
+  none.statistic = "cvar0.10";
+  EXPECT_EQ(field_of([&] { certify_query(none, pipelines, state, {}, Clock::now()); }), "agents");
+}
+
 TEST(EvaluatorCalibrationState, FailsClosed) {
   CalibrationState state({{"fpA", "nominal"}, {"fpB", "cvar0.30"}}, 10s, 0.1);
   const auto t0 = Clock::now();

@@ -130,7 +130,14 @@ INSTANTIATE_TEST_SUITE_P(
                 "width"},
         BadCase{"time backwards", "1,2,200,car,0,0,0,0,0,4,2\n1,1,100,car,0,0,0,0,0,4,2\n", 3,
                 "timestamp_ms"},
-        BadCase{"short row", "1,1,100,car,0,0\n1,2,200,car,0,0,0,0,0,4,2\n", 2, ""}),
+        BadCase{"short row", "1,1,100,car,0,0\n1,2,200,car,0,0,0,0,0,4,2\n", 2, ""},
+        // Found by tests/fuzz/track_file_fuzz: a frame id far from the others made the frame
+        // index allocate terabytes.
+        BadCase{"frame id out of range",
+                "1,1,100,car,0,0,0,0,0,4,2\n1,480000000000,200,car,0,0,0,0,0,4,2\n", 3,
+                "frame_id"},
+        BadCase{"negative frame id", "1,-5,100,car,0,0,0,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,2\n", 2,
+                "frame_id"}),
     [](const auto& info) {
       std::string n = info.param.name;
       for (char& ch : n) ch = std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';

@@ -51,6 +51,15 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
                              const CalibrationState& calibration,
                              const CalibrationSettings& settings, Clock::time_point now) {
   const std::vector<std::size_t> wanted = requested_pipelines(query.statistic, pipelines);
+  // CVaR is a statistic of the sampled futures: a query without any cannot have it. Said here,
+  // naming the message's field, before the core would name its own (predicted.futures).
+  for (std::size_t index : wanted) {
+    if (pipelines[index].statistic.kind == StatisticKind::kCvar && query.futures < 2) {
+      throw InvalidArgument(query.agent_count == 0 ? "agents" : "agents[0].samples",
+                            pipelines[index].statistic_name +
+                                " needs at least one sampled future; the query has none");
+    }
+  }
   const PlanningProblem problem = query.problem();
   // Every pipeline of one evaluator shares α and μ, so one kernel call serves all of them.
   const CandidateMargins margins = candidate_margins(problem, pipelines[wanted[0]].settings.margin);

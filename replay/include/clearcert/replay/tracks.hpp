@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "clearcert/geometry.hpp"
@@ -85,6 +86,10 @@ struct LoadOptions {
 // Reads one `.csv` or `.csv.gz` track file. `site` defaults to the parent directory's name.
 // Throws TrackFileError for unreadable or malformed input (see above).
 Recording load_recording(const std::filesystem::path& file, const LoadOptions& options = {});
+
+// The same from the decompressed text of a track file already in memory; errors name `name`.
+Recording parse_recording(std::string_view text, const std::string& site, const std::string& file,
+                          const std::string& name, const LoadOptions& options = {});
 
 // Every `*.csv` / `*.csv.gz` track file under `data_dir` (recursively), sorted by path, so the
 // order is the same on every machine. Throws TrackFileError when the directory does not exist

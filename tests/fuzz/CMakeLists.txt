@@ -1,0 +1,40 @@
+# libFuzzer targets (clang only: the `fuzz` preset builds them with every library they use
+# instrumented, under ASan + UBSan). docs/error-model.md says what is fuzzed and for how long.
+#   track_file_fuzz      bytes → the track-file parser (replay/tracks.hpp)
+#   planning_query_fuzz  bytes → a PlanningQuery DDS sample → query_from_message → the core
+# CTest runs each for CLEARCERT_FUZZ_RUNS executions (default 10^6), starting from the seeds
+# and past findings in corpus/<target>/. libFuzzer writes the inputs it finds new into its
+# first corpus directory and crash inputs to its artifact prefix: both are in the build tree,
+# never in the source. A finding worth keeping is copied into corpus/<target>/ by hand.
+set(CLEARCERT_FUZZ_RUNS 1000000 CACHE STRING "libFuzzer executions per target under ctest")
+
+function(clearcert_add_fuzzer name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS;INCLUDES;ARGS" ${ARGN})
+  set(scratch ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
+  file(MAKE_DIRECTORY ${scratch})
+  add_executable(${name} ${F_SOURCES})
+  target_compile_options(${name} PRIVATE ${CLEARCERT_WARNINGS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE ${F_LIBS})
+  target_include_directories(${name} PRIVATE ${F_INCLUDES})
+  add_test(NAME ${name}
+    COMMAND ${name} -runs=${CLEARCERT_FUZZ_RUNS} -timeout=10 -rss_limit_mb=2048
+            -print_final_stats=1 -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/ ${F_ARGS}
+            ${scratch} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+endfunction()
+
+clearcert_add_fuzzer(track_file_fuzz
+  SOURCES track_file_fuzz.cpp
+  LIBS clearcert_replay
+  ARGS -max_len=4096)
+
+# The evaluator's query path (its messages, pipelines, calibration state and certifier), without
+# gRPC or a DDS participant.
+set(evaluator_src ${PROJECT_SOURCE_DIR}/services/evaluator/src)
+clearcert_add_fuzzer(planning_query_fuzz
+  SOURCES planning_query_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
+          ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
+  LIBS clearcert::core clearcert_replay clearcert_idl
+  INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include
+  ARGS -max_len=8192)
