@@ -57,8 +57,9 @@ std::string read_all(const std::filesystem::path& path) {
   return out;
 }
 
-// ≈ 11.6 days at 10 Hz: far beyond any recording, small enough for the frame index.
-constexpr std::int64_t kMaxFrame = 9'999'999;
+// ≈ 2.8 h at 10 Hz: beyond any recording of the formats we read (minutes each), and small
+// enough that the frame index (one entry per frame of the span) stays a few megabytes.
+constexpr std::int64_t kMaxFrame = 99'999;
 
 enum Column { kTrack, kFrame, kTimestamp, kType, kX, kY, kVx, kVy, kPsi, kLength, kWidth, kCount };
 constexpr std::array<std::string_view, kCount> kNames{

@@ -216,8 +216,10 @@ void validate(const WorldOptions& o) {
   }
   if (o.minutes > 24 * 60)
     throw InvalidArgument("minutes", "must be at most 1440 (a day) per site");
-  if (!std::isfinite(o.recording_minutes) || o.recording_minutes < 0.5) {
-    throw InvalidArgument("recording_minutes", "must be at least 0.5");
+  // The loader takes frame ids up to 99 999 (≈ 2.8 h at 10 Hz); a recording stays below.
+  if (!std::isfinite(o.recording_minutes) || o.recording_minutes < 0.5 ||
+      o.recording_minutes > 120) {
+    throw InvalidArgument("recording_minutes", "must be in [0.5, 120]");
   }
 }
 

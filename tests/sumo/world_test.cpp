@@ -196,6 +196,9 @@ TEST(SumoWorld, BadOptionsNameTheOption) {
   EXPECT_EQ(field_of(zero), "minutes");
   zero.minutes = std::nan("");
   EXPECT_EQ(field_of(zero), "minutes");
+  WorldOptions long_recordings = small(dir.path / "w", {});
+  long_recordings.recording_minutes = 180;  // beyond the loader's frame ids
+  EXPECT_EQ(field_of(long_recordings), "recording_minutes");
   // An existing directory that is not a world is never replaced.
   std::ofstream(dir.path / "notes.txt") << "mine";
   EXPECT_EQ(field_of(small(dir.path, {"SUMO_Roundabout"})), "out");
