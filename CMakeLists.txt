@@ -43,6 +43,7 @@ if(CLEARCERT_BUILD_SERVICES)
   add_subdirectory(sumo)
   add_subdirectory(services/calibration)
   add_subdirectory(services/evaluator)
+  add_subdirectory(examples/replay_planner)
   add_subdirectory(cli)
 endif()
 

@@ -1,12 +1,12 @@
-# The DDS contract (idl/clearcert/v1/*.idl) compiled by fastddsgen into the library clearcert_idl.
+# The DDS contract (idl/clearcert/v2/*.idl) compiled by fastddsgen into the library clearcert_idl.
 # No -typeobject: with it, Cyclone DDS rejects Fast DDS's discovery data (DESIGN.md).
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 set(idl_names types query certificate outcome residual)
-set(idl_src_dir ${CMAKE_CURRENT_SOURCE_DIR}/clearcert/v1)
-set(idl_out_dir ${CMAKE_CURRENT_BINARY_DIR}/gen/clearcert/v1)
+set(idl_src_dir ${CMAKE_CURRENT_SOURCE_DIR}/clearcert/v2)
+set(idl_out_dir ${CMAKE_CURRENT_BINARY_DIR}/gen/clearcert/v2)
 
 set(idl_files)
 set(idl_generated)
@@ -21,7 +21,7 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E make_directory ${idl_out_dir}
   COMMAND ${FASTDDSGEN} -replace -d ${idl_out_dir} -I ${idl_src_dir} ${idl_files}
   DEPENDS ${idl_files}
-  COMMENT "fastddsgen: clearcert/v1 IDL"
+  COMMENT "fastddsgen: clearcert/v2 IDL"
   VERBATIM)
 
 add_library(clearcert_idl STATIC ${idl_generated})

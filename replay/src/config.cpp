@@ -251,11 +251,11 @@ ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& 
   return c;
 }
 
-PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic) {
+PlannerConfig planner_config(const ReplayConfig& c) {
   const auto& s = c.scenario;
   const auto& p = s.proposals;
   const auto& pr = s.predictor;
-  PipelineConfig out;
+  PlannerConfig out;
   std::ostringstream gen;
   gen << "pdm_closed_idm/v1:offsets=" << list(p.lateral_offsets)
       << ";speeds=" << list(p.speed_fractions)
@@ -283,10 +283,7 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
        << ";seed=fnv1a(session)+slot";
   out.predictor = pred.str();
   out.sample_count = pr.samples;
-  out.statistic = statistic;
-  out.alpha = c.margin.alpha;
-  out.padding = c.margin.padding;
-  out.selector = c.selector;
+  out.native_selector = "pdm_style/v1";
   std::ostringstream elig;
   elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
        << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed);
@@ -302,8 +299,16 @@ PipelineConfig pipeline_config(const ReplayConfig& c, const Statistic& statistic
   out.horizon_steps = p.steps;
   out.step_seconds = p.step_seconds;
   out.extra["max_agents"] = std::to_string(pr.max_agents);
-  out.extra["native"] = "pdm_style/v1";
   return out;
+}
+
+EvaluationSettings evaluation_settings(const ReplayConfig& config, const Statistic& statistic) {
+  return EvaluationSettings{statistic, config.margin, config.selector};
+}
+
+std::string pipeline_fingerprint(const ReplayConfig& config, const Statistic& statistic) {
+  return clearcert::pipeline_fingerprint(planner_fingerprint(planner_config(config)),
+                                         evaluation_settings(config, statistic));
 }
 
 }  // namespace clearcert::replay

@@ -29,7 +29,7 @@ double seconds_since(Clock::time_point t) {
 std::vector<std::string> fingerprints_of(const ReplayConfig& config) {
   std::vector<std::string> out;
   for (const auto& st : config.statistics) {
-    out.push_back(pipeline_fingerprint(pipeline_config(config, st)));
+    out.push_back(pipeline_fingerprint(config, st));
   }
   return out;
 }

@@ -16,6 +16,14 @@ CalibrationState::CalibrationState(std::map<std::string, std::string> pipelines,
   }
 }
 
+void CalibrationState::add(const std::string& fingerprint, const std::string& statistic) {
+  std::lock_guard lock(mutex_);
+  Entry e;
+  e.statistic = statistic;
+  e.lost_since = Clock::now();
+  entries_.emplace(fingerprint, std::move(e));
+}
+
 bool CalibrationState::apply(const std::string& watched, const VersionUpdate& update) {
   std::lock_guard lock(mutex_);
   auto it = entries_.find(watched);

@@ -10,16 +10,16 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-v1::CertificateStatus wire_status(CalibrationStatus s) {
+v2::CertificateStatus wire_status(CalibrationStatus s) {
   switch (s) {
     case CalibrationStatus::kOk:
-      return v1::OK;
+      return v2::OK;
     case CalibrationStatus::kStale:
-      return v1::STALE_CALIBRATION;
+      return v2::STALE_CALIBRATION;
     case CalibrationStatus::kNoCalibration:
       break;
   }
-  return v1::NO_CALIBRATION;
+  return v2::NO_CALIBRATION;
 }
 
 }  // namespace
@@ -47,7 +47,7 @@ std::vector<std::size_t> requested_pipelines(const std::string& statistic,
   return out;
 }
 
-CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> pipelines,
+CertifiedQuery certify_query(const QueryView& query, std::span<const Pipeline> pipelines,
                              const CalibrationState& calibration,
                              const CalibrationSettings& settings, Clock::time_point now) {
   const std::vector<std::size_t> wanted = requested_pipelines(query.statistic, pipelines);
@@ -55,14 +55,20 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
   // naming the message's field, before the core would name its own (predicted.futures).
   for (std::size_t index : wanted) {
     if (pipelines[index].statistic.kind == StatisticKind::kCvar && query.futures < 2) {
-      throw InvalidArgument(query.agent_count == 0 ? "agents" : "agents[0].samples",
-                            pipelines[index].statistic_name +
-                                " needs at least one sampled future; the query has none");
+      throw InvalidArgument("sample_count", "is 0, but " + pipelines[index].statistic_name +
+                                                " needs at least one sampled future");
     }
   }
   const PlanningProblem problem = query.problem();
-  // Every pipeline of one evaluator shares α and μ, so one kernel call serves all of them.
-  const CandidateMargins margins = candidate_margins(problem, pipelines[wanted[0]].settings.margin);
+  // Every pipeline of one evaluator shares α and μ, so one kernel call serves all of them. Its
+  // first pass is the poses' validation; a bad pose is named as the message's field.
+  CandidateMargins margins;
+  try {
+    margins = candidate_margins(problem, pipelines[wanted[0]].settings.margin);
+  } catch (const InvalidArgument&) {
+    if (auto named = nonfinite_pose_error(query)) throw *named;
+    throw;
+  }
 
   CertifiedQuery out;
   for (std::size_t index : wanted) {
@@ -72,8 +78,9 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
     const double m_hat = e.plan_time_margins[selected];
     const CalibrationView view = calibration.view(p.fingerprint, now);
 
-    v1::Certificate c;
+    v2::Certificate c;
     c.vehicle_id(query.vehicle);
+    c.planner_fingerprint(query.planner);
     c.session_id(query.session);
     c.window_id(query.window);
     c.plan_time(query.plan_time);
@@ -105,13 +112,14 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
   return out;
 }
 
-std::vector<v1::Certificate> rejected_query_certificates(const v1::PlanningQuery& message,
+std::vector<v2::Certificate> rejected_query_certificates(const v2::PlanningQuery& message,
                                                          std::span<const Pipeline> pipelines,
                                                          const CalibrationSettings& settings,
-                                                         v1::CertificateStatus status,
+                                                         v2::CertificateStatus status,
                                                          const std::string& reason) {
-  v1::Certificate c;
+  v2::Certificate c;
   c.vehicle_id(message.vehicle_id());
+  c.planner_fingerprint(message.planner_fingerprint());
   c.session_id(message.session_id());
   c.window_id(message.window_id());
   c.plan_time(message.plan_time());
@@ -133,7 +141,7 @@ std::vector<v1::Certificate> rejected_query_certificates(const v1::PlanningQuery
     c.statistic(message.statistic());  // the bad field itself, as sent
     return {c};
   }
-  std::vector<v1::Certificate> out;
+  std::vector<v2::Certificate> out;
   for (std::size_t index : wanted) {
     c.statistic(pipelines[index].statistic_name);
     c.fingerprint(pipelines[index].fingerprint);

@@ -10,6 +10,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/fingerprint.hpp"
 #include "clearcert/risk.hpp"
 #include "clearcert/selection.hpp"
 
@@ -75,11 +76,7 @@ class Section {
   std::set<std::string> used_;
 };
 
-void read_pipeline(Section s, replay::ReplayConfig& out, const std::filesystem::path& base) {
-  std::filesystem::path overrides;
-  s.read_path("replay_config", overrides, base);
-  if (!overrides.empty()) out = replay::load_config(overrides, out);
-
+void read_pipeline(Section s, PipelineSettings& out) {
   const YAML::Node statistics = s.lookup("statistics");
   if (present(statistics)) {
     require(statistics.IsSequence() && statistics.size() > 0, s.field("statistics"),
@@ -121,7 +118,18 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   EvaluatorConfig c;
   Section top(root, "");
   top.read("log_level", c.log_level);
-  read_pipeline(top.section("pipeline"), c.pipeline, base);
+  read_pipeline(top.section("pipeline"), c.pipeline);
+  const YAML::Node planners = top.lookup("planners");
+  if (present(planners)) {
+    require(planners.IsSequence(), "config.planners", "must be a list of planner fingerprints");
+    for (std::size_t i = 0; i < planners.size(); ++i) {
+      try {
+        c.planners.push_back(planners[i].as<std::string>());
+      } catch (const YAML::Exception&) {
+        throw InvalidArgument("config.planners[" + std::to_string(i) + "]", "has the wrong type");
+      }
+    }
+  }
 
   Section dds = top.section("dds");
   dds.read("domain_id", c.dds.domain_id);
@@ -143,6 +151,7 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   limits.read("max_steps", c.limits.max_steps);
   limits.read("max_agents", c.limits.max_agents);
   limits.read("max_samples", c.limits.max_samples);
+  limits.read("max_planners", c.limits.max_planners);
   limits.finish();
 
   Section cal = top.section("calibration");
@@ -176,13 +185,32 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
 }
 
 void validate(const EvaluatorConfig& c) {
-  replay::validate(c.pipeline);
   require(!c.pipeline.statistics.empty(), "config.pipeline.statistics", "must not be empty");
   std::set<std::string> names;
   for (const auto& s : c.pipeline.statistics) {
+    validate(s);
     require(names.insert(statistic_name(s)).second, "config.pipeline.statistics",
             "lists " + statistic_name(s) + " twice");
   }
+  try {
+    validate(c.pipeline.margin);
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("config.pipeline." + e.field(), e.reason());
+  }
+  try {
+    validate(c.pipeline.selector);
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("config.pipeline." + e.field(), e.reason());
+  }
+  std::set<std::string> planners;
+  for (std::size_t i = 0; i < c.planners.size(); ++i) {
+    const std::string field = "config.planners[" + std::to_string(i) + "]";
+    validate_fingerprint(c.planners[i], field);
+    require(planners.insert(c.planners[i]).second, field, "lists " + c.planners[i] + " twice");
+  }
+  require(c.limits.max_planners > 0, "config.limits.max_planners", "must be positive");
+  require(c.planners.size() <= c.limits.max_planners, "config.planners",
+          "lists more planners than config.limits.max_planners");
   require(c.dds.domain_id >= 0 && c.dds.domain_id <= 232, "config.dds.domain_id",
           "must be in [0, 232]");
   const auto& s = c.dds.security;

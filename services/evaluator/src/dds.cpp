@@ -8,10 +8,10 @@
 #include <stdexcept>
 #include <thread>
 
-#include "clearcert/v1/certificatePubSubTypes.h"
-#include "clearcert/v1/outcomePubSubTypes.h"
-#include "clearcert/v1/queryPubSubTypes.h"
-#include "clearcert/v1/residualPubSubTypes.h"
+#include "clearcert/v2/certificatePubSubTypes.h"
+#include "clearcert/v2/outcomePubSubTypes.h"
+#include "clearcert/v2/queryPubSubTypes.h"
+#include "clearcert/v2/residualPubSubTypes.h"
 
 namespace clearcert::evaluator {
 namespace dds = eprosima::fastdds::dds;
@@ -112,10 +112,10 @@ DdsParticipant::~DdsParticipant() {
 
 void DdsParticipant::register_clearcert_topics() {
   const std::pair<const char*, dds::TypeSupport> types[] = {
-      {"query", dds::TypeSupport(new v1::PlanningQueryPubSubType())},
-      {"certificate", dds::TypeSupport(new v1::CertificatePubSubType())},
-      {"outcome", dds::TypeSupport(new v1::OutcomePubSubType())},
-      {"residual", dds::TypeSupport(new v1::ResidualReportPubSubType())},
+      {"query", dds::TypeSupport(new v2::PlanningQueryPubSubType())},
+      {"certificate", dds::TypeSupport(new v2::CertificatePubSubType())},
+      {"outcome", dds::TypeSupport(new v2::OutcomePubSubType())},
+      {"residual", dds::TypeSupport(new v2::ResidualReportPubSubType())},
   };
   for (const auto& [short_name, type] : types) {
     if (topics_.count(short_name) != 0) continue;

@@ -9,6 +9,7 @@
 #include "clearcert/evaluator/config.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/service.hpp"
+#include "clearcert/fingerprint.hpp"
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
@@ -19,18 +20,21 @@ int main(int argc, char** argv) {
   CLI::App app{"clearcert-evaluator: certifies planning queries over DDS and ships residuals"};
   std::string config_path = "deploy/evaluator.yaml";
   int domain_id = -1;
-  bool print_fingerprints = false;
+  std::string print_for;
   app.add_option("--config", config_path, "YAML configuration (deploy/evaluator.yaml)");
   app.add_option("--domain-id", domain_id, "DDS domain id, overrides dds.domain_id");
-  app.add_flag("--print-fingerprints", print_fingerprints,
-               "print 'statistic fingerprint' per pipeline and exit");
+  app.add_option("--print-fingerprints", print_for,
+                 "print 'statistic fingerprint' of each pipeline this configuration runs for the "
+                 "planner identity PLANNER_FINGERPRINT, and exit")
+      ->type_name("PLANNER_FINGERPRINT");
   CLI11_PARSE(app, argc, argv);
 
   try {
     clearcert::evaluator::EvaluatorConfig config = clearcert::evaluator::load_config(config_path);
     if (domain_id >= 0) config.dds.domain_id = domain_id;
-    if (print_fingerprints) {
-      for (const auto& p : clearcert::evaluator::make_pipelines(config.pipeline)) {
+    if (!print_for.empty()) {
+      clearcert::validate_fingerprint(print_for, "--print-fingerprints");
+      for (const auto& p : clearcert::evaluator::make_pipelines(print_for, config.pipeline)) {
         std::cout << p.statistic_name << " " << p.fingerprint << "\n";
       }
       return 0;
@@ -39,8 +43,8 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     clearcert::evaluator::EvaluatorService service(config);
-    spdlog::info("evaluator: serving on DDS domain {} ({} pipelines); spool {}",
-                 config.dds.domain_id, service.pipelines().size(), config.spool.path.string());
+    spdlog::info("evaluator: serving on DDS domain {} ({} statistics per planner identity); spool {}",
+                 config.dds.domain_id, config.pipeline.statistics.size(), config.spool.path.string());
     std::cout << "ready" << std::endl;  // for scripts and tests that start us
     while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const auto s = service.stats();

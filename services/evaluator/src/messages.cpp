@@ -1,74 +1,83 @@
 #include "clearcert/evaluator/messages.hpp"
 
 #include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <string>
+#include <type_traits>
 
-#include "clearcert/error.hpp"
+#include "clearcert/fingerprint.hpp"
 #include "clearcert/geometry.hpp"
 
 namespace clearcert::evaluator {
 namespace {
 
+// The wire's flat pose arrays are read as the core's Pose in place: three doubles x, y, yaw,
+// nothing between them. The arrays are only ever read through this view.
+static_assert(std::is_standard_layout_v<Pose> && std::is_trivially_copyable_v<Pose>);
+static_assert(sizeof(Pose) == 3 * sizeof(double) && alignof(Pose) == alignof(double));
+static_assert(offsetof(Pose, x) == 0 && offsetof(Pose, y) == sizeof(double) &&
+              offsetof(Pose, yaw) == 2 * sizeof(double));
+
+std::span<const Pose> as_poses(const std::vector<double>& flat) {
+  return {reinterpret_cast<const Pose*>(flat.data()), flat.size() / 3};
+}
+
+std::vector<double> flat_values(std::span<const Pose> poses) {
+  std::vector<double> out(3 * poses.size());
+  if (!poses.empty()) std::memcpy(out.data(), poses.data(), poses.size_bytes());
+  return out;
+}
+
 std::string at(const std::string& field, std::size_t i) {
   return field + "[" + std::to_string(i) + "]";
 }
 
-// The field name is built only on failure: this runs for every pose of every future.
-template <typename Field>
-void require_finite_pose(const v1::Pose2D& p, const Field& field, std::size_t k) {
-  if (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.yaw())) [[likely]] {
-    return;
-  }
-  const char* part = !std::isfinite(p.x()) ? ".x" : !std::isfinite(p.y()) ? ".y" : ".yaw";
-  throw InvalidArgument(at(field(), k) + part, "must be finite");
-}
+std::string count_text(std::size_t n) { return std::to_string(n); }
 
-void require_box(const v1::BoxSize& b, const std::string& field) {
+void require_box(const v2::BoxSize& b, const std::string& field) {
   require(std::isfinite(b.length()) && b.length() > 0, field + ".length",
           "must be finite and positive");
   require(std::isfinite(b.width()) && b.width() > 0, field + ".width",
           "must be finite and positive");
 }
 
-// Appends K validated poses, checking the count first (the "mismatched K" case).
-template <typename Field>
-void append_poses(const std::vector<v1::Pose2D>& poses, std::size_t steps, const Field& field,
-                  std::vector<Pose>& out) {
-  if (poses.size() != steps) [[unlikely]] {
-    throw InvalidArgument(field(), "has " + std::to_string(poses.size()) + " poses, expected " +
-                                       std::to_string(steps));
-  }
-  for (std::size_t k = 0; k < steps; ++k) {
-    require_finite_pose(poses[k], field, k);
-    out.push_back(to_core(poses[k]));
-  }
+void require_limit(std::size_t value, std::size_t limit, const char* field, const char* what) {
+  require(value <= limit, field,
+          "is " + count_text(value) + " " + what + ", more than the limit " + count_text(limit));
 }
 
-void append_valid(const std::vector<bool>& valid, std::size_t steps, const std::string& field,
-                  std::vector<std::uint8_t>& out) {
-  require(valid.size() == steps, field,
-          "has " + std::to_string(valid.size()) + " entries, expected " + std::to_string(steps));
-  for (bool v : valid) out.push_back(v ? 1 : 0);
+void require_length(std::size_t actual, std::size_t expected, const char* field,
+                    const std::string& formula) {
+  require(actual == expected, field,
+          "holds " + count_text(actual) + " values, expected " + formula + " = " +
+              count_text(expected));
 }
 
-}  // namespace
-
-v1::Pose2D to_wire(const Pose& p) {
-  v1::Pose2D out;
-  out.x(p.x);
-  out.y(p.y);
-  out.yaw(p.yaw);
+std::vector<std::uint8_t> mask(const std::vector<bool>& valid) {
+  std::vector<std::uint8_t> out(valid.size());
+  for (std::size_t i = 0; i < valid.size(); ++i) out[i] = valid[i] ? 1 : 0;
   return out;
 }
 
-v1::BoxSize to_wire(const Box& b) {
-  v1::BoxSize out;
+std::vector<bool> wire_mask(const std::vector<std::uint8_t>& valid) {
+  std::vector<bool> out(valid.size());
+  for (std::size_t i = 0; i < valid.size(); ++i) out[i] = valid[i] != 0;
+  return out;
+}
+
+const char* component_name(std::size_t c) { return c == 0 ? "x" : c == 1 ? "y" : "yaw"; }
+
+}  // namespace
+
+v2::BoxSize to_wire(const Box& b) {
+  v2::BoxSize out;
   out.length(b.length);
   out.width(b.width);
   return out;
 }
 
-PlanningProblem QueryData::problem() const {
+PlanningProblem QueryView::problem() const {
   PlanningProblem p;
   p.candidates = EgoCandidates{candidate_count, steps, candidates, ego_box};
   p.predicted = AgentFutures{futures, agent_count, steps, predicted, agent_boxes, valid};
@@ -78,15 +87,17 @@ PlanningProblem QueryData::problem() const {
   return p;
 }
 
-QueryData query_from_message(const v1::PlanningQuery& m, const QueryLimits& limits) {
-  QueryData q;
+QueryView view_query(const v2::PlanningQuery& m, const QueryLimits& limits) {
+  QueryView q;
   require(!m.vehicle_id().empty(), "vehicle_id", "must not be empty");
+  validate_fingerprint(m.planner_fingerprint(), "planner_fingerprint");
   require(!m.session_id().empty(), "session_id", "must not be empty");
   require(std::isfinite(m.plan_time()), "plan_time", "must be finite");
   require(std::isfinite(m.step_seconds()) && m.step_seconds() > 0, "step_seconds",
           "must be finite and positive");
   require_box(m.ego_box(), "ego_box");
   q.vehicle = m.vehicle_id();
+  q.planner = m.planner_fingerprint();
   q.session = m.session_id();
   q.window = m.window_id();
   q.site = m.site();
@@ -95,27 +106,19 @@ QueryData query_from_message(const v1::PlanningQuery& m, const QueryLimits& limi
   q.step_seconds = m.step_seconds();
   q.ego_box = to_core(m.ego_box());
 
-  const auto& candidates = m.candidates();
-  require(!candidates.empty(), "candidates", "must not be empty");
-  require(candidates.size() <= limits.max_candidates, "candidates",
-          "has " + std::to_string(candidates.size()) + " candidates, more than the limit " +
-              std::to_string(limits.max_candidates));
-  q.candidate_count = candidates.size();
-  q.steps = candidates[0].poses().size();
-  require(q.steps > 0, "candidates[0].poses", "must not be empty");
-  require(q.steps <= limits.max_steps, "candidates[0].poses",
-          "has " + std::to_string(q.steps) + " poses, more than the limit " +
-              std::to_string(limits.max_steps));
-  q.candidates.reserve(q.candidate_count * q.steps);
-  for (std::size_t c = 0; c < candidates.size(); ++c) {
-    append_poses(
-        candidates[c].poses(), q.steps, [c] { return at("candidates", c) + ".poses"; },
-        q.candidates);
-  }
+  q.candidate_count = m.candidate_count();
+  q.steps = m.steps();
+  require(q.candidate_count > 0, "candidate_count", "must be at least 1");
+  require_limit(q.candidate_count, limits.max_candidates, "candidate_count", "candidates");
+  require(q.steps > 0, "steps", "must be at least 1");
+  require_limit(q.steps, limits.max_steps, "steps", "steps");
+  require_length(m.candidates().size(), 3 * q.candidate_count * q.steps, "candidates",
+                 "3 × candidate_count × steps");
+  q.candidates = as_poses(m.candidates());
 
   if (m.has_native_index()) {
     require(m.native_index() < q.candidate_count, "native_index",
-            "must be smaller than the number of candidates");
+            "must be smaller than candidate_count");
     q.native_index = m.native_index();
   }
   const auto& scores = m.native_scores();
@@ -127,87 +130,87 @@ QueryData query_from_message(const v1::PlanningQuery& m, const QueryLimits& limi
   q.native_scores = scores;
 
   const auto& agents = m.agents();
-  require(agents.size() <= limits.max_agents, "agents",
-          "has " + std::to_string(agents.size()) + " agents, more than the limit " +
-              std::to_string(limits.max_agents));
   q.agent_count = agents.size();
-  const std::size_t samples = agents.empty() ? 0 : agents[0].samples().size();
-  require(samples <= limits.max_samples, "agents[0].samples",
-          "has " + std::to_string(samples) + " samples, more than the limit " +
-              std::to_string(limits.max_samples));
-  q.futures = 1 + samples;
+  require_limit(q.agent_count, limits.max_agents, "agents", "agents");
+  require_limit(m.sample_count(), limits.max_samples, "sample_count", "samples");
+  q.futures = 1 + static_cast<std::size_t>(m.sample_count());
   q.agent_boxes.reserve(q.agent_count);
-  q.valid.reserve(q.agent_count * q.steps);
-  for (std::size_t j = 0; j < agents.size(); ++j) {
-    const std::string field = at("agents", j);
-    require_box(agents[j].box(), field + ".box");
+  for (std::size_t j = 0; j < q.agent_count; ++j) {
+    require_box(agents[j].box(), at("agents", j) + ".box");
     q.agent_boxes.push_back(to_core(agents[j].box()));
-    append_valid(agents[j].valid(), q.steps, field + ".valid", q.valid);
-    require(agents[j].samples().size() == samples, field + ".samples",
-            "has " + std::to_string(agents[j].samples().size()) + " samples, expected " +
-                std::to_string(samples) + " like agents[0]");
   }
-  // [f][j][k]: the nominal future first, then the joint samples.
-  q.predicted.reserve(q.futures * q.agent_count * q.steps);
-  for (std::size_t f = 0; f < q.futures; ++f) {
-    for (std::size_t j = 0; j < agents.size(); ++j) {
-      if (f == 0) {
-        append_poses(
-            agents[j].nominal(), q.steps, [j] { return at("agents", j) + ".nominal"; },
-            q.predicted);
-      } else {
-        append_poses(
-            agents[j].samples()[f - 1].poses(), q.steps,
-            [j, f] { return at(at("agents", j) + ".samples", f - 1) + ".poses"; }, q.predicted);
-      }
-    }
-  }
+  require_length(m.valid().size(), q.agent_count * q.steps, "valid", "agents × steps");
+  q.valid = mask(m.valid());
+  require_length(m.futures().size(), 3 * q.futures * q.agent_count * q.steps, "futures",
+                 "3 × (1 + sample_count) × agents × steps");
+  q.predicted = as_poses(m.futures());
   return q;
+}
+
+std::optional<InvalidArgument> nonfinite_pose_error(const QueryView& q) {
+  const auto first_bad = [](const Pose& p) -> std::size_t {
+    return !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
+  };
+  for (std::size_t i = 0; i < q.candidates.size(); ++i) {
+    const std::size_t c = first_bad(q.candidates[i]);
+    if (c == 3) continue;
+    return InvalidArgument(at("candidates", 3 * i + c),
+                           "must be finite (candidate " + count_text(i / q.steps) + ", step " +
+                               count_text(i % q.steps) + ", " + component_name(c) + ")");
+  }
+  const std::size_t per_future = q.agent_count * q.steps;
+  for (std::size_t i = 0; i < q.predicted.size(); ++i) {
+    const std::size_t jk = i % per_future;
+    if (q.valid[jk] == 0) continue;  // absent poses are never read
+    const std::size_t c = first_bad(q.predicted[i]);
+    if (c == 3) continue;
+    return InvalidArgument(at("futures", 3 * i + c),
+                           "must be finite (future " + count_text(i / per_future) + ", agent " +
+                               count_text(jk / q.steps) + ", step " + count_text(jk % q.steps) +
+                               ", " + component_name(c) + ")");
+  }
+  return std::nullopt;
 }
 
 AgentFutures LoggedData::futures() const {
   return AgentFutures{1, agent_count, steps, poses, boxes, valid};
 }
 
-LoggedData outcome_from_message(const v1::Outcome& m, std::size_t steps,
+LoggedData outcome_from_message(const v2::Outcome& m, std::size_t steps,
                                 const QueryLimits& limits) {
   LoggedData out;
+  require(m.steps() == steps, "steps",
+          "is " + count_text(m.steps()) + ", but the query had " + count_text(steps));
   out.steps = steps;
   out.agent_count = m.agents().size();
   // The outcome holds every logged agent, not only the predicted ones: allow more of them.
   const std::size_t max_agents = 16 * limits.max_agents;
-  require(out.agent_count <= max_agents, "agents",
-          "has " + std::to_string(out.agent_count) + " agents, more than the limit " +
-              std::to_string(max_agents));
+  require_limit(out.agent_count, max_agents, "agents", "agents");
   for (std::size_t j = 0; j < out.agent_count; ++j) {
-    const auto& a = m.agents()[j];
-    const std::string field = at("agents", j);
-    require_box(a.box(), field + ".box");
-    out.boxes.push_back(to_core(a.box()));
-    append_poses(
-        a.poses(), steps, [&field] { return field + ".poses"; }, out.poses);
-    append_valid(a.valid(), steps, field + ".valid", out.valid);
+    require_box(m.agents()[j].box(), at("agents", j) + ".box");
+    out.boxes.push_back(to_core(m.agents()[j].box()));
+  }
+  require_length(m.valid().size(), out.agent_count * steps, "valid", "agents × steps");
+  out.valid = mask(m.valid());
+  require_length(m.poses().size(), 3 * out.agent_count * steps, "poses", "3 × agents × steps");
+  const auto poses = as_poses(m.poses());
+  out.poses.assign(poses.begin(), poses.end());
+  for (std::size_t i = 0; i < out.poses.size(); ++i) {
+    if (out.valid[i] == 0) continue;
+    const Pose& p = out.poses[i];
+    const std::size_t c = !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
+    if (c == 3) continue;
+    throw InvalidArgument(at("poses", 3 * i + c),
+                          "must be finite (agent " + count_text(i / steps) + ", step " +
+                              count_text(i % steps) + ", " + component_name(c) + ")");
   }
   return out;
 }
 
-namespace {
-std::vector<v1::Pose2D> wire_poses(const Pose* first, std::size_t count) {
-  std::vector<v1::Pose2D> out;
-  out.reserve(count);
-  for (std::size_t k = 0; k < count; ++k) out.push_back(to_wire(first[k]));
-  return out;
-}
-std::vector<bool> wire_valid(const std::uint8_t* first, std::size_t count) {
-  std::vector<bool> out(count);
-  for (std::size_t k = 0; k < count; ++k) out[k] = first[k] != 0;
-  return out;
-}
-}  // namespace
-
-v1::PlanningQuery to_message(const QueryData& q) {
-  v1::PlanningQuery m;
+v2::PlanningQuery to_message(const QueryData& q) {
+  v2::PlanningQuery m;
   m.vehicle_id(q.vehicle);
+  m.planner_fingerprint(q.planner);
   m.session_id(q.session);
   m.window_id(q.window);
   m.site(q.site);
@@ -215,47 +218,39 @@ v1::PlanningQuery to_message(const QueryData& q) {
   m.step_seconds(q.step_seconds);
   m.statistic(q.statistic);
   m.ego_box(to_wire(q.ego_box));
-  const std::size_t K = q.steps;
-  for (std::size_t c = 0; c < q.candidate_count; ++c) {
-    v1::PoseSequence seq;
-    seq.poses(wire_poses(q.candidates.data() + c * K, K));
-    m.candidates().push_back(std::move(seq));
-  }
+  m.candidate_count(static_cast<std::uint32_t>(q.candidate_count));
+  m.steps(static_cast<std::uint32_t>(q.steps));
+  m.candidates(flat_values(q.candidates));
   m.has_native_index(q.native_index.has_value());
   m.native_index(static_cast<std::uint32_t>(q.native_index.value_or(0)));
   m.native_scores(q.native_scores);
-  const std::size_t J = q.agent_count;
-  for (std::size_t j = 0; j < J; ++j) {
-    v1::QueryAgent a;
+  m.sample_count(static_cast<std::uint32_t>(q.futures == 0 ? 0 : q.futures - 1));
+  for (std::size_t j = 0; j < q.agent_count; ++j) {
+    v2::PredictedAgent a;
     a.id(std::to_string(j));
     a.box(to_wire(q.agent_boxes[j]));
-    a.nominal(wire_poses(q.predicted.data() + j * K, K));
-    a.valid(wire_valid(q.valid.data() + j * K, K));
-    for (std::size_t f = 1; f < q.futures; ++f) {
-      v1::PoseSequence seq;
-      seq.poses(wire_poses(q.predicted.data() + (f * J + j) * K, K));
-      a.samples().push_back(std::move(seq));
-    }
     m.agents().push_back(std::move(a));
   }
+  m.valid(wire_mask(q.valid));
+  m.futures(flat_values(q.predicted));
   return m;
 }
 
-v1::Outcome to_message(const std::string& vehicle, const std::string& session, std::uint32_t window,
+v2::Outcome to_message(const std::string& vehicle, const std::string& session, std::uint32_t window,
                        const LoggedData& logged) {
-  v1::Outcome m;
+  v2::Outcome m;
   m.vehicle_id(vehicle);
   m.session_id(session);
   m.window_id(window);
-  const std::size_t K = logged.steps;
+  m.steps(static_cast<std::uint32_t>(logged.steps));
   for (std::size_t j = 0; j < logged.agent_count; ++j) {
-    v1::OutcomeAgent a;
+    v2::LoggedAgent a;
     a.id(std::to_string(j));
     a.box(to_wire(logged.boxes[j]));
-    a.poses(wire_poses(logged.poses.data() + j * K, K));
-    a.valid(wire_valid(logged.valid.data() + j * K, K));
     m.agents().push_back(std::move(a));
   }
+  m.valid(wire_mask(logged.valid));
+  m.poses(flat_values(logged.poses));
   return m;
 }
 

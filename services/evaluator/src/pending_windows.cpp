@@ -20,14 +20,18 @@ void PendingWindows::put(const WindowKey& key, PendingWindow window, Clock::time
   entries_.emplace(key, Entry{std::move(window), now, std::prev(order_.end())});
 }
 
-std::optional<PendingWindow> PendingWindows::take(const WindowKey& key) {
+std::vector<PendingWindow> PendingWindows::take(const std::string& vehicle,
+                                                const std::string& session, std::uint32_t window) {
   std::lock_guard lock(mutex_);
-  auto it = entries_.find(key);
-  if (it == entries_.end()) return std::nullopt;
-  PendingWindow w = std::move(it->second.window);
-  order_.erase(it->second.order);
-  entries_.erase(it);
-  return w;
+  std::vector<PendingWindow> out;
+  auto it = entries_.lower_bound(WindowKey{vehicle, session, window, ""});
+  while (it != entries_.end() && it->first.vehicle == vehicle && it->first.session == session &&
+         it->first.window == window) {
+    out.push_back(std::move(it->second.window));
+    order_.erase(it->second.order);
+    it = entries_.erase(it);
+  }
+  return out;
 }
 
 std::size_t PendingWindows::expire(Clock::time_point now) {

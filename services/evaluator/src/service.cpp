@@ -18,7 +18,7 @@
 #include "clearcert/evaluator/shipper.hpp"
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/evaluator/watcher.hpp"
-#include "clearcert/v1/residual.h"
+#include "clearcert/v2/residual.h"
 
 namespace clearcert::evaluator {
 namespace dds = eprosima::fastdds::dds;
@@ -49,9 +49,10 @@ calibration::ResidualRecord to_record(const ResidualRow& r) {
   return out;
 }
 
-v1::ResidualReport to_report(const ResidualRow& r) {
-  v1::ResidualReport out;
+v2::ResidualReport to_report(const ResidualRow& r) {
+  v2::ResidualReport out;
   out.vehicle_id(r.vehicle);
+  out.planner_fingerprint(r.planner);
   out.session_id(r.session);
   out.window_id(r.window);
   out.site(r.site);
@@ -66,17 +67,12 @@ v1::ResidualReport to_report(const ResidualRow& r) {
   return out;
 }
 
-std::map<std::string, std::string> fingerprint_statistics(const std::vector<Pipeline>& pipelines) {
-  std::map<std::string, std::string> out;
-  for (const auto& p : pipelines) out[p.fingerprint] = p.statistic_name;
-  return out;
-}
 
 }  // namespace
 
 struct EvaluatorService::Impl : dds::DataReaderListener {
   EvaluatorConfig config;
-  std::vector<Pipeline> pipelines;
+  PlannerRegistry planners;
   CalibrationState calibration_state;
   PendingWindows pending;
   ResidualSpool spool;
@@ -91,7 +87,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   std::mutex outcome_mutex;
   std::condition_variable outcome_wake;
-  std::deque<v1::Outcome> outcomes;
+  std::deque<v2::Outcome> outcomes;
   bool stop = false;
   std::thread outcome_worker;
 
@@ -100,17 +96,14 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   explicit Impl(const EvaluatorConfig& c)
       : config(c),
-        pipelines(make_pipelines(c.pipeline)),
-        calibration_state(fingerprint_statistics(pipelines),
+        planners(c.pipeline, c.planners, c.limits.max_planners),
+        calibration_state({},
                           std::chrono::duration_cast<Clock::duration>(
                               std::chrono::duration<double>(c.calibration.stale_after_seconds)),
                           c.calibration.eta),
         pending(c.pending.capacity, std::chrono::duration_cast<Clock::duration>(
                                         std::chrono::duration<double>(c.pending.ttl_seconds))),
         spool(c.spool.path) {
-    for (const auto& p : pipelines) {
-      spdlog::info("pipeline {}: fingerprint {}", p.statistic_name, p.fingerprint);
-    }
     if (config.calibration.enabled) {
       calibration::ConnectOptions o;
       o.address = config.calibration.address;
@@ -121,10 +114,17 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       o.token = config.calibration.token;
       client.emplace(calibration::Client::connect(o));
       watcher = std::make_unique<CalibrationWatcher>(
-          *client, calibration_state, fingerprint_statistics(pipelines), config.calibration.alias,
+          *client, calibration_state, std::map<std::string, std::string>{},
+          config.calibration.alias,
           config.calibration.eta,
           std::chrono::milliseconds(
               static_cast<long>(std::lround(config.calibration.reconnect_seconds * 1000))));
+    }
+    // The configured planners are watched from the start: their first query can be certified.
+    for (const auto& planner : config.planners) serve(planner);
+    if (config.planners.empty()) {
+      spdlog::info("planners: any identity is served (up to {}), each watched from its first query",
+                   config.limits.max_planners);
     }
     participant = std::make_unique<DdsParticipant>(config.dds, "clearcert-evaluator");
     participant->register_clearcert_topics();
@@ -145,7 +145,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
           },
           [this](std::span<const ResidualRow> rows) {
             for (const auto& r : rows) {
-              v1::ResidualReport report = to_report(r);
+              v2::ResidualReport report = to_report(r);
               residual_writer->write(&report);
             }
           },
@@ -179,12 +179,12 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
   void on_data_available(dds::DataReader* reader) override {
     dds::SampleInfo info;
     if (reads_topic(reader, kQueryTopic)) {
-      v1::PlanningQuery query;
+      v2::PlanningQuery query;
       while (reader->take_next_sample(&query, &info) == ReturnCode_t::RETCODE_OK) {
         if (info.valid_data) handle_query(query);
       }
     } else if (reads_topic(reader, kOutcomeTopic)) {
-      v1::Outcome outcome;
+      v2::Outcome outcome;
       while (reader->take_next_sample(&outcome, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
         {
@@ -192,7 +192,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
           outcomes.push_back(std::move(outcome));
         }
         outcome_wake.notify_one();
-        outcome = v1::Outcome();
+        outcome = v2::Outcome();
       }
     }
   }
@@ -219,28 +219,45 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
   }
 
-  void handle_query(const v1::PlanningQuery& message) {
+  // The pipelines of `planner`; a new identity's calibrations are watched from now on.
+  std::shared_ptr<const std::vector<Pipeline>> serve(const std::string& planner) {
+    PlannerRegistry::Lookup found = planners.pipelines_of(planner);
+    if (found.added) {
+      for (const auto& p : *found.pipelines) {
+        spdlog::info("planner {}: pipeline {} has fingerprint {}", planner, p.statistic_name,
+                     p.fingerprint);
+        calibration_state.add(p.fingerprint, p.statistic_name);
+        if (watcher) watcher->watch(p.fingerprint, p.statistic_name);
+      }
+    }
+    return found.pipelines;
+  }
+
+  void handle_query(const v2::PlanningQuery& message) {
     const auto start = Clock::now();
-    std::vector<v1::Certificate> certificates;
+    std::vector<v2::Certificate> certificates;
+    std::shared_ptr<const std::vector<Pipeline>> pipelines;
     bool invalid = false;
     try {
-      const QueryData query = query_from_message(message, config.limits);
+      const QueryView query = view_query(message, config.limits);
+      pipelines = serve(query.planner);
       CertifiedQuery result =
-          certify_query(query, pipelines, calibration_state, config.calibration, start);
-      remember(query, result, start);
+          certify_query(query, *pipelines, calibration_state, config.calibration, start);
+      remember(query, *pipelines, result, start);
       certificates = std::move(result.certificates);
     } catch (const InvalidArgument& e) {
       invalid = true;
-      spdlog::warn("query {} {} #{}: INVALID_QUERY {}", message.vehicle_id(), message.session_id(),
-                   message.window_id(), e.what());
-      certificates = rejected_query_certificates(message, pipelines, config.calibration,
-                                                 v1::INVALID_QUERY, e.what());
+      spdlog::warn("query {} {} {} #{}: INVALID_QUERY {}", message.vehicle_id(),
+                   message.planner_fingerprint(), message.session_id(), message.window_id(),
+                   e.what());
+      certificates = rejected_query_certificates(message, pipelines ? *pipelines : planners.unbound(),
+                                                 config.calibration, v2::INVALID_QUERY, e.what());
     } catch (const std::exception& e) {
-      spdlog::error("query {} {} #{}: {}", message.vehicle_id(), message.session_id(),
-                    message.window_id(), e.what());
-      certificates =
-          rejected_query_certificates(message, pipelines, config.calibration, v1::INTERNAL_ERROR,
-                                      std::string("evaluator: ") + e.what());
+      spdlog::error("query {} {} {} #{}: {}", message.vehicle_id(), message.planner_fingerprint(),
+                    message.session_id(), message.window_id(), e.what());
+      certificates = rejected_query_certificates(
+          message, pipelines ? *pipelines : planners.unbound(), config.calibration,
+          v2::INTERNAL_ERROR, std::string("evaluator: ") + e.what());
     }
     const auto elapsed = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start);
     std::uint64_t certified = 0;
@@ -256,8 +273,10 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     counters.certified += certified;
   }
 
-  void remember(const QueryData& query, const CertifiedQuery& result, Clock::time_point now) {
+  void remember(const QueryView& query, const std::vector<Pipeline>& pipelines,
+                const CertifiedQuery& result, Clock::time_point now) {
     PendingWindow w;
+    w.planner = query.planner;
     w.site = query.site;
     w.plan_time = query.plan_time;
     w.ego_box = query.ego_box;
@@ -271,7 +290,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
            std::vector<Pose>(first, first + static_cast<std::ptrdiff_t>(query.steps))});
     }
     const std::uint64_t evicted = pending.evicted();
-    pending.put({query.vehicle, query.session, query.window}, std::move(w), now);
+    pending.put({query.vehicle, query.session, query.window, query.planner}, std::move(w), now);
     if (pending.evicted() != evicted) {
       spdlog::warn("residual loop: pending windows full ({}), evicted the oldest ({} in total)",
                    config.pending.capacity, pending.evicted());
@@ -284,7 +303,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       outcome_wake.wait_for(lock, std::chrono::seconds(1),
                             [this] { return stop || !outcomes.empty(); });
       if (outcomes.empty() && stop) return;
-      std::deque<v1::Outcome> batch;
+      std::deque<v2::Outcome> batch;
       batch.swap(outcomes);
       lock.unlock();
       for (const auto& o : batch) handle_outcome(o);
@@ -296,12 +315,15 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
   }
 
-  void handle_outcome(const v1::Outcome& message) {
-    const WindowKey key{message.vehicle_id(), message.session_id(), message.window_id()};
-    std::optional<PendingWindow> window = pending.take(key);
-    if (!window) {
-      spdlog::warn("outcome {} {} #{}: no pending query (expired, evicted or never seen)",
-                   key.vehicle, key.session, key.window);
+  void handle_outcome(const v2::Outcome& message) {
+    const std::vector<PendingWindow> windows =
+        pending.take(message.vehicle_id(), message.session_id(), message.window_id());
+    const auto where = [&message] {
+      return message.vehicle_id() + " " + message.session_id() + " #" +
+             std::to_string(message.window_id());
+    };
+    if (windows.empty()) {
+      spdlog::warn("outcome {}: no pending query (expired, evicted or never seen)", where());
       std::lock_guard lock(stats_mutex);
       ++counters.outcomes;
       ++counters.unmatched_outcomes;
@@ -310,21 +332,23 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     std::vector<ResidualRow> rows;
     std::uint64_t unscorable = 0;
     try {
-      const LoggedData logged = outcome_from_message(message, window->steps, config.limits);
-      for (const auto& s : window->selections) {
-        const RealizedMargins r = realized_margins(s.poses, window->ego_box, logged.futures(),
-                                                   config.pipeline.margin, s.plan_time_margin);
-        if (!std::isfinite(r.residual) || !std::isfinite(r.signed_distance)) {
-          ++unscorable;  // no agent on one side: no finite residual to calibrate with
-          continue;
+      for (const PendingWindow& window : windows) {
+        const LoggedData logged = outcome_from_message(message, window.steps, config.limits);
+        for (const auto& s : window.selections) {
+          const RealizedMargins r = realized_margins(s.poses, window.ego_box, logged.futures(),
+                                                     config.pipeline.margin, s.plan_time_margin);
+          if (!std::isfinite(r.residual) || !std::isfinite(r.signed_distance)) {
+            ++unscorable;  // no agent on one side: no finite residual to calibrate with
+            continue;
+          }
+          rows.push_back({0, s.fingerprint, s.statistic, message.vehicle_id(), window.planner,
+                          message.session_id(), message.window_id(), window.site, s.selected,
+                          window.plan_time, s.plan_time_margin, r.certified_margin,
+                          r.signed_distance, r.residual});
         }
-        rows.push_back({0, s.fingerprint, s.statistic, key.vehicle, key.session, key.window,
-                        window->site, s.selected, window->plan_time, s.plan_time_margin,
-                        r.certified_margin, r.signed_distance, r.residual});
       }
     } catch (const InvalidArgument& e) {
-      spdlog::warn("outcome {} {} #{}: invalid: {}", key.vehicle, key.session, key.window,
-                   e.what());
+      spdlog::warn("outcome {}: invalid: {}", where(), e.what());
       std::lock_guard lock(stats_mutex);
       ++counters.outcomes;
       ++counters.invalid_outcomes;
@@ -345,7 +369,9 @@ EvaluatorService::EvaluatorService(const EvaluatorConfig& config)
 
 EvaluatorService::~EvaluatorService() = default;
 
-const std::vector<Pipeline>& EvaluatorService::pipelines() const { return impl_->pipelines; }
+std::vector<Pipeline> EvaluatorService::pipelines_of(const std::string& planner) {
+  return *impl_->serve(planner);
+}
 
 ServiceStats EvaluatorService::stats() const {
   ServiceStats s;

@@ -76,6 +76,21 @@ ResidualSpool::ResidualSpool(const std::filesystem::path& path) {
       " residual REAL NOT NULL, shipped INTEGER NOT NULL DEFAULT 0,"
       " UNIQUE (fingerprint, statistic, session, window_id))");
   exec("CREATE INDEX IF NOT EXISTS residuals_unshipped ON residuals (shipped, id)");
+  // Spools written before the planner identity travelled on the wire lack its column; their
+  // rows keep an empty one (their fingerprints still say which pipeline they belong to).
+  if (!has_column("residuals", "planner")) {
+    exec("ALTER TABLE residuals ADD COLUMN planner TEXT NOT NULL DEFAULT ''");
+  }
+}
+
+bool ResidualSpool::has_column(const char* table, const char* column) {
+  Statement s = prepare(db_, (std::string("PRAGMA table_info(") + table + ")").c_str());
+  int rc;
+  while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
+    if (column_text(s.get(), 1) == column) return true;
+  }
+  if (rc != SQLITE_DONE) fail(db_, "table_info");
+  return false;
 }
 
 ResidualSpool::~ResidualSpool() { sqlite3_close(db_); }
@@ -95,8 +110,8 @@ std::size_t ResidualSpool::append(std::span<const ResidualRow> rows) {
   Statement s = prepare(db_,
                         "INSERT OR IGNORE INTO residuals (fingerprint, statistic, vehicle, session,"
                         " window_id, site, selected, plan_time, plan_time_margin,"
-                        " realized_certified_margin, realized_distance, residual)"
-                        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+                        " realized_certified_margin, realized_distance, residual, planner)"
+                        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
   std::size_t added = 0;
   for (const ResidualRow& r : rows) {
     sqlite3_reset(s.get());
@@ -112,6 +127,7 @@ std::size_t ResidualSpool::append(std::span<const ResidualRow> rows) {
     sqlite3_bind_double(s.get(), 10, r.realized_certified_margin);
     sqlite3_bind_double(s.get(), 11, r.realized_distance);
     sqlite3_bind_double(s.get(), 12, r.residual);
+    bind_text(s.get(), 13, r.planner);
     if (sqlite3_step(s.get()) != SQLITE_DONE) fail(db_, "append");
     added += static_cast<std::size_t>(sqlite3_changes(db_));
   }
@@ -124,7 +140,7 @@ std::vector<ResidualRow> ResidualSpool::unshipped(std::size_t limit) {
   Statement s = prepare(db_,
                         "SELECT id, fingerprint, statistic, vehicle, session, window_id, site,"
                         " selected, plan_time, plan_time_margin, realized_certified_margin,"
-                        " realized_distance, residual FROM residuals WHERE shipped = 0"
+                        " realized_distance, residual, planner FROM residuals WHERE shipped = 0"
                         " ORDER BY id LIMIT ?1");
   sqlite3_bind_int64(s.get(), 1, static_cast<sqlite3_int64>(limit));
   std::vector<ResidualRow> out;
@@ -144,6 +160,7 @@ std::vector<ResidualRow> ResidualSpool::unshipped(std::size_t limit) {
     r.realized_certified_margin = sqlite3_column_double(s.get(), 10);
     r.realized_distance = sqlite3_column_double(s.get(), 11);
     r.residual = sqlite3_column_double(s.get(), 12);
+    r.planner = column_text(s.get(), 13);
     out.push_back(std::move(r));
   }
   if (rc != SQLITE_DONE) fail(db_, "unshipped");

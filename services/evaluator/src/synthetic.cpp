@@ -1,5 +1,7 @@
 #include "clearcert/evaluator/synthetic.hpp"
 
+#include "clearcert/fingerprint.hpp"
+
 #include <cmath>
 
 namespace clearcert::evaluator {
@@ -44,11 +46,23 @@ Pose at(const Track& t, double time, double dx = 0, double dy = 0) {
 
 }  // namespace
 
+std::string synthetic_planner(const SyntheticSize& size) {
+  PlannerConfig c;
+  c.proposal_generator = "synthetic/v1:candidates=" + std::to_string(size.candidates);
+  c.predictor = "synthetic/v1:agents=" + std::to_string(size.agents);
+  c.sample_count = size.samples;
+  c.native_selector = "none";
+  c.eligibility = "every_query";
+  c.horizon_steps = size.steps;
+  return planner_fingerprint(c);
+}
+
 QueryData synthetic_query(std::uint64_t seed, const SyntheticSize& size, const std::string& vehicle,
                           const std::string& session, std::uint32_t window) {
   Rng rng(seed);
   QueryData q;
   q.vehicle = vehicle;
+  q.planner = synthetic_planner(size);
   q.session = session;
   q.window = window;
   q.site = "synthetic";

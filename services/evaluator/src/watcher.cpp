@@ -28,6 +28,16 @@ CalibrationWatcher::CalibrationWatcher(calibration::Client& client, CalibrationS
   thread_ = std::thread([this] { run(); });
 }
 
+void CalibrationWatcher::watch(const std::string& fingerprint, const std::string& statistic) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!pipelines_.emplace(fingerprint, statistic).second) return;
+    ended_[fingerprint] = true;  // the run loop starts it, without the reconnect hold-off
+    fresh_ = true;
+  }
+  wake_.notify_all();
+}
+
 CalibrationWatcher::~CalibrationWatcher() {
   {
     std::lock_guard lock(mutex_);
@@ -81,6 +91,7 @@ void CalibrationWatcher::run() {
   std::unique_lock lock(mutex_);
   while (!stop_) {
     std::vector<std::string> restart;
+    fresh_ = false;
     for (auto& [fingerprint, ended] : ended_) {
       if (ended) {
         restart.push_back(fingerprint);
@@ -107,7 +118,7 @@ void CalibrationWatcher::run() {
       }
       return false;
     });
-    if (!stop_) wake_.wait_for(lock, reconnect_, [this] { return stop_; });
+    if (!stop_) wake_.wait_for(lock, reconnect_, [this] { return stop_ || fresh_; });
   }
 }
 

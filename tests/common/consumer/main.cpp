@@ -24,7 +24,7 @@ int main() {
   }
   const bool ok = std::abs(d - std::hypot(6.0, 3.0)) < 1e-12 && h_c <= 6.0 &&
                   std::abs(batched - h_c) < 1e-12 && clearcert::conformal_rank(9, 0.1) == 9u &&
-                  clearcert::pipeline_fingerprint({}).size() == 16 && threw;
+                  clearcert::planner_fingerprint({}).size() == 16 && threw;
   std::printf("consumer: d*=%.6f h_c=%.6f %s\n", d, h_c, ok ? "ok" : "WRONG");
   return ok ? 0 : 1;
 }

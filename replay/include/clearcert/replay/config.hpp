@@ -3,7 +3,9 @@
 // ScenarioConfig holds what builds a planning query (sessions, eligibility, proposals,
 // predictor); ReplayConfig adds the margin, the selector and the calibration protocol. All of
 // them except the protocol (seed, η, ρ, splits) change what is selected or what m̂ is, so they
-// enter the pipeline fingerprint through pipeline_config().
+// enter the pipeline fingerprint: the scenario through planner_config() (the planner's
+// identity, which the replay planner sends in every query), the margin, selector and statistic
+// through evaluation_settings() (what the evaluator combines it with).
 #pragma once
 
 #include <cstddef>
@@ -98,8 +100,12 @@ void validate(const ReplayConfig& config);
 // InvalidArgument ("config.<key>", reason).
 ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& base);
 
-// The fixed pipeline of one statistic as the fingerprint sees it. The evaluator (issue 5)
-// calls this too, so a replay-calibrated q̂ applies only to a bit-identical pipeline.
-PipelineConfig pipeline_config(const ReplayConfig& config, const Statistic& statistic);
+// The planner's part of the fingerprint: proposals, predictor, native selector, eligibility.
+PlannerConfig planner_config(const ReplayConfig& config);
+// The evaluator's part for one statistic: α, μ, selector.
+EvaluationSettings evaluation_settings(const ReplayConfig& config, const Statistic& statistic);
+// pipeline_fingerprint(planner_fingerprint(planner_config(config)), evaluation_settings(...)):
+// what an evaluator computes for a query of the replay planner with the same settings.
+std::string pipeline_fingerprint(const ReplayConfig& config, const Statistic& statistic);
 
 }  // namespace clearcert::replay

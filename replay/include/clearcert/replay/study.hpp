@@ -33,7 +33,7 @@ struct ResidualRow {
   std::uint32_t window = 0;
   double plan_time = 0;
   std::string statistic;    // statistic_name(): "nominal", "cvar0.30", ...
-  std::string fingerprint;  // pipeline_fingerprint(pipeline_config(config, statistic))
+  std::string fingerprint;  // pipeline_fingerprint(config, statistic)
   std::size_t selected = 0;
   std::optional<std::size_t> native;
   bool fallback = false;   // no candidate passed the gate

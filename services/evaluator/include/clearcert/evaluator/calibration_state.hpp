@@ -41,9 +41,13 @@ struct CalibrationView {
 
 class CalibrationState {
  public:
-  // `pipelines` maps fingerprint → statistic name of every pipeline served.
+  // `pipelines` maps fingerprint → statistic name of every pipeline served so far.
   CalibrationState(std::map<std::string, std::string> pipelines, Clock::duration stale_after,
                    double eta);
+
+  // Serves one more pipeline (a planner identity seen for the first time), with no version
+  // yet; a fingerprint served already is left as it is.
+  void add(const std::string& fingerprint, const std::string& statistic);
 
   // Returns false (and changes nothing) for a version of another fingerprint or statistic.
   bool apply(const std::string& watched_fingerprint, const VersionUpdate& update);

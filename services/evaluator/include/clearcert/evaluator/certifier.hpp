@@ -14,7 +14,7 @@
 #include "clearcert/evaluator/calibration_state.hpp"
 #include "clearcert/evaluator/messages.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
-#include "clearcert/v1/certificate.h"
+#include "clearcert/v2/certificate.h"
 
 namespace clearcert::evaluator {
 
@@ -25,7 +25,7 @@ struct PipelineSelection {
 };
 
 struct CertifiedQuery {
-  std::vector<v1::Certificate> certificates;  // one per requested pipeline
+  std::vector<v2::Certificate> certificates;  // one per requested pipeline
   std::vector<PipelineSelection> selections;  // same order
 };
 
@@ -35,8 +35,9 @@ struct CertifiedQuery {
 std::vector<std::size_t> requested_pipelines(const std::string& statistic,
                                              std::span<const Pipeline> pipelines);
 
-// Throws InvalidArgument when the core rejects the query (the caller answers INVALID_QUERY).
-CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> pipelines,
+// `pipelines` are those of the query's planner identity. Throws InvalidArgument naming the
+// message's field when the query cannot be evaluated (the caller answers INVALID_QUERY).
+CertifiedQuery certify_query(const QueryView& query, std::span<const Pipeline> pipelines,
                              const CalibrationState& calibration,
                              const CalibrationSettings& settings, Clock::time_point now);
 
@@ -44,12 +45,13 @@ CertifiedQuery certify_query(const QueryData& query, std::span<const Pipeline> p
 // `reason` = "field: why"): the message's keys echoed back and one Certificate per pipeline
 // the query asked for, each with its statistic and fingerprint — so an empty `statistic`
 // never appears on a Certificate. When `statistic` itself is the bad field, one Certificate
-// holding it as sent, with no fingerprint. Nothing certified: no margins (plan_time_margin
+// holding it as sent, with no fingerprint; when the planner identity is, `pipelines` are
+// unbound (PlannerRegistry::unbound) and the fingerprints empty. Nothing certified: no margins (plan_time_margin
 // NaN), q̂ +∞, lower bound −∞, calibration_version −1; η, ρ and the alias as configured.
-std::vector<v1::Certificate> rejected_query_certificates(const v1::PlanningQuery& message,
+std::vector<v2::Certificate> rejected_query_certificates(const v2::PlanningQuery& message,
                                                          std::span<const Pipeline> pipelines,
                                                          const CalibrationSettings& settings,
-                                                         v1::CertificateStatus status,
+                                                         v2::CertificateStatus status,
                                                          const std::string& reason);
 
 }  // namespace clearcert::evaluator

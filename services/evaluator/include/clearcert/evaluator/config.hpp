@@ -1,8 +1,9 @@
 // The evaluator's configuration (deploy/evaluator.yaml), loaded once at start-up.
 //
-// `pipeline` is the replay's ReplayConfig (the same fields, so the same settings give the same
-// pipeline fingerprint as `clearcert replay`); the evaluator runs one pipeline per statistic
-// listed there and publishes one Certificate per pipeline and query. Relative paths are
+// `pipeline` holds the evaluator's part of every pipeline (statistics, α, μ, selector); the
+// planner's part arrives in each query as its planner_fingerprint. The evaluator runs one
+// pipeline per statistic and planner identity and publishes one Certificate per pipeline and
+// query; `planners`, when not empty, is the only identities it serves. Relative paths are
 // resolved against the config file's directory. Unknown keys and bad values throw
 // InvalidArgument("config.<key>", reason).
 #pragma once
@@ -10,8 +11,9 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <vector>
 
-#include "clearcert/replay/config.hpp"
+#include "clearcert/evaluation.hpp"
 
 namespace clearcert::evaluator {
 
@@ -41,6 +43,16 @@ struct QueryLimits {
   std::size_t max_steps = 101;
   std::size_t max_agents = 32;
   std::size_t max_samples = 128;
+  std::size_t max_planners = 8;  // planner identities served at once (each is watched)
+};
+
+// The evaluator's settings of its pipelines: one pipeline per statistic, all sharing α, μ
+// and the selector (so one kernel call serves them all).
+struct PipelineSettings {
+  std::vector<Statistic> statistics{
+      {StatisticKind::kNominal, 1.0}, {StatisticKind::kCvar, 0.30}, {StatisticKind::kCvar, 0.10}};
+  MarginParams margin{};      // α = 10, μ = 0
+  SelectorConfig selector{};  // the paper's offline rule, gate 0
 };
 
 struct CalibrationSettings {
@@ -70,7 +82,10 @@ struct PendingSettings {
 };
 
 struct EvaluatorConfig {
-  replay::ReplayConfig pipeline{};
+  PipelineSettings pipeline{};
+  // Planner fingerprints served (and watched from the start); empty serves any identity, up
+  // to limits.max_planners, each watched from its first query.
+  std::vector<std::string> planners;
   DdsSettings dds{};
   QueryLimits limits{};
   CalibrationSettings calibration{};

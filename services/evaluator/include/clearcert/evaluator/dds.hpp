@@ -18,10 +18,10 @@
 
 namespace clearcert::evaluator {
 
-inline constexpr const char* kQueryTopic = "clearcert/v1/query";
-inline constexpr const char* kCertificateTopic = "clearcert/v1/certificate";
-inline constexpr const char* kOutcomeTopic = "clearcert/v1/outcome";
-inline constexpr const char* kResidualTopic = "clearcert/v1/residual";
+inline constexpr const char* kQueryTopic = "clearcert/v2/query";
+inline constexpr const char* kCertificateTopic = "clearcert/v2/certificate";
+inline constexpr const char* kOutcomeTopic = "clearcert/v2/outcome";
+inline constexpr const char* kResidualTopic = "clearcert/v2/residual";
 
 // Endpoint profiles in the XML file: "clearcert_<topic>_writer" / "clearcert_<topic>_reader"
 // for topic ∈ {query, certificate, outcome, residual}.

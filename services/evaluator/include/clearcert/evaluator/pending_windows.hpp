@@ -1,5 +1,6 @@
-// Windows waiting for their Outcome: per (vehicle, session, window) the selected trajectory
-// and m̂ of every pipeline that answered the query. Bounded in size and age: the oldest entry
+// Windows waiting for their Outcome: per (vehicle, session, window, planner identity) the
+// selected trajectory and m̂ of every pipeline that answered the query. One Outcome answers
+// the window of every planner identity that asked it (an A/B test on one vehicle). Bounded in size and age: the oldest entry
 // is evicted when full, entries older than the TTL expire; both are counted (and logged by
 // the service). Thread safe.
 #pragma once
@@ -23,6 +24,7 @@ struct WindowKey {
   std::string vehicle;
   std::string session;
   std::uint32_t window = 0;
+  std::string planner;  // planner_fingerprint; last, so one window's planners are adjacent
   auto operator<=>(const WindowKey&) const = default;
 };
 
@@ -35,6 +37,7 @@ struct PendingSelection {
 };
 
 struct PendingWindow {
+  std::string planner;
   std::string site;
   double plan_time = 0;
   Box ego_box{};
@@ -48,7 +51,9 @@ class PendingWindows {
 
   // A repeated key replaces the earlier entry (the planner re-planned the same window).
   void put(const WindowKey& key, PendingWindow window, Clock::time_point now);
-  std::optional<PendingWindow> take(const WindowKey& key);
+  // Removes and returns the window (vehicle, session, window) of every planner identity.
+  std::vector<PendingWindow> take(const std::string& vehicle, const std::string& session,
+                                  std::uint32_t window);
   // Drops entries older than the TTL; returns how many.
   std::size_t expire(Clock::time_point now);
 

@@ -1,7 +1,8 @@
 // The evaluator service: a DDS participant that certifies PlanningQuery messages and closes
 // the residual loop (docs/evaluator.md).
 //
-//   query     → validate (INVALID_QUERY on any bad field, keep serving) → certify_query for
+//   query     → validate (INVALID_QUERY on any bad field, keep serving) → the pipelines of
+//               its planner identity (watched from the first query on) → certify_query for
 //               every requested pipeline → one Certificate each → remember the selections
 //   outcome   → match its (vehicle, session, window) → realized_margins of each selection
 //               → durable spool → shipper → SubmitResiduals → ResidualReport on DDS
@@ -17,6 +18,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -49,7 +51,9 @@ class EvaluatorService {
   EvaluatorService(const EvaluatorService&) = delete;
   EvaluatorService& operator=(const EvaluatorService&) = delete;
 
-  const std::vector<Pipeline>& pipelines() const;
+  // The pipelines of a planner identity (served from now on, as on its first query); throws
+  // InvalidArgument("planner_fingerprint", …) for one this evaluator does not serve.
+  std::vector<Pipeline> pipelines_of(const std::string& planner);
   ServiceStats stats() const;
 
   struct Impl;

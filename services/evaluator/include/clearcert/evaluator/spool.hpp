@@ -25,6 +25,7 @@ struct ResidualRow {
   std::string fingerprint;
   std::string statistic;
   std::string vehicle;
+  std::string planner;  // planner_fingerprint of the query
   std::string session;
   std::uint32_t window = 0;
   std::string site;
@@ -62,6 +63,7 @@ class ResidualSpool {
 
  private:
   void exec(const char* sql);
+  bool has_column(const char* table, const char* column);
   void mark(std::span<const std::int64_t> ids, int state);
   std::size_t count(const char* sql);
 

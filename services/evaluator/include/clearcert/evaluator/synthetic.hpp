@@ -18,6 +18,10 @@ struct SyntheticSize {
   std::size_t samples = 64;
 };
 
+// The planner identity of the synthetic queries: planner_fingerprint of a PlannerConfig
+// naming this generator ("synthetic/v1") and the size.
+std::string synthetic_planner(const SyntheticSize& size = {});
+
 // The paper-size query by default (15 candidates × 41 steps × 12 agents × 64 samples).
 QueryData synthetic_query(std::uint64_t seed, const SyntheticSize& size = {},
                           const std::string& vehicle = "vehicle-0",

@@ -1,5 +1,6 @@
 // Keeps CalibrationState current from the calibration service: one WatchCalibration stream
-// per pipeline fingerprint on the configured alias, restarted after `reconnect` whenever it
+// per pipeline fingerprint on the configured alias (pipelines of a planner identity seen later
+// are added with watch()), restarted after `reconnect` whenever it
 // ends. A delivered version is reduced to the q̂ of the configured η and offered to the state,
 // which refuses any version of another fingerprint.
 #pragma once
@@ -27,6 +28,9 @@ class CalibrationWatcher {
                      std::map<std::string, std::string> pipelines, std::string alias, double eta,
                      std::chrono::milliseconds reconnect);
   ~CalibrationWatcher();
+
+  // Starts watching one more pipeline (no-op for one watched already).
+  void watch(const std::string& fingerprint, const std::string& statistic);
   CalibrationWatcher(const CalibrationWatcher&) = delete;
   CalibrationWatcher& operator=(const CalibrationWatcher&) = delete;
 
@@ -43,6 +47,7 @@ class CalibrationWatcher {
   std::mutex mutex_;
   std::condition_variable wake_;
   bool stop_ = false;
+  bool fresh_ = false;  // a pipeline was added: start it now, not after `reconnect`
   std::map<std::string, std::unique_ptr<calibration::Watch>> watches_;
   std::map<std::string, bool> ended_;
   std::map<std::string, bool> quiet_;  // the loss was logged already

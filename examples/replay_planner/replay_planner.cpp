@@ -1,14 +1,16 @@
-#include "clearcert/evaluator/replay_planner.hpp"
+#include "replay_planner.hpp"
 
 #include <algorithm>
 
 #include "clearcert/replay/sessions.hpp"
 
-namespace clearcert::evaluator {
+namespace clearcert::replay_planner {
 
-QueryData query_data(const replay::QueryScenario& s, const std::string& vehicle) {
-  QueryData q;
+evaluator::QueryData query_data(const replay::QueryScenario& s, const std::string& vehicle,
+                                const std::string& planner) {
+  evaluator::QueryData q;
   q.vehicle = vehicle;
+  q.planner = planner;
   q.session = s.session;
   q.window = s.window;
   q.site = s.site;
@@ -28,8 +30,8 @@ QueryData query_data(const replay::QueryScenario& s, const std::string& vehicle)
   return q;
 }
 
-LoggedData logged_data(const replay::OutcomeScenario& o) {
-  LoggedData l;
+evaluator::LoggedData logged_data(const replay::OutcomeScenario& o) {
+  evaluator::LoggedData l;
   l.agent_count = o.agent_ids.size();
   l.steps = o.steps;
   l.boxes = o.agent_boxes;
@@ -59,7 +61,7 @@ std::vector<std::string> eligible_sessions(const std::filesystem::path& data_dir
   return ids;
 }
 
-replay::ResidualRow residual_row(const v1::ResidualReport& r, const std::string& split) {
+replay::ResidualRow residual_row(const v2::ResidualReport& r, const std::string& split) {
   replay::ResidualRow row;
   row.session = r.session_id();
   row.site = r.site();
@@ -76,4 +78,4 @@ replay::ResidualRow residual_row(const v1::ResidualReport& r, const std::string&
   return row;
 }
 
-}  // namespace clearcert::evaluator
+}  // namespace clearcert::replay_planner

@@ -21,39 +21,43 @@
 
 #include "clearcert/error.hpp"
 #include "clearcert/evaluator/dds.hpp"
-#include "clearcert/evaluator/replay_planner.hpp"
+#include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/report.hpp"
 #include "clearcert/replay/sessions.hpp"
 #include "clearcert/replay/tracks.hpp"
-#include "clearcert/v1/certificate.h"
+#include "clearcert/v2/certificate.h"
+#include "replay_planner.hpp"
 
 namespace {
 
 namespace dds = eprosima::fastdds::dds;
 namespace ev = clearcert::evaluator;
 namespace rp = clearcert::replay;
+namespace planner = clearcert::replay_planner;
 using eprosima::fastrtps::types::ReturnCode_t;
 using Key = std::pair<std::string, std::uint32_t>;  // (session, window)
 
-// Collects certificates per window and every residual report, from the DDS listener thread.
+// Collects the certificates of this planner identity per window and its residual reports,
+// from the DDS listener thread (another planner on the same vehicle gets its own).
 class Collector : public dds::DataReaderListener {
  public:
   dds::DataReader* certificates = nullptr;
   dds::DataReader* residuals = nullptr;
+  std::string identity;  // planner_fingerprint
 
   void on_data_available(dds::DataReader* reader) override {
     dds::SampleInfo info;
     if (ev::reads_topic(reader, ev::kCertificateTopic)) {
-      clearcert::v1::Certificate c;
+      clearcert::v2::Certificate c;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || c.planner_fingerprint() != identity) continue;
         std::lock_guard lock(mutex_);
         by_window_[{c.session_id(), c.window_id()}].push_back(c);
       }
     } else if (ev::reads_topic(reader, ev::kResidualTopic)) {
-      clearcert::v1::ResidualReport r;
+      clearcert::v2::ResidualReport r;
       while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || r.planner_fingerprint() != identity) continue;
         std::lock_guard lock(mutex_);
         reports_.push_back(r);
       }
@@ -62,7 +66,7 @@ class Collector : public dds::DataReaderListener {
   }
 
   // The last `n` certificates of a window, once at least `after + n` arrived.
-  std::vector<clearcert::v1::Certificate> wait_certificates(const Key& key, std::size_t after,
+  std::vector<clearcert::v2::Certificate> wait_certificates(const Key& key, std::size_t after,
                                                             std::size_t n,
                                                             std::chrono::seconds timeout) {
     std::unique_lock lock(mutex_);
@@ -79,7 +83,7 @@ class Collector : public dds::DataReaderListener {
     return by_window_[key].size();
   }
 
-  std::vector<clearcert::v1::ResidualReport> wait_reports(std::size_t n,
+  std::vector<clearcert::v2::ResidualReport> wait_reports(std::size_t n,
                                                           std::chrono::seconds timeout) {
     std::unique_lock lock(mutex_);
     arrived_.wait_for(lock, timeout, [&] { return reports_.size() >= n; });
@@ -89,8 +93,8 @@ class Collector : public dds::DataReaderListener {
  private:
   std::mutex mutex_;
   std::condition_variable arrived_;
-  std::map<Key, std::vector<clearcert::v1::Certificate>> by_window_;
-  std::vector<clearcert::v1::ResidualReport> reports_;
+  std::map<Key, std::vector<clearcert::v2::Certificate>> by_window_;
+  std::vector<clearcert::v2::ResidualReport> reports_;
 };
 
 struct Options {
@@ -110,13 +114,17 @@ struct Options {
 
 struct Phase {
   std::size_t windows = 0;
-  std::vector<clearcert::v1::Certificate> certificates;  // the final ones, per window
+  std::vector<clearcert::v2::Certificate> certificates;  // the final ones, per window
 };
 
 class Planner {
  public:
   Planner(const Options& o, const rp::ReplayConfig& config)
-      : options_(o), config_(config), timeout_(o.timeout_seconds) {
+      : options_(o),
+        config_(config),
+        identity_(clearcert::planner_fingerprint(rp::planner_config(config))),
+        timeout_(o.timeout_seconds) {
+    collector_.identity = identity_;
     ev::DdsSettings settings;
     settings.domain_id = o.domain_id;
     settings.qos_file = o.qos_file;
@@ -169,15 +177,16 @@ class Planner {
   void replay_window(const rp::Window& w, bool until_certified, Phase& phase) {
     const std::size_t statistics = config_.statistics.size();
     const Key key{w.query.session, w.query.window};
-    clearcert::v1::PlanningQuery query = ev::to_message(ev::query_data(w.query, options_.vehicle));
-    std::vector<clearcert::v1::Certificate> got;
+    clearcert::v2::PlanningQuery query =
+        ev::to_message(planner::query_data(w.query, options_.vehicle, identity_));
+    std::vector<clearcert::v2::Certificate> got;
     const auto start = std::chrono::steady_clock::now();
     for (;;) {
       const std::size_t before = collector_.count(key);
       query_writer_->write(&query);
       got = collector_.wait_certificates(key, before, statistics, timeout_);
       const bool all_ok = std::all_of(
-          got.begin(), got.end(), [](const auto& c) { return c.status() == clearcert::v1::OK; });
+          got.begin(), got.end(), [](const auto& c) { return c.status() == clearcert::v2::OK; });
       if (!until_certified || all_ok) break;
       if (std::chrono::steady_clock::now() - start > timeout_) {
         throw std::runtime_error("the evaluator did not pick up a calibration version: " +
@@ -186,8 +195,8 @@ class Planner {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
     for (auto& c : got) phase.certificates.push_back(std::move(c));
-    clearcert::v1::Outcome outcome = ev::to_message(options_.vehicle, w.query.session,
-                                                    w.query.window, ev::logged_data(w.outcome));
+    clearcert::v2::Outcome outcome = ev::to_message(options_.vehicle, w.query.session,
+                                                    w.query.window, planner::logged_data(w.outcome));
     outcome_writer_->write(&outcome);
     ++phase.windows;
   }
@@ -201,7 +210,7 @@ class Planner {
     for (const auto& r : reports) {
       if (sessions.count(r.session_id()) == 0) continue;
       if (!seen.insert({r.session_id(), r.window_id(), r.statistic()}).second) continue;
-      out.push_back(ev::residual_row(r, split));
+      out.push_back(planner::residual_row(r, split));
     }
     return out;
   }
@@ -209,6 +218,7 @@ class Planner {
  private:
   Options options_;
   rp::ReplayConfig config_;
+  std::string identity_;
   std::chrono::seconds timeout_;
   std::unique_ptr<ev::DdsParticipant> participant_;
   dds::DataWriter* query_writer_ = nullptr;
@@ -224,7 +234,7 @@ void write_file(const std::filesystem::path& p, const std::string& text) {
 
 // The certificates must agree with the table: same q̂ at their η, and as many certified.
 bool check_against_certificates(const std::vector<rp::TableRow>& table,
-                                const std::vector<clearcert::v1::Certificate>& certificates) {
+                                const std::vector<clearcert::v2::Certificate>& certificates) {
   bool ok = true;
   std::map<std::string, std::pair<std::size_t, double>> by_statistic;  // certified, q̂
   double eta = 0;
@@ -257,17 +267,18 @@ int run(const Options& o) {
   rp::LoadOptions load;
   load.skip_bad_tracks = config.skip_bad_tracks;
   const rp::Split split =
-      rp::split_sessions(ev::eligible_sessions(o.data, config.scenario, load), config.seed);
+      rp::split_sessions(planner::eligible_sessions(o.data, config.scenario, load), config.seed);
   const std::set<std::string> calibration(split.calibration.begin(), split.calibration.end());
   const std::set<std::string> test(split.test.begin(), split.test.end());
   std::cerr << "replay-planner: " << calibration.size() << " calibration and " << test.size()
-            << " test sessions (seed " << config.seed << ")\n";
+            << " test sessions (seed " << config.seed << "), planner identity "
+            << clearcert::planner_fingerprint(rp::planner_config(config)) << "\n";
 
-  Planner planner(o, config);
+  Planner vehicle_planner(o, config);
   const std::size_t statistics = config.statistics.size();
 
-  const Phase cal = planner.replay(calibration, false);
-  const auto cal_rows = planner.rows(calibration, "calibration", cal.windows * statistics);
+  const Phase cal = vehicle_planner.replay(calibration, false);
+  const auto cal_rows = vehicle_planner.rows(calibration, "calibration", cal.windows * statistics);
   std::cerr << "replay-planner: calibration phase: " << cal.windows << " windows, "
             << cal_rows.size() << " residuals acknowledged by the calibration service\n";
   rp::StudyResult cal_result;
@@ -284,9 +295,9 @@ int run(const Options& o) {
     }
   }
 
-  const Phase tst = planner.replay(test, !o.continue_file.empty());
+  const Phase tst = vehicle_planner.replay(test, !o.continue_file.empty());
   const auto test_rows =
-      planner.rows(test, "test", cal.windows * statistics + tst.windows * statistics);
+      vehicle_planner.rows(test, "test", cal.windows * statistics + tst.windows * statistics);
   std::cerr << "replay-planner: test phase: " << tst.windows << " windows, " << test_rows.size()
             << " residuals\n";
 
