@@ -90,20 +90,18 @@ void report(const char* what, const std::vector<double>& wall, const std::vector
 }
 
 void compute(std::size_t iterations) {
-  const clearcert::replay::ReplayConfig defaults;
-  const auto pipelines = ev::make_pipelines(defaults);
+  const auto pipelines = ev::make_pipelines(ev::synthetic_planner(), ev::PipelineSettings{});
   ev::CalibrationState state({}, std::chrono::seconds(60), 0.1);
   const ev::CalibrationSettings calibration;
-  std::vector<clearcert::v1::PlanningQuery> messages;
+  std::vector<clearcert::v2::PlanningQuery> messages;
   for (std::uint64_t s = 0; s < 16; ++s) messages.push_back(ev::to_message(ev::synthetic_query(s)));
-  {  // the boundary alone: validation and conversion of the message
+  {  // the boundary alone: validation of the message and the views over it
     std::vector<double> us, cpu;
     std::size_t sink = 0;
     for (std::size_t i = 0; i < iterations; ++i) {
       const double c0 = thread_cpu_us();
       const auto t0 = Clock::now();
-      const ev::QueryData q =
-          ev::query_from_message(messages[i % messages.size()], ev::QueryLimits{});
+      const ev::QueryView q = ev::view_query(messages[i % messages.size()], ev::QueryLimits{});
       us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
       cpu.push_back(thread_cpu_us() - c0);
       sink += q.steps;
@@ -118,7 +116,7 @@ void compute(std::size_t iterations) {
       m.statistic(all ? "" : "cvar0.30");
       const double c0 = thread_cpu_us();
       const auto t0 = Clock::now();
-      const ev::QueryData q = ev::query_from_message(m, ev::QueryLimits{});
+      const ev::QueryView q = ev::view_query(m, ev::QueryLimits{});
       const auto r = ev::certify_query(q, pipelines, state, calibration, t0);
       const auto t1 = Clock::now();
       const double c1 = thread_cpu_us();
@@ -152,10 +150,10 @@ class Client : public dds::DataReaderListener {
            ev::wait_for_writers(reader_, 1, std::chrono::seconds(30));
   }
 
-  void publish(clearcert::v1::PlanningQuery& q) { writer_->write(&q); }
+  void publish(clearcert::v2::PlanningQuery& q) { writer_->write(&q); }
 
   void on_data_available(dds::DataReader* r) override {
-    clearcert::v1::Certificate c;
+    clearcert::v2::Certificate c;
     dds::SampleInfo info;
     while (r->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || c.vehicle_id() != vehicle_) continue;
@@ -223,7 +221,7 @@ void latency(int domain, std::size_t iterations) {
   Server server(domain);
   Client client(domain, "bench-planner", "vehicle-0");
   if (!client.wait_matched()) throw std::runtime_error("no evaluator matched");
-  std::vector<clearcert::v1::PlanningQuery> messages;
+  std::vector<clearcert::v2::PlanningQuery> messages;
   for (std::uint64_t s = 0; s < 16; ++s) {
     auto m = ev::to_message(ev::synthetic_query(s));
     m.statistic("cvar0.30");

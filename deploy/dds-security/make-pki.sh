@@ -48,7 +48,7 @@ cat >governance.xml <<XML
       <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
       <topic_access_rules>
         <topic_rule>
-          <topic_expression>clearcert/v1/*</topic_expression>
+          <topic_expression>clearcert/v2/*</topic_expression>
           <enable_discovery_protection>true</enable_discovery_protection>
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
@@ -64,8 +64,8 @@ XML
 sign governance.xml governance.p7s
 
 topics() {  # publish|subscribe role
-  local evaluator_pub=(clearcert/v1/certificate clearcert/v1/residual)
-  local planner_pub=(clearcert/v1/query clearcert/v1/outcome)
+  local evaluator_pub=(clearcert/v2/certificate clearcert/v2/residual)
+  local planner_pub=(clearcert/v2/query clearcert/v2/outcome)
   local list
   if [[ ($1 == publish && $2 == evaluator) || ($1 == subscribe && $2 == planner) ]]; then
     list=("${evaluator_pub[@]}")

@@ -2,7 +2,8 @@
 # The whole stack on loopback, one command:
 #   clearcert-calibration (SQLite, plaintext on 127.0.0.1)  ◀─gRPC─  clearcert-evaluator  ◀─DDS─  clearcert-replay-planner
 # The planner replays the calibration sessions of the recorded traffic; the operator (this
-# script, with `clearcert calib`) freezes one version per pipeline from their residuals and
+# script, with `clearcert calib`) freezes one version per pipeline (the planner's identity ×
+# each statistic, read off the residuals) from their residuals and
 # points `production` at it; the planner replays the test sessions, which the evaluator now
 # certifies; Table I is printed from the residuals that came back — the same numbers as
 # `clearcert replay` on the same data and seed (tests/evaluator checks that).
@@ -21,7 +22,7 @@ out=${CLEARCERT_DEMO_OUT:-$build/demo}
 domain=${CLEARCERT_DDS_DOMAIN:-$((100 + $$ % 100))}
 
 bins=("$build/services/calibration/clearcert-calibration" "$build/services/evaluator/clearcert-evaluator"
-      "$build/services/evaluator/clearcert-replay-planner" "$build/cli/clearcert")
+      "$build/examples/replay_planner/clearcert-replay-planner" "$build/cli/clearcert")
 # Build (a no-op when up to date) unless told not to (the test that runs this script is
 # already inside a build).
 if [[ -z ${CLEARCERT_DEMO_NO_BUILD:-} ]]; then
@@ -108,13 +109,15 @@ while [[ ! -s $out/calibration-residuals.csv ]]; do
 done
 
 calib() { "$clearcert_bin" calib --address "127.0.0.1:$port" --insecure --token "$operator_token" "$@"; }
+# One version per pipeline that produced residuals: the planner's identity combined with each
+# statistic, as the evaluator wrote it into every residual (columns statistic, fingerprint).
 while read -r statistic fingerprint; do
   version=$(calib freeze --fingerprint "$fingerprint" --statistic "$statistic" --eta 0.1 --eta 0.05 \
               --sessions-from "$out/calibration-residuals.csv" --split calibration \
               --note "demo seed $seed" | tee -a "$out/versions.txt" | awk '/^version/ {print $2; exit}')
   calib alias --fingerprint "$fingerprint" production "$version" >/dev/null
   echo "demo: froze $statistic ($fingerprint) as version $version, production -> $version"
-done < <("$evaluator_bin" --config "$work/evaluator.yaml" --print-fingerprints)
+done < <(awk -F, 'NR > 1 {print $4, $5}' "$out/calibration-residuals.csv" | sort -u)
 touch "$work/continue"
 
 status=0

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- QoS profiles of the clearcert v1 topics (docs/evaluator.md). Loaded by profile name:
+<!-- QoS profiles of the clearcert v2 topics (docs/evaluator.md). Loaded by profile name:
      participant "clearcert_participant", endpoints "clearcert_<topic>_writer|reader".
      Shared memory first, UDPv4 for other hosts; every topic RELIABLE with automatic
      liveliness. Queries are VOLATILE (a late query is a stale query); certificates, outcomes

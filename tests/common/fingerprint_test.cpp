@@ -63,11 +63,11 @@ TEST(Fingerprint, PipelineSerializationNamesThePlannerAndTheEvaluatorSettings) {
 }
 
 TEST(Fingerprint, GoldenValuesAreStableAcrossMachinesAndRuns) {
-  // SHA-256 of the serializations above, first 16 hex digits. If these change, every stored
-  // residual and q̂ stops matching: change them only with a migration.
+  // SHA-256 of the serializations above, first 16 hex digits (checked with sha256sum). If these
+  // change, every stored residual and q̂ stops matching: change them only with a migration.
   const std::string planner = planner_fingerprint(paper_planner());
-  EXPECT_EQ(planner, "b4a1b4a1b4a1b4a1");
-  EXPECT_EQ(pipeline_fingerprint(planner, paper_settings()), "b4a1b4a1b4a1b4a1");
+  EXPECT_EQ(planner, "7b57c049e2cba7d5");
+  EXPECT_EQ(pipeline_fingerprint(planner, paper_settings()), "488f35637351ada0");
   EXPECT_EQ(planner_fingerprint(paper_planner()), planner);
 }
 
@@ -159,7 +159,8 @@ TEST(Fingerprint, InvalidEvaluatorSettingsOrPlanner) {
   EXPECT_INVALID(pipeline_fingerprint(planner, s), "selector.gate");
   for (const char* bad : {"", "0123456789ABCDEF", "0123456789abcde", "0123456789abcdef0",
                           "0123456789abcdeg"}) {
-    EXPECT_INVALID(pipeline_fingerprint(bad, paper_settings()), "planner_fingerprint") << bad;
+    SCOPED_TRACE(bad);
+    EXPECT_INVALID(pipeline_fingerprint(bad, paper_settings()), "planner_fingerprint");
   }
 }
 

@@ -7,9 +7,11 @@ target_include_directories(clearcert_evaluator_test_harness PRIVATE ${PROJECT_SO
 target_link_libraries(clearcert_evaluator_test_harness PUBLIC clearcert_evaluator
   clearcert_calibration_service clearcert_calibration_client)
 
+# The unit test links the replay to check that both sides compute the same fingerprints.
+find_package(SQLite3 REQUIRED)
 clearcert_add_test(NAME evaluator_unit_test
   SOURCES units_test.cpp
-  LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness clearcert_replay SQLite::SQLite3)
 clearcert_add_test(NAME evaluator_dds_test
   SOURCES dds_service_test.cpp
   LIBS clearcert_evaluator clearcert_evaluator_test_harness)

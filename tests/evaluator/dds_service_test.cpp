@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "clearcert/conformal.hpp"
@@ -12,6 +13,7 @@
 #include "clearcert/evaluator/service.hpp"
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/evaluator/synthetic.hpp"
+#include "clearcert/fingerprint.hpp"
 #include "harness.hpp"
 
 namespace clearcert::evaluator {
@@ -22,7 +24,7 @@ using testing::Planner;
 using testing::TempDir;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-const v1::Certificate& by_statistic(const std::vector<v1::Certificate>& all,
+const v2::Certificate& by_statistic(const std::vector<v2::Certificate>& all,
                                     const std::string& statistic, std::uint32_t window = 0) {
   for (const auto& c : all) {
     if (c.statistic() == statistic && c.window_id() == window) return c;
@@ -43,10 +45,12 @@ TEST(EvaluatorDds, CertificateValuesEqualTheCoreLibrarys) {
   const auto certificates = planner.certificates(3);
   ASSERT_EQ(certificates.size(), 3u);
 
-  for (const Pipeline& p : service.pipelines()) {
-    const QueryEvaluation expected = evaluate_query(q.problem(), p.settings);
-    const v1::Certificate& c = by_statistic(certificates, p.statistic_name);
+  for (const Pipeline& p : service.pipelines_of(q.planner)) {
+    const QueryEvaluation expected = evaluate_query(testing::problem_of(q), p.settings);
+    const v2::Certificate& c = by_statistic(certificates, p.statistic_name);
     EXPECT_EQ(c.fingerprint(), p.fingerprint);
+    EXPECT_EQ(c.fingerprint(), pipeline_fingerprint(q.planner, p.settings));
+    EXPECT_EQ(c.planner_fingerprint(), q.planner);
     EXPECT_EQ(c.vehicle_id(), q.vehicle);
     EXPECT_EQ(c.session_id(), q.session);
     EXPECT_EQ(c.selected_index(), expected.selection.index) << p.statistic_name;
@@ -57,7 +61,7 @@ TEST(EvaluatorDds, CertificateValuesEqualTheCoreLibrarys) {
     }
     EXPECT_EQ(c.plan_time_margin(), expected.plan_time_margins[expected.selection.index]);
     // Calibration is off: fail closed.
-    EXPECT_EQ(c.status(), v1::NO_CALIBRATION);
+    EXPECT_EQ(c.status(), v2::NO_CALIBRATION);
     EXPECT_FALSE(c.certified());
     EXPECT_EQ(c.q_hat(), kInf);
     EXPECT_EQ(c.lower_bound(), -kInf);
@@ -77,7 +81,7 @@ TEST(EvaluatorDds, StatisticFieldSelectsOnePipeline) {
   const auto certificates = planner.certificates(1);
   ASSERT_EQ(certificates.size(), 1u);
   EXPECT_EQ(certificates[0].statistic(), "cvar0.30");
-  EXPECT_EQ(certificates[0].status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(certificates[0].status(), v2::NO_CALIBRATION);
 }
 
 // Discovery matches the two ends of a topic independently, so a planner can see the
@@ -97,11 +101,15 @@ TEST(EvaluatorDds, CertificateWrittenBeforeAReaderMatchedStillReachesIt) {
   EXPECT_EQ(certificates[0].session_id(), synthetic_query(11, small_size()).session);
 }
 
+enum class Rejected { kQuery, kStatistic, kPlanner };
+
 struct BadCase {
   std::string name;
-  std::function<void(v1::PlanningQuery&)> spoil;
-  std::string field;           // the reason must name it: a field of PlanningQuery
-  bool bad_statistic = false;  // then one Certificate holding the statistic as sent
+  std::function<void(v2::PlanningQuery&)> spoil;
+  std::string field;  // the reason must name it: a field of PlanningQuery
+  // kStatistic: one Certificate holding the statistic as sent; kPlanner: one per pipeline,
+  // without fingerprints (no pipeline of an identity that is not served).
+  Rejected rejected = Rejected::kQuery;
 };
 
 // The wire's error contract (docs/evaluator.md, "What a Certificate holds"): a rejected query
@@ -113,59 +121,66 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
   config.limits.max_agents = 4;
   config.limits.max_samples = 16;
   EvaluatorService service(config);
-  const std::vector<Pipeline> pipelines = make_pipelines(config.pipeline);
+  const std::vector<Pipeline> pipelines =
+      make_pipelines(synthetic_planner(small_size()), config.pipeline);
   Planner planner(testing::test_dds_settings());
   ASSERT_TRUE(planner.wait_matched());
+  const std::size_t K = small_size().steps, J = small_size().agents;
+  ASSERT_EQ(synthetic_query(101, small_size()).valid[1 * K + 0], 1) << "agent 1 present at 0";
 
   const std::vector<BadCase> cases = {
-      {"nan pose", [](v1::PlanningQuery& m) { m.candidates()[2].poses()[5].yaw(std::nan("")); },
-       "candidates[2].poses[5].yaw"},
+      // Candidate 2, step 5, yaw.
+      {"nan pose", [&](v2::PlanningQuery& m) { m.candidates()[3 * (2 * K + 5) + 2] = std::nan(""); },
+       "candidates[" + std::to_string(3 * (2 * K + 5) + 2) + "]"},
+      // Sample 3 = future 4, agent 1, step 0, x.
       {"inf agent pose",
-       [](v1::PlanningQuery& m) { m.agents()[1].samples()[3].poses()[0].x(kInf); },
-       "agents[1].samples[3].poses[0].x"},
-      {"mismatched K", [](v1::PlanningQuery& m) { m.candidates()[3].poses().pop_back(); },
-       "candidates[3].poses"},
-      {"empty candidates", [](v1::PlanningQuery& m) { m.candidates().clear(); }, "candidates"},
-      {"too many agents", [](v1::PlanningQuery& m) { m.agents().push_back(m.agents()[0]); },
+       [&](v2::PlanningQuery& m) { m.futures()[3 * ((4 * J + 1) * K)] = kInf; },
+       "futures[" + std::to_string(3 * ((4 * J + 1) * K)) + "]"},
+      {"mismatched K", [](v2::PlanningQuery& m) { m.candidates().pop_back(); }, "candidates"},
+      {"empty candidates", [](v2::PlanningQuery& m) { m.candidate_count(0); }, "candidate_count"},
+      {"too many agents", [](v2::PlanningQuery& m) { m.agents().push_back(m.agents()[0]); },
        "agents"},
-      {"too many samples",
-       [](v1::PlanningQuery& m) {
-         for (auto& a : m.agents()) a.samples().push_back(a.samples()[0]);
-       },
-       "agents[0].samples"},
-      {"unknown statistic", [](v1::PlanningQuery& m) { m.statistic("median"); }, "statistic", true},
-      {"unserved statistic", [](v1::PlanningQuery& m) { m.statistic("cvar0.50"); }, "statistic",
-       true},
-      {"beta out of range", [](v1::PlanningQuery& m) { m.statistic("cvar1.5"); }, "statistic",
-       true},
-      {"native index out of range", [](v1::PlanningQuery& m) { m.native_index(99); },
+      {"too many samples", [](v2::PlanningQuery& m) { m.sample_count(17); }, "sample_count"},
+      {"unknown statistic", [](v2::PlanningQuery& m) { m.statistic("median"); }, "statistic",
+       Rejected::kStatistic},
+      {"unserved statistic", [](v2::PlanningQuery& m) { m.statistic("cvar0.50"); }, "statistic",
+       Rejected::kStatistic},
+      {"beta out of range", [](v2::PlanningQuery& m) { m.statistic("cvar1.5"); }, "statistic",
+       Rejected::kStatistic},
+      {"native index out of range", [](v2::PlanningQuery& m) { m.native_index(99); },
        "native_index"},
-      {"bad ego box", [](v1::PlanningQuery& m) { m.ego_box().width(-1); }, "ego_box.width"},
-      {"zero step", [](v1::PlanningQuery& m) { m.step_seconds(0); }, "step_seconds"},
-      {"short valid mask", [](v1::PlanningQuery& m) { m.agents()[2].valid().pop_back(); },
-       "agents[2].valid"},
+      {"bad ego box", [](v2::PlanningQuery& m) { m.ego_box().width(-1); }, "ego_box.width"},
+      {"zero step", [](v2::PlanningQuery& m) { m.step_seconds(0); }, "step_seconds"},
+      {"short valid mask", [](v2::PlanningQuery& m) { m.valid().pop_back(); }, "valid"},
+      {"no planner identity", [](v2::PlanningQuery& m) { m.planner_fingerprint(""); },
+       "planner_fingerprint", Rejected::kPlanner},
+      {"malformed planner identity",
+       [](v2::PlanningQuery& m) { m.planner_fingerprint("replay-planner v2"); },
+       "planner_fingerprint", Rejected::kPlanner},
   };
   std::size_t expected = 0;
+  std::vector<std::string> sent_planner;
   for (std::size_t i = 0; i < cases.size(); ++i) {
     QueryData q = synthetic_query(100 + i, small_size());
     q.window = static_cast<std::uint32_t>(i);
-    v1::PlanningQuery m = to_message(q);
+    v2::PlanningQuery m = to_message(q);
     ASSERT_EQ(m.statistic(), "");  // asks for every pipeline
     cases[i].spoil(m);
+    sent_planner.push_back(m.planner_fingerprint());
     planner.publish(m);
-    expected += cases[i].bad_statistic ? 1 : pipelines.size();
+    expected += cases[i].rejected == Rejected::kStatistic ? 1 : pipelines.size();
   }
   const auto certificates = planner.certificates(expected);
   ASSERT_EQ(certificates.size(), expected);
-  std::map<std::uint32_t, std::vector<v1::Certificate>> by_window;
+  std::map<std::uint32_t, std::vector<v2::Certificate>> by_window;
   for (const auto& c : certificates) by_window[c.window_id()].push_back(c);
   for (std::size_t i = 0; i < cases.size(); ++i) {
     SCOPED_TRACE(cases[i].name);
     const auto& answer = by_window[static_cast<std::uint32_t>(i)];
-    ASSERT_EQ(answer.size(), cases[i].bad_statistic ? 1 : pipelines.size());
+    ASSERT_EQ(answer.size(), cases[i].rejected == Rejected::kStatistic ? 1 : pipelines.size());
     for (std::size_t k = 0; k < answer.size(); ++k) {
-      const v1::Certificate& c = answer[k];
-      EXPECT_EQ(c.status(), v1::INVALID_QUERY);
+      const v2::Certificate& c = answer[k];
+      EXPECT_EQ(c.status(), v2::INVALID_QUERY);
       EXPECT_FALSE(c.certified());
       EXPECT_EQ(c.reason().rfind(cases[i].field + ": ", 0), 0u) << c.reason();
       EXPECT_EQ(c.q_hat(), kInf);
@@ -174,10 +189,15 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
       EXPECT_TRUE(c.plan_time_margins().empty());
       EXPECT_EQ(c.calibration_version(), -1);
       EXPECT_EQ(c.eta(), config.calibration.eta);
-      if (cases[i].bad_statistic) {
+      EXPECT_EQ(c.planner_fingerprint(), sent_planner[i]);  // echoed as sent
+      if (cases[i].rejected == Rejected::kStatistic) {
         EXPECT_FALSE(c.statistic().empty());  // as sent
         EXPECT_TRUE(c.fingerprint().empty());
+      } else if (cases[i].rejected == Rejected::kPlanner) {
+        EXPECT_EQ(c.statistic(), pipelines[k].statistic_name);
+        EXPECT_TRUE(c.fingerprint().empty());
       } else {
+
         EXPECT_EQ(c.statistic(), pipelines[k].statistic_name);
         EXPECT_EQ(c.fingerprint(), pipelines[k].fingerprint);
       }
@@ -193,8 +213,8 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
   planner.publish(to_message(good));
   const auto after = planner.certificates(expected + 3);
   ASSERT_EQ(after.size(), expected + 3);
-  const v1::Certificate& none = by_statistic(after, "nominal", 1000);
-  EXPECT_EQ(none.status(), v1::NO_CALIBRATION);
+  const v2::Certificate& none = by_statistic(after, "nominal", 1000);
+  EXPECT_EQ(none.status(), v2::NO_CALIBRATION);
   EXPECT_EQ(none.reason().rfind("calibration_version: no version of fingerprint ", 0), 0u)
       << none.reason();
   EXPECT_EQ(service.stats().invalid_queries, cases.size());
@@ -225,8 +245,9 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
   EvaluatorConfig config = testing::test_config(dir.path, server.port());
   config.calibration.stale_after_seconds = 1.0;  // "a minute", shortened for the test
   EvaluatorService service(config);
-  const Pipeline& nominal = service.pipelines()[0];
-  const Pipeline& cvar = service.pipelines()[1];
+  const std::vector<Pipeline> served = service.pipelines_of(synthetic_planner(small_size()));
+  const Pipeline& nominal = served[0];
+  const Pipeline& cvar = served[1];
   ASSERT_EQ(nominal.statistic_name, "nominal");
 
   // A version for the nominal pipeline, and one for a foreign pipeline that shares nothing.
@@ -246,18 +267,18 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
   ASSERT_TRUE(planner.wait_matched());
   // Wait until the watch delivered the version: certificates turn OK.
   std::uint32_t window = 0;
-  std::vector<v1::Certificate> certificates;
+  std::vector<v2::Certificate> certificates;
   for (; window < 200; ++window) {
     QueryData q = synthetic_query(9, small_size());
     q.window = window;
     q.statistic = "nominal";
     planner.publish(to_message(q));
     certificates = planner.certificates(window + 1);
-    if (certificates.back().status() == v1::OK) break;
+    if (certificates.back().status() == v2::OK) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  const v1::Certificate& ok = certificates.back();
-  ASSERT_EQ(ok.status(), v1::OK) << ok.reason();
+  const v2::Certificate& ok = certificates.back();
+  ASSERT_EQ(ok.status(), v2::OK) << ok.reason();
   EXPECT_EQ(ok.q_hat(), expected_q_hat);
   EXPECT_EQ(ok.calibration_version(), static_cast<std::int64_t>(version.version));
   EXPECT_EQ(ok.calibration_alias(), "production");
@@ -270,27 +291,27 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
   q.window = ++window;
   planner.publish(to_message(q));
   certificates = planner.certificates(window + 3);
-  EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).status(), v2::NO_CALIBRATION);
   EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).q_hat(), kInf);
-  EXPECT_EQ(by_statistic(certificates, "nominal", window).status(), v1::OK);
+  EXPECT_EQ(by_statistic(certificates, "nominal", window).status(), v2::OK);
 
   // The service goes away: the last version is kept for stale_after, then nothing certified.
   server.stop();
   const auto lost = std::chrono::steady_clock::now();
   std::size_t seen = certificates.size();
-  v1::Certificate last;
+  v2::Certificate last;
   do {
     q.window = ++window;
     q.statistic = "nominal";
     planner.publish(to_message(q));
     last = planner.certificates(++seen).back();
-    if (last.status() == v1::OK) {
+    if (last.status() == v2::OK) {
       EXPECT_LT(std::chrono::steady_clock::now() - lost, std::chrono::seconds(5));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  } while (last.status() == v1::OK &&
+  } while (last.status() == v2::OK &&
            std::chrono::steady_clock::now() - lost < std::chrono::seconds(10));
-  EXPECT_EQ(last.status(), v1::STALE_CALIBRATION) << last.reason();
+  EXPECT_EQ(last.status(), v2::STALE_CALIBRATION) << last.reason();
   EXPECT_EQ(last.reason().rfind("calibration_version: the watch stream of version ", 0), 0u)
       << last.reason();
   EXPECT_FALSE(last.certified());
@@ -310,25 +331,26 @@ TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
   planner.publish(to_message(q));
   const auto certificates = planner.certificates(3);
   ASSERT_EQ(certificates.size(), 3u);
-  const v1::Outcome outcome = to_message(q.vehicle, q.session, q.window, logged);
+  const v2::Outcome outcome = to_message(q.vehicle, q.session, q.window, logged);
   planner.publish(outcome);
   planner.publish(outcome);  // re-delivered: still stored once
   const auto reports = planner.residuals(3);
   ASSERT_EQ(reports.size(), 3u);
 
   auto op = server.operator_client();
-  for (const Pipeline& p : service.pipelines()) {
-    const v1::Certificate& c = by_statistic(certificates, p.statistic_name);
+  for (const Pipeline& p : service.pipelines_of(q.planner)) {
+    const v2::Certificate& c = by_statistic(certificates, p.statistic_name);
     const std::span<const Pose> selected(q.candidates.data() + c.selected_index() * q.steps,
                                          q.steps);
     const RealizedMargins expected = realized_margins(selected, q.ego_box, logged.futures(),
                                                       p.settings.margin, c.plan_time_margin());
-    const v1::ResidualReport* report = nullptr;
+    const v2::ResidualReport* report = nullptr;
     for (const auto& r : reports) {
       if (r.statistic() == p.statistic_name) report = &r;
     }
     ASSERT_NE(report, nullptr);
     EXPECT_EQ(report->fingerprint(), p.fingerprint);
+    EXPECT_EQ(report->planner_fingerprint(), q.planner);
     EXPECT_EQ(report->selected_index(), c.selected_index());
     EXPECT_EQ(report->plan_time_margin(), c.plan_time_margin());
     EXPECT_EQ(report->realized_certified_margin(), expected.certified_margin);
@@ -381,11 +403,108 @@ TEST(EvaluatorDds, ServiceDownThenBackDeliversEveryResidual) {
   EXPECT_EQ(reports.size(), 3 * kWindows);
   EXPECT_EQ(spool.unshipped_count(), 0u);
   auto op = server->operator_client();
-  for (const Pipeline& p : service.pipelines()) {
+  for (const Pipeline& p : service.pipelines_of(synthetic_planner(small_size()))) {
     const auto v =
         op.freeze_version({p.fingerprint, p.statistic_name, {0.1}, calibration::AllSessions{}, ""});
     EXPECT_EQ(v.n, kWindows);
     EXPECT_EQ(v.windows, kWindows);
+  }
+}
+
+// Assumption 1 at the wire: two planner identities on one vehicle (an A/B test, or a planner
+// update rolling out) are two pipelines. A version calibrated for one is never applied to the
+// other, and one Outcome closes the residual loop of both.
+TEST(EvaluatorDds, TwoPlannersOnOneVehicleGetTwoCalibrationsAppliedIndependently) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorService service(testing::test_config(dir.path, server.port()));
+  const QueryData a = synthetic_query(31, small_size());
+  QueryData b = a;
+  b.planner = "00000000000000b2";  // the same queries, from an updated planner
+  const std::vector<Pipeline> pa = service.pipelines_of(a.planner);
+  const std::vector<Pipeline> pb = service.pipelines_of(b.planner);
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_NE(pa[i].fingerprint, pb[i].fingerprint);
+
+  auto op = server.operator_client();
+  op.submit_residuals(calibration_records(pa[0], 19));
+  const auto version =
+      op.freeze_version({pa[0].fingerprint, "nominal", {0.10}, calibration::AllSessions{}, ""});
+  op.set_alias(pa[0].fingerprint, "production", version.version);
+
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  // Until A's calibration arrives, re-plan: then both planners ask for the same window.
+  std::uint32_t window = 0;
+  std::size_t seen = 0;
+  for (; window < 200; ++window) {
+    QueryData q = a;
+    q.window = window;
+    q.statistic = "nominal";
+    planner.publish(to_message(q));
+    if (planner.certificates(++seen).back().status() == v2::OK) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_LT(window, 200u);
+  QueryData qa = a, qb = b;
+  qa.window = qb.window = ++window;
+  planner.publish(to_message(qa));
+  planner.publish(to_message(qb));
+  const auto certificates = planner.certificates(seen + 6);
+  std::map<std::string, std::vector<v2::Certificate>> by_planner;
+  for (const auto& c : certificates) {
+    if (c.window_id() == window) by_planner[c.planner_fingerprint()].push_back(c);
+  }
+  ASSERT_EQ(by_planner[a.planner].size(), 3u);
+  ASSERT_EQ(by_planner[b.planner].size(), 3u);
+  EXPECT_EQ(by_statistic(by_planner[a.planner], "nominal", window).status(), v2::OK);
+  EXPECT_EQ(by_statistic(by_planner[a.planner], "nominal", window).calibration_version(),
+            static_cast<std::int64_t>(version.version));
+  for (const auto& c : by_planner[b.planner]) {
+    EXPECT_EQ(c.status(), v2::NO_CALIBRATION) << c.statistic();
+    EXPECT_EQ(c.q_hat(), kInf);
+    EXPECT_FALSE(c.certified());
+  }
+  // Same query values, same selections; only the identity (and so the q̂) differs.
+  EXPECT_EQ(by_statistic(by_planner[a.planner], "cvar0.30", window).selected_index(),
+            by_statistic(by_planner[b.planner], "cvar0.30", window).selected_index());
+
+  planner.publish(to_message(qa.vehicle, qa.session, qa.window, synthetic_outcome(qa, 31)));
+  const auto reports = planner.residuals(6);
+  std::map<std::string, std::set<std::string>> fingerprints;
+  for (const auto& r : reports) {
+    if (r.window_id() == window) fingerprints[r.planner_fingerprint()].insert(r.fingerprint());
+  }
+  EXPECT_EQ(fingerprints[a.planner].size(), 3u);
+  EXPECT_EQ(fingerprints[b.planner].size(), 3u);
+  EXPECT_EQ(fingerprints[b.planner].count(pb[0].fingerprint), 1u);
+}
+
+TEST(EvaluatorDds, AConfiguredAllowListServesOnlyItsPlanners) {
+  TempDir dir;
+  EvaluatorConfig config = testing::test_config(dir.path);
+  const std::string allowed = synthetic_planner(small_size());
+  config.planners = {allowed};
+  EvaluatorService service(config);
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  QueryData q = synthetic_query(41, small_size());
+  q.planner = "00000000000000c3";
+  planner.publish(to_message(q));
+  const auto refused = planner.certificates(3);
+  for (const auto& c : refused) {
+    EXPECT_EQ(c.status(), v2::INVALID_QUERY);
+    EXPECT_EQ(c.reason(), "planner_fingerprint: 00000000000000c3 is not a planner this evaluator "
+                          "serves (config planners)");
+    EXPECT_EQ(c.planner_fingerprint(), q.planner);
+    EXPECT_TRUE(c.fingerprint().empty());
+  }
+  q.planner = allowed;
+  q.window = 1;
+  planner.publish(to_message(q));
+  const auto served = planner.certificates(6);
+  for (std::size_t i = 3; i < 6; ++i) {
+    EXPECT_EQ(served[i].status(), v2::NO_CALIBRATION);
+    EXPECT_FALSE(served[i].fingerprint().empty());
   }
 }
 

@@ -33,6 +33,16 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path, ec);
 }
 
+PlanningProblem problem_of(const QueryData& q) {
+  PlanningProblem p;
+  p.candidates = EgoCandidates{q.candidate_count, q.steps, q.candidates, q.ego_box};
+  p.predicted = AgentFutures{q.futures, q.agent_count, q.steps, q.predicted, q.agent_boxes, q.valid};
+  p.step_seconds = q.step_seconds;
+  p.native_index = q.native_index;
+  p.native_scores = q.native_scores;
+  return p;
+}
+
 DdsSettings test_dds_settings() {
   DdsSettings s;
   s.domain_id = clearcert::testing::dds_test_domain();
@@ -75,11 +85,11 @@ bool Planner::wait_matched(std::chrono::milliseconds timeout) {
          wait_for_writers(residual_reader_, 1, timeout);
 }
 
-void Planner::publish(const v1::PlanningQuery& query) {
+void Planner::publish(const v2::PlanningQuery& query) {
   auto q = query;
   query_writer_->write(&q);
 }
-void Planner::publish(const v1::Outcome& outcome) {
+void Planner::publish(const v2::Outcome& outcome) {
   auto o = outcome;
   outcome_writer_->write(&o);
 }
@@ -87,14 +97,14 @@ void Planner::publish(const v1::Outcome& outcome) {
 void Planner::on_data_available(dds::DataReader* reader) {
   dds::SampleInfo info;
   if (reads_topic(reader, kCertificateTopic)) {
-    v1::Certificate c;
+    v2::Certificate c;
     while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       std::lock_guard lock(mutex_);
       certificates_.push_back(c);
     }
   } else if (reads_topic(reader, kResidualTopic)) {
-    v1::ResidualReport r;
+    v2::ResidualReport r;
     while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       std::lock_guard lock(mutex_);
@@ -104,14 +114,14 @@ void Planner::on_data_available(dds::DataReader* reader) {
   arrived_.notify_all();
 }
 
-std::vector<v1::Certificate> Planner::certificates(std::size_t n,
+std::vector<v2::Certificate> Planner::certificates(std::size_t n,
                                                    std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   arrived_.wait_for(lock, timeout, [&] { return certificates_.size() >= n; });
   return certificates_;
 }
 
-std::vector<v1::ResidualReport> Planner::residuals(std::size_t n,
+std::vector<v2::ResidualReport> Planner::residuals(std::size_t n,
                                                    std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   arrived_.wait_for(lock, timeout, [&] { return residuals_.size() >= n; });

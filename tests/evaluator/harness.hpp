@@ -16,8 +16,8 @@
 #include "clearcert/evaluator/config.hpp"
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/messages.hpp"
-#include "clearcert/v1/certificate.h"
-#include "clearcert/v1/residual.h"
+#include "clearcert/v2/certificate.h"
+#include "clearcert/v2/residual.h"
 
 namespace clearcert::evaluator::testing {
 
@@ -29,6 +29,9 @@ struct TempDir {
   ~TempDir();
   std::filesystem::path path;
 };
+
+// The core's view of a planner's own query data (independent of the wire form).
+PlanningProblem problem_of(const QueryData& query);
 
 // Calibration disabled unless `calibration_port` > 0; spool in `dir`.
 EvaluatorConfig test_config(const std::filesystem::path& dir, int calibration_port = 0);
@@ -42,13 +45,13 @@ class Planner : public eprosima::fastdds::dds::DataReaderListener {
 
   // Waits for the evaluator's readers/writers to match.
   bool wait_matched(std::chrono::milliseconds timeout = std::chrono::seconds(20));
-  void publish(const v1::PlanningQuery& query);
-  void publish(const v1::Outcome& outcome);
+  void publish(const v2::PlanningQuery& query);
+  void publish(const v2::Outcome& outcome);
 
   // Wait until at least n certificates / residual reports arrived; return them all.
-  std::vector<v1::Certificate> certificates(
+  std::vector<v2::Certificate> certificates(
       std::size_t n, std::chrono::milliseconds timeout = std::chrono::seconds(20));
-  std::vector<v1::ResidualReport> residuals(
+  std::vector<v2::ResidualReport> residuals(
       std::size_t n, std::chrono::milliseconds timeout = std::chrono::seconds(30));
   std::size_t certificate_count();
 
@@ -62,8 +65,8 @@ class Planner : public eprosima::fastdds::dds::DataReaderListener {
   eprosima::fastdds::dds::DataReader* residual_reader_ = nullptr;
   std::mutex mutex_;
   std::condition_variable arrived_;
-  std::vector<v1::Certificate> certificates_;
-  std::vector<v1::ResidualReport> residuals_;
+  std::vector<v2::Certificate> certificates_;
+  std::vector<v2::ResidualReport> residuals_;
 };
 
 // A child process (posix_spawn), its stdout and stderr into `log`. The destructor kills it

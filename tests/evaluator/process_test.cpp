@@ -36,18 +36,18 @@ TEST(EvaluatorProcess, CertificatesAcrossProcessesEqualTheCoreLibrarys) {
   planner.publish(to_message(q));
   const auto certificates = planner.certificates(3);
   ASSERT_EQ(certificates.size(), 3u);
-  const auto pipelines = make_pipelines(config.pipeline);
+  const auto pipelines = make_pipelines(q.planner, config.pipeline);
   for (const auto& c : certificates) {
     const Pipeline* p = nullptr;
     for (const auto& candidate : pipelines) {
       if (candidate.statistic_name == c.statistic()) p = &candidate;
     }
     ASSERT_NE(p, nullptr) << c.statistic();
-    const QueryEvaluation expected = evaluate_query(q.problem(), p->settings);
+    const QueryEvaluation expected = evaluate_query(testing::problem_of(q), p->settings);
     EXPECT_EQ(c.fingerprint(), p->fingerprint);
     EXPECT_EQ(c.selected_index(), expected.selection.index);
     EXPECT_EQ(c.plan_time_margins(), expected.plan_time_margins);
-    EXPECT_EQ(c.status(), v1::NO_CALIBRATION);
+    EXPECT_EQ(c.status(), v2::NO_CALIBRATION);
     EXPECT_FALSE(c.certified());
   }
 }
@@ -89,7 +89,7 @@ TEST(EvaluatorProcess, KilledBetweenOutcomeAndShipmentDeliversTheResidualOnce) {
   EXPECT_EQ(spool.shipped_count(), 3u);
   EXPECT_EQ(spool.unshipped_count(), 0u);
   auto op = server->operator_client();
-  for (const Pipeline& p : make_pipelines(config.pipeline)) {
+  for (const Pipeline& p : make_pipelines(synthetic_planner({6, 21, 4, 16}), config.pipeline)) {
     const auto v =
         op.freeze_version({p.fingerprint, p.statistic_name, {0.1}, calibration::AllSessions{}, ""});
     EXPECT_EQ(v.n, 1u) << p.statistic_name;

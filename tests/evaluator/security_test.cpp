@@ -49,7 +49,7 @@ TEST(EvaluatorSecurity, OnlyAParticipantWithValidCredentialsIsServed) {
   q.statistic = "nominal";
   for (Planner* p : {&unauthenticated, &intruder, &planner}) p->publish(to_message(q));
   ASSERT_EQ(planner.certificates(1).size(), 1u);
-  EXPECT_EQ(planner.certificates(1)[0].status(), v1::NO_CALIBRATION);
+  EXPECT_EQ(planner.certificates(1)[0].status(), v2::NO_CALIBRATION);
 
   // The others never match the evaluator, so nothing they send is read and nothing comes back.
   EXPECT_FALSE(unauthenticated.wait_matched(std::chrono::seconds(2)));

@@ -1,5 +1,9 @@
 // The evaluator's pure parts: config, message boundary, calibration state, pending windows, spool.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <functional>
 
 #include <fstream>
 #include <limits>
@@ -13,6 +17,7 @@
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/evaluator/synthetic.hpp"
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/config.hpp"
 #include "harness.hpp"
 
 namespace clearcert::evaluator {
@@ -36,12 +41,16 @@ TEST(EvaluatorConfig, DeployedConfigLoadsAndGivesTheReplaysFingerprints) {
   EXPECT_EQ(c.calibration.alias, "production");
   EXPECT_EQ(c.dds.qos_file.filename(), "clearcert.xml");
   EXPECT_TRUE(std::filesystem::exists(c.dds.qos_file));
-  const auto pipelines = make_pipelines(c.pipeline);
-  ASSERT_EQ(pipelines.size(), 3u);
+  EXPECT_TRUE(c.planners.empty());  // any identity, up to the limit
+  // The replay planner's identity for the replay's defaults, combined with the shipped
+  // settings, gives exactly the fingerprints `clearcert replay` writes.
   const replay::ReplayConfig replay_defaults;
+  const std::string planner = planner_fingerprint(replay::planner_config(replay_defaults));
+  const auto pipelines = make_pipelines(planner, c.pipeline);
+  ASSERT_EQ(pipelines.size(), 3u);
   for (std::size_t i = 0; i < pipelines.size(); ++i) {
-    EXPECT_EQ(pipelines[i].fingerprint, pipeline_fingerprint(replay::pipeline_config(
-                                            replay_defaults, replay_defaults.statistics[i])));
+    EXPECT_EQ(pipelines[i].fingerprint,
+              replay::pipeline_fingerprint(replay_defaults, replay_defaults.statistics[i]));
   }
   EXPECT_EQ(pipelines[1].statistic_name, "cvar0.30");
 }
@@ -58,42 +67,161 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
   EXPECT_EQ(field_of([&] { load_config(write("calibration: {eta: 1.5}\n")); }), "eta");
   EXPECT_EQ(field_of([&] { load_config(write("pipeline: {statistics: [nominal, cvarX]}\n")); }),
             "config.pipeline.statistics[1]");
+  EXPECT_EQ(field_of([&] { load_config(write("pipeline: {alpha: -1}\n")); }),
+            "config.pipeline.alpha");
+  // The planner's settings are the planner's: the evaluator no longer reads them.
+  EXPECT_EQ(field_of([&] { load_config(write("pipeline: {replay_config: r.json}\n")); }),
+            "config.pipeline.replay_config");
   EXPECT_EQ(field_of([&] { load_config(write("limits: {max_agents: many}\n")); }),
             "config.limits.max_agents");
   EXPECT_EQ(field_of([&] { load_config(write("dds: {security: {enabled: true}}\n")); }),
             "config.dds.security.identity_ca");
+  EXPECT_EQ(field_of([&] { load_config(write("planners: [0123456789abcdef, ABC]\n")); }),
+            "config.planners[1]");
+  EXPECT_EQ(field_of([&] {
+              load_config(write("planners: [0123456789abcdef, 0123456789abcdef]\n"));
+            }),
+            "config.planners[1]");
+  EXPECT_EQ(field_of([&] {
+              load_config(write("planners: [0123456789abcdef, 0123456789abcde0]\n"
+                                "limits: {max_planners: 1}\n"));
+            }),
+            "config.planners");
+  EXPECT_EQ(load_config(write("planners: [0123456789abcdef]\n")).planners,
+            std::vector<std::string>{"0123456789abcdef"});
   // A different α is a different pipeline.
   const auto changed = load_config(write("pipeline: {alpha: 20}\n"));
-  const replay::ReplayConfig defaults;
-  EXPECT_NE(make_pipelines(changed.pipeline)[0].fingerprint,
-            make_pipelines(defaults).front().fingerprint);
+  const std::string planner = synthetic_planner();
+  EXPECT_NE(make_pipelines(planner, changed.pipeline)[0].fingerprint,
+            make_pipelines(planner, PipelineSettings{})[0].fingerprint);
 }
 
-TEST(EvaluatorMessages, RoundTripIsExact) {
-  const QueryData q = synthetic_query(3, {5, 11, 3, 4});
-  const QueryData back = query_from_message(to_message(q), QueryLimits{});
-  EXPECT_EQ(back.candidate_count, q.candidate_count);
-  EXPECT_EQ(back.futures, q.futures);
-  ASSERT_EQ(back.predicted.size(), q.predicted.size());
-  for (std::size_t i = 0; i < q.predicted.size(); ++i) {
-    EXPECT_EQ(back.predicted[i].x, q.predicted[i].x);
-    EXPECT_EQ(back.predicted[i].yaw, q.predicted[i].yaw);
+TEST(EvaluatorPlanners, EachIdentityHasItsOwnPipelinesAndTheAllowListIsEnforced) {
+  const std::string a = "0123456789abcdef", b = "fedcba9876543210", c = "00000000000000ff";
+  PlannerRegistry any(PipelineSettings{}, {}, 2);
+  const auto first = any.pipelines_of(a);
+  EXPECT_TRUE(first.added);
+  const auto again = any.pipelines_of(a);
+  EXPECT_FALSE(again.added);
+  EXPECT_EQ(again.pipelines, first.pipelines);
+  const auto other = any.pipelines_of(b);  // an A/B test: the second planner of a vehicle
+  ASSERT_EQ(other.pipelines->size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NE((*other.pipelines)[i].fingerprint, (*first.pipelines)[i].fingerprint);
+    EXPECT_EQ((*other.pipelines)[i].fingerprint,
+              pipeline_fingerprint(b, (*other.pipelines)[i].settings));
   }
-  EXPECT_EQ(back.valid, q.valid);
-  EXPECT_EQ(back.native_index, q.native_index);
-  EXPECT_EQ(back.native_scores, q.native_scores);
+  EXPECT_EQ(field_of([&] { any.pipelines_of(c); }), "planner_fingerprint");  // over the limit
+  EXPECT_EQ(field_of([&] { any.pipelines_of(""); }), "planner_fingerprint");
+  EXPECT_EQ(field_of([&] { any.pipelines_of("0123456789ABCDEF"); }), "planner_fingerprint");
+
+  PlannerRegistry only_a(PipelineSettings{}, {a}, 8);
+  EXPECT_TRUE(only_a.pipelines_of(a).added);
+  EXPECT_EQ(field_of([&] { only_a.pipelines_of(b); }), "planner_fingerprint");
+  for (const Pipeline& p : only_a.unbound()) EXPECT_TRUE(p.fingerprint.empty());
+}
+
+TEST(EvaluatorMessages, TheViewReadsTheMessageInPlaceAndHoldsItsValues) {
+  const QueryData q = synthetic_query(3, {5, 11, 3, 4});
+  const v2::PlanningQuery m = to_message(q);
+  const QueryView view = view_query(m, QueryLimits{});
+  EXPECT_EQ(view.planner, q.planner);
+  EXPECT_EQ(view.candidate_count, q.candidate_count);
+  EXPECT_EQ(view.futures, q.futures);
+  // No copy: the spans point into the received sample's flat arrays.
+  EXPECT_EQ(static_cast<const void*>(view.candidates.data()),
+            static_cast<const void*>(m.candidates().data()));
+  EXPECT_EQ(static_cast<const void*>(view.predicted.data()),
+            static_cast<const void*>(m.futures().data()));
+  ASSERT_EQ(view.predicted.size(), q.predicted.size());
+  for (std::size_t i = 0; i < q.predicted.size(); ++i) {
+    EXPECT_EQ(view.predicted[i].x, q.predicted[i].x);
+    EXPECT_EQ(view.predicted[i].y, q.predicted[i].y);
+    EXPECT_EQ(view.predicted[i].yaw, q.predicted[i].yaw);
+  }
+  for (std::size_t i = 0; i < q.candidates.size(); ++i) {
+    EXPECT_EQ(view.candidates[i].yaw, q.candidates[i].yaw);
+  }
+  EXPECT_EQ(view.valid, q.valid);
+  EXPECT_EQ(view.native_index, q.native_index);
+  EXPECT_TRUE(std::equal(view.native_scores.begin(), view.native_scores.end(),
+                         q.native_scores.begin(), q.native_scores.end()));
+}
+
+TEST(EvaluatorMessages, EveryShapeErrorNamesTheMessagesField) {
+  const QueryData q = synthetic_query(3, {5, 11, 3, 4});
+  const auto field = [&](const std::function<void(v2::PlanningQuery&)>& edit) {
+    v2::PlanningQuery m = to_message(q);
+    edit(m);
+    return field_of([&] { view_query(m, QueryLimits{}); });
+  };
+  EXPECT_EQ(field([](auto&) {}), "<no error>");
+  EXPECT_EQ(field([](auto& m) { m.planner_fingerprint(""); }), "planner_fingerprint");
+  EXPECT_EQ(field([](auto& m) { m.planner_fingerprint("replay-planner"); }), "planner_fingerprint");
+  EXPECT_EQ(field([](auto& m) { m.vehicle_id(""); }), "vehicle_id");
+  EXPECT_EQ(field([](auto& m) { m.step_seconds(0); }), "step_seconds");
+  EXPECT_EQ(field([](auto& m) { m.ego_box().width(-1); }), "ego_box.width");
+  EXPECT_EQ(field([](auto& m) { m.candidate_count(0); }), "candidate_count");
+  EXPECT_EQ(field([](auto& m) { m.candidate_count(65); }), "candidate_count");
+  EXPECT_EQ(field([](auto& m) { m.steps(0); }), "steps");
+  EXPECT_EQ(field([](auto& m) { m.steps(12); }), "candidates");  // 3·C·K no longer holds
+  EXPECT_EQ(field([](auto& m) { m.candidates().pop_back(); }), "candidates");
+  EXPECT_EQ(field([](auto& m) { m.native_scores().push_back(1); }), "native_scores");
+  EXPECT_EQ(field([](auto& m) { m.native_index(5); }), "native_index");
+  EXPECT_EQ(field([](auto& m) { m.sample_count(3); }), "futures");
+  EXPECT_EQ(field([](auto& m) { m.sample_count(129); }), "sample_count");
+  EXPECT_EQ(field([](auto& m) { m.valid().push_back(true); }), "valid");
+  EXPECT_EQ(field([](auto& m) { m.futures().resize(m.futures().size() + 3); }), "futures");
+  EXPECT_EQ(field([](auto& m) { m.agents()[2].box().length(0); }), "agents[2].box.length");
+  EXPECT_EQ(field([](auto& m) { m.agents().resize(33); }), "agents");
+}
+
+TEST(EvaluatorCertifier, ANonFinitePoseIsNamedAsTheMessagesFlatIndex) {
+  const auto pipelines = make_pipelines(synthetic_planner({5, 11, 3, 4}), PipelineSettings{});
+  const CalibrationState state({}, 10s, 0.1);
+  QueryData q = synthetic_query(3, {5, 11, 3, 4});
+  const auto certify = [&](const v2::PlanningQuery& m) {
+    const QueryView view = view_query(m, QueryLimits{});  // shapes only: passes
+    return field_of([&] { certify_query(view, pipelines, state, {}, Clock::now()); });
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  v2::PlanningQuery m = to_message(q);
+  EXPECT_EQ(certify(m), "<no error>");
+  // Candidate 2, step 7, yaw: index 3·(2·11 + 7) + 2.
+  m.candidates()[3 * (2 * 11 + 7) + 2] = nan;
+  EXPECT_EQ(certify(m), "candidates[89]");
+  // Future 4 (a sample), agent 1, step 5, y: index 3·((4·3 + 1)·11 + 5) + 1.
+  m = to_message(q);
+  const std::size_t present = (1 * 11 + 5);
+  ASSERT_EQ(q.valid[present], 1);
+  m.futures()[3 * ((4 * 3 + 1) * 11 + 5) + 1] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(certify(m), "futures[445]");
+  // An absent pose is never read: whatever it holds, the query is evaluated.
+  m = to_message(q);
+  std::size_t absent = q.valid.size();
+  for (std::size_t i = 0; i < q.valid.size(); ++i) {
+    if (q.valid[i] == 0) absent = i;
+  }
+  ASSERT_LT(absent, q.valid.size()) << "the synthetic query has an agent that leaves";
+  for (std::size_t f = 0; f < q.futures; ++f) m.futures()[3 * (f * 3 * 11 + absent)] = nan;
+  EXPECT_EQ(certify(m), "<no error>");
 }
 
 TEST(EvaluatorMessages, OutcomeMustMatchTheQuerysSteps) {
   const QueryData q = synthetic_query(3, {5, 11, 3, 4});
-  const v1::Outcome m = to_message("v", "s", 0, synthetic_outcome(q, 3));
+  const v2::Outcome m = to_message("v", "s", 0, synthetic_outcome(q, 3));
   EXPECT_EQ(outcome_from_message(m, 11, QueryLimits{}).agent_count, 5u);
-  EXPECT_EQ(field_of([&] { outcome_from_message(m, 12, QueryLimits{}); }), "agents[0].poses");
+  EXPECT_EQ(field_of([&] { outcome_from_message(m, 12, QueryLimits{}); }), "steps");
+  v2::Outcome bad = m;
+  bad.poses()[4] = std::numeric_limits<double>::quiet_NaN();  // agent 0, step 1, y
+  EXPECT_EQ(field_of([&] { outcome_from_message(bad, 11, QueryLimits{}); }), "poses[4]");
+  bad = m;
+  bad.valid().pop_back();
+  EXPECT_EQ(field_of([&] { outcome_from_message(bad, 11, QueryLimits{}); }), "valid");
 }
 
 TEST(EvaluatorCertifier, UnknownStatisticIsAnInvalidArgument) {
-  const replay::ReplayConfig defaults;
-  const auto pipelines = make_pipelines(defaults);
+  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
   EXPECT_EQ(requested_pipelines("", pipelines).size(), 3u);
   EXPECT_EQ(requested_pipelines("cvar0.10", pipelines), std::vector<std::size_t>{2});
   EXPECT_EQ(field_of([&] { requested_pipelines("cvar0.20", pipelines); }), "statistic");
@@ -103,21 +231,20 @@ TEST(EvaluatorCertifier, UnknownStatisticIsAnInvalidArgument) {
 // Found by tests/fuzz/planning_query_fuzz: a query without sampled futures passed the boundary
 // and the core then rejected it for CVaR, naming its own field (predicted.futures).
 TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
-  const replay::ReplayConfig defaults;
-  const auto pipelines = make_pipelines(defaults);
+  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
   const CalibrationState state({}, 10s, 0.1);
   QueryData q = synthetic_query(4, {5, 11, 3, 0});  // three agents, no samples
-  q.statistic = "cvar0.30";
-  EXPECT_EQ(field_of([&] { certify_query(q, pipelines, state, {}, Clock::now()); }),
-            "agents[0].samples");
-  q.statistic = "";  // every pipeline, CVaR among them
-  EXPECT_EQ(field_of([&] { certify_query(q, pipelines, state, {}, Clock::now()); }),
-            "agents[0].samples");
-  q.statistic = "nominal";  // needs no samples
-  EXPECT_EQ(certify_query(q, pipelines, state, {}, Clock::now()).certificates.size(), 1u);
-  QueryData none = synthetic_query(4, {5, 11, 0, 0});  // no agents at all
-  none.statistic = "cvar0.10";
-  EXPECT_EQ(field_of([&] { certify_query(none, pipelines, state, {}, Clock::now()); }), "agents");
+  const auto certify = [&](const std::string& statistic) {
+    q.statistic = statistic;
+    const v2::PlanningQuery m = to_message(q);
+    const QueryView view = view_query(m, QueryLimits{});
+    return field_of([&] { certify_query(view, pipelines, state, {}, Clock::now()); });
+  };
+  EXPECT_EQ(certify("cvar0.30"), "sample_count");
+  EXPECT_EQ(certify(""), "sample_count");  // every pipeline, CVaR among them
+  EXPECT_EQ(certify("nominal"), "<no error>");  // needs no samples
+  q = synthetic_query(4, {5, 11, 0, 0});  // no agents at all
+  EXPECT_EQ(certify("cvar0.10"), "sample_count");
 }
 
 TEST(EvaluatorCalibrationState, FailsClosed) {
@@ -149,22 +276,55 @@ TEST(EvaluatorCalibrationState, FailsClosed) {
   EXPECT_EQ(state.view("fpA", t0 + 12s).status, CalibrationStatus::kOk);
 }
 
+TEST(EvaluatorCalibrationState, APlannerSeenLaterIsServedWithoutAVersion) {
+  CalibrationState state({}, 10s, 0.1);
+  const auto t0 = Clock::now();
+  EXPECT_EQ(state.view("fpA", t0).reason.rfind("fingerprint:", 0), 0u);
+  state.add("fpA", "nominal");
+  const CalibrationView none = state.view("fpA", t0);
+  EXPECT_EQ(none.status, CalibrationStatus::kNoCalibration);
+  EXPECT_EQ(none.reason.rfind("calibration_version:", 0), 0u);
+  state.stream_up("fpA");
+  EXPECT_TRUE(state.apply("fpA", {"fpA", "nominal", 4, 0.25}));
+  state.add("fpA", "nominal");  // seen again: keeps its version
+  EXPECT_EQ(state.view("fpA", t0).status, CalibrationStatus::kOk);
+}
+
 TEST(EvaluatorPendingWindows, BoundedBySizeAndAge) {
   PendingWindows pending(2, 5s);
   const auto t0 = Clock::now();
-  pending.put({"v", "s", 0}, {}, t0);
-  pending.put({"v", "s", 1}, {}, t0 + 1s);
-  pending.put({"v", "s", 2}, {}, t0 + 2s);  // evicts window 0
+  pending.put({"v", "s", 0, "p"}, {}, t0);
+  pending.put({"v", "s", 1, "p"}, {}, t0 + 1s);
+  pending.put({"v", "s", 2, "p"}, {}, t0 + 2s);  // evicts window 0
   EXPECT_EQ(pending.evicted(), 1u);
-  EXPECT_FALSE(pending.take({"v", "s", 0}));
+  EXPECT_TRUE(pending.take("v", "s", 0).empty());
   EXPECT_EQ(pending.expire(t0 + 6500ms), 1u);  // window 1 is 5.5 s old
   EXPECT_EQ(pending.expired(), 1u);
-  EXPECT_TRUE(pending.take({"v", "s", 2}));
+  EXPECT_EQ(pending.take("v", "s", 2).size(), 1u);
   EXPECT_EQ(pending.size(), 0u);
 }
 
+TEST(EvaluatorPendingWindows, OneOutcomeAnswersTheWindowOfEveryPlanner) {
+  PendingWindows pending(10, 5s);
+  const auto t0 = Clock::now();
+  PendingWindow a, b, other;
+  a.planner = "pa";
+  b.planner = "pb";
+  other.planner = "pa";
+  pending.put({"v", "s", 3, "pa"}, a, t0);
+  pending.put({"v", "s", 3, "pb"}, b, t0);
+  pending.put({"v", "s", 4, "pa"}, other, t0);  // another window
+  pending.put({"w", "s", 3, "pa"}, other, t0);  // another vehicle
+  const auto taken = pending.take("v", "s", 3);
+  ASSERT_EQ(taken.size(), 2u);
+  EXPECT_EQ(taken[0].planner, "pa");
+  EXPECT_EQ(taken[1].planner, "pb");
+  EXPECT_EQ(pending.size(), 2u);
+}
+
 ResidualRow row(const std::string& session, double m_hat) {
-  return {0, "fp", "nominal", "v", session, 0, "site", 3, 1.5, m_hat, 0.5, 0.8, m_hat - 0.5};
+  return {0, "fp", "nominal", "v", "planner", session, 0, "site", 3, 1.5, m_hat, 0.5, 0.8,
+          m_hat - 0.5};
 }
 
 TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {
@@ -182,6 +342,7 @@ TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {
   EXPECT_EQ(unshipped[0].session, "a");
   EXPECT_EQ(unshipped[0].plan_time_margin, 1.0);  // first write wins
   EXPECT_EQ(unshipped[0].selected, 3u);
+  EXPECT_EQ(unshipped[0].planner, "planner");
   EXPECT_EQ(unshipped[1].residual, 1.5);
   const std::int64_t first = unshipped[0].id;
   spool.mark_shipped(std::span(&first, 1));
@@ -191,6 +352,38 @@ TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {
   spool.prune_shipped(0);
   EXPECT_EQ(spool.shipped_count(), 0u);
   EXPECT_EQ(spool.unshipped_count(), 1u);
+}
+
+// A spool written before the planner identity was on the wire has no planner column: it is
+// added, and the rows waiting in it are still shipped.
+TEST(EvaluatorSpool, AnOlderSpoolGainsThePlannerColumnAndKeepsItsRows) {
+  TempDir dir;
+  const auto path = dir.path / "old.sqlite";
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    const char* sql =
+        "CREATE TABLE residuals (id INTEGER PRIMARY KEY, fingerprint TEXT NOT NULL,"
+        " statistic TEXT NOT NULL, vehicle TEXT NOT NULL, session TEXT NOT NULL,"
+        " window_id INTEGER NOT NULL, site TEXT NOT NULL, selected INTEGER NOT NULL,"
+        " plan_time REAL NOT NULL, plan_time_margin REAL NOT NULL,"
+        " realized_certified_margin REAL NOT NULL, realized_distance REAL NOT NULL,"
+        " residual REAL NOT NULL, shipped INTEGER NOT NULL DEFAULT 0,"
+        " UNIQUE (fingerprint, statistic, session, window_id));"
+        "INSERT INTO residuals (fingerprint, statistic, vehicle, session, window_id, site,"
+        " selected, plan_time, plan_time_margin, realized_certified_margin, realized_distance,"
+        " residual) VALUES ('fp', 'nominal', 'v', 'old', 0, 'site', 1, 0, 1.0, 0.5, 0.8, 0.5);";
+    ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  ResidualSpool spool(path);
+  const ResidualRow rows[] = {row("new", 2.0)};
+  EXPECT_EQ(spool.append(rows), 1u);
+  const auto unshipped = spool.unshipped(10);
+  ASSERT_EQ(unshipped.size(), 2u);
+  EXPECT_EQ(unshipped[0].session, "old");
+  EXPECT_EQ(unshipped[0].planner, "");
+  EXPECT_EQ(unshipped[1].planner, "planner");
 }
 
 }  // namespace

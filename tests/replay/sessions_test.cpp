@@ -143,7 +143,7 @@ TEST(Sessions, StudyRunsOnShortRecordingsPerRecording) {
     EXPECT_EQ(row.session.substr(row.session.size() - 2), "#0");
     EXPECT_NE(row.session, "URBAN/clip_0.csv#0");  // the 5.0 s scene
     EXPECT_EQ(row.fingerprint,
-              pipeline_fingerprint(pipeline_config(c, parse_statistic(row.statistic))));
+              pipeline_fingerprint(c, parse_statistic(row.statistic)));
   }
   const std::string json = results_json(r, c);
   EXPECT_NE(json.find(R"("windows_every_second": false,
@@ -174,34 +174,36 @@ TEST(Sessions, StudyRunsOnShortRecordingsPerRecording) {
 
 TEST(Sessions, FingerprintNamesTheModeOnlyOutsideTheDefault) {
   const ReplayConfig fixed;
-  // The default pipelines' fingerprints as printed by `clearcert replay` before the session mode
-  // existed (results.json of the full INTERACTION run); they must never change.
-  const std::pair<const char*, const char*> before[] = {{"nominal", "a7f3dab546d09f99"},
-                                                        {"cvar0.30", "77e7c23e23acb4f5"},
-                                                        {"cvar0.10", "632078868a7762a4"}};
-  EXPECT_EQ(pipeline_config(fixed, parse_statistic("nominal")).eligibility,
+  // The default pipelines' fingerprints since the planner identity went on the wire
+  // (clearcert::v2; docs/math.md, "Fingerprints"); a per-recording mode must not change them,
+  // and they must never change without a migration.
+  const std::pair<const char*, const char*> before[] = {{"nominal", "41e74a11aa43537e"},
+                                                        {"cvar0.30", "f2fa19dcaf2ee7a6"},
+                                                        {"cvar0.10", "77112e204c569a5c"}};
+  EXPECT_EQ(planner_fingerprint(planner_config(fixed)), "3287e6ab1195944c");
+  EXPECT_EQ(planner_config(fixed).eligibility,
             "logged_vehicle_ego/v1:radius=20;min_ego_speed=1;session=30;slot=1;windows=first_slot");
   ReplayConfig per = fixed;
   per.scenario.sessions.mode = SessionMode::kPerRecording;
-  EXPECT_EQ(pipeline_config(per, parse_statistic("nominal")).eligibility,
+  EXPECT_EQ(planner_config(per).eligibility,
             "logged_vehicle_ego/v1:radius=20;min_ego_speed=1;slot=1;windows=first_slot;"
             "sessions=per_recording");
   for (const auto& [name, fp] : before) {
     const Statistic st = parse_statistic(name);
-    EXPECT_EQ(pipeline_fingerprint(pipeline_config(fixed, st)), fp) << name;
-    EXPECT_NE(pipeline_fingerprint(pipeline_config(per, st)), fp) << name;
+    EXPECT_EQ(pipeline_fingerprint(fixed, st), fp) << name;
+    EXPECT_NE(pipeline_fingerprint(per, st), fp) << name;
   }
   // session_seconds is ignored per recording, so it does not split the fingerprint there.
   ReplayConfig per_long = per;
   per_long.scenario.sessions.session_seconds = 60;
   const Statistic nominal = parse_statistic("nominal");
-  EXPECT_EQ(pipeline_fingerprint(pipeline_config(per_long, nominal)),
-            pipeline_fingerprint(pipeline_config(per, nominal)));
+  EXPECT_EQ(pipeline_fingerprint(per_long, nominal),
+            pipeline_fingerprint(per, nominal));
   // Per recording, a window every second is still its own pipeline.
   ReplayConfig per_every = per;
   per_every.scenario.sessions.every_second = true;
-  EXPECT_NE(pipeline_fingerprint(pipeline_config(per_every, nominal)),
-            pipeline_fingerprint(pipeline_config(per, nominal)));
+  EXPECT_NE(pipeline_fingerprint(per_every, nominal),
+            pipeline_fingerprint(per, nominal));
 }
 
 TEST(Sessions, ConfigFileSetsTheModeAndNamesABadValue) {

@@ -108,7 +108,7 @@ TEST_P(Study, RowsAreConsistent) {
   EXPECT_EQ(fps.size(), 3u);  // each statistic is its own pipeline
   for (const auto& row : r.rows) {
     EXPECT_EQ(row.fingerprint,
-              pipeline_fingerprint(pipeline_config(c, parse_statistic(row.statistic))));
+              pipeline_fingerprint(c, parse_statistic(row.statistic)));
     EXPECT_DOUBLE_EQ(row.residual, row.m_hat - row.realized_hc);
     EXPECT_LE(row.realized_hc, row.d_star);  // Lemma 1 on the realized outcome
     EXPECT_LT(row.selected, 15u);
@@ -299,8 +299,8 @@ TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {
   EXPECT_EQ(c.scenario.predictor.samples, 16u);
   ASSERT_EQ(c.statistics.size(), 2u);
   EXPECT_DOUBLE_EQ(c.statistics[1].beta, 0.2);
-  EXPECT_NE(pipeline_fingerprint(pipeline_config(c, c.statistics[0])),
-            pipeline_fingerprint(pipeline_config(defaults, c.statistics[0])));
+  EXPECT_NE(pipeline_fingerprint(c, c.statistics[0]),
+            pipeline_fingerprint(defaults, c.statistics[0]));
 }
 
 INSTANTIATE_TEST_SUITE_P(Traffic, Study, ::testing::Values(Traffic::kRecorded, Traffic::kSumo),

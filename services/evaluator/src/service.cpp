@@ -239,8 +239,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     std::shared_ptr<const std::vector<Pipeline>> pipelines;
     bool invalid = false;
     try {
+      // The identity first: a rejected query is still answered per pipeline of its planner.
+      pipelines = serve(message.planner_fingerprint());
       const QueryView query = view_query(message, config.limits);
-      pipelines = serve(query.planner);
       CertifiedQuery result =
           certify_query(query, *pipelines, calibration_state, config.calibration, start);
       remember(query, *pipelines, result, start);
