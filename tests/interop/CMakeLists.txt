@@ -10,11 +10,11 @@ find_package(CycloneDDS CONFIG REQUIRED)
 set(interop_idl_dir ${PROJECT_SOURCE_DIR}/idl)
 idlc_generate(TARGET clearcert_idl_cyclone_gen
   BASE_DIR ${interop_idl_dir}
-  INCLUDES ${interop_idl_dir}/clearcert/v1
+  INCLUDES ${interop_idl_dir}/clearcert/v2
   FILES
-    ${interop_idl_dir}/clearcert/v1/types.idl
-    ${interop_idl_dir}/clearcert/v1/query.idl
-    ${interop_idl_dir}/clearcert/v1/certificate.idl)
+    ${interop_idl_dir}/clearcert/v2/types.idl
+    ${interop_idl_dir}/clearcert/v2/query.idl
+    ${interop_idl_dir}/clearcert/v2/certificate.idl)
 add_library(clearcert_idl_cyclone STATIC)
 target_link_libraries(clearcert_idl_cyclone PRIVATE clearcert_idl_cyclone_gen)
 target_link_libraries(clearcert_idl_cyclone PUBLIC CycloneDDS::ddsc)
