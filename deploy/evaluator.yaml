@@ -2,15 +2,20 @@
 # Relative paths are resolved against this file's directory.
 log_level: info
 
-# The fixed pipeline. Same fields as `clearcert replay`'s ReplayConfig, so the same settings
-# give the same pipeline fingerprint there and here. One pipeline (and one Certificate per
-# query) per statistic; each has its own fingerprint and its own calibration versions.
+# The evaluator's part of the fixed pipeline. The planner's part (proposals, predictor,
+# samples, native selector) arrives in every query as its planner_fingerprint; the two make
+# the pipeline fingerprint, the same one `clearcert replay` computes for the same settings.
+# One pipeline (and one Certificate per query) per planner identity and statistic; each has
+# its own fingerprint and its own calibration versions.
 pipeline:
-  # replay_config: replay-overrides.json   # optional: the replay's JSON overrides (predictor, proposals)
   statistics: [nominal, cvar0.30, cvar0.10]
   alpha: 10
   padding: {longitudinal: 0, lateral: 0}
   selector: {kind: safety_gate, gate: 0}
+
+# Planner identities served (planner_fingerprint values), watched from start-up. Empty: any
+# identity, up to limits.max_planners, each watched from its first query.
+planners: []
 
 dds:
   domain_id: 0
@@ -31,6 +36,7 @@ limits:
   max_steps: 101
   max_agents: 32
   max_samples: 128
+  max_planners: 8
 
 calibration:
   enabled: true

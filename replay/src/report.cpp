@@ -93,6 +93,7 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   j["protocol"] = protocol;
   ordered_json fp = ordered_json::object();
   for (std::size_t i = 0; i < r.statistics.size(); ++i) fp[r.statistics[i]] = r.fingerprints[i];
+  j["planner_fingerprint"] = planner_fingerprint(planner_config(config));
   j["fingerprints"] = fp;
   j["sessions"] = {{"calibration", r.split.calibration.size()}, {"test", r.split.test.size()}};
   j["results"] = table_json(r.table);
@@ -181,7 +182,8 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "Split (seed " << config.seed << "): " << r.split.calibration.size() << " calibration and "
     << r.split.test.size()
     << " test sessions, session-disjoint. ρ = " << format::shortest(config.rho)
-    << ". Pipeline fingerprints:";
+    << ". Planner identity `" << planner_fingerprint(planner_config(config))
+    << "`; pipeline fingerprints:";
   for (std::size_t i = 0; i < r.statistics.size(); ++i) {
     o << " " << r.statistics[i] << " `" << r.fingerprints[i] << "`";
   }

@@ -454,7 +454,8 @@ TEST(CycloneInterop, CycloneQueryGetsAFastDdsCertificate) {
 
 // The path every planner on another host or of another vendor takes: paper-size queries
 // (≈ 0.8 MB, fragmented) over UDP at 10 Hz, every one answered. With the kernel's default
-// receive buffer on the evaluator most were lost (19–25 of 200 answered); the shipped profile
+// receive buffer on the evaluator most were lost (one-off runs: 19–25 of 200, 16 of 50
+// answered); the shipped profile
 // sizes the socket buffers (deploy/qos/clearcert.xml).
 TEST(CycloneInterop, PaperSizeQueriesAt10HzAreAllAnswered) {
   if (!has_multicast_interface()) {
