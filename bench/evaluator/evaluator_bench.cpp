@@ -37,7 +37,7 @@
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/service.hpp"
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 
 extern char** environ;
 

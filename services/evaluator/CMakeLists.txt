@@ -25,7 +25,6 @@ add_library(clearcert_evaluator
   src/service.cpp
   src/shipper.cpp
   src/spool.cpp
-  src/synthetic.cpp
   src/watcher.cpp
 )
 target_compile_options(clearcert_evaluator PRIVATE ${CLEARCERT_WARNINGS})

@@ -5,6 +5,7 @@ target_compile_definitions(clearcert_evaluator_test_harness PRIVATE
   CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(clearcert_evaluator_test_harness PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(clearcert_evaluator_test_harness PUBLIC clearcert_evaluator
+  clearcert_synthetic_queries
   clearcert_calibration_service clearcert_calibration_client)
 
 # The unit test links the replay to check that both sides compute the same fingerprints.

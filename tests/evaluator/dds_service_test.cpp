@@ -12,7 +12,7 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/evaluator/service.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "harness.hpp"
 

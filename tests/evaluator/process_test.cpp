@@ -7,7 +7,7 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 #include "harness.hpp"
 
 namespace clearcert::evaluator {

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "clearcert/evaluator/service.hpp"
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 #include "harness.hpp"
 
 namespace clearcert::evaluator {

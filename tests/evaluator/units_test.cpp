@@ -15,7 +15,7 @@
 #include "clearcert/evaluator/pending_windows.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/config.hpp"
 #include "harness.hpp"

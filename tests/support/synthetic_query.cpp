@@ -1,4 +1,4 @@
-#include "clearcert/evaluator/synthetic.hpp"
+#include "synthetic_query.hpp"
 
 #include "clearcert/fingerprint.hpp"
 
