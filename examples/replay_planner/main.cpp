@@ -195,8 +195,8 @@ class Planner {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
     for (auto& c : got) phase.certificates.push_back(std::move(c));
-    clearcert::v2::Outcome outcome = ev::to_message(options_.vehicle, w.query.session,
-                                                    w.query.window, planner::logged_data(w.outcome));
+    clearcert::v2::Outcome outcome = ev::to_message(
+        options_.vehicle, w.query.session, w.query.window, planner::logged_data(w.outcome));
     outcome_writer_->write(&outcome);
     ++phase.windows;
   }

@@ -1,8 +1,8 @@
 // The example planner's pieces (clearcert-replay-planner, a client of the evaluator): recorded
 // windows of the replay library turned into PlanningQuery / Outcome messages carrying the
-// planner identity planner_fingerprint(replay::planner_config(config)), the session split it replays in two
-// phases, and residual reports turned back into the replay's rows, so that the demo prints
-// Table I with the replay's own formatter from what came over DDS and gRPC.
+// planner identity planner_fingerprint(replay::planner_config(config)), the session split it
+// replays in two phases, and residual reports turned back into the replay's rows, so that the demo
+// prints Table I with the replay's own formatter from what came over DDS and gRPC.
 #pragma once
 
 #include <filesystem>

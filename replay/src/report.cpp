@@ -73,11 +73,11 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
     j["data"]["seed"] = r.data.seed ? ordered_json(*r.data.seed) : ordered_json();
   }
   j["data"].update(ordered_json{{"recordings", r.recordings},
-               {"sessions_total", r.sessions_total},
-               {"sessions_eligible", r.sessions_eligible},
-               {"windows", r.windows},
-               {"skipped_tracks", r.skipped_tracks},
-               {"skipped_rows", r.skipped_rows}});
+                                {"sessions_total", r.sessions_total},
+                                {"sessions_eligible", r.sessions_eligible},
+                                {"windows", r.windows},
+                                {"skipped_tracks", r.skipped_tracks},
+                                {"skipped_rows", r.skipped_rows}});
   ordered_json protocol = {{"seed", config.seed},
                            {"rho", config.rho},
                            {"etas", config.etas},

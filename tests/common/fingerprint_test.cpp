@@ -94,7 +94,9 @@ TEST(Fingerprint, PlannerFingerprintChangesWhenAnyPlannerSettingChanges) {
 TEST(Fingerprint, PipelineFingerprintChangesWithThePlannerAndEveryEvaluatorSetting) {
   const std::string planner = planner_fingerprint(paper_planner());
   const std::vector<std::function<void(EvaluationSettings&)>> edits = {
-      [](EvaluationSettings& s) { s.statistic = {StatisticKind::kNominal, 1.0}; },
+      [](EvaluationSettings& s) {
+        s.statistic = {StatisticKind::kNominal, 1.0};
+      },
       [](EvaluationSettings& s) { s.statistic.beta = 0.1; },
       [](EvaluationSettings& s) { s.statistic.beta = 0.30000000000000004; },
       [](EvaluationSettings& s) { s.margin.alpha = 10.5; },
@@ -113,8 +115,8 @@ TEST(Fingerprint, PipelineFingerprintChangesWithThePlannerAndEveryEvaluatorSetti
   // Another planner with the same evaluator settings: another pipeline.
   PlannerConfig updated = paper_planner();
   updated.predictor = "constant_velocity+maneuver_modes/v2";
-  EXPECT_TRUE(seen.insert(pipeline_fingerprint(planner_fingerprint(updated), paper_settings()))
-                  .second);
+  EXPECT_TRUE(
+      seen.insert(pipeline_fingerprint(planner_fingerprint(updated), paper_settings())).second);
 }
 
 TEST(Fingerprint, NominalIgnoresBeta) {
@@ -157,8 +159,8 @@ TEST(Fingerprint, InvalidEvaluatorSettingsOrPlanner) {
   s = paper_settings();
   s.selector.gate = std::numeric_limits<double>::quiet_NaN();
   EXPECT_INVALID(pipeline_fingerprint(planner, s), "selector.gate");
-  for (const char* bad : {"", "0123456789ABCDEF", "0123456789abcde", "0123456789abcdef0",
-                          "0123456789abcdeg"}) {
+  for (const char* bad :
+       {"", "0123456789ABCDEF", "0123456789abcde", "0123456789abcdef0", "0123456789abcdeg"}) {
     SCOPED_TRACE(bad);
     EXPECT_INVALID(pipeline_fingerprint(bad, paper_settings()), "planner_fingerprint");
   }

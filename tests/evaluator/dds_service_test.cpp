@@ -12,9 +12,9 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/evaluator/service.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "synthetic_query.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "harness.hpp"
+#include "synthetic_query.hpp"
 
 namespace clearcert::evaluator {
 namespace {
@@ -130,11 +130,11 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
 
   const std::vector<BadCase> cases = {
       // Candidate 2, step 5, yaw.
-      {"nan pose", [&](v2::PlanningQuery& m) { m.candidates()[3 * (2 * K + 5) + 2] = std::nan(""); },
+      {"nan pose",
+       [&](v2::PlanningQuery& m) { m.candidates()[3 * (2 * K + 5) + 2] = std::nan(""); },
        "candidates[" + std::to_string(3 * (2 * K + 5) + 2) + "]"},
       // Sample 3 = future 4, agent 1, step 0, x.
-      {"inf agent pose",
-       [&](v2::PlanningQuery& m) { m.futures()[3 * ((4 * J + 1) * K)] = kInf; },
+      {"inf agent pose", [&](v2::PlanningQuery& m) { m.futures()[3 * ((4 * J + 1) * K)] = kInf; },
        "futures[" + std::to_string(3 * ((4 * J + 1) * K)) + "]"},
       {"mismatched K", [](v2::PlanningQuery& m) { m.candidates().pop_back(); }, "candidates"},
       {"empty candidates", [](v2::PlanningQuery& m) { m.candidate_count(0); }, "candidate_count"},
@@ -197,7 +197,6 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
         EXPECT_EQ(c.statistic(), pipelines[k].statistic_name);
         EXPECT_TRUE(c.fingerprint().empty());
       } else {
-
         EXPECT_EQ(c.statistic(), pipelines[k].statistic_name);
         EXPECT_EQ(c.fingerprint(), pipelines[k].fingerprint);
       }
@@ -493,8 +492,9 @@ TEST(EvaluatorDds, AConfiguredAllowListServesOnlyItsPlanners) {
   const auto refused = planner.certificates(3);
   for (const auto& c : refused) {
     EXPECT_EQ(c.status(), v2::INVALID_QUERY);
-    EXPECT_EQ(c.reason(), "planner_fingerprint: 00000000000000c3 is not a planner this evaluator "
-                          "serves (config planners)");
+    EXPECT_EQ(c.reason(),
+              "planner_fingerprint: 00000000000000c3 is not a planner this evaluator "
+              "serves (config planners)");
     EXPECT_EQ(c.planner_fingerprint(), q.planner);
     EXPECT_TRUE(c.fingerprint().empty());
   }

@@ -36,7 +36,8 @@ TempDir::~TempDir() {
 PlanningProblem problem_of(const QueryData& q) {
   PlanningProblem p;
   p.candidates = EgoCandidates{q.candidate_count, q.steps, q.candidates, q.ego_box};
-  p.predicted = AgentFutures{q.futures, q.agent_count, q.steps, q.predicted, q.agent_boxes, q.valid};
+  p.predicted =
+      AgentFutures{q.futures, q.agent_count, q.steps, q.predicted, q.agent_boxes, q.valid};
   p.step_seconds = q.step_seconds;
   p.native_index = q.native_index;
   p.native_scores = q.native_scores;

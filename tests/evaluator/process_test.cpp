@@ -7,8 +7,8 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "synthetic_query.hpp"
 #include "harness.hpp"
+#include "synthetic_query.hpp"
 
 namespace clearcert::evaluator {
 namespace {

@@ -7,8 +7,8 @@
 #include <thread>
 
 #include "clearcert/evaluator/service.hpp"
-#include "synthetic_query.hpp"
 #include "harness.hpp"
+#include "synthetic_query.hpp"
 
 namespace clearcert::evaluator {
 namespace {

@@ -3,9 +3,8 @@
 #include <sqlite3.h>
 
 #include <algorithm>
-#include <functional>
-
 #include <fstream>
+#include <functional>
 #include <limits>
 
 #include "clearcert/error.hpp"
@@ -15,10 +14,10 @@
 #include "clearcert/evaluator/pending_windows.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/spool.hpp"
-#include "synthetic_query.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/config.hpp"
 #include "harness.hpp"
+#include "synthetic_query.hpp"
 
 namespace clearcert::evaluator {
 namespace {
@@ -78,13 +77,13 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
             "config.dds.security.identity_ca");
   EXPECT_EQ(field_of([&] { load_config(write("planners: [0123456789abcdef, ABC]\n")); }),
             "config.planners[1]");
+  EXPECT_EQ(
+      field_of([&] { load_config(write("planners: [0123456789abcdef, 0123456789abcdef]\n")); }),
+      "config.planners[1]");
   EXPECT_EQ(field_of([&] {
-              load_config(write("planners: [0123456789abcdef, 0123456789abcdef]\n"));
-            }),
-            "config.planners[1]");
-  EXPECT_EQ(field_of([&] {
-              load_config(write("planners: [0123456789abcdef, 0123456789abcde0]\n"
-                                "limits: {max_planners: 1}\n"));
+              load_config(
+                  write("planners: [0123456789abcdef, 0123456789abcde0]\n"
+                        "limits: {max_planners: 1}\n"));
             }),
             "config.planners");
   EXPECT_EQ(load_config(write("planners: [0123456789abcdef]\n")).planners,
@@ -241,9 +240,9 @@ TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
     return field_of([&] { certify_query(view, pipelines, state, {}, Clock::now()); });
   };
   EXPECT_EQ(certify("cvar0.30"), "sample_count");
-  EXPECT_EQ(certify(""), "sample_count");  // every pipeline, CVaR among them
+  EXPECT_EQ(certify(""), "sample_count");       // every pipeline, CVaR among them
   EXPECT_EQ(certify("nominal"), "<no error>");  // needs no samples
-  q = synthetic_query(4, {5, 11, 0, 0});  // no agents at all
+  q = synthetic_query(4, {5, 11, 0, 0});        // no agents at all
   EXPECT_EQ(certify("cvar0.10"), "sample_count");
 }
 
@@ -323,8 +322,8 @@ TEST(EvaluatorPendingWindows, OneOutcomeAnswersTheWindowOfEveryPlanner) {
 }
 
 ResidualRow row(const std::string& session, double m_hat) {
-  return {0, "fp", "nominal", "v", "planner", session, 0, "site", 3, 1.5, m_hat, 0.5, 0.8,
-          m_hat - 0.5};
+  return {0,      "fp", "nominal", "v",   "planner", session, 0,
+          "site", 3,    1.5,       m_hat, 0.5,       0.8,     m_hat - 0.5};
 }
 
 TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {

@@ -142,8 +142,7 @@ TEST(Sessions, StudyRunsOnShortRecordingsPerRecording) {
   for (const auto& row : r.rows) {
     EXPECT_EQ(row.session.substr(row.session.size() - 2), "#0");
     EXPECT_NE(row.session, "URBAN/clip_0.csv#0");  // the 5.0 s scene
-    EXPECT_EQ(row.fingerprint,
-              pipeline_fingerprint(c, parse_statistic(row.statistic)));
+    EXPECT_EQ(row.fingerprint, pipeline_fingerprint(c, parse_statistic(row.statistic)));
   }
   const std::string json = results_json(r, c);
   EXPECT_NE(json.find(R"("windows_every_second": false,
@@ -197,13 +196,11 @@ TEST(Sessions, FingerprintNamesTheModeOnlyOutsideTheDefault) {
   ReplayConfig per_long = per;
   per_long.scenario.sessions.session_seconds = 60;
   const Statistic nominal = parse_statistic("nominal");
-  EXPECT_EQ(pipeline_fingerprint(per_long, nominal),
-            pipeline_fingerprint(per, nominal));
+  EXPECT_EQ(pipeline_fingerprint(per_long, nominal), pipeline_fingerprint(per, nominal));
   // Per recording, a window every second is still its own pipeline.
   ReplayConfig per_every = per;
   per_every.scenario.sessions.every_second = true;
-  EXPECT_NE(pipeline_fingerprint(per_every, nominal),
-            pipeline_fingerprint(per, nominal));
+  EXPECT_NE(pipeline_fingerprint(per_every, nominal), pipeline_fingerprint(per, nominal));
 }
 
 TEST(Sessions, ConfigFileSetsTheModeAndNamesABadValue) {

@@ -1,5 +1,5 @@
-// The study end to end on a few recordings (recorded and simulated traffic): determinism across runs and thread counts,
-// and the report's invariants recomputed by hand from the residual rows.
+// The study end to end on a few recordings (recorded and simulated traffic): determinism across
+// runs and thread counts, and the report's invariants recomputed by hand from the residual rows.
 #include "clearcert/replay/study.hpp"
 
 #include <gtest/gtest.h>
@@ -107,8 +107,7 @@ TEST_P(Study, RowsAreConsistent) {
   std::set<std::string> fps(r.fingerprints.begin(), r.fingerprints.end());
   EXPECT_EQ(fps.size(), 3u);  // each statistic is its own pipeline
   for (const auto& row : r.rows) {
-    EXPECT_EQ(row.fingerprint,
-              pipeline_fingerprint(c, parse_statistic(row.statistic)));
+    EXPECT_EQ(row.fingerprint, pipeline_fingerprint(c, parse_statistic(row.statistic)));
     EXPECT_DOUBLE_EQ(row.residual, row.m_hat - row.realized_hc);
     EXPECT_LE(row.realized_hc, row.d_star);  // Lemma 1 on the realized outcome
     EXPECT_LT(row.selected, 15u);

@@ -1,8 +1,8 @@
 #include "synthetic_query.hpp"
 
-#include "clearcert/fingerprint.hpp"
-
 #include <cmath>
+
+#include "clearcert/fingerprint.hpp"
 
 namespace clearcert::evaluator {
 namespace {

@@ -43,8 +43,9 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     clearcert::evaluator::EvaluatorService service(config);
-    spdlog::info("evaluator: serving on DDS domain {} ({} statistics per planner identity); spool {}",
-                 config.dds.domain_id, config.pipeline.statistics.size(), config.spool.path.string());
+    spdlog::info(
+        "evaluator: serving on DDS domain {} ({} statistics per planner identity); spool {}",
+        config.dds.domain_id, config.pipeline.statistics.size(), config.spool.path.string());
     std::cout << "ready" << std::endl;  // for scripts and tests that start us
     while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const auto s = service.stats();

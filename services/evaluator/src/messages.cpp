@@ -198,11 +198,14 @@ LoggedData outcome_from_message(const v2::Outcome& m, std::size_t steps,
   for (std::size_t i = 0; i < out.poses.size(); ++i) {
     if (out.valid[i] == 0) continue;
     const Pose& p = out.poses[i];
-    const std::size_t c = !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
+    const std::size_t c = !std::isfinite(p.x)     ? 0
+                          : !std::isfinite(p.y)   ? 1
+                          : !std::isfinite(p.yaw) ? 2
+                                                  : 3;
     if (c == 3) continue;
-    throw InvalidArgument(at("poses", 3 * i + c),
-                          "must be finite (agent " + count_text(i / steps) + ", step " +
-                              count_text(i % steps) + ", " + component_name(c) + ")");
+    throw InvalidArgument(at("poses", 3 * i + c), "must be finite (agent " + count_text(i / steps) +
+                                                      ", step " + count_text(i % steps) + ", " +
+                                                      component_name(c) + ")");
   }
   return out;
 }

@@ -31,7 +31,8 @@ PlannerRegistry::Lookup PlannerRegistry::pipelines_of(const std::string& planner
   validate_fingerprint(planner, "planner_fingerprint");
   if (!allowed_.empty()) {
     require(std::find(allowed_.begin(), allowed_.end(), planner) != allowed_.end(),
-            "planner_fingerprint", planner + " is not a planner this evaluator serves (config planners)");
+            "planner_fingerprint",
+            planner + " is not a planner this evaluator serves (config planners)");
   }
   require(planners_.size() < max_planners_, "planner_fingerprint",
           planner + " would be planner identity " + std::to_string(planners_.size() + 1) +

@@ -67,7 +67,6 @@ v2::ResidualReport to_report(const ResidualRow& r) {
   return out;
 }
 
-
 }  // namespace
 
 struct EvaluatorService::Impl : dds::DataReaderListener {
@@ -115,8 +114,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       client.emplace(calibration::Client::connect(o));
       watcher = std::make_unique<CalibrationWatcher>(
           *client, calibration_state, std::map<std::string, std::string>{},
-          config.calibration.alias,
-          config.calibration.eta,
+          config.calibration.alias, config.calibration.eta,
           std::chrono::milliseconds(
               static_cast<long>(std::lround(config.calibration.reconnect_seconds * 1000))));
     }
@@ -251,8 +249,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       spdlog::warn("query {} {} {} #{}: INVALID_QUERY {}", message.vehicle_id(),
                    message.planner_fingerprint(), message.session_id(), message.window_id(),
                    e.what());
-      certificates = rejected_query_certificates(message, pipelines ? *pipelines : planners.unbound(),
-                                                 config.calibration, v2::INVALID_QUERY, e.what());
+      certificates =
+          rejected_query_certificates(message, pipelines ? *pipelines : planners.unbound(),
+                                      config.calibration, v2::INVALID_QUERY, e.what());
     } catch (const std::exception& e) {
       spdlog::error("query {} {} {} #{}: {}", message.vehicle_id(), message.planner_fingerprint(),
                     message.session_id(), message.window_id(), e.what());

@@ -46,8 +46,9 @@ CertifiedQuery certify_query(const QueryView& query, std::span<const Pipeline> p
 // the query asked for, each with its statistic and fingerprint — so an empty `statistic`
 // never appears on a Certificate. When `statistic` itself is the bad field, one Certificate
 // holding it as sent, with no fingerprint; when the planner identity is, `pipelines` are
-// unbound (PlannerRegistry::unbound) and the fingerprints empty. Nothing certified: no margins (plan_time_margin
-// NaN), q̂ +∞, lower bound −∞, calibration_version −1; η, ρ and the alias as configured.
+// unbound (PlannerRegistry::unbound) and the fingerprints empty. Nothing certified: no margins
+// (plan_time_margin NaN), q̂ +∞, lower bound −∞, calibration_version −1; η, ρ and the alias as
+// configured.
 std::vector<v2::Certificate> rejected_query_certificates(const v2::PlanningQuery& message,
                                                          std::span<const Pipeline> pipelines,
                                                          const CalibrationSettings& settings,

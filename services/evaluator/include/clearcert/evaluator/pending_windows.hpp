@@ -1,8 +1,8 @@
 // Windows waiting for their Outcome: per (vehicle, session, window, planner identity) the
 // selected trajectory and m̂ of every pipeline that answered the query. One Outcome answers
-// the window of every planner identity that asked it (an A/B test on one vehicle). Bounded in size and age: the oldest entry
-// is evicted when full, entries older than the TTL expire; both are counted (and logged by
-// the service). Thread safe.
+// the window of every planner identity that asked it (an A/B test on one vehicle). Bounded in size
+// and age: the oldest entry is evicted when full, entries older than the TTL expire; both are
+// counted (and logged by the service). Thread safe.
 #pragma once
 
 #include <cstddef>
