@@ -10,9 +10,11 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/evaluation.hpp"
+#include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/service.hpp"
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/v2/queryPubSubTypes.h"
 #include "harness.hpp"
 #include "synthetic_query.hpp"
 
@@ -23,6 +25,7 @@ using testing::CalibrationService;
 using testing::Planner;
 using testing::TempDir;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+using eprosima::fastrtps::types::ReturnCode_t;
 
 const v2::Certificate& by_statistic(const std::vector<v2::Certificate>& all,
                                     const std::string& statistic, std::uint32_t window = 0) {
@@ -476,6 +479,47 @@ TEST(EvaluatorDds, TwoPlannersOnOneVehicleGetTwoCalibrationsAppliedIndependently
   EXPECT_EQ(fingerprints[a.planner].size(), 3u);
   EXPECT_EQ(fingerprints[b.planner].size(), 3u);
   EXPECT_EQ(fingerprints[b.planner].count(pb[0].fingerprint), 1u);
+}
+
+// A participant that sends the query type's name with bytes Fast CDR cannot decode (here an
+// unknown encapsulation kind). One such sample must not end the evaluator.
+class UndecodableQuery : public v2::PlanningQueryPubSubType {
+ public:
+  bool serialize(void* data, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    if (!v2::PlanningQueryPubSubType::serialize(data, payload)) return false;
+    payload->data[1] = 7;  // neither CDR_BE nor CDR_LE
+    return true;
+  }
+};
+
+TEST(EvaluatorDds, AnUndecodableSampleIsDroppedAndTheServiceKeepsServing) {
+  TempDir dir;
+  EvaluatorService service(testing::test_config(dir.path));
+  DdsParticipant hostile(testing::test_dds_settings(), "hostile-planner");
+  eprosima::fastdds::dds::TypeSupport type(new UndecodableQuery());
+  ASSERT_EQ(type.register_type(hostile.participant()), ReturnCode_t::RETCODE_OK);
+  auto* topic = hostile.participant()->create_topic(kQueryTopic, type.get_type_name(),
+                                                    eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
+  ASSERT_NE(topic, nullptr);
+  auto* publisher =
+      hostile.participant()->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
+  auto* writer = publisher->create_datawriter_with_profile(topic, writer_profile("query"));
+  ASSERT_NE(writer, nullptr);
+  ASSERT_TRUE(wait_for_readers(writer, 1, std::chrono::seconds(20)));
+  v2::PlanningQuery bad = to_message(synthetic_query(51, small_size()));
+  ASSERT_TRUE(writer->write(&bad));
+
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  QueryData good = synthetic_query(52, small_size());
+  good.window = 7;
+  planner.publish(to_message(good));
+  const auto certificates = planner.certificates(3);
+  ASSERT_EQ(certificates.size(), 3u);  // the undecodable query got none
+  for (const auto& c : certificates) EXPECT_EQ(c.window_id(), 7u);
+  EXPECT_EQ(service.stats().queries, 1u);
+  publisher->delete_datawriter(writer);
+  hostile.participant()->delete_publisher(publisher);
 }
 
 TEST(EvaluatorDds, AConfiguredAllowListServesOnlyItsPlanners) {

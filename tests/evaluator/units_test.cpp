@@ -3,6 +3,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -14,8 +15,10 @@
 #include "clearcert/evaluator/pending_windows.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/spool.hpp"
+#include "clearcert/evaluator/type_support.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/config.hpp"
+#include "clearcert/v2/queryPubSubTypes.h"
 #include "harness.hpp"
 #include "synthetic_query.hpp"
 
@@ -204,6 +207,55 @@ TEST(EvaluatorCertifier, ANonFinitePoseIsNamedAsTheMessagesFlatIndex) {
   ASSERT_LT(absent, q.valid.size()) << "the synthetic query has an agent that leaves";
   for (std::size_t f = 0; f < q.futures; ++f) m.futures()[3 * (f * 3 * 11 + absent)] = nan;
   EXPECT_EQ(certify(m), "<no error>");
+}
+
+// What a participant of any vendor can put on the wire: bytes that Fast CDR cannot decode
+// into the type. fastddsgen's own type support throws for some of them (into the DDS reader's
+// thread); the one the evaluator registers reports a failed deserialization.
+TEST(EvaluatorTypeSupport, UndecodableSamplesAreRejectedNotThrown) {
+  using Payload = eprosima::fastrtps::rtps::SerializedPayload_t;  // owns its buffer; no copies
+  using Bytes = std::vector<std::uint8_t>;
+  const auto serialize = [](const v2::PlanningQuery& m) {
+    v2::PlanningQueryPubSubType type;
+    Payload payload(type.getSerializedSizeProvider(const_cast<v2::PlanningQuery*>(&m))());
+    EXPECT_TRUE(type.serialize(const_cast<v2::PlanningQuery*>(&m), &payload));
+    return Bytes(payload.data, payload.data + payload.length);
+  };
+  const auto load = [](const Bytes& bytes, Payload& payload) {
+    std::memcpy(payload.data, bytes.data(), bytes.size());
+    payload.length = static_cast<std::uint32_t>(bytes.size());
+  };
+  const auto decodes = [&](const Bytes& bytes) {
+    Payload payload(static_cast<std::uint32_t>(bytes.size()));
+    load(bytes, payload);
+    SafeDecoding<v2::PlanningQueryPubSubType> type;
+    v2::PlanningQuery out;
+    return type.deserialize(&payload, &out);
+  };
+  QueryData q = synthetic_query(3, {2, 3, 1, 1});
+  q.native_index.reset();
+  const Bytes without = serialize(to_message(q));
+  q.native_index = 1;
+  const Bytes with = serialize(to_message(q));
+  ASSERT_TRUE(decodes(without));
+  // The first byte that differs is has_native_index; a boolean must be 0 or 1.
+  std::size_t flag = 0;
+  while (flag < with.size() && with[flag] == without[flag]) ++flag;
+  ASSERT_LT(flag, with.size());
+  Bytes bad_bool = without;
+  bad_bool[flag] = 2;
+  Bytes bad_encapsulation = without;
+  bad_encapsulation[1] = 7;  // neither CDR_BE (0) nor CDR_LE (1)
+  for (const Bytes& bad : {bad_bool, bad_encapsulation}) {
+    Payload payload(static_cast<std::uint32_t>(bad.size()));
+    load(bad, payload);
+    v2::PlanningQueryPubSubType generated;
+    v2::PlanningQuery out;
+    EXPECT_ANY_THROW(generated.deserialize(&payload, &out))
+        << "fastddsgen's type support no longer throws: SafeDecoding may go";
+    EXPECT_FALSE(decodes(bad));
+  }
+  EXPECT_FALSE(decodes(Bytes(without.begin(), without.begin() + without.size() / 2)));
 }
 
 TEST(EvaluatorMessages, OutcomeMustMatchTheQuerysSteps) {

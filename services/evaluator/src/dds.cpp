@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "clearcert/evaluator/type_support.hpp"
 #include "clearcert/v2/certificatePubSubTypes.h"
 #include "clearcert/v2/outcomePubSubTypes.h"
 #include "clearcert/v2/queryPubSubTypes.h"
@@ -112,10 +113,11 @@ DdsParticipant::~DdsParticipant() {
 
 void DdsParticipant::register_clearcert_topics() {
   const std::pair<const char*, dds::TypeSupport> types[] = {
-      {"query", dds::TypeSupport(new v2::PlanningQueryPubSubType())},
-      {"certificate", dds::TypeSupport(new v2::CertificatePubSubType())},
-      {"outcome", dds::TypeSupport(new v2::OutcomePubSubType())},
-      {"residual", dds::TypeSupport(new v2::ResidualReportPubSubType())},
+      // TypeSupport takes ownership of the raw pointer: its only constructor.
+      {"query", dds::TypeSupport(new SafeDecoding<v2::PlanningQueryPubSubType>())},
+      {"certificate", dds::TypeSupport(new SafeDecoding<v2::CertificatePubSubType>())},
+      {"outcome", dds::TypeSupport(new SafeDecoding<v2::OutcomePubSubType>())},
+      {"residual", dds::TypeSupport(new SafeDecoding<v2::ResidualReportPubSubType>())},
   };
   for (const auto& [short_name, type] : types) {
     if (topics_.count(short_name) != 0) continue;
