@@ -1,11 +1,18 @@
 #include "clearcert/features.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "clearcert/error.hpp"
 
 namespace clearcert {
+namespace {
+
+constexpr double kMax = std::numeric_limits<double>::max();
+
+}  // namespace
 
 CandidateFeatures candidate_features(std::span<const Pose> poses, double step_seconds) {
   require(!poses.empty(), "poses", "must not be empty");
@@ -25,14 +32,21 @@ CandidateFeatures candidate_features(std::span<const Pose> poses, double step_se
   // Second differences of position are the acceleration vector: lateral offsets and speed
   // changes both cost effort.
   double effort = 0;
-  const double inv_dt2 = 1.0 / (step_seconds * step_seconds);
+  // Finite poses ~1e150 m apart, a step whose square underflows or one whose inverse does
+  // would give +inf or NaN (inf · 0), which the selectors reject although the query is valid:
+  // the factors and both results are capped at the largest double, so a product is at worst
+  // +inf and never NaN. The caps bind for no realistic query.
+  const double inv_dt2 = std::min(1.0 / (step_seconds * step_seconds), kMax);
+  const auto second_difference = [](double before, double at, double after) {
+    return std::clamp(after - 2 * at + before, -kMax, kMax);
+  };
   for (std::size_t k = 1; k + 1 < poses.size(); ++k) {
-    const double ax = (poses[k + 1].x - 2 * poses[k].x + poses[k - 1].x) * inv_dt2;
-    const double ay = (poses[k + 1].y - 2 * poses[k].y + poses[k - 1].y) * inv_dt2;
+    const double ax = second_difference(poses[k - 1].x, poses[k].x, poses[k + 1].x) * inv_dt2;
+    const double ay = second_difference(poses[k - 1].y, poses[k].y, poses[k + 1].y) * inv_dt2;
     effort += ax * ax + ay * ay;
   }
   if (poses.size() > 2) effort /= static_cast<double>(poses.size() - 2);
-  return {progress, effort};
+  return {std::min(progress, kMax), std::min(effort, kMax)};
 }
 
 }  // namespace clearcert

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "test_util.hpp"
@@ -41,6 +42,30 @@ TEST(CandidateFeatures, PathLengthFollowsTheCurve) {
   EXPECT_NEAR(f.progress, 10.0, 1e-12);
   EXPECT_NEAR(f.effort, 64.0, 1e-12);  // second difference (0, −8)
   EXPECT_EQ(candidate_features(std::vector<Pose>{{1, 2, 3}}, 0.1).progress, 0.0);
+}
+
+// Found by tests/fuzz/planning_query_fuzz: valid input (finite poses, a finite positive step)
+// gave +inf or NaN, which select_trajectory then rejected naming candidates[c].progress or
+// .effort, fields no query has. Both features are now capped at the largest double.
+TEST(CandidateFeatures, FiniteForEveryValidInput) {
+  constexpr double kMax = std::numeric_limits<double>::max();
+  const auto finite = [](const CandidateFeatures& f) {
+    return std::isfinite(f.progress) && std::isfinite(f.effort);
+  };
+  // Finite poses so far apart that their distance and second difference overflow.
+  const std::vector<Pose> far = {{2.5e291, -50, -4}, {-50, -50, -4}, {-50, -50, -4}};
+  EXPECT_TRUE(finite(candidate_features(far, 0.1)));
+  EXPECT_EQ(candidate_features(far, 0.1).progress, kMax);
+  const std::vector<Pose> extreme = {{0, 0, 0}, {kMax, 0, 0}, {-kMax, 0, 0}, {kMax, 0, 0}};
+  EXPECT_TRUE(finite(candidate_features(extreme, 0.1)));
+  // A step whose inverse square underflows to 0 (inf · 0) or whose square does (0 · inf).
+  EXPECT_TRUE(finite(candidate_features(extreme, 1.6e308)));
+  const std::vector<Pose> still = {{1, 1, 0}, {1, 1, 0}, {1, 1, 0}, {2, 1, 0}};
+  const CandidateFeatures tiny = candidate_features(still, 4.9e-324);
+  EXPECT_TRUE(finite(tiny));
+  EXPECT_EQ(tiny.effort, kMax);
+  // Nothing changes where nothing overflows.
+  EXPECT_NEAR(candidate_features(still, 0.1).effort, 5000.0, 1e-9);  // second differences 0 and 1 m
 }
 
 TEST(CandidateFeatures, InvalidArguments) {

@@ -14,7 +14,7 @@ struct CandidateFeatures {
 };
 
 // `poses` are K ≥ 1 poses `step_seconds` apart. Throws InvalidArgument for a non-finite pose
-// or a non-positive step.
+// or a non-positive step. Both features are finite: at most the largest double.
 CandidateFeatures candidate_features(std::span<const Pose> poses, double step_seconds);
 
 }  // namespace clearcert
