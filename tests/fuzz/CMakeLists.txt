@@ -1,7 +1,8 @@
 # libFuzzer targets (clang only: the `fuzz` preset builds them with every library they use
 # instrumented, under ASan + UBSan). docs/error-model.md says what is fuzzed and for how long.
 #   track_file_fuzz      bytes → the track-file parser (replay/tracks.hpp)
-#   planning_query_fuzz  bytes → a PlanningQuery DDS sample → query_from_message → the core
+#   planning_query_fuzz  bytes → a v2::PlanningQuery DDS sample → view_query → certify_query
+#                        (the core's margin kernel, which checks the poses) → Certificates
 # CTest runs each for CLEARCERT_FUZZ_RUNS executions (default 10^6), starting from the seeds
 # and past findings in corpus/<target>/. libFuzzer writes the inputs it finds new into its
 # first corpus directory and crash inputs to its artifact prefix: both are in the build tree,
@@ -29,12 +30,12 @@ clearcert_add_fuzzer(track_file_fuzz
   LIBS clearcert_replay
   ARGS -max_len=4096)
 
-# The evaluator's query path (its messages, pipelines, calibration state and certifier), without
-# gRPC or a DDS participant.
+# The evaluator's query path (its messages, per-planner pipelines, calibration state and
+# certifier), without gRPC or a DDS participant: the core and the generated v2 types suffice.
 set(evaluator_src ${PROJECT_SOURCE_DIR}/services/evaluator/src)
 clearcert_add_fuzzer(planning_query_fuzz
   SOURCES planning_query_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
           ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
-  LIBS clearcert::core clearcert_replay clearcert_idl
+  LIBS clearcert::core clearcert_idl
   INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include
   ARGS -max_len=8192)
