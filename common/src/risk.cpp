@@ -53,6 +53,14 @@ Statistic parse_statistic(const std::string& name) {
   require(ec == std::errc() && ptr == last, "statistic", "cannot read beta from \"" + name + "\"");
   Statistic s{StatisticKind::kCvar, beta};
   validate(s);
+  // Names are two-decimal (statistic_name): a β they cannot write ("cvar0.095") would be
+  // reported, stored and looked up as another pipeline's (cvar0.10), so it is no statistic.
+  const std::string written = statistic_name(s);
+  double written_beta = 0;
+  std::from_chars(written.data() + prefix.size(), written.data() + written.size(), written_beta);
+  require(written_beta == beta, "statistic.beta",
+          "must have at most two decimals, as statistic names write it (" + written +
+              " is another statistic)");
   return s;
 }
 

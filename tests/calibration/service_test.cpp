@@ -147,6 +147,8 @@ TEST(CalibrationService, BadRecordsReturnInvalidArgumentNamingTheFieldAndStoreNo
        "records[2].statistic"},
       {"beta out of range", [](ResidualRecord& r) { r.statistic = "cvar1.5"; },
        "records[2].statistic"},
+      {"beta with three decimals", [](ResidualRecord& r) { r.statistic = "cvar0.304"; },
+       "records[2].statistic"},
       {"inf realized h_c",
        [](ResidualRecord& r) {
          r.realized_certified_margin = std::numeric_limits<double>::infinity();

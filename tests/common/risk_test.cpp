@@ -104,6 +104,11 @@ TEST(Statistic, NamesRoundTrip) {
   EXPECT_INVALID(parse_statistic("mean"), "statistic");
   EXPECT_INVALID(parse_statistic("cvarx"), "statistic");
   EXPECT_INVALID(parse_statistic("cvar1.5"), "statistic.beta");
+  // Names are two-decimal: a β with more decimals would be named as another statistic.
+  EXPECT_INVALID(parse_statistic("cvar0.095"), "statistic.beta");
+  EXPECT_INVALID(parse_statistic("cvar0.304"), "statistic.beta");
+  EXPECT_EQ(parse_statistic("cvar3e-1").beta, 0.3);
+  EXPECT_EQ(parse_statistic("cvar1").beta, 1.0);
   EXPECT_INVALID(validate(Statistic{StatisticKind::kCvar, 0.0}), "statistic.beta");
 }
 

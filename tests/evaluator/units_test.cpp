@@ -277,6 +277,10 @@ TEST(EvaluatorCertifier, UnknownStatisticIsAnInvalidArgument) {
   EXPECT_EQ(requested_pipelines("cvar0.10", pipelines), std::vector<std::size_t>{2});
   EXPECT_EQ(field_of([&] { requested_pipelines("cvar0.20", pipelines); }), "statistic");
   EXPECT_EQ(field_of([&] { requested_pipelines("mean", pipelines); }), "statistic");
+  // Found by planning_query_fuzz: a β that only rounds to a pipeline's β is not that pipeline.
+  EXPECT_EQ(field_of([&] { requested_pipelines("cvar0.095", pipelines); }), "statistic");
+  EXPECT_EQ(field_of([&] { requested_pipelines("cvar0.304", pipelines); }), "statistic");
+  EXPECT_EQ(requested_pipelines("cvar3e-1", pipelines), std::vector<std::size_t>{1});
 }
 
 // Found by tests/fuzz/planning_query_fuzz: a query without sampled futures passed the boundary

@@ -3,6 +3,8 @@
 #   track_file_fuzz      bytes → the track-file parser (replay/tracks.hpp)
 #   planning_query_fuzz  bytes → a v2::PlanningQuery DDS sample → view_query → certify_query
 #                        (the core's margin kernel, which checks the poses) → Certificates
+#   planning_query_cdr_fuzz  bytes → a serialized payload → the registered type support's
+#                        deserialize (SafeDecoding) → view_query → certify_query
 # CTest runs each for CLEARCERT_FUZZ_RUNS executions (default 10^6), starting from the seeds
 # and past findings in corpus/<target>/. libFuzzer writes the inputs it finds new into its
 # first corpus directory and crash inputs to its artifact prefix: both are in the build tree,
@@ -35,6 +37,14 @@ clearcert_add_fuzzer(track_file_fuzz
 set(evaluator_src ${PROJECT_SOURCE_DIR}/services/evaluator/src)
 clearcert_add_fuzzer(planning_query_fuzz
   SOURCES planning_query_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
+          ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
+  LIBS clearcert::core clearcert_idl
+  INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include
+  ARGS -max_len=8192)
+
+# The layer below: raw bytes as a received payload, decoded as the evaluator's reader does.
+clearcert_add_fuzzer(planning_query_cdr_fuzz
+  SOURCES planning_query_cdr_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
           ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
   LIBS clearcert::core clearcert_idl
   INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include

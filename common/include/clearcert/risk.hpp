@@ -23,7 +23,9 @@ struct Statistic {
 // "nominal", or "cvar" followed by β with two decimals ("cvar0.30"): the name used on the
 // wire, in the database and in reports.
 std::string statistic_name(const Statistic& statistic);
-// Inverse of statistic_name; also accepts any decimal β ("cvar0.3"). Throws InvalidArgument.
+// Inverse of statistic_name; also accepts β written otherwise ("cvar0.3", "cvar3e-1"), but
+// not a β with more than two decimals ("cvar0.095": its name would be cvar0.10's). Throws
+// InvalidArgument.
 Statistic parse_statistic(const std::string& name);
 void validate(const Statistic& statistic);
 

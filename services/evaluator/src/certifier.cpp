@@ -1,6 +1,5 @@
 #include "clearcert/evaluator/certifier.hpp"
 
-#include <charconv>
 #include <limits>
 
 #include "clearcert/conformal.hpp"
@@ -33,17 +32,8 @@ std::vector<std::size_t> requested_pipelines(const std::string& statistic,
     return out;
   }
   std::string name;
-  bool written = true;  // whether `name` says exactly the β asked for
   try {
-    const Statistic asked = parse_statistic(statistic);
-    name = statistic_name(asked);
-    // statistic_name writes β to two decimals: a β it does not write exactly ("cvar0.095",
-    // "cvar0.304") is no pipeline's, not that of the pipeline whose β it rounds to.
-    if (asked.kind == StatisticKind::kCvar) {
-      double beta = 0;
-      std::from_chars(name.data() + 4, name.data() + name.size(), beta);  // after "cvar"
-      written = beta == asked.beta;
-    }
+    name = statistic_name(parse_statistic(statistic));
   } catch (const InvalidArgument& e) {
     // The core names its own struct's field (statistic.beta); the planner sent a string.
     throw InvalidArgument("statistic", "'" + statistic + "' is not a statistic: " +
@@ -51,7 +41,7 @@ std::vector<std::size_t> requested_pipelines(const std::string& statistic,
                                            e.reason());
   }
   for (std::size_t i = 0; i < pipelines.size(); ++i) {
-    if (written && pipelines[i].statistic_name == name) out.push_back(i);
+    if (pipelines[i].statistic_name == name) out.push_back(i);
   }
   require(!out.empty(), "statistic", "'" + statistic + "' is not a pipeline this evaluator runs");
   return out;

@@ -30,8 +30,9 @@ struct CertifiedQuery {
 };
 
 // Pipelines a query asks for: all for an empty statistic, else the one whose statistic_name
-// matches (any decimal β of the same value is accepted, "cvar0.3" = "cvar0.30", but not one
-// that the name only rounds to: "cvar0.304" is not cvar0.30). Throws InvalidArgument naming
+// matches (β written otherwise is accepted, "cvar0.3" = "cvar0.30"; one with more than two
+// decimals, which the name would only round, is no statistic: parse_statistic). Throws
+// InvalidArgument naming
 // the message's field `statistic` for a malformed, out-of-range ("cvar1.5") or unserved one.
 std::vector<std::size_t> requested_pipelines(const std::string& statistic,
                                              std::span<const Pipeline> pipelines);
