@@ -1,10 +1,12 @@
 #include "clearcert/sumo/world.hpp"
 
 #include <openssl/evp.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -25,6 +27,23 @@
 
 namespace clearcert::sumo {
 namespace {
+
+// A run that was killed (Ctrl-C, SIGKILL) leaves its staging directory ".OUT.tmp-PID" behind:
+// the next run for the same OUT removes those whose process no longer exists.
+void remove_abandoned_staging(const std::filesystem::path& out) {
+  const std::string prefix = "." + out.filename().string() + ".tmp-";
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(out.parent_path(), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::strtol(digits.c_str(), nullptr, 10);
+    if (pid <= 0 || pid == ::getpid()) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive, or not ours
+    std::filesystem::remove_all(entry.path(), ec);
+  }
+}
 
 // Bumped whenever the conversion changes what a recording holds: part of the inputs hash.
 constexpr const char* kGenerator = "clearcert-simulate/v1";
@@ -294,6 +313,7 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   }
 
   std::filesystem::create_directories(out.parent_path());
+  remove_abandoned_staging(out);
   const auto staging =
       out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()));
   std::filesystem::remove_all(staging);

@@ -3,6 +3,8 @@
 #include "clearcert/sumo/world.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
@@ -178,6 +180,26 @@ TEST(SumoWorld, AFailedRunLeavesTheOutputAsItWas) {
   o.out = dir.path / "fresh";
   EXPECT_THROW(generate_world(o), std::runtime_error);
   EXPECT_FALSE(fs::exists(o.out));
+}
+
+TEST(SumoWorld, AKilledRunsStagingIsRemovedByTheNextRun) {
+  TempDir dir;
+  // A process that has exited: its pid names no process any more.
+  const pid_t dead = fork();
+  if (dead == 0) _exit(0);
+  ASSERT_GT(dead, 0);
+  waitpid(dead, nullptr, 0);
+  const fs::path abandoned = dir.path / (".w.tmp-" + std::to_string(dead));
+  const fs::path running = dir.path / ".w.tmp-1";  // pid 1 is alive: another run's, kept
+  for (const auto& p : {abandoned, running}) {
+    fs::create_directories(p / "SUMO_Roundabout");
+    std::ofstream(p / "world.json") << "{}";
+  }
+  WorldOptions o = small(dir.path / "w", {"SUMO_Roundabout"});
+  generate_world(o);
+  EXPECT_FALSE(fs::exists(abandoned));
+  EXPECT_TRUE(fs::exists(running));
+  EXPECT_TRUE(fs::exists(o.out / "world.json"));
 }
 
 TEST(SumoWorld, BadOptionsNameTheOption) {
