@@ -35,17 +35,17 @@ clearcert_add_fuzzer(track_file_fuzz
 # The evaluator's query path (its messages, per-planner pipelines, calibration state and
 # certifier), without gRPC or a DDS participant: the core and the generated v2 types suffice.
 set(evaluator_src ${PROJECT_SOURCE_DIR}/services/evaluator/src)
+set(query_path ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
+               ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp)
 clearcert_add_fuzzer(planning_query_fuzz
-  SOURCES planning_query_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
-          ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
+  SOURCES planning_query_fuzz.cpp ${query_path}
   LIBS clearcert::core clearcert_idl
   INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include
   ARGS -max_len=8192)
 
 # The layer below: raw bytes as a received payload, decoded as the evaluator's reader does.
 clearcert_add_fuzzer(planning_query_cdr_fuzz
-  SOURCES planning_query_cdr_fuzz.cpp ${evaluator_src}/messages.cpp ${evaluator_src}/pipeline.cpp
-          ${evaluator_src}/calibration_state.cpp ${evaluator_src}/certifier.cpp
+  SOURCES planning_query_cdr_fuzz.cpp ${query_path}
   LIBS clearcert::core clearcert_idl
   INCLUDES ${PROJECT_SOURCE_DIR}/services/evaluator/include
   ARGS -max_len=8192)
