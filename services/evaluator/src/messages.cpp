@@ -66,6 +66,11 @@ std::vector<bool> wire_mask(const std::vector<std::uint8_t>& valid) {
   return out;
 }
 
+// 0, 1, 2: the first of x, y, yaw that is not finite; 3: the pose is finite.
+std::size_t first_nonfinite(const Pose& p) {
+  return !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
+}
+
 const char* component_name(std::size_t c) { return c == 0 ? "x" : c == 1 ? "y" : "yaw"; }
 
 }  // namespace
@@ -148,11 +153,8 @@ QueryView view_query(const v2::PlanningQuery& m, const QueryLimits& limits) {
 }
 
 std::optional<InvalidArgument> nonfinite_pose_error(const QueryView& q) {
-  const auto first_bad = [](const Pose& p) -> std::size_t {
-    return !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
-  };
   for (std::size_t i = 0; i < q.candidates.size(); ++i) {
-    const std::size_t c = first_bad(q.candidates[i]);
+    const std::size_t c = first_nonfinite(q.candidates[i]);
     if (c == 3) continue;
     return InvalidArgument(at("candidates", 3 * i + c),
                            "must be finite (candidate " + count_text(i / q.steps) + ", step " +
@@ -162,7 +164,7 @@ std::optional<InvalidArgument> nonfinite_pose_error(const QueryView& q) {
   for (std::size_t i = 0; i < q.predicted.size(); ++i) {
     const std::size_t jk = i % per_future;
     if (q.valid[jk] == 0) continue;  // absent poses are never read
-    const std::size_t c = first_bad(q.predicted[i]);
+    const std::size_t c = first_nonfinite(q.predicted[i]);
     if (c == 3) continue;
     return InvalidArgument(at("futures", 3 * i + c),
                            "must be finite (future " + count_text(i / per_future) + ", agent " +
@@ -197,11 +199,7 @@ LoggedData outcome_from_message(const v2::Outcome& m, std::size_t steps,
   out.poses.assign(poses.begin(), poses.end());
   for (std::size_t i = 0; i < out.poses.size(); ++i) {
     if (out.valid[i] == 0) continue;
-    const Pose& p = out.poses[i];
-    const std::size_t c = !std::isfinite(p.x)     ? 0
-                          : !std::isfinite(p.y)   ? 1
-                          : !std::isfinite(p.yaw) ? 2
-                                                  : 3;
+    const std::size_t c = first_nonfinite(out.poses[i]);
     if (c == 3) continue;
     throw InvalidArgument(at("poses", 3 * i + c), "must be finite (agent " + count_text(i / steps) +
                                                       ", step " + count_text(i % steps) + ", " +
