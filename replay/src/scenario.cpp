@@ -52,41 +52,24 @@ std::uint64_t slot_seed(const Session& session, std::uint32_t slot) {
 
 double distance(const Pose& a, const Pose& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
-Window build_window(const Recording& rec, const Session& session, std::uint32_t slot,
-                    const EgoChoice& choice, const ScenarioConfig& config) {
+}  // namespace
+
+QueryScenario plan_query(const Recording& rec, const PlanState& state, const ReferencePath& path,
+                         double target_speed, const ScenarioConfig& config, std::uint64_t seed) {
   const ProposalConfig& pc = config.proposals;
-  const std::int64_t p = choice.plan_frame;
+  const std::int64_t p = state.frame;
   const std::int64_t H = history_frames(rec, config);
   const std::size_t K = pc.steps;
-  const Track& ego = rec.tracks[choice.track_index];
-  const std::size_t i0 = first_at_or_after(ego, p);
-  const TrackState& now = ego.states[i0];
 
-  Window w;
-  QueryScenario& q = w.query;
-  q.session = session.id;
-  q.site = session.site;
-  q.window = slot;
+  QueryScenario q;
   q.plan_frame = p;
   q.plan_time = static_cast<double>(p - rec.first_frame) * rec.frame_seconds;
-  q.ego_id = ego.id;
-  q.ego_pose = now.pose;
-  q.ego_speed = speed_of(now);
-  q.ego_box = ego.box;
+  q.ego_id = state.ego_id;
+  q.ego_pose = state.ego.pose;
+  q.ego_speed = state.ego.speed;
+  q.ego_box = state.ego.box;
   q.step_seconds = pc.step_seconds;
   q.steps = K;
-
-  // The reference route: the ego's own logged path (its future is its route, not a leak).
-  std::vector<Pose> route;
-  double target_speed = pc.min_target_speed;
-  for (std::size_t i = i0;
-       i < ego.states.size() && ego.states[i].frame <= p + kRouteLookaheadFrames; ++i) {
-    route.push_back(ego.states[i].pose);
-    if (ego.states[i].frame <= p + horizon_frames(config)) {
-      target_speed = std::max(target_speed, speed_of(ego.states[i]));
-    }
-  }
-  const ReferencePath path(route, route.back().yaw);
 
   // The predicted agents: the nearest present at t = 0, history only.
   struct Near {
@@ -96,9 +79,9 @@ Window build_window(const Recording& rec, const Session& session, std::uint32_t 
   };
   std::vector<Near> near;
   for (const std::uint32_t idx : rec.present(p)) {
-    if (idx == choice.track_index) continue;
+    if (rec.tracks[idx].id == state.ego_id) continue;
     const TrackState* s = rec.tracks[idx].at_frame(p);
-    near.push_back({distance(s->pose, now.pose), rec.tracks[idx].id, idx});
+    near.push_back({distance(s->pose, state.ego.pose), rec.tracks[idx].id, idx});
   }
   std::sort(near.begin(), near.end(),
             [](const Near& a, const Near& b) { return a.d < b.d || (a.d == b.d && a.id < b.id); });
@@ -114,7 +97,7 @@ Window build_window(const Recording& rec, const Session& session, std::uint32_t 
     q.agent_boxes.push_back(t.box);
   }
   q.futures = 1 + config.predictor.samples;
-  q.predicted = predict(history, config.predictor, K, pc.step_seconds, slot_seed(session, slot));
+  q.predicted = predict(history, config.predictor, K, pc.step_seconds, seed);
   q.predicted_valid.assign(history.size() * K, 1);
 
   const std::size_t J = history.size();
@@ -124,35 +107,69 @@ Window build_window(const Recording& rec, const Session& session, std::uint32_t 
                              std::span<const Pose>(q.predicted).subspan(0, J * K),
                              q.agent_boxes,
                              q.predicted_valid};
-  const EgoStart start{now.pose, q.ego_speed, ego.box};
-  q.candidates = generate_proposals(path, start, target_speed, nominal, pc);
+  q.candidates = generate_proposals(path, state.ego, target_speed, nominal, pc);
   q.candidate_count = q.candidates.size() / K;
   const EgoCandidates cands{q.candidate_count, K, q.candidates, q.ego_box};
   NativeSelection native = native_select(cands, nominal, pc.step_seconds);
   q.native_index = native.index;
   q.native_scores = std::move(native.scores);
+  return q;
+}
 
-  // The realized outcome: every other logged agent in the horizon.
-  OutcomeScenario& o = w.outcome;
-  o.session = session.id;
-  o.window = slot;
-  o.steps = K;
-  const std::int64_t end = p + static_cast<std::int64_t>(K) - 1;
+OutcomeScenario logged_outcome(const Recording& rec, std::int64_t ego_id, std::int64_t frame,
+                               std::size_t steps) {
+  OutcomeScenario o;
+  o.steps = steps;
+  const std::int64_t p = frame;
+  const std::int64_t end = p + static_cast<std::int64_t>(steps) - 1;
   for (const Track& t : rec.tracks) {
-    if (t.id == ego.id || t.states.front().frame > end || t.states.back().frame < p) continue;
+    if (t.id == ego_id || t.states.front().frame > end || t.states.back().frame < p) continue;
     std::size_t i = first_at_or_after(t, p);
     if (i >= t.states.size() || t.states[i].frame > end) continue;
     o.agent_ids.push_back(t.id);
     o.agent_boxes.push_back(t.box);
     const std::size_t base = o.poses.size();
-    o.poses.resize(base + K, t.states[i].pose);
-    o.valid.resize(base + K, 0);
+    o.poses.resize(base + steps, t.states[i].pose);
+    o.valid.resize(base + steps, 0);
     for (; i < t.states.size() && t.states[i].frame <= end; ++i) {
       const std::size_t k = static_cast<std::size_t>(t.states[i].frame - p);
       o.poses[base + k] = t.states[i].pose;
       o.valid[base + k] = 1;
     }
   }
+  return o;
+}
+
+namespace {
+
+Window build_window(const Recording& rec, const Session& session, std::uint32_t slot,
+                    const EgoChoice& choice, const ScenarioConfig& config) {
+  const std::int64_t p = choice.plan_frame;
+  const Track& ego = rec.tracks[choice.track_index];
+  const std::size_t i0 = first_at_or_after(ego, p);
+  const TrackState& now = ego.states[i0];
+
+  // The reference route: the ego's own logged path (its future is its route, not a leak).
+  std::vector<Pose> route;
+  double target_speed = config.proposals.min_target_speed;
+  for (std::size_t i = i0;
+       i < ego.states.size() && ego.states[i].frame <= p + kRouteLookaheadFrames; ++i) {
+    route.push_back(ego.states[i].pose);
+    if (ego.states[i].frame <= p + horizon_frames(config)) {
+      target_speed = std::max(target_speed, speed_of(ego.states[i]));
+    }
+  }
+  const ReferencePath path(route, route.back().yaw);
+
+  Window w;
+  const PlanState state{p, ego.id, {now.pose, speed_of(now), ego.box, 0.0}};
+  w.query = plan_query(rec, state, path, target_speed, config, slot_seed(session, slot));
+  w.query.session = session.id;
+  w.query.site = session.site;
+  w.query.window = slot;
+  w.outcome = logged_outcome(rec, ego.id, p, config.proposals.steps);
+  w.outcome.session = session.id;
+  w.outcome.window = slot;
   return w;
 }
 

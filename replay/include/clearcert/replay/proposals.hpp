@@ -18,6 +18,10 @@ struct EgoStart {
   Pose pose{};
   double speed = 0;
   Box box{};
+  // Signed offset of the ego from the path at s = 0 (left positive): 0 when the path starts at
+  // the ego (the open-loop route), the ego's drift off its route in closed loop. Candidates
+  // blend from it to their own offset.
+  double lateral = 0;
 };
 
 // Returns offsets.size() · fractions.size() candidates, [c][k] with c = offset index ·

@@ -26,6 +26,8 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/geometry.hpp"
 #include "clearcert/replay/config.hpp"
+#include "clearcert/replay/proposals.hpp"
+#include "clearcert/replay/route.hpp"
 #include "clearcert/replay/sessions.hpp"
 #include "clearcert/replay/tracks.hpp"
 #include "clearcert/trajectory.hpp"
@@ -74,6 +76,25 @@ struct Window {
   QueryScenario query;
   OutcomeScenario outcome;
 };
+
+// The plan-time side of a query for an ego in any state — the logged vehicle of the open-loop
+// study, or the simulated ego of the closed loop (closed_loop.hpp): the nearest
+// `predictor.max_agents` other agents present at `frame` (the track `ego_id` excluded) predicted
+// from their history, the proposals along `path`, the native selection. Reads no agent's state
+// after `frame`. The session, site and window fields are left for the caller.
+struct PlanState {
+  std::int64_t frame = 0;
+  std::int64_t ego_id = 0;  // the logged track the ego replaces (never an agent of its own query)
+  EgoStart ego{};
+};
+QueryScenario plan_query(const Recording& recording, const PlanState& state,
+                         const ReferencePath& path, double target_speed,
+                         const ScenarioConfig& config, std::uint64_t seed);
+
+// Every logged agent but `ego_id` present at some frame of [frame, frame + steps), with its
+// poses and validity: what realized clearance is measured against.
+OutcomeScenario logged_outcome(const Recording& recording, std::int64_t ego_id, std::int64_t frame,
+                               std::size_t steps);
 
 // The eligible (plan frame, ego) of one slot, or nullopt. Deterministic and plan-time: among the
 // vehicles logged through the 1 s history, moving at t = 0 and with another agent within the
