@@ -218,6 +218,70 @@ std::string format_table_one(std::span<const ResidualRow> calibration,
   return format_table_one(table_one(calibration, test, statistics, etas, rho));
 }
 
+std::vector<RepeatedSplits> repeated_splits(std::span<const ResidualRow> rows,
+                                            std::span<const std::string> statistics,
+                                            std::span<const std::string> ids,
+                                            const ReplayConfig& config) {
+  std::vector<RepeatedSplits> out;
+  std::vector<UnitRows> per_stat;
+  for (const auto& st : statistics) per_stat.push_back(unit_rows(rows, st));
+  const std::size_t n_units = ids.size();
+  std::vector<std::vector<double>> cov(per_stat.size() * config.etas.size());
+  std::vector<double> q_sum(cov.size(), 0.0);
+  std::size_t n_cal = 0;
+  for (std::size_t r = 0; r < config.repeated_splits; ++r) {
+    const Split s = split_sessions({ids.begin(), ids.end()}, mix_seed(config.seed, r + 1));
+    n_cal = s.calibration.size();
+    std::vector<bool> is_cal(n_units, false);
+    {
+      const std::set<std::string> c(s.calibration.begin(), s.calibration.end());
+      for (std::size_t u = 0; u < n_units; ++u) is_cal[u] = c.count(ids[u]) > 0;
+    }
+    for (std::size_t i = 0; i < per_stat.size(); ++i) {
+      std::vector<UnitResidual> cres;
+      std::vector<TestWindow> tw;
+      for (const auto& x : per_stat[i].residuals) {
+        if (is_cal[x.unit]) cres.push_back(x);
+      }
+      for (const auto& w : per_stat[i].windows) {
+        if (!is_cal[w.unit]) tw.push_back(w);
+      }
+      const std::vector<double> scores = unit_scores(cres);
+      for (std::size_t e = 0; e < config.etas.size(); ++e) {
+        const double q = conformal_quantile(scores, config.etas[e]);
+        const auto m = evaluate_certificates(tw, q, config.rho);
+        cov[i * config.etas.size() + e].push_back(m.coverage.value);
+        q_sum[i * config.etas.size() + e] += q;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < per_stat.size() && config.repeated_splits > 0; ++i) {
+    for (std::size_t e = 0; e < config.etas.size(); ++e) {
+      const auto& v = cov[i * config.etas.size() + e];
+      RepeatedSplits rs;
+      rs.statistic = statistics[i];
+      rs.eta = config.etas[e];
+      rs.splits = v.size();
+      double sum = 0, sq = 0;
+      for (double x : v) sum += x;
+      rs.mean_coverage = sum / v.size();
+      for (double x : v) sq += (x - rs.mean_coverage) * (x - rs.mean_coverage);
+      rs.sd_coverage = v.size() > 1 ? std::sqrt(sq / (v.size() - 1)) : 0.0;
+      rs.min_coverage = *std::min_element(v.begin(), v.end());
+      rs.max_coverage = *std::max_element(v.begin(), v.end());
+      rs.below_target = static_cast<double>(std::count_if(
+                            v.begin(), v.end(), [&](double x) { return x < 1.0 - rs.eta; })) /
+                        v.size();
+      rs.lower_bound = 1.0 - rs.eta;
+      rs.upper_bound = 1.0 - rs.eta + 1.0 / (n_cal + 1.0);
+      rs.mean_q_hat = q_sum[i * config.etas.size() + e] / v.size();
+      out.push_back(rs);
+    }
+  }
+
+  return out;
+}
+
 void analyse(StudyResult& result, const ReplayConfig& config) {
   result.statistics.clear();
   for (const auto& st : config.statistics) result.statistics.push_back(statistic_name(st));
@@ -267,62 +331,7 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
   }
 
   // Validity over repeated random splits.
-  result.repeated.clear();
-  std::vector<UnitRows> per_stat;
-  for (const auto& st : result.statistics) per_stat.push_back(unit_rows(result.rows, st));
-  const std::size_t n_units = ids.size();
-  std::vector<std::vector<double>> cov(per_stat.size() * config.etas.size());
-  std::vector<double> q_sum(cov.size(), 0.0);
-  std::size_t n_cal = 0;
-  for (std::size_t r = 0; r < config.repeated_splits; ++r) {
-    const Split s = split_sessions(ids, mix_seed(config.seed, r + 1));
-    n_cal = s.calibration.size();
-    std::vector<bool> is_cal(n_units, false);
-    {
-      const std::set<std::string> c(s.calibration.begin(), s.calibration.end());
-      for (std::size_t u = 0; u < n_units; ++u) is_cal[u] = c.count(ids[u]) > 0;
-    }
-    for (std::size_t i = 0; i < per_stat.size(); ++i) {
-      std::vector<UnitResidual> cres;
-      std::vector<TestWindow> tw;
-      for (const auto& x : per_stat[i].residuals) {
-        if (is_cal[x.unit]) cres.push_back(x);
-      }
-      for (const auto& w : per_stat[i].windows) {
-        if (!is_cal[w.unit]) tw.push_back(w);
-      }
-      const std::vector<double> scores = unit_scores(cres);
-      for (std::size_t e = 0; e < config.etas.size(); ++e) {
-        const double q = conformal_quantile(scores, config.etas[e]);
-        const auto m = evaluate_certificates(tw, q, config.rho);
-        cov[i * config.etas.size() + e].push_back(m.coverage.value);
-        q_sum[i * config.etas.size() + e] += q;
-      }
-    }
-  }
-  for (std::size_t i = 0; i < per_stat.size() && config.repeated_splits > 0; ++i) {
-    for (std::size_t e = 0; e < config.etas.size(); ++e) {
-      const auto& v = cov[i * config.etas.size() + e];
-      RepeatedSplits rs;
-      rs.statistic = result.statistics[i];
-      rs.eta = config.etas[e];
-      rs.splits = v.size();
-      double sum = 0, sq = 0;
-      for (double x : v) sum += x;
-      rs.mean_coverage = sum / v.size();
-      for (double x : v) sq += (x - rs.mean_coverage) * (x - rs.mean_coverage);
-      rs.sd_coverage = v.size() > 1 ? std::sqrt(sq / (v.size() - 1)) : 0.0;
-      rs.min_coverage = *std::min_element(v.begin(), v.end());
-      rs.max_coverage = *std::max_element(v.begin(), v.end());
-      rs.below_target = static_cast<double>(std::count_if(
-                            v.begin(), v.end(), [&](double x) { return x < 1.0 - rs.eta; })) /
-                        v.size();
-      rs.lower_bound = 1.0 - rs.eta;
-      rs.upper_bound = 1.0 - rs.eta + 1.0 / (n_cal + 1.0);
-      rs.mean_q_hat = q_sum[i * config.etas.size() + e] / v.size();
-      result.repeated.push_back(rs);
-    }
-  }
+  result.repeated = repeated_splits(result.rows, result.statistics, ids, config);
 
   // What realizes the clearance where the residual exceeds q̂.
   result.tail.clear();

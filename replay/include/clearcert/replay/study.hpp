@@ -114,6 +114,13 @@ struct RepeatedSplits {
   double mean_q_hat = 0;
 };
 
+// config.repeated_splits seeded session-disjoint splits of `ids` (the units of `rows`): the
+// coverage of each (statistic, η) against [1 − η, 1 − η + 1/(n + 1)].
+std::vector<RepeatedSplits> repeated_splits(std::span<const ResidualRow> rows,
+                                            std::span<const std::string> statistics,
+                                            std::span<const std::string> ids,
+                                            const ReplayConfig& config);
+
 struct CurvePoint {
   std::string statistic;
   double eta = 0;
