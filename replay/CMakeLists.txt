@@ -4,6 +4,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
 
 add_library(clearcert_replay
+  src/clearance_stats.cpp
   src/config.cpp
   src/data_source.cpp
   src/native.cpp

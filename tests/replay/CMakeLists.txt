@@ -1,6 +1,7 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
-  SOURCES loader_test.cpp scenario_test.cpp sessions_test.cpp study_test.cpp test_data.cpp
+  SOURCES clearance_stats_test.cpp loader_test.cpp scenario_test.cpp sessions_test.cpp
+          study_test.cpp test_data.cpp
   LIBS clearcert_replay ZLIB::ZLIB WORLD)
 
 # The real `clearcert replay` binary on one site of the SUMO test world (2 recordings): it
