@@ -12,6 +12,7 @@ add_library(clearcert_replay
   src/progress.cpp
   src/proposals.cpp
   src/report.cpp
+  src/report_common.cpp
   src/route.cpp
   src/scenario.cpp
   src/sessions.cpp

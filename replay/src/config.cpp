@@ -9,12 +9,11 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "config_reader.hpp"
 #include "format.hpp"
 
 namespace clearcert::replay {
 namespace {
-
-using nlohmann::json;
 
 std::string list(const std::vector<double>& values) {
   std::string out;
@@ -23,67 +22,6 @@ std::string list(const std::vector<double>& values) {
     out += format::shortest(values[i]);
   }
   return out;
-}
-
-// Reads the members of one JSON object into fields, rejecting unknown keys and wrong types.
-class Reader {
- public:
-  Reader(const json& object, std::string path) : object_(object), path_(std::move(path)) {
-    require(object_.is_object(), path_.empty() ? "config" : path_, "must be a JSON object");
-  }
-  ~Reader() = default;
-
-  template <typename T>
-  Reader& field(const char* name, T& value) {
-    known_.insert(name);
-    auto it = object_.find(name);
-    if (it == object_.end()) return *this;
-    const std::string where = key(name);
-    try {
-      if constexpr (std::is_same_v<T, bool>) {
-        require(it->is_boolean(), where, "must be true or false");
-      } else if constexpr (std::is_arithmetic_v<T>) {
-        require(it->is_number(), where, "must be a number");
-        if constexpr (std::is_unsigned_v<T>) {
-          require(it->is_number_unsigned(), where, "must be a non-negative integer");
-        }
-      }
-      value = it->get<T>();
-    } catch (const json::exception& e) {
-      throw InvalidArgument(where, std::string("wrong type: ") + e.what());
-    }
-    return *this;
-  }
-  template <typename F>
-  Reader& object(const char* name, F&& read) {
-    known_.insert(name);
-    auto it = object_.find(name);
-    if (it != object_.end()) read(Reader(*it, key(name)));
-    return *this;
-  }
-  void known(const char* name) { known_.insert(name); }
-  void done() const {
-    for (auto it = object_.begin(); it != object_.end(); ++it) {
-      require(known_.count(it.key()) > 0, key(it.key().c_str()), "unknown setting");
-    }
-  }
-  std::string key(const char* name) const {
-    return (path_.empty() ? "config." : path_ + ".") + name;
-  }
-
- private:
-  const json& object_;
-  std::string path_;
-  std::set<std::string> known_;
-};
-
-void read_statistics(const json& j, std::vector<Statistic>& out) {
-  require(j.is_array() && !j.empty(), "config.statistics", "must be a non-empty list of names");
-  out.clear();
-  for (const auto& s : j) {
-    require(s.is_string(), "config.statistics", "entries must be names like \"cvar0.30\"");
-    out.push_back(parse_statistic(s.get<std::string>()));
-  }
 }
 
 }  // namespace
@@ -145,18 +83,26 @@ void validate(const ReplayConfig& c) {
   require(c.rho >= 0 && std::isfinite(c.rho), "rho", "must be finite and non-negative");
 }
 
-ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& base) {
-  ReplayConfig c = base;
+nlohmann::json read_json_file(const std::filesystem::path& file) {
   std::ifstream in(file);
   require(in.good(), "config", std::string("cannot open ") + file.string());
-  json j;
   try {
-    j = json::parse(in);
-  } catch (const json::exception& e) {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
     throw InvalidArgument("config", file.string() + " is not valid JSON: " + e.what());
   }
+}
+
+ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& base) {
+  return read_replay_config(read_json_file(file), base, {});
+}
+
+ReplayConfig read_replay_config(const nlohmann::json& j, const ReplayConfig& base,
+                                std::initializer_list<const char*> other_keys) {
+  ReplayConfig c = base;
   auto& s = c.scenario;
   Reader root(j, "");
+  for (const char* k : other_keys) root.known(k);
   root.object("scenario",
               [&](Reader r) {
                 r.object("sessions",
@@ -244,7 +190,7 @@ ReplayConfig load_config(const std::filesystem::path& file, const ReplayConfig& 
       .field("skip_bad_tracks", c.skip_bad_tracks)
       .field("threads", c.threads);
   // Statistics are names ("nominal", "cvar0.30"), parsed by the core.
-  if (j.contains("statistics")) read_statistics(j["statistics"], c.statistics);
+  if (j.contains("statistics")) read_statistics(j["statistics"], c.statistics, "config.statistics");
   root.known("statistics");
   root.done();
   validate(c);
