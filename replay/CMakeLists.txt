@@ -2,6 +2,7 @@
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_library(clearcert_replay
   src/clearance_stats.cpp
@@ -19,9 +20,10 @@ add_library(clearcert_replay
   src/study.cpp
   src/svg.cpp
   src/tracks.cpp
+  src/vehicle_model.cpp
 )
 add_library(clearcert::replay ALIAS clearcert_replay)
 target_compile_options(clearcert_replay PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(clearcert_replay PUBLIC clearcert::core
-  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen)
