@@ -229,7 +229,11 @@ PlannerConfig planner_config(const ReplayConfig& c) {
        << ";seed=fnv1a(session)+slot";
   out.predictor = pred.str();
   out.sample_count = pr.samples;
+  // The closed loop's rules are written only when on, so the open-loop fingerprints stay those
+  // computed before it existed.
   out.native_selector = "pdm_style/v1";
+  if (s.native.at_fault_only) out.native_selector += "+at_fault_collisions";
+  if (s.native.progress_along_route) out.native_selector += "+route_progress";
   std::ostringstream elig;
   elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
        << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed);

@@ -110,7 +110,7 @@ QueryScenario plan_query(const Recording& rec, const PlanState& state, const Ref
   q.candidates = generate_proposals(path, state.ego, target_speed, nominal, pc);
   q.candidate_count = q.candidates.size() / K;
   const EgoCandidates cands{q.candidate_count, K, q.candidates, q.ego_box};
-  NativeSelection native = native_select(cands, nominal, pc.step_seconds);
+  NativeSelection native = native_select(cands, nominal, pc.step_seconds, config.native, &path);
   q.native_index = native.index;
   q.native_scores = std::move(native.scores);
   return q;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/native.hpp"
 #include "clearcert/replay/sessions.hpp"
 #include "clearcert/risk.hpp"
 #include "clearcert/selection.hpp"
@@ -75,6 +76,7 @@ struct ScenarioConfig {
   EligibilityConfig eligibility{};
   ProposalConfig proposals{};
   PredictorConfig predictor{};
+  NativeConfig native{};
 };
 
 struct ReplayConfig {
