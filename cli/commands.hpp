@@ -6,7 +6,8 @@
 
 namespace clearcert::cli {
 
-void add_replay_command(CLI::App& app);    // clearcert replay
+void add_replay_command(CLI::App& app);       // clearcert replay
+void add_closed_loop_command(CLI::App& app);  // clearcert closed-loop
 void add_simulate_command(CLI::App& app);  // clearcert simulate
 void add_calib_command(CLI::App& app);   // clearcert calib submit|freeze|get|...
 

@@ -7,6 +7,7 @@ int main(int argc, char** argv) {
   CLI::App app{"clearcert: calibrated safety-clearance certificates for selected trajectories"};
   app.require_subcommand(1);
   clearcert::cli::add_replay_command(app);
+  clearcert::cli::add_closed_loop_command(app);
   clearcert::cli::add_simulate_command(app);
   clearcert::cli::add_calib_command(app);
   try {

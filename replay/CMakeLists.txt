@@ -6,8 +6,12 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_library(clearcert_replay
   src/clearance_stats.cpp
+  src/closed_loop.cpp
+  src/closed_loop_report.cpp
+  src/closed_loop_svg.cpp
   src/config.cpp
   src/data_source.cpp
+  src/mission_route.cpp
   src/native.cpp
   src/predictor.cpp
   src/progress.cpp
@@ -25,5 +29,6 @@ add_library(clearcert_replay
 add_library(clearcert::replay ALIAS clearcert_replay)
 target_compile_options(clearcert_replay PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(clearcert_replay PUBLIC clearcert::core
-  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen)
+# Eigen is public: mission_route.hpp works in Eigen vectors.
+target_link_libraries(clearcert_replay PUBLIC clearcert::core Eigen3::Eigen
+  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads)
