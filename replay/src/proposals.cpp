@@ -12,10 +12,14 @@ double smoothstep(double u) {
   return u * u * (3.0 - 2.0 * u);
 }
 
-// The lateral offset at time t of a candidate moving from `from` to `to`. With from = 0 this is
-// exactly to · smoothstep(u), the open-loop proposals bit for bit.
-double blend(double from, double to, double u) {
-  return from == 0.0 ? to * smoothstep(u) : from + (to - from) * smoothstep(u);
+// The lateral offset at u = t / ramp of a candidate moving from (from, rate) to `to`: the cubic
+// Hermite curve, exactly to · smoothstep(u) (the open-loop proposals) when it starts at rest.
+double blend(double from, double rate_times_ramp, double to, double u) {
+  if (from == 0.0 && rate_times_ramp == 0.0) return to * smoothstep(u);
+  u = std::clamp(u, 0.0, 1.0);
+  const double u2 = u * u, u3 = u2 * u;
+  return (2 * u3 - 3 * u2 + 1) * from + (u3 - 2 * u2 + u) * rate_times_ramp +
+         (3 * u2 - 2 * u3) * to;
 }
 
 // The nominal agents as the IDM sees them: station, lateral offset and along-path speed per
@@ -81,7 +85,8 @@ std::vector<Pose> generate_proposals(const ReferencePath& path, const EgoStart& 
       for (std::size_t k = 0; k < K; ++k) {
         station[k] = s;
         if (k + 1 == K) break;
-        const double lateral_now = blend(ego.lateral, offset, k * dt / c.offset_ramp_seconds);
+        const double lateral_now = blend(ego.lateral, ego.lateral_rate * c.offset_ramp_seconds,
+                                         offset, k * dt / c.offset_ramp_seconds);
         // Leader: the closest nominal agent ahead in the candidate's corridor at this step.
         double gap = std::numeric_limits<double>::infinity(), v_leader = 0;
         for (std::size_t j = 0; j < J; ++j) {
@@ -104,7 +109,8 @@ std::vector<Pose> generate_proposals(const ReferencePath& path, const EgoStart& 
       const std::size_t first = out.size();
       for (std::size_t k = 0; k < K; ++k) {
         const auto p = path.at(station[k]);
-        const double lateral = blend(ego.lateral, offset, k * dt / c.offset_ramp_seconds);
+        const double lateral = blend(ego.lateral, ego.lateral_rate * c.offset_ramp_seconds, offset,
+                                     k * dt / c.offset_ramp_seconds);
         const double x = p.x - std::sin(p.heading) * lateral;
         const double y = p.y + std::cos(p.heading) * lateral;
         double yaw = p.heading;

@@ -18,10 +18,14 @@ struct EgoStart {
   Pose pose{};
   double speed = 0;
   Box box{};
-  // Signed offset of the ego from the path at s = 0 (left positive): 0 when the path starts at
-  // the ego (the open-loop route), the ego's drift off its route in closed loop. Candidates
-  // blend from it to their own offset.
+  // Signed offset of the ego from the path at s = 0 (left positive) and its rate of change
+  // (m/s): 0 when the path starts at the ego (the open-loop route); the ego's drift off its route
+  // and its lateral velocity in closed loop. A candidate's offset moves from this state to its
+  // own offset along a cubic Hermite curve over offset_ramp_seconds, which for a zero state is
+  // the smoothstep of the open-loop proposals; starting with the ego's lateral velocity, a
+  // candidate replanned every 0.1 s keeps moving instead of restarting from rest each time.
   double lateral = 0;
+  double lateral_rate = 0;
 };
 
 // Returns offsets.size() · fractions.size() candidates, [c][k] with c = offset index ·
