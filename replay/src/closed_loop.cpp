@@ -150,7 +150,9 @@ Rollout drive(const RolloutPlan& plan, const MissionRoute& route, const SpeedTar
     const double reach = 1.2 * horizon * std::max(v_target, state.speed);
     const ReferencePath path(route.ahead(station, std::max(kMinPathAhead, reach)),
                              route.final_heading());
-    const PlanState ps{frame, plan.ego->id, {state.pose, state.speed, box, loc.lateral}};
+    const double lateral_rate = state.speed * std::sin(state.pose.yaw - path.at(0).heading);
+    const PlanState ps{
+        frame, plan.ego->id, {state.pose, state.speed, box, loc.lateral, lateral_rate}};
     const QueryScenario q =
         plan_query(*plan.rec, ps, path, v_target, scenario, mix_seed(plan.seed, step));
     std::size_t selected = *q.native_index;
@@ -212,8 +214,12 @@ void realize(const RolloutPlan& plan, const Rollout& proposed, const Rollout& na
   const MarginParams& margin = plan.config->replay.margin;
   for (LoopWindow& w : windows) {
     const std::size_t at = static_cast<std::size_t>(w.frame - plan.start);
-    w.clearance_native = native.clearance[at];
-    w.clearance_proposed = proposed.clearance[at];
+    // NaN where that rollout had already ended (its route ran out first).
+    const auto at_frame = [at](const Rollout& r) {
+      return at < r.clearance.size() ? r.clearance[at] : std::numeric_limits<double>::quiet_NaN();
+    };
+    w.clearance_native = at_frame(native);
+    w.clearance_proposed = at_frame(proposed);
     w.realized_hc = w.d_star = kInf;
     const OutcomeScenario o = logged_outcome(*plan.rec, plan.ego->id, w.frame, plan.steps);
     if (o.agent_ids.empty()) continue;
@@ -269,7 +275,10 @@ void case_candidates(const RolloutPlan& plan, const LoopSession& s,
   double best = -kInf;
   bool override_seen = false;
   for (const LoopWindow& w : s.windows) {
-    if (w.selected == w.native) continue;
+    if (w.selected == w.native ||
+        static_cast<std::size_t>(w.frame - plan.start) >= s.compared_frames) {
+      continue;
+    }
     override_seen = true;
     const double gain = w.clearance_proposed - w.clearance_native;
     if (std::isfinite(gain) && gain > best) {

@@ -131,7 +131,8 @@ NativeSelection native_select(const EgoCandidates& candidates, const AgentFuture
     if (!c.progress_along_route) {
       if (out.scores[i] > out.scores[out.index]) out.index = i;
     } else {
-      constexpr double kTie = 1e-3 / 1000.0;  // 1 mm of progress in a normalised score
+      // Scores this close are ties: about 0.1 mm of progress over a 40 m horizon.
+      constexpr double kTie = 1e-6;
       const double lead = out.scores[i] - out.scores[out.index];
       if (lead > kTie || (lead >= -kTie && off_centre[i] < off_centre[out.index])) out.index = i;
     }

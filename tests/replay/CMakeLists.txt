@@ -1,6 +1,6 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
-  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp loader_test.cpp scenario_test.cpp
+  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp loader_test.cpp scenario_test.cpp
           sessions_test.cpp study_test.cpp test_data.cpp vehicle_model_test.cpp
   LIBS clearcert_replay ZLIB::ZLIB WORLD)
 
@@ -40,4 +40,30 @@ if(TARGET clearcert)
     COMMAND clearcert replay --data ${replay_out}/no-such-dir --out ${replay_out}/bad --quiet)
   set_tests_properties(replay_cli_bad_data PROPERTIES
     PASS_REGULAR_EXPRESSION "no-such-dir: not a directory")
+  # `clearcert closed-loop` on the same site: byte-identical outputs at 1 and 2 threads, the
+  # paper's table on stdout, and a bad setting named.
+  set(closed_loop_out ${CMAKE_CURRENT_BINARY_DIR}/closed-loop-out)
+  add_test(NAME closed_loop_cli_threads1
+    COMMAND clearcert closed-loop --data ${replay_site} --out ${closed_loop_out}/t1 --threads 1
+            --rollout-seconds 6 --quiet)
+  set_tests_properties(closed_loop_cli_threads1 PROPERTIES FIXTURES_SETUP closed_loop_cli
+    FIXTURES_REQUIRED sumo_world
+    PASS_REGULAR_EXPRESSION "\\| Minimum clearance \\[m\\] \\| ")
+  add_test(NAME closed_loop_cli_threads2
+    COMMAND clearcert closed-loop --data ${replay_site} --out ${closed_loop_out}/t2 --threads 2
+            --rollout-seconds 6 --quiet)
+  set_tests_properties(closed_loop_cli_threads2 PROPERTIES FIXTURES_SETUP closed_loop_cli
+    FIXTURES_REQUIRED sumo_world
+    PASS_REGULAR_EXPRESSION "Closed-loop certificate")
+  foreach(output results.json windows.csv report.md)
+    add_test(NAME closed_loop_cli_same_${output}
+      COMMAND ${CMAKE_COMMAND} -E compare_files ${closed_loop_out}/t1/${output}
+              ${closed_loop_out}/t2/${output})
+    set_tests_properties(closed_loop_cli_same_${output} PROPERTIES FIXTURES_REQUIRED closed_loop_cli)
+  endforeach()
+  add_test(NAME closed_loop_cli_bad_replan
+    COMMAND clearcert closed-loop --data ${replay_site} --out ${closed_loop_out}/bad
+            --replan-seconds 0 --quiet)
+  set_tests_properties(closed_loop_cli_bad_replan PROPERTIES
+    PASS_REGULAR_EXPRESSION "invalid argument: closed_loop.replan_seconds: must be positive")
 endif()

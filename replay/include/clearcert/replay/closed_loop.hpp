@@ -88,8 +88,10 @@ struct LoopWindow {
   std::vector<double> m_hat;      // of the selected candidate, per certificate statistic
   double realized_hc = 0;         // h_c(executed path over the horizon, logged agents)
   double d_star = 0;              // d*(executed path over the horizon, logged agents)
-  double clearance_native = 0;    // d* to the closest agent at this frame, native rollout
-  double clearance_proposed = 0;  // the same, intervention rollout
+  // d* to the closest agent at this frame in each rollout (+∞: no agent; NaN: that rollout had
+  // ended, its route run out).
+  double clearance_native = 0;
+  double clearance_proposed = 0;
 };
 
 // The ego's executed motion under one policy.

@@ -31,7 +31,7 @@ struct NativeConfig {
   // keeps the plain gate (its fingerprints predate the rule).
   bool at_fault_only = false;
   // Progress as PDM-Closed measures it, along the route: the station a candidate reaches on the
-  // reference path, ties (within 1 mm) to the candidate ending closest to the centre line. The
+  // reference path, ties (scores within 1e-6) to the candidate ending closest to the centre line. The
   // plain progress is path length, which a lateral offset lengthens: in closed loop, where every
   // replanning starts off the centre line, it rewards weaving from one offset to the other.
   bool progress_along_route = false;
