@@ -206,6 +206,23 @@ void measure_clearance(const RolloutPlan& plan, Rollout& r) {
   }
 }
 
+// The first overlap among the first `frames` frames, and who is to blame for it.
+void classify_collision(const RolloutPlan& plan, std::size_t frames, Rollout& r) {
+  for (std::size_t i = 0; i < frames; ++i) {
+    if (!(r.clearance[i] < 0)) continue;
+    r.collision_frame = i;
+    const std::int64_t frame = plan.start + static_cast<std::int64_t>(i);
+    const Pose& agent = plan.rec->find(r.closest[i])->at_frame(frame)->pose;
+    const Pose& ego = r.poses[i];
+    const Pose& next = r.poses[std::min(i + 1, r.poses.size() - 1)];
+    const double speed = std::hypot(next.x - ego.x, next.y - ego.y) / plan.rec->frame_seconds;
+    const double ahead =
+        (agent.x - ego.x) * std::cos(ego.yaw) + (agent.y - ego.y) * std::sin(ego.yaw);
+    r.collision_at_fault = speed >= 0.1 && ahead >= 0;
+    return;
+  }
+}
+
 // The realized side of every window: the executed path over its horizon against the logged
 // agents. A window with no logged agent in its horizon keeps +∞ (it is never eligible: an
 // eligible window has an agent at plan time).
@@ -362,6 +379,8 @@ std::optional<LoopSession> roll_out(const Recording& rec, const Session& session
   const auto compared = [&](const Rollout& r) {
     return std::span<const double>(r.clearance).first(out.compared_frames);
   };
+  classify_collision(plan, out.compared_frames, out.native);
+  classify_collision(plan, out.compared_frames, out.proposed);
   out.native_summary = summarize_clearance(compared(out.native));
   out.proposed_summary = summarize_clearance(compared(out.proposed));
   if (cases) case_candidates(plan, out, *cases);
@@ -501,6 +520,7 @@ void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
   std::size_t retained = 0;
   r.windows = r.fallback_windows = r.sessions_without_override = 0;
   r.collisions_native = r.collisions_proposed = r.progress_sessions = r.clearance_sessions = 0;
+  r.at_fault_native = r.at_fault_proposed = 0;
   double progress_native = 0, progress_proposed = 0;
   for (const LoopSession& s : r.sessions) {
     bool overridden = false;
@@ -515,6 +535,8 @@ void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
       ++r.clearance_sessions;
       r.collisions_native += s.native_summary->minimum < 0;
       r.collisions_proposed += s.proposed_summary->minimum < 0;
+      r.at_fault_native += s.native.collision_frame && s.native.collision_at_fault;
+      r.at_fault_proposed += s.proposed.collision_frame && s.proposed.collision_at_fault;
     }
     if (s.logged_progress >= 1.0) {
       ++r.progress_sessions;
@@ -594,60 +616,53 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
                                  const ClosedLoopConfig& config, const ProgressFn& progress) {
   validate(config);
   const auto files = find_track_files(data_dir);
-  struct PerFile {
-    std::vector<LoopSession> sessions;
-    std::vector<ClosedLoopCase> cases;
-    std::size_t sessions_total = 0;
-  };
-  std::vector<PerFile> per_file(files.size());
-  std::atomic<std::size_t> next{0}, done{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr error;
-  std::mutex mutex;
-  const LoadOptions load{config.replay.skip_bad_tracks};
-  auto work = [&] {
-    for (;;) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= files.size() || failed) return;
-      try {
-        const Recording rec = load_recording(files[i], load);
-        const auto sessions = split_recording(rec, config.replay.scenario.sessions);
-        per_file[i].sessions_total = sessions.size();
-        for (const Session& s : sessions) {
-          auto one = roll_out(rec, s, config, &per_file[i].cases);
-          if (one) per_file[i].sessions.push_back(std::move(*one));
-        }
-      } catch (...) {
-        std::lock_guard lock(mutex);
-        if (!failed) error = std::current_exception();
-        failed = true;
-        return;
-      }
-      const std::size_t d = ++done;
-      if (progress) {
-        std::lock_guard lock(mutex);
-        progress(d, files.size());
-      }
-    }
-  };
   std::size_t threads =
       config.replay.threads ? config.replay.threads : std::thread::hardware_concurrency();
-  threads = std::clamp<std::size_t>(threads, 1, files.size());
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-
+  threads = std::max<std::size_t>(threads, 1);
+  const LoadOptions load{config.replay.skip_bad_tracks};
   ClosedLoopResult result;
+  std::vector<ClosedLoopCase> cases;
+  // Recording by recording (so memory holds one), its sessions in parallel: a simulated world
+  // has a few long recordings, which would leave a thread idle if recordings were the unit.
+  // Results land in session order, so they do not depend on the thread count.
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const Recording rec = load_recording(files[i], load);
+    const auto sessions = split_recording(rec, config.replay.scenario.sessions);
+    result.sessions_total += sessions.size();
+    std::vector<std::optional<LoopSession>> out(sessions.size());
+    std::vector<std::vector<ClosedLoopCase>> found(sessions.size());
+    std::atomic<std::size_t> next{0};
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;
+    std::mutex mutex;
+    auto work = [&] {
+      for (;;) {
+        const std::size_t k = next.fetch_add(1);
+        if (k >= sessions.size() || failed) return;
+        try {
+          out[k] = roll_out(rec, sessions[k], config, &found[k]);
+        } catch (...) {
+          std::lock_guard lock(mutex);
+          if (!failed) error = std::current_exception();
+          failed = true;
+          return;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (std::size_t t = 1; t < std::min(threads, sessions.size()); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+    for (std::size_t k = 0; k < sessions.size(); ++k) {
+      if (out[k]) result.sessions.push_back(std::move(*out[k]));
+      for (auto& c : found[k]) cases.push_back(std::move(c));
+    }
+    if (progress) progress(i + 1, files.size());
+  }
+
   result.data = describe_data(data_dir);
   result.recordings = files.size();
-  std::vector<ClosedLoopCase> cases;
-  for (PerFile& f : per_file) {
-    result.sessions_total += f.sessions_total;
-    for (auto& s : f.sessions) result.sessions.push_back(std::move(s));
-    for (auto& c : f.cases) cases.push_back(std::move(c));
-  }
   require(!result.sessions.empty(), "data",
           data_dir.string() + " holds no session with an eligible slot for a rollout");
   analyse(result, config, std::move(cases));

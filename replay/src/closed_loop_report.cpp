@@ -112,19 +112,22 @@ std::string closed_loop_results_json(const ClosedLoopResult& r, const ClosedLoop
                      {"sessions", d.sessions},
                      {"resamples", d.resamples}});
   }
-  j["diagnostic"] = {
-      {"windows", r.windows},
-      {"retained", proportion(r.retained)},
-      {"fallback_windows", r.fallback_windows},
-      {"sessions", r.sessions.size()},
-      {"sessions_without_override", r.sessions_without_override},
-      {"sessions_with_agents", r.clearance_sessions},
-      {"collisions", {{"native", r.collisions_native}, {"proposed", r.collisions_proposed}}},
-      {"progress_vs_log",
-       {{"native", r.progress_native},
-        {"proposed", r.progress_proposed},
-        {"sessions", r.progress_sessions}}},
-      {"table", table}};
+  j["diagnostic"] = {{"windows", r.windows},
+                     {"retained", proportion(r.retained)},
+                     {"fallback_windows", r.fallback_windows},
+                     {"sessions", r.sessions.size()},
+                     {"sessions_without_override", r.sessions_without_override},
+                     {"sessions_with_agents", r.clearance_sessions},
+                     {"collisions",
+                      {{"native", r.collisions_native},
+                       {"proposed", r.collisions_proposed},
+                       {"native_at_fault", r.at_fault_native},
+                       {"proposed_at_fault", r.at_fault_proposed}}},
+                     {"progress_vs_log",
+                      {{"native", r.progress_native},
+                       {"proposed", r.progress_proposed},
+                       {"sessions", r.progress_sessions}}},
+                     {"table", table}};
   j["sessions"] = {{"calibration", r.split.calibration.size()}, {"test", r.split.test.size()}};
   j["certificate"] = table_json(r.certificate);
   j["repeated_splits"] = repeated_splits_json(r.repeated);
@@ -179,6 +182,9 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
     << r.fallback_windows << " |\n";
   o << "| Sessions with a collision (d* < 0 at some frame) | " << r.collisions_native << " | "
     << r.collisions_proposed << " |\n";
+  o << "| of which the ego is at fault at the first overlap (it moves, the agent is not behind "
+       "it) | "
+    << r.at_fault_native << " | " << r.at_fault_proposed << " |\n";
   o << "| Progress along the route relative to the log (mean over " << r.progress_sessions
     << " sessions) | " << format::fixed(r.progress_native, 3) << " | "
     << format::fixed(r.progress_proposed, 3) << " |\n\n";

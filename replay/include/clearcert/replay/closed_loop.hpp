@@ -84,10 +84,10 @@ struct LoopWindow {
   bool eligible = false;  // another agent within eligibility.radius at plan time
   std::size_t native = 0;
   std::size_t selected = 0;
-  bool fallback = false;          // no candidate passed the gate: native kept, violation recorded
-  std::vector<double> m_hat;      // of the selected candidate, per certificate statistic
-  double realized_hc = 0;         // h_c(executed path over the horizon, logged agents)
-  double d_star = 0;              // d*(executed path over the horizon, logged agents)
+  bool fallback = false;      // no candidate passed the gate: native kept, violation recorded
+  std::vector<double> m_hat;  // of the selected candidate, per certificate statistic
+  double realized_hc = 0;     // h_c(executed path over the horizon, logged agents)
+  double d_star = 0;          // d*(executed path over the horizon, logged agents)
   // d* to the closest agent at this frame in each rollout (+∞: no agent; NaN: that rollout had
   // ended, its route run out).
   double clearance_native = 0;
@@ -102,6 +102,11 @@ struct Rollout {
   std::vector<double> clearance;  // d* to the closest agent per frame of the rollout, +∞ if none
   std::vector<std::int64_t> closest;  // that agent's id, −1 if none
   double progress = 0;  // route station at the end of the frames both policies drove, metres
+  // The first overlap within those frames, if any, and whether the ego is to blame for it
+  // (nuPlan's rule: the ego moves and the agent is not behind it). Agents replay their logs, so
+  // an agent running into a slower ego from behind is a collision the log could not avoid.
+  std::optional<std::size_t> collision_frame;
+  bool collision_at_fault = false;
 };
 
 struct LoopSession {
@@ -130,6 +135,7 @@ struct ClosedLoopResult {
   std::size_t sessions_without_override = 0;
   std::size_t fallback_windows = 0;
   std::size_t collisions_native = 0, collisions_proposed = 0;  // sessions with d* < 0
+  std::size_t at_fault_native = 0, at_fault_proposed = 0;      // of which the ego's fault
   double progress_native = 0, progress_proposed = 0;           // mean ratio to the logged progress
   std::size_t progress_sessions = 0;
   std::size_t clearance_sessions = 0;  // sessions with an agent at some frame
