@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <deque>
 #include <exception>
 #include <limits>
-#include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -620,47 +621,101 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
       config.replay.threads ? config.replay.threads : std::thread::hardware_concurrency();
   threads = std::max<std::size_t>(threads, 1);
   const LoadOptions load{config.replay.skip_bad_tracks};
-  ClosedLoopResult result;
-  std::vector<ClosedLoopCase> cases;
-  // Recording by recording (so memory holds one), its sessions in parallel: a simulated world
-  // has a few long recordings, which would leave a thread idle if recordings were the unit.
-  // Results land in session order, so they do not depend on the thread count.
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    const Recording rec = load_recording(files[i], load);
-    const auto sessions = split_recording(rec, config.replay.scenario.sessions);
-    result.sessions_total += sessions.size();
-    std::vector<std::optional<LoopSession>> out(sessions.size());
-    std::vector<std::vector<ClosedLoopCase>> found(sessions.size());
-    std::atomic<std::size_t> next{0};
-    std::atomic<bool> failed{false};
-    std::exception_ptr error;
-    std::mutex mutex;
-    auto work = [&] {
-      for (;;) {
-        const std::size_t k = next.fetch_add(1);
-        if (k >= sessions.size() || failed) return;
-        try {
-          out[k] = roll_out(rec, sessions[k], config, &found[k]);
-        } catch (...) {
-          std::lock_guard lock(mutex);
-          if (!failed) error = std::current_exception();
-          failed = true;
+
+  // The unit of work is a session, not a recording: rollouts differ in length by two orders of
+  // magnitude, and a simulated world has a few long recordings, so whole recordings leave a
+  // thread idle. A thread with nothing queued loads the next recording and queues its sessions;
+  // a recording is freed with its last session. Results land in (recording, session) order, so
+  // they do not depend on the thread count.
+  struct Task {
+    std::shared_ptr<const Recording> rec;
+    std::size_t file = 0;
+    std::size_t index = 0;
+    Session session;
+  };
+  struct PerFile {
+    std::vector<std::optional<LoopSession>> sessions;
+    std::vector<std::vector<ClosedLoopCase>> cases;
+    std::size_t left = 0;
+  };
+  std::vector<PerFile> per_file(files.size());
+  std::deque<Task> queue;
+  std::size_t next_file = 0, files_done = 0;
+  bool failed = false;
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto fail = [&] {
+    std::lock_guard lock(mutex);
+    if (!failed) error = std::current_exception();
+    failed = true;
+  };
+  auto work = [&] {
+    for (;;) {
+      Task task;
+      std::size_t file = 0;
+      bool have_task = false;
+      {
+        std::lock_guard lock(mutex);
+        if (failed) return;
+        if (!queue.empty()) {
+          task = std::move(queue.front());
+          queue.pop_front();
+          have_task = true;
+        } else if (next_file < files.size()) {
+          file = next_file++;
+        } else {
           return;
         }
       }
-    };
-    std::vector<std::thread> pool;
-    for (std::size_t t = 1; t < std::min(threads, sessions.size()); ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
-    for (std::size_t k = 0; k < sessions.size(); ++k) {
-      if (out[k]) result.sessions.push_back(std::move(*out[k]));
-      for (auto& c : found[k]) cases.push_back(std::move(c));
+      if (!have_task) {
+        try {
+          auto rec = std::make_shared<const Recording>(load_recording(files[file], load));
+          const auto sessions = split_recording(*rec, config.replay.scenario.sessions);
+          std::lock_guard lock(mutex);
+          PerFile& f = per_file[file];
+          f.sessions.resize(sessions.size());
+          f.cases.resize(sessions.size());
+          f.left = sessions.size();
+          for (std::size_t k = 0; k < sessions.size(); ++k) {
+            queue.push_back({rec, file, k, sessions[k]});
+          }
+          if (sessions.empty() && progress) progress(++files_done, files.size());
+        } catch (...) {
+          fail();
+          return;
+        }
+        continue;
+      }
+      try {
+        std::vector<ClosedLoopCase> found;
+        auto one = roll_out(*task.rec, task.session, config, &found);
+        task.rec.reset();
+        std::lock_guard lock(mutex);
+        PerFile& f = per_file[task.file];
+        f.sessions[task.index] = std::move(one);
+        f.cases[task.index] = std::move(found);
+        if (--f.left == 0 && progress) progress(++files_done, files.size());
+      } catch (...) {
+        fail();
+        return;
+      }
     }
-    if (progress) progress(i + 1, files.size());
-  }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
 
+  ClosedLoopResult result;
+  std::vector<ClosedLoopCase> cases;
+  for (PerFile& f : per_file) {
+    result.sessions_total += f.sessions.size();
+    for (std::size_t k = 0; k < f.sessions.size(); ++k) {
+      if (f.sessions[k]) result.sessions.push_back(std::move(*f.sessions[k]));
+      for (auto& c : f.cases[k]) cases.push_back(std::move(c));
+    }
+  }
   result.data = describe_data(data_dir);
   result.recordings = files.size();
   require(!result.sessions.empty(), "data",
