@@ -61,11 +61,7 @@ std::string closed_loop_results_json(const ClosedLoopResult& r, const ClosedLoop
   const ReplayConfig& rc = config.replay;
   ordered_json j;
   j["tool"] = "clearcert closed-loop";
-  j["data"] = {{"source", r.data.source}};
-  if (r.data.simulated()) {
-    j["data"]["sumo_version"] = r.data.sumo_version;
-    j["data"]["seed"] = r.data.seed ? ordered_json(*r.data.seed) : ordered_json();
-  }
+  j["data"] = data_source_json(r.data);
   j["data"].update(ordered_json{{"recordings", r.recordings},
                                 {"sessions_total", r.sessions_total},
                                 {"sessions_rolled_out", r.sessions.size()},

@@ -15,11 +15,7 @@ namespace clearcert::replay {
 std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   ordered_json j;
   j["tool"] = "clearcert replay";
-  j["data"] = {{"source", r.data.source}};
-  if (r.data.simulated()) {
-    j["data"]["sumo_version"] = r.data.sumo_version;
-    j["data"]["seed"] = r.data.seed ? ordered_json(*r.data.seed) : ordered_json();
-  }
+  j["data"] = data_source_json(r.data);
   j["data"].update(ordered_json{{"recordings", r.recordings},
                                 {"sessions_total", r.sessions_total},
                                 {"sessions_eligible", r.sessions_eligible},

@@ -9,6 +9,15 @@
 
 namespace clearcert::replay {
 
+ordered_json data_source_json(const DataSource& data) {
+  ordered_json j = {{"source", data.source}};
+  if (data.simulated()) {
+    j["sumo_version"] = data.sumo_version;
+    j["seed"] = data.seed ? ordered_json(*data.seed) : ordered_json();
+  }
+  return j;
+}
+
 ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
 
 ordered_json proportion(const Proportion& p) {

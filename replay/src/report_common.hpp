@@ -8,12 +8,16 @@
 #include <string>
 #include <vector>
 
+#include "clearcert/replay/data_source.hpp"
 #include "clearcert/replay/study.hpp"
 
 namespace clearcert::replay {
 
 using nlohmann::ordered_json;
 
+// {"source": …} and, for simulated traffic, its SUMO version and seed: how every results.json
+// says where its traffic came from.
+ordered_json data_source_json(const DataSource& data);
 // +∞ (no conformal rank) has no JSON number; it is written as null and flagged.
 ordered_json number(double v);
 ordered_json proportion(const Proportion& p);
