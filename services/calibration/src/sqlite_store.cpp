@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "session_codec.hpp"
 #include "sqlite/connection.hpp"
 
 namespace clearcert::calibration {
@@ -205,61 +206,6 @@ void migrate(Connection& c) {
   tx.commit();
 }
 
-// The exact session set of a version, front-coded: the ids are sorted, so each is stored as
-// (length of the prefix shared with the previous id, suffix length, suffix), lengths as
-// LEB128 varints. Replay-style ids ("site/file.csv.gz#17") shrink about tenfold, which keeps
-// a freeze over a million units to a few megabytes of writes.
-void put_varint(std::string& out, std::size_t v) {
-  while (v >= 0x80) {
-    out += static_cast<char>((v & 0x7f) | 0x80);
-    v >>= 7;
-  }
-  out += static_cast<char>(v);
-}
-
-std::size_t get_varint(std::string_view& in) {
-  std::size_t v = 0;
-  for (int shift = 0; !in.empty() && shift < 64; shift += 7) {
-    const auto byte = static_cast<unsigned char>(in.front());
-    in.remove_prefix(1);
-    v |= static_cast<std::size_t>(byte & 0x7f) << shift;
-    if (byte < 0x80) return v;
-  }
-  throw StoreError("sqlite: corrupt session set");
-}
-
-std::string encode_sessions(const std::vector<std::string>& sessions) {
-  std::string out;
-  std::string_view previous;
-  for (const std::string& s : sessions) {
-    std::size_t shared = 0;
-    while (shared < previous.size() && shared < s.size() && previous[shared] == s[shared]) {
-      ++shared;
-    }
-    put_varint(out, shared);
-    put_varint(out, s.size() - shared);
-    out.append(s, shared);
-    previous = s;
-  }
-  return out;
-}
-
-std::vector<std::string> decode_sessions(std::string_view blob) {
-  std::vector<std::string> out;
-  while (!blob.empty()) {
-    const std::size_t shared = get_varint(blob);
-    const std::size_t suffix = get_varint(blob);
-    if ((!out.empty() ? out.back().size() : 0) < shared || blob.size() < suffix) {
-      throw StoreError("sqlite: corrupt session set");
-    }
-    std::string s = out.empty() ? std::string() : out.back().substr(0, shared);
-    s.append(blob.substr(0, suffix));
-    blob.remove_prefix(suffix);
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
 constexpr std::string_view kVersionColumns =
     "SELECT fingerprint, version, statistic, units, windows, created_at_unix_ms, note, selection "
     "FROM versions ";
@@ -435,7 +381,7 @@ class SqliteStore final : public ResidualStore {
         "SELECT sessions FROM version_sessions WHERE fingerprint = ?1 AND version = ?2"));
     s->bind(1, fingerprint).bind(2, static_cast<std::int64_t>(version));
     if (!s->step()) throw NotFound("version " + std::to_string(version) + " not found");
-    return decode_sessions(s->text(0));
+    return decode_sessions(s->text(0), "sqlite");
   }
 
   std::optional<std::uint64_t> set_alias(const std::string& fingerprint, const std::string& alias,
