@@ -5,8 +5,12 @@
 # host:port to listen on; port 0 picks an ephemeral port (see --port-file).
 listen: "0.0.0.0:50051"
 
-# The SQLite database (WAL mode; keep it on a local disk, not NFS).
+# The SQLite database (WAL mode; keep it on a local disk, not NFS), or, for several servers
+# sharing one store, a PostgreSQL URI: "postgresql://calibration@db.internal:5432/clearcert".
+# A URI must not hold a password: database_password_file names a libpq password file
+# (~/.pgpass format, mode 0600); without it libpq looks up PGPASSFILE / ~/.pgpass.
 database: "/var/lib/clearcert/calibration.db"
+# database_password_file: "/etc/clearcert/pgpass"
 
 # TLS certificate chain and private key (PEM). deploy/certs/make-dev-certs.sh makes a
 # development CA and server certificate; production certificates come from the fleet PKI.

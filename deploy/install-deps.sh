@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates openssl libssl-dev
   libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
-  libsqlite3-dev sqlite3 libeigen3-dev libbox2d-dev libboost-dev
+  libsqlite3-dev sqlite3 libpq-dev postgresql-15 libeigen3-dev libbox2d-dev libboost-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   sumo sumo-tools python3 libexpat1-dev

@@ -2,6 +2,7 @@
 # `clearcert-calibration` server. docs/calibration-service.md describes them.
 find_package(gRPC CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(PostgreSQL REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
@@ -16,13 +17,18 @@ target_include_directories(clearcert_calibration_client
 target_link_libraries(clearcert_calibration_client PUBLIC clearcert::core Threads::Threads
   PRIVATE clearcert_proto)
 
-# The service: store (SQLite behind ResidualStore), validation, auth, config, gRPC service.
+# The service: store (SQLite or PostgreSQL behind ResidualStore), validation, auth, config,
+# gRPC service.
 add_library(clearcert_calibration_service
   src/auth.cpp
   src/calibration.cpp
   src/config.cpp
+  src/open_store.cpp
+  src/postgres/connection.cpp
+  src/postgres_store.cpp
   src/server.cpp
   src/service.cpp
+  src/session_codec.cpp
   src/sqlite/connection.cpp
   src/sqlite_store.cpp
   src/validation.cpp)
@@ -33,7 +39,7 @@ target_include_directories(clearcert_calibration_service
 target_link_libraries(clearcert_calibration_service
   PUBLIC clearcert::core Threads::Threads
   PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
-          SQLite::SQLite3 yaml-cpp spdlog::spdlog OpenSSL::Crypto)
+          SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto)
 
 find_package(CLI11 REQUIRED)
 add_executable(clearcert-calibration src/main.cpp)

@@ -31,6 +31,11 @@ clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.
                    LIBS ${_calib_libs} gRPC::grpc++)
 clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
                    LIBS ${_calib_libs})
+# Against a real PostgreSQL server named by CLEARCERT_TEST_POSTGRES_URI; skipped without it.
+find_package(PostgreSQL REQUIRED)
+clearcert_add_test(NAME calibration_postgres_store_smoke_test
+                   SOURCES postgres_store_smoke_test.cpp support.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 
 # A client of the standard reflection service the server also serves, generated from the
 # definition in Debian's grpc-proto package.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 
+#include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
 
 namespace clearcert::calibration {
@@ -57,8 +58,17 @@ ServerConfig load_config(const std::filesystem::path& path) {
   const std::filesystem::path base = std::filesystem::absolute(path).parent_path();
   ServerConfig c;
   c.listen = read<std::string>(root["listen"], "listen", c.listen);
-  c.database = resolve(base, read<std::string>(root["database"], "database", ""));
-  require(!c.database.empty(), "database", "must be set");
+  const std::string database = read<std::string>(root["database"], "database", "");
+  require(!database.empty(), "database", "must be set");
+  // A URI is not a path: resolving it against the config's directory would mangle it.
+  c.database =
+      is_postgres_uri(database) ? std::filesystem::path(database) : resolve(base, database);
+  require(!database_uri_has_password(database), "database",
+          "a PostgreSQL URI must not hold a password; use database_password_file");
+  c.database_password_file = resolve(
+      base, read<std::string>(root["database_password_file"], "database_password_file", ""));
+  require(c.database_password_file.empty() || is_postgres_uri(database), "database_password_file",
+          "is for a PostgreSQL database (a postgresql:// URI)");
   c.insecure = read<bool>(root["insecure"], "insecure", false);
   if (const YAML::Node tls = root["tls"]) {
     c.tls_certificate = resolve(base, read<std::string>(tls["certificate"], "tls.certificate", ""));

@@ -10,13 +10,15 @@
 #include <iostream>
 
 #include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/open_store.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
 #include "clearcert/error.hpp"
 
 int main(int argc, char** argv) {
   using namespace clearcert::calibration;
-  CLI::App app{"clearcert-calibration: residuals in SQLite, versioned q-hat over gRPC"};
+  CLI::App app{
+      "clearcert-calibration: residuals in SQLite or PostgreSQL, versioned q-hat over gRPC"};
   std::string config_path;
   bool insecure = false;
   std::string port_file;
@@ -39,6 +41,12 @@ int main(int argc, char** argv) {
     if (insecure) config.insecure = true;
     spdlog::set_level(spdlog::level::from_str(config.log_level));
     if (!backup.empty()) {
+      if (is_postgres_uri(config.database.string())) {
+        throw clearcert::InvalidArgument(
+            "--backup",
+            "is for a SQLite database; back a PostgreSQL one up with its own tools "
+            "(pg_dump, base backups)");
+      }
       backup_sqlite_database(config.database, backup);
       spdlog::info("backed up {} to {}", config.database.string(), backup);
       return 0;

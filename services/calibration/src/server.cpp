@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "auth.hpp"
-#include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
 #include "service.hpp"
 
@@ -47,7 +47,9 @@ struct CalibrationServer::Impl {
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
-  impl_->store = open_sqlite_store(config.database);
+  StoreOptions store;
+  store.password_file = config.database_password_file.string();
+  impl_->store = open_store(config.database.string(), store);
   impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
                                                         config.max_batch_records);
   grpc::EnableDefaultHealthCheckService(true);
@@ -62,7 +64,7 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   }
   impl_->server->GetHealthCheckService()->SetServingStatus("clearcert.v1.Calibration", true);
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
-               config.insecure ? "plaintext" : "TLS", config.database.string());
+               config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
 
 CalibrationServer::~CalibrationServer() { shutdown(); }

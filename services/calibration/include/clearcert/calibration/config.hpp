@@ -20,7 +20,10 @@ struct TokenEntry {
 
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";  // port 0: an ephemeral port (see CalibrationServer)
+  // A SQLite file path, or a "postgresql://" / "postgres://" URI (open_store.hpp) kept as is.
   std::filesystem::path database;
+  // PostgreSQL only: a libpq password file (~/.pgpass format); a URI may not hold a password.
+  std::filesystem::path database_password_file;
   bool insecure = false;  // plaintext, local development only
   std::filesystem::path tls_certificate;
   std::filesystem::path tls_key;

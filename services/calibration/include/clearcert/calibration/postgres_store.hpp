@@ -1,0 +1,31 @@
+// The PostgreSQL implementation of ResidualStore, for a fleet: several calibration servers
+// serve one database. Same contract as the SQLite store (store.hpp): every call one transaction,
+// synchronous_commit on (an acknowledged write is durable), idempotent first-write-wins appends,
+// version numbers per fingerprint consecutive and unique under concurrent freezes, immutable
+// versions, alias history. Versioned migrations in a schema_migrations table. Results equal the
+// SQLite store's bit for bit, which is why a stored -0.0 reads back as 0.0 here too.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "clearcert/calibration/store.hpp"
+
+namespace clearcert::calibration {
+
+struct PostgresOptions {
+  // A libpq password file (the format of ~/.pgpass); empty: libpq's own lookup (PGPASSFILE,
+  // ~/.pgpass). A password never comes from the YAML or the URI in a config file.
+  std::string password_file;
+  int connections = 4;  // pooled connections (reads run in parallel; writes serialize in SQL)
+};
+
+// Connects to `uri` (libpq syntax, "postgresql://user@host:port/db"), migrates the schema and
+// returns the store. Throws StoreError naming the database (never the password) and the reason.
+std::unique_ptr<ResidualStore> open_postgres_store(const std::string& uri,
+                                                   const PostgresOptions& options = {});
+
+// The schema version this build writes (the highest migration).
+int postgres_schema_version();
+
+}  // namespace clearcert::calibration

@@ -1,0 +1,267 @@
+#include "postgres/connection.hpp"
+
+#include <cstring>
+#include <map>
+
+namespace clearcert::calibration::postgres {
+namespace {
+
+void put_be(std::string& out, std::uint64_t v, int bytes) {
+  for (int shift = 8 * (bytes - 1); shift >= 0; shift -= 8) {
+    out += static_cast<char>((v >> shift) & 0xff);
+  }
+}
+
+std::uint64_t get_be(const char* p, int bytes) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<unsigned char>(p[i]);
+  return v;
+}
+
+std::uint64_t bits_of(double value) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof bits);
+  return bits;
+}
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// The options of a URI, empty values left out; nullopt-like empty map when it does not parse.
+std::map<std::string, std::string> parse(const std::string& uri, bool* parsed = nullptr) {
+  std::map<std::string, std::string> out;
+  char* error = nullptr;
+  PQconninfoOption* options = PQconninfoParse(uri.c_str(), &error);
+  if (error) PQfreemem(error);
+  if (parsed) *parsed = options != nullptr;
+  if (!options) return out;
+  for (const PQconninfoOption* o = options; o->keyword; ++o) {
+    if (o->val && *o->val) out[o->keyword] = o->val;
+  }
+  PQconninfoFree(options);
+  return out;
+}
+
+// The first line of a statement, shortened: enough to tell which one failed.
+std::string what_of(const std::string& sql) {
+  std::string s = sql.substr(0, sql.find('\n'));
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return s;
+}
+
+}  // namespace
+
+std::string database_name(const std::string& uri) {
+  bool parsed = false;
+  const auto options = parse(uri, &parsed);
+  if (!parsed) return "(unparsable URI)";
+  if (auto it = options.find("dbname"); it != options.end()) return it->second;
+  if (auto it = options.find("user"); it != options.end()) return it->second;
+  return "(default database)";
+}
+
+std::string redacted_uri(const std::string& uri) {
+  bool parsed = false;
+  auto options = parse(uri, &parsed);
+  if (!parsed) return "postgresql:(unparsable URI)";
+  std::string out = "postgresql://";
+  if (options.count("user")) out += options["user"] + "@";
+  out += options.count("host") ? options["host"] : options["hostaddr"];
+  if (options.count("port")) out += ":" + options["port"];
+  out += "/" + options["dbname"];
+  return out;
+}
+
+bool uri_has_password(const std::string& uri) { return parse(uri).count("password") > 0; }
+
+ArrayParam::ArrayParam(Oid element, std::size_t count) {
+  put_be(bytes_, count > 0 ? 1 : 0, 4);  // dimensions (an empty array has none)
+  put_be(bytes_, 0, 4);                  // no NULLs
+  put_be(bytes_, element, 4);
+  if (count > 0) {
+    put_be(bytes_, count, 4);
+    put_be(bytes_, 1, 4);  // lower bound
+  }
+}
+
+ArrayParam& ArrayParam::add(std::string_view text) {
+  put_be(bytes_, text.size(), 4);
+  bytes_.append(text);
+  return *this;
+}
+
+ArrayParam& ArrayParam::add(std::int64_t value) {
+  put_be(bytes_, 8, 4);
+  put_be(bytes_, static_cast<std::uint64_t>(value), 8);
+  return *this;
+}
+
+ArrayParam& ArrayParam::add(double value) {
+  put_be(bytes_, 8, 4);
+  put_be(bytes_, bits_of(value), 8);
+  return *this;
+}
+
+Params& Params::add(Oid type, std::string bytes) {
+  types_.push_back(type);
+  lengths_.push_back(static_cast<int>(bytes.size()));
+  formats_.push_back(1);
+  values_.push_back(std::move(bytes));
+  is_null_.push_back(0);
+  return *this;
+}
+
+Params& Params::int64(std::int64_t value) {
+  std::string bytes;
+  put_be(bytes, static_cast<std::uint64_t>(value), 8);
+  return add(kInt8, std::move(bytes));
+}
+
+Params& Params::float8(double value) {
+  std::string bytes;
+  put_be(bytes, bits_of(value), 8);
+  return add(kFloat8, std::move(bytes));
+}
+
+Params& Params::null(Oid type) {
+  add(type, {});
+  is_null_.back() = 1;
+  return *this;
+}
+
+const char* const* Params::values() const {
+  pointers_.clear();
+  for (std::size_t i = 0; i < values_.size(); ++i) {
+    pointers_.push_back(is_null_[i] ? nullptr : values_[i].data());
+  }
+  return pointers_.data();
+}
+
+std::uint64_t Result::affected() const {
+  const char* n = PQcmdTuples(r_.get());
+  return n && *n ? std::stoull(n) : 0;
+}
+
+std::string_view Result::text(int row, int column) const {
+  return {PQgetvalue(r_.get(), row, column),
+          static_cast<std::size_t>(PQgetlength(r_.get(), row, column))};
+}
+
+std::int64_t Result::int64(int row, int column) const {
+  const int n = PQgetlength(r_.get(), row, column);
+  if (n != 2 && n != 4 && n != 8)
+    throw StoreError("postgresql: an integer of " + std::to_string(n) + " bytes");
+  const std::uint64_t v = get_be(PQgetvalue(r_.get(), row, column), n);
+  // Sign-extend the narrower types.
+  const int unused = 64 - 8 * n;
+  return unused == 0 ? static_cast<std::int64_t>(v)
+                     : static_cast<std::int64_t>(v << unused) >> unused;
+}
+
+double Result::float8(int row, int column) const {
+  if (PQgetlength(r_.get(), row, column) != 8) throw StoreError("postgresql: a float8 not 8 bytes");
+  const std::uint64_t bits = get_be(PQgetvalue(r_.get(), row, column), 8);
+  double value = 0;
+  std::memcpy(&value, &bits, sizeof value);
+  return value;
+}
+
+Connection::Connection(const std::string& uri, const std::string& password_file)
+    : name_("postgresql " + database_name(uri)) {
+  if (auto options = parse(uri); options.count("password")) password_ = options["password"];
+  // expand_dbname: the URI expands in place of "dbname"; the keywords after it override it.
+  std::vector<const char*> keys = {"dbname"};
+  std::vector<const char*> values = {uri.c_str()};
+  if (!password_file.empty()) {
+    keys.push_back("passfile");
+    values.push_back(password_file.c_str());
+  }
+  keys.push_back("client_encoding");
+  values.push_back("UTF8");
+  keys.push_back("fallback_application_name");
+  values.push_back("clearcert-calibration");
+  keys.push_back(nullptr);
+  values.push_back(nullptr);
+  conn_.reset(PQconnectdbParams(keys.data(), values.data(), 1));
+  if (!conn_) throw Error(name_ + ": connect: out of memory", "");
+  if (!ok()) fail("connect");
+  set_up_session();
+}
+
+void Connection::set_up_session() {
+  // An acknowledged commit is flushed to the WAL on disk, whatever the server's default.
+  run("SET synchronous_commit = on");
+  run("SET client_min_messages = warning");  // no NOTICEs on stderr
+}
+
+void Connection::reconnect() {
+  PQreset(conn_.get());
+  prepared_.clear();  // a new server session has no prepared statements
+  if (!ok()) fail("reconnect");
+  set_up_session();
+}
+
+void Connection::fail(std::string_view what, const PGresult* r) const {
+  std::string message = trimmed(r ? PQresultErrorMessage(r) : PQerrorMessage(conn_.get()));
+  if (message.empty()) message = "no reply (connection lost?)";
+  if (!password_.empty()) {
+    for (std::size_t at; (at = message.find(password_)) != std::string::npos;) {
+      message.replace(at, password_.size(), "***");
+    }
+  }
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  throw Error(name_ + ": " + std::string(what) + ": " + message, state ? state : "");
+}
+
+Result Connection::check(PGresult* r, std::string_view what) const {
+  Result result(r);  // cleared whatever happens next
+  const ExecStatusType status = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
+  if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) fail(what, r);
+  return result;
+}
+
+Result Connection::exec(const std::string& sql, const Params& params) {
+  auto it = prepared_.find(sql);
+  if (it == prepared_.end()) {
+    const std::string statement = "clearcert_" + std::to_string(prepared_.size());
+    check(PQprepare(conn_.get(), statement.c_str(), sql.c_str(), params.size(), params.types()),
+          "prepare \"" + what_of(sql) + "\"");
+    it = prepared_.emplace(sql, statement).first;
+  }
+  return check(PQexecPrepared(conn_.get(), it->second.c_str(), params.size(), params.values(),
+                              params.lengths(), params.formats(), 1),
+               what_of(sql));
+}
+
+Result Connection::run(const std::string& sql, const Params& params) {
+  return check(PQexecParams(conn_.get(), sql.c_str(), params.size(), params.types(),
+                            params.values(), params.lengths(), params.formats(), 1),
+               what_of(sql));
+}
+
+Transaction::Transaction(Connection& c, std::string_view mode) : c_(c) {
+  c_.run(mode.empty() ? std::string("BEGIN") : "BEGIN " + std::string(mode));
+}
+
+Transaction::~Transaction() {
+  if (open_ && c_.ok()) {
+    try {
+      c_.run("ROLLBACK");
+    } catch (const StoreError&) {
+      // The connection broke meanwhile: the server rolls the transaction back itself.
+    }
+  }
+}
+
+void Transaction::commit() {
+  open_ = false;
+  // COMMIT of a transaction that failed earlier "succeeds" with the tag ROLLBACK.
+  const Result r = c_.run("COMMIT");
+  if (r.status() != "COMMIT") {
+    throw Error(c_.name() + ": commit: the transaction was rolled back", "");
+  }
+}
+
+}  // namespace clearcert::calibration::postgres

@@ -1,0 +1,165 @@
+// A thin RAII layer over libpq for the PostgreSQL store only: a connection that prepares each
+// statement once and caches it, parameters and results in binary format (doubles travel as
+// their IEEE bits, so they round-trip exactly, infinities included), and a transaction guard
+// that rolls back unless committed. Errors throw Error (a StoreError) naming the database,
+// never the password.
+#pragma once
+
+#include <libpq-fe.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "clearcert/calibration/store.hpp"
+
+namespace clearcert::calibration::postgres {
+
+// Type OIDs of the built-in types the store uses (fixed since PostgreSQL 7; catalog/pg_type.h
+// is a server header).
+inline constexpr Oid kInt8 = 20;
+inline constexpr Oid kText = 25;
+inline constexpr Oid kFloat8 = 701;
+inline constexpr Oid kBytea = 17;
+inline constexpr Oid kTextArray = 1009;
+inline constexpr Oid kInt8Array = 1016;
+inline constexpr Oid kFloat8Array = 1022;
+
+// A StoreError that keeps the SQLSTATE, so callers can retry deadlocks and serialization
+// failures; empty when the failure is not the server's (connection lost, bad reply).
+class Error : public StoreError {
+ public:
+  Error(const std::string& message, std::string sqlstate)
+      : StoreError(message), sqlstate_(std::move(sqlstate)) {}
+  const std::string& sqlstate() const { return sqlstate_; }
+  // Deadlock or serialization failure: the transaction did nothing and may simply run again.
+  bool retryable() const { return sqlstate_ == "40P01" || sqlstate_ == "40001"; }
+
+ private:
+  std::string sqlstate_;
+};
+
+// A one-dimensional array parameter in PostgreSQL's binary array format. `count` elements
+// must follow, none of them NULL.
+class ArrayParam {
+ public:
+  ArrayParam(Oid element, std::size_t count);
+  ArrayParam& add(std::string_view text);
+  ArrayParam& add(std::int64_t value);
+  ArrayParam& add(double value);
+  std::string take() { return std::move(bytes_); }
+
+ private:
+  std::string bytes_;
+};
+
+// The parameters of one statement, $1, $2 ... in the order they are added; values are
+// copied, so temporaries are fine.
+class Params {
+ public:
+  Params& text(std::string_view value) { return add(kText, std::string(value)); }
+  Params& bytea(std::string_view value) { return add(kBytea, std::string(value)); }
+  Params& int64(std::int64_t value);
+  Params& float8(double value);
+  Params& null(Oid type);
+  Params& array(Oid array_type, ArrayParam value) { return add(array_type, value.take()); }
+
+  int size() const { return static_cast<int>(types_.size()); }
+  const Oid* types() const { return types_.data(); }
+  const char* const* values() const;  // valid until the next add
+  const int* lengths() const { return lengths_.data(); }
+  const int* formats() const { return formats_.data(); }
+
+ private:
+  Params& add(Oid type, std::string bytes);
+
+  std::vector<Oid> types_;
+  std::vector<std::string> values_;
+  std::vector<char> is_null_;
+  mutable std::vector<const char*> pointers_;  // into values_ (short strings move with it)
+  std::vector<int> lengths_;
+  std::vector<int> formats_;
+};
+
+// A result in binary format; cells are read by their type's width.
+class Result {
+ public:
+  explicit Result(PGresult* r) : r_(r) {}
+  int rows() const { return PQntuples(r_.get()); }
+  // Rows a command changed (INSERT, UPDATE ...), and its tag ("COMMIT", "ROLLBACK" ...).
+  std::uint64_t affected() const;
+  std::string_view status() const { return PQcmdStatus(r_.get()); }
+  bool is_null(int row, int column) const { return PQgetisnull(r_.get(), row, column) != 0; }
+  std::string_view text(int row, int column) const;
+  std::int64_t int64(int row, int column) const;  // int2, int4 or int8
+  double float8(int row, int column) const;
+
+ private:
+  struct Clear {
+    void operator()(PGresult* r) const { PQclear(r); }
+  };
+  std::unique_ptr<PGresult, Clear> r_;
+};
+
+class Connection {
+ public:
+  // `uri` in libpq syntax; `password_file` (may be empty) goes to libpq as `passfile`.
+  // Sets up the session: synchronous_commit on, UTF-8, warnings only.
+  Connection(const std::string& uri, const std::string& password_file);
+  Connection(const Connection&) = delete;
+  Connection& operator=(const Connection&) = delete;
+
+  // The cached prepared statement for `sql` (prepared on first use with the parameter types
+  // of that call), run with `params`.
+  Result exec(const std::string& sql, const Params& params = {});
+  // A one-off statement, not prepared (transaction control, schema changes, DECLARE).
+  Result run(const std::string& sql, const Params& params = {});
+
+  // false once the server is gone; reconnect() then tries again (the statement cache goes).
+  bool ok() const { return PQstatus(conn_.get()) == CONNECTION_OK; }
+  void reconnect();
+
+  // "postgresql <database>", the prefix of every error message.
+  const std::string& name() const { return name_; }
+  [[noreturn]] void fail(std::string_view what, const PGresult* r = nullptr) const;
+
+ private:
+  struct Finish {
+    void operator()(PGconn* c) const { PQfinish(c); }
+  };
+  Result check(PGresult* r, std::string_view what) const;
+  void set_up_session();
+
+  std::unique_ptr<PGconn, Finish> conn_;
+  std::string name_;
+  std::string password_;  // scrubbed from libpq's messages, which may quote the URI
+  std::unordered_map<std::string, std::string> prepared_;  // sql -> statement name
+};
+
+// BEGIN (with `mode`, e.g. "ISOLATION LEVEL REPEATABLE READ, READ ONLY"); rolls back in the
+// destructor unless commit() ran.
+class Transaction {
+ public:
+  explicit Transaction(Connection& c, std::string_view mode = {});
+  ~Transaction();
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  void commit();
+
+ private:
+  Connection& c_;
+  bool open_ = true;
+};
+
+// What a URI is fit to be shown as: the database it names (its dbname, else its user, libpq's
+// default), and the URI rebuilt without its password.
+std::string database_name(const std::string& uri);
+std::string redacted_uri(const std::string& uri);
+// True when the URI itself carries a password.
+bool uri_has_password(const std::string& uri);
+
+}  // namespace clearcert::calibration::postgres

@@ -1,0 +1,604 @@
+// ResidualStore on PostgreSQL. The schema mirrors the SQLite store's (docs/calibration-service.md,
+// "Schema") with text keys in the "C" collation, so every ORDER BY is byte order, as SQLite's
+// memcmp. Every call leases one pooled connection and runs one transaction: writes in READ
+// COMMITTED (a conflicting concurrent insert waits for the other transaction, then counts as a
+// duplicate), reads in REPEATABLE READ READ ONLY (one snapshot for all their statements).
+#include "clearcert/calibration/postgres_store.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <string_view>
+#include <type_traits>
+#include <vector>
+
+#include "postgres/connection.hpp"
+#include "session_codec.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+using postgres::ArrayParam;
+using postgres::Connection;
+using postgres::Params;
+using postgres::Result;
+using postgres::Transaction;
+
+struct Migration {
+  int version;
+  std::string_view description;
+  std::vector<std::string_view> statements;
+};
+
+// Append only: a released migration never changes; a new schema is a new entry.
+const std::vector<Migration>& migrations() {
+  static const std::vector<Migration> kMigrations = {
+      {1,
+       "residuals, immutable versions, version counters, aliases",
+       {R"sql(CREATE TABLE residuals (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            statistic TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL,
+            window_index BIGINT NOT NULL,
+            vehicle TEXT NOT NULL,
+            plan_time_margin DOUBLE PRECISION NOT NULL,
+            realized_certified_margin DOUBLE PRECISION NOT NULL,
+            realized_distance DOUBLE PRECISION NOT NULL,
+            plan_time DOUBLE PRECISION NOT NULL,
+            site TEXT COLLATE "C" NOT NULL,
+            city TEXT COLLATE "C" NOT NULL,
+            received_at_unix_ms BIGINT NOT NULL,
+            PRIMARY KEY (fingerprint, statistic, session, window_index)))sql",
+        R"sql(CREATE TABLE versions (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            version BIGINT NOT NULL,
+            statistic TEXT COLLATE "C" NOT NULL,
+            units BIGINT NOT NULL,
+            windows BIGINT NOT NULL,
+            created_at_unix_ms BIGINT NOT NULL,
+            note TEXT NOT NULL,
+            selection TEXT NOT NULL,
+            PRIMARY KEY (fingerprint, version)))sql",
+        R"sql(CREATE INDEX versions_by_statistic ON versions (fingerprint, statistic, version))sql",
+        // The last version number of each fingerprint. Its row lock, held from the increment
+        // to the commit, serializes concurrent freezes of one fingerprint across servers; a
+        // rolled-back freeze rolls its increment back too, so numbers have no gaps.
+        R"sql(CREATE TABLE version_counters (
+            fingerprint TEXT COLLATE "C" PRIMARY KEY,
+            last_version BIGINT NOT NULL))sql",
+        R"sql(CREATE TABLE version_quantiles (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            version BIGINT NOT NULL,
+            eta DOUBLE PRECISION NOT NULL,
+            k BIGINT,
+            q_hat DOUBLE PRECISION NOT NULL,
+            PRIMARY KEY (fingerprint, version, eta),
+            FOREIGN KEY (fingerprint, version) REFERENCES versions (fingerprint, version)))sql",
+        R"sql(CREATE TABLE version_sessions (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            version BIGINT NOT NULL,
+            sessions BYTEA NOT NULL,  -- front-coded, see session_codec.hpp
+            PRIMARY KEY (fingerprint, version),
+            FOREIGN KEY (fingerprint, version) REFERENCES versions (fingerprint, version)))sql",
+        R"sql(CREATE TABLE aliases (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            alias TEXT COLLATE "C" NOT NULL,
+            version BIGINT NOT NULL,
+            updated_at_unix_ms BIGINT NOT NULL,
+            PRIMARY KEY (fingerprint, alias),
+            FOREIGN KEY (fingerprint, version) REFERENCES versions (fingerprint, version)))sql",
+        R"sql(CREATE TABLE alias_history (
+            id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            alias TEXT COLLATE "C" NOT NULL,
+            version BIGINT NOT NULL,
+            previous_version BIGINT,
+            changed_at_unix_ms BIGINT NOT NULL))sql",
+        // Immutability of versions, enforced by the database as well as by the code.
+        R"sql(CREATE FUNCTION clearcert_versions_immutable() RETURNS trigger
+            LANGUAGE plpgsql AS $$
+            BEGIN RAISE EXCEPTION 'calibration versions are immutable'; END $$)sql",
+        R"sql(CREATE TRIGGER versions_immutable BEFORE UPDATE OR DELETE ON versions
+            FOR EACH ROW EXECUTE FUNCTION clearcert_versions_immutable())sql",
+        R"sql(CREATE TRIGGER versions_no_truncate BEFORE TRUNCATE ON versions
+            FOR EACH STATEMENT EXECUTE FUNCTION clearcert_versions_immutable())sql",
+        R"sql(CREATE TRIGGER version_quantiles_immutable BEFORE UPDATE OR DELETE
+            ON version_quantiles
+            FOR EACH ROW EXECUTE FUNCTION clearcert_versions_immutable())sql",
+        R"sql(CREATE TRIGGER version_quantiles_no_truncate BEFORE TRUNCATE ON version_quantiles
+            FOR EACH STATEMENT EXECUTE FUNCTION clearcert_versions_immutable())sql",
+        R"sql(CREATE TRIGGER version_sessions_immutable BEFORE UPDATE OR DELETE
+            ON version_sessions
+            FOR EACH ROW EXECUTE FUNCTION clearcert_versions_immutable())sql",
+        R"sql(CREATE TRIGGER version_sessions_no_truncate BEFORE TRUNCATE ON version_sessions
+            FOR EACH STATEMENT EXECUTE FUNCTION clearcert_versions_immutable())sql"}},
+  };
+  return kMigrations;
+}
+
+// The advisory lock every migrating server takes (two 32-bit keys: a space of its own, apart
+// from the 64-bit keys): "clca" and the lock's purpose.
+constexpr std::int64_t kLockClass = 0x636c6361;
+constexpr std::int64_t kMigrationLock = 1;
+
+constexpr std::string_view kRead = "ISOLATION LEVEL REPEATABLE READ, READ ONLY";
+
+// What the SQLite store reads back for `value`: SQLite stores an integral REAL as an integer,
+// so -0.0 comes back as 0.0. PostgreSQL keeps the sign; dropping it here keeps the two stores'
+// results, and whatever is printed from them, identical.
+double as_sqlite_reads(double value) { return value == 0 ? 0.0 : value; }
+
+std::int64_t now_unix_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// One migration per transaction, each under the migration lock and after re-reading the
+// applied version, so servers starting together apply each migration exactly once (the
+// others wait on the lock, then find it applied).
+void migrate(Connection& c) {
+  const int latest = migrations().back().version;
+  for (;;) {
+    Transaction tx(c);
+    c.run("SELECT pg_advisory_xact_lock($1::int4, $2::int4)",
+          Params().int64(kLockClass).int64(kMigrationLock));
+    c.run(
+        "CREATE TABLE IF NOT EXISTS schema_migrations (version BIGINT PRIMARY KEY, "
+        "description TEXT NOT NULL, applied_at_unix_ms BIGINT NOT NULL)");
+    const Result r = c.run("SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+    const std::int64_t current = r.int64(0, 0);
+    if (current > latest) {
+      throw StoreError(c.name() + ": database schema version " + std::to_string(current) +
+                       " is newer than this build's " + std::to_string(latest));
+    }
+    const auto next = std::find_if(migrations().begin(), migrations().end(),
+                                   [&](const Migration& m) { return m.version > current; });
+    if (next == migrations().end()) {
+      tx.commit();
+      return;
+    }
+    for (std::string_view sql : next->statements) c.run(std::string(sql));
+    c.run(
+        "INSERT INTO schema_migrations (version, description, applied_at_unix_ms) "
+        "VALUES ($1, $2, $3)",
+        Params().int64(next->version).text(next->description).int64(now_unix_ms()));
+    tx.commit();
+  }
+}
+
+const std::string kVersionColumns =
+    "SELECT fingerprint, version, statistic, units, windows, created_at_unix_ms, note, selection "
+    "FROM versions ";
+
+VersionInfo read_version_row(const Result& r, int row) {
+  VersionInfo v;
+  v.fingerprint = r.text(row, 0);
+  v.version = static_cast<std::uint64_t>(r.int64(row, 1));
+  v.statistic = r.text(row, 2);
+  v.n = static_cast<std::uint64_t>(r.int64(row, 3));
+  v.windows = static_cast<std::uint64_t>(r.int64(row, 4));
+  v.created_at_unix_ms = r.int64(row, 5);
+  v.note = r.text(row, 6);
+  v.selection = r.text(row, 7);
+  return v;
+}
+
+// The columns every window query starts with, in the order read_window reads them.
+constexpr std::string_view kWindowColumns =
+    "SELECT session, window_index, plan_time_margin, realized_certified_margin, "
+    "realized_distance";
+
+// Rows fetched per round trip of a window cursor: bounded memory for a freeze over millions
+// of windows, few round trips.
+constexpr int kFetchRows = 20000;
+
+class PostgresStore final : public ResidualStore {
+ public:
+  PostgresStore(const std::string& uri, const PostgresOptions& options)
+      : uri_(uri), password_file_(options.password_file) {
+    const int n = std::max(1, options.connections);
+    // All connections up front: a wrong URI or password fails the open, not a later call.
+    for (int i = 0; i < n; ++i) idle_.push_back(std::make_unique<Connection>(uri_, password_file_));
+    migrate(*idle_.front());
+  }
+
+  SubmitResult append_residuals(std::span<const ResidualRecord> records) override {
+    if (records.empty()) return {};
+    // One statement for the whole batch, the columns as arrays. Rows go in key order (ties in
+    // batch order, so the first of a key repeated in the batch wins): concurrent batches then
+    // wait on each other's keys in one global order and cannot deadlock.
+    static const std::string kInsert =
+        "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
+        "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
+        "received_at_unix_ms) "
+        "SELECT f, s, se, w, v, m, h, d, t, si, c, $12 FROM unnest($1::text[], $2::text[], "
+        "$3::text[], $4::int8[], $5::text[], $6::float8[], $7::float8[], $8::float8[], "
+        "$9::float8[], $10::text[], $11::text[]) WITH ORDINALITY "
+        "AS u(f, s, se, w, v, m, h, d, t, si, c, ord) "
+        "ORDER BY f COLLATE \"C\", s COLLATE \"C\", se COLLATE \"C\", w, ord "
+        "ON CONFLICT DO NOTHING";
+    const std::size_t n = records.size();
+    auto texts = [&](std::string ResidualRecord::*field) {
+      ArrayParam a(postgres::kText, n);
+      for (const ResidualRecord& r : records) a.add(std::string_view(r.*field));
+      return a;
+    };
+    auto reals = [&](double ResidualRecord::*field) {
+      ArrayParam a(postgres::kFloat8, n);
+      for (const ResidualRecord& r : records) a.add(as_sqlite_reads(r.*field));
+      return a;
+    };
+    ArrayParam windows(postgres::kInt8, n);
+    for (const ResidualRecord& r : records) windows.add(std::int64_t{r.window});
+    using R = ResidualRecord;
+    Params p;
+    p.array(postgres::kTextArray, texts(&R::fingerprint))
+        .array(postgres::kTextArray, texts(&R::statistic))
+        .array(postgres::kTextArray, texts(&R::session))
+        .array(postgres::kInt8Array, std::move(windows))
+        .array(postgres::kTextArray, texts(&R::vehicle))
+        .array(postgres::kFloat8Array, reals(&R::plan_time_margin))
+        .array(postgres::kFloat8Array, reals(&R::realized_certified_margin))
+        .array(postgres::kFloat8Array, reals(&R::realized_distance))
+        .array(postgres::kFloat8Array, reals(&R::plan_time))
+        .array(postgres::kTextArray, texts(&R::site))
+        .array(postgres::kTextArray, texts(&R::city))
+        .int64(now_unix_ms());
+    return with_retry([&](Connection& c) {
+      Transaction tx(c);
+      const std::uint64_t stored = c.exec(kInsert, p).affected();
+      tx.commit();
+      return SubmitResult{stored, n - stored};
+    });
+  }
+
+  WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
+                         const SessionSelection& selection) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    WindowSet out;
+    const std::string where = " FROM residuals WHERE fingerprint = $1 AND statistic = $2 ";
+    if (const auto* list = std::get_if<SessionList>(&selection)) {
+      // Sorted and deduplicated as the SQLite store does; the query keeps those with windows.
+      std::vector<std::string> sessions = list->sessions;
+      std::sort(sessions.begin(), sessions.end());
+      sessions.erase(std::unique(sessions.begin(), sessions.end()), sessions.end());
+      ArrayParam names(postgres::kText, sessions.size());
+      for (const std::string& s : sessions) names.add(std::string_view(s));
+      scan(
+          *c,
+          std::string(kWindowColumns) + where +
+              "AND session = ANY ($3) ORDER BY session, window_index",
+          Params().text(fingerprint).text(statistic).array(postgres::kTextArray, std::move(names)),
+          [](const Result&, int) { return true; }, nullptr, out);
+    } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
+      // A session is kept when any of its windows carries the tag. Column names cannot be
+      // bound; the key picks one of two fixed statements.
+      const std::string column = tag->key == "city" ? ", city" : ", site";
+      scan(
+          *c, std::string(kWindowColumns) + column + where + "ORDER BY session, window_index",
+          Params().text(fingerprint).text(statistic),
+          [&](const Result& r, int row) { return r.text(row, 5) == tag->value; }, nullptr, out);
+    } else if (const auto* range = std::get_if<TimeRange>(&selection)) {
+      // A session is kept when all its windows' plan times fall in [start, end).
+      scan(*c,
+           std::string(kWindowColumns) + ", plan_time" + where + "ORDER BY session, window_index",
+           Params().text(fingerprint).text(statistic), nullptr, range, out);
+    } else {
+      scan(
+          *c, std::string(kWindowColumns) + where + "ORDER BY session, window_index",
+          Params().text(fingerprint).text(statistic), [](const Result&, int) { return true; },
+          nullptr, out);
+    }
+    tx.commit();
+    return out;
+  }
+
+  std::uint64_t create_version(const VersionInfo& v) override {
+    return with_retry([&](Connection& c) {
+      Transaction tx(c);
+      const std::int64_t number =
+          c.exec(
+               "INSERT INTO version_counters (fingerprint, last_version) VALUES ($1, 1) "
+               "ON CONFLICT (fingerprint) DO UPDATE "
+               "SET last_version = version_counters.last_version + 1 RETURNING last_version",
+               Params().text(v.fingerprint))
+              .int64(0, 0);
+      c.exec(
+          "INSERT INTO versions (fingerprint, version, statistic, units, windows, "
+          "created_at_unix_ms, note, selection) VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+          Params()
+              .text(v.fingerprint)
+              .int64(number)
+              .text(v.statistic)
+              .int64(static_cast<std::int64_t>(v.n))
+              .int64(static_cast<std::int64_t>(v.windows))
+              .int64(v.created_at_unix_ms)
+              .text(v.note)
+              .text(v.selection));
+      for (const Quantile& q : v.quantiles) {
+        Params p;
+        p.text(v.fingerprint).int64(number).float8(as_sqlite_reads(q.eta));
+        if (q.k) {
+          p.int64(static_cast<std::int64_t>(*q.k));
+        } else {
+          p.null(postgres::kInt8);
+        }
+        p.float8(as_sqlite_reads(q.q_hat));
+        c.exec(
+            "INSERT INTO version_quantiles (fingerprint, version, eta, k, q_hat) "
+            "VALUES ($1, $2, $3, $4, $5)",
+            p);
+      }
+      c.exec("INSERT INTO version_sessions (fingerprint, version, sessions) VALUES ($1, $2, $3)",
+             Params().text(v.fingerprint).int64(number).bytea(encode_sessions(v.sessions)));
+      tx.commit();
+      return static_cast<std::uint64_t>(number);
+    });
+  }
+
+  std::optional<VersionInfo> get_version(const std::string& fingerprint,
+                                         std::uint64_t version) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    const Result r = c->exec(kVersionColumns + "WHERE fingerprint = $1 AND version = $2",
+                             Params().text(fingerprint).int64(static_cast<std::int64_t>(version)));
+    std::optional<VersionInfo> out;
+    if (r.rows() > 0) out = with_quantiles(*c, read_version_row(r, 0));
+    tx.commit();
+    return out;
+  }
+
+  std::optional<VersionInfo> latest_version(const std::string& fingerprint,
+                                            const std::optional<std::string>& statistic) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    const Result r =
+        statistic
+            ? c->exec(kVersionColumns +
+                          "WHERE fingerprint = $1 AND statistic = $2 "
+                          "ORDER BY version DESC LIMIT 1",
+                      Params().text(fingerprint).text(*statistic))
+            : c->exec(kVersionColumns + "WHERE fingerprint = $1 ORDER BY version DESC LIMIT 1",
+                      Params().text(fingerprint));
+    std::optional<VersionInfo> out;
+    if (r.rows() > 0) out = with_quantiles(*c, read_version_row(r, 0));
+    tx.commit();
+    return out;
+  }
+
+  std::vector<VersionInfo> list_versions(const std::string& fingerprint) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    const Result r = c->exec(kVersionColumns + "WHERE fingerprint = $1 ORDER BY version",
+                             Params().text(fingerprint));
+    std::vector<VersionInfo> out;
+    for (int i = 0; i < r.rows(); ++i) out.push_back(with_quantiles(*c, read_version_row(r, i)));
+    tx.commit();
+    return out;
+  }
+
+  std::vector<std::string> version_sessions(const std::string& fingerprint,
+                                            std::uint64_t version) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    const Result r =
+        c->exec("SELECT sessions FROM version_sessions WHERE fingerprint = $1 AND version = $2",
+                Params().text(fingerprint).int64(static_cast<std::int64_t>(version)));
+    if (r.rows() == 0) throw NotFound("version " + std::to_string(version) + " not found");
+    std::vector<std::string> out = decode_sessions(r.text(0, 0), c->name());
+    tx.commit();
+    return out;
+  }
+
+  std::optional<std::uint64_t> set_alias(const std::string& fingerprint, const std::string& alias,
+                                         std::uint64_t version) override {
+    return with_retry([&](Connection& c) -> std::optional<std::uint64_t> {
+      Transaction tx(c);
+      const auto number = static_cast<std::int64_t>(version);
+      if (c.exec("SELECT 1 FROM versions WHERE fingerprint = $1 AND version = $2",
+                 Params().text(fingerprint).int64(number))
+              .rows() == 0) {
+        throw NotFound("version " + std::to_string(version) + " of fingerprint " + fingerprint +
+                       " does not exist");
+      }
+      const std::int64_t now = now_unix_ms();
+      std::optional<std::uint64_t> previous;
+      // A new alias is inserted; an existing one is locked, read and updated. A concurrent
+      // insert of the same new alias makes this one wait, then take the second path, so each
+      // change sees the one before it and the history is a chain.
+      const bool created =
+          c.exec(
+               "INSERT INTO aliases (fingerprint, alias, version, updated_at_unix_ms) "
+               "VALUES ($1, $2, $3, $4) ON CONFLICT (fingerprint, alias) DO NOTHING",
+               Params().text(fingerprint).text(alias).int64(number).int64(now))
+              .affected() == 1;
+      if (!created) {
+        const Result r =
+            c.exec("SELECT version FROM aliases WHERE fingerprint = $1 AND alias = $2 FOR UPDATE",
+                   Params().text(fingerprint).text(alias));
+        previous = static_cast<std::uint64_t>(r.int64(0, 0));
+        c.exec(
+            "UPDATE aliases SET version = $3, updated_at_unix_ms = $4 "
+            "WHERE fingerprint = $1 AND alias = $2",
+            Params().text(fingerprint).text(alias).int64(number).int64(now));
+      }
+      Params history;
+      history.text(fingerprint).text(alias).int64(number);
+      if (previous) {
+        history.int64(static_cast<std::int64_t>(*previous));
+      } else {
+        history.null(postgres::kInt8);
+      }
+      history.int64(now);
+      c.exec(
+          "INSERT INTO alias_history (fingerprint, alias, version, previous_version, "
+          "changed_at_unix_ms) VALUES ($1, $2, $3, $4, $5)",
+          history);
+      tx.commit();
+      return previous;
+    });
+  }
+
+  std::optional<std::uint64_t> get_alias(const std::string& fingerprint,
+                                         const std::string& alias) override {
+    Lease c(*this);
+    const Result r = c->exec("SELECT version FROM aliases WHERE fingerprint = $1 AND alias = $2",
+                             Params().text(fingerprint).text(alias));
+    if (r.rows() == 0) return std::nullopt;
+    return static_cast<std::uint64_t>(r.int64(0, 0));
+  }
+
+  std::vector<std::pair<std::string, std::uint64_t>> list_aliases(
+      const std::string& fingerprint) override {
+    Lease c(*this);
+    const Result r =
+        c->exec("SELECT alias, version FROM aliases WHERE fingerprint = $1 ORDER BY alias",
+                Params().text(fingerprint));
+    std::vector<std::pair<std::string, std::uint64_t>> out;
+    for (int i = 0; i < r.rows(); ++i) {
+      out.emplace_back(r.text(i, 0), static_cast<std::uint64_t>(r.int64(i, 1)));
+    }
+    return out;
+  }
+
+ private:
+  // A connection borrowed from the pool for one call; waits while all are leased. A
+  // connection the server dropped is reconnected before use.
+  class Lease {
+   public:
+    explicit Lease(PostgresStore& store) : store_(store) {
+      {
+        std::unique_lock lock(store_.pool_mutex_);
+        store_.pool_cv_.wait(lock, [&] { return !store_.idle_.empty(); });
+        c_ = std::move(store_.idle_.back());
+        store_.idle_.pop_back();
+      }
+      if (!c_->ok()) {
+        try {
+          c_->reconnect();
+        } catch (...) {
+          give_back();
+          throw;
+        }
+      }
+    }
+    ~Lease() { give_back(); }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    Connection& operator*() { return *c_; }
+    Connection* operator->() { return c_.get(); }
+
+   private:
+    void give_back() {
+      if (!c_) return;
+      std::lock_guard lock(store_.pool_mutex_);
+      store_.idle_.push_back(std::move(c_));
+      store_.pool_cv_.notify_one();
+    }
+
+    PostgresStore& store_;
+    std::unique_ptr<Connection> c_;
+  };
+
+  // Runs a write transaction, again when the server aborted it for a deadlock or a
+  // serialization failure (it then did nothing, so running it again is safe).
+  template <typename F>
+  std::invoke_result_t<F&, Connection&> with_retry(F&& body) {
+    constexpr int kAttempts = 5;
+    for (int attempt = 1;; ++attempt) {
+      Lease c(*this);
+      try {
+        return body(*c);
+      } catch (const postgres::Error& e) {
+        if (!e.retryable() || attempt == kAttempts) throw;
+      }
+    }
+  }
+
+  // Streams the windows of `sql` (ordered by session, then window) through a cursor and
+  // keeps the sessions that pass: `any` keeps a session when it holds for one of its rows;
+  // `range` keeps it when every row's plan time (column 5) falls in [start, end).
+  using RowTest = std::function<bool(const Result&, int)>;
+  static void scan(Connection& c, const std::string& sql, const Params& params, const RowTest& any,
+                   const TimeRange* range, WindowSet& out) {
+    c.run("DECLARE clearcert_windows NO SCROLL CURSOR FOR " + sql, params);
+    const std::string fetch = "FETCH " + std::to_string(kFetchRows) + " FROM clearcert_windows";
+    std::string session;
+    std::vector<StoredWindow> windows;  // the current session's
+    bool kept = false;
+    double earliest = std::numeric_limits<double>::infinity();
+    double latest = -std::numeric_limits<double>::infinity();
+    auto flush = [&] {
+      if (range) kept = earliest >= range->start && latest < range->end;
+      if (kept && !windows.empty()) {
+        for (StoredWindow& w : windows) w.unit = out.sessions.size();
+        out.windows.insert(out.windows.end(), windows.begin(), windows.end());
+        out.sessions.push_back(std::move(session));
+      }
+      windows.clear();
+      kept = false;
+      earliest = std::numeric_limits<double>::infinity();
+      latest = -std::numeric_limits<double>::infinity();
+    };
+    for (;;) {
+      const Result r = c.run(fetch);
+      for (int i = 0; i < r.rows(); ++i) {
+        const std::string_view name = r.text(i, 0);
+        if (windows.empty() || name != session) {
+          if (!windows.empty()) flush();
+          session.assign(name);
+        }
+        windows.push_back({0, static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
+                           r.float8(i, 3), r.float8(i, 4)});
+        if (range) {
+          const double t = r.float8(i, 5);
+          earliest = std::min(earliest, t);
+          latest = std::max(latest, t);
+        } else if (!kept && any(r, i)) {
+          kept = true;
+        }
+      }
+      if (r.rows() < kFetchRows) break;
+    }
+    if (!windows.empty()) flush();
+    c.run("CLOSE clearcert_windows");
+  }
+
+  static VersionInfo with_quantiles(Connection& c, VersionInfo v) {
+    const Result r = c.exec(
+        "SELECT eta, k, q_hat FROM version_quantiles WHERE fingerprint = $1 AND version = $2 "
+        "ORDER BY eta DESC",
+        Params().text(v.fingerprint).int64(static_cast<std::int64_t>(v.version)));
+    for (int i = 0; i < r.rows(); ++i) {
+      Quantile q;
+      q.eta = r.float8(i, 0);
+      if (!r.is_null(i, 1)) q.k = static_cast<std::uint64_t>(r.int64(i, 1));
+      q.q_hat = r.float8(i, 2);
+      v.quantiles.push_back(q);
+    }
+    return v;
+  }
+
+  std::string uri_;
+  std::string password_file_;
+  std::mutex pool_mutex_;
+  std::condition_variable pool_cv_;
+  std::vector<std::unique_ptr<Connection>> idle_;
+};
+
+}  // namespace
+
+std::unique_ptr<ResidualStore> open_postgres_store(const std::string& uri,
+                                                   const PostgresOptions& options) {
+  return std::make_unique<PostgresStore>(uri, options);
+}
+
+int postgres_schema_version() { return migrations().back().version; }
+
+}  // namespace clearcert::calibration
