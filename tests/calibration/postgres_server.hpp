@@ -1,0 +1,76 @@
+// A real PostgreSQL server for tests: a private cluster in a temporary directory, on 127.0.0.1
+// and an ephemeral port, trust authentication for the user `postgres`.
+//
+// Contract:
+//   - the constructor finds the server binaries (env CLEARCERT_PG_BINDIR, then
+//     /usr/lib/postgresql/15/bin, then `pg_config --bindir`), runs initdb, starts the server
+//     (pg_ctl -w: it accepts connections when the constructor returns) and creates the database
+//     "clearcert"; it throws std::runtime_error with the command's output and the tail of the
+//     server log when any step fails. Call unavailable() first to skip instead.
+//   - PostgreSQL refuses to run as root: as root the directory belongs to the `postgres` user and
+//     the server-side binaries run through `runuser -u postgres --`; otherwise they run as the
+//     current user. Client binaries (createdb) always run as the current user.
+//   - the cluster's default collation is ICU "en-US" (linguistic: "a" < "B" < "b"), so a store
+//     that means byte order must say so (COLLATE "C") rather than pass by the luck of a C locale.
+//   - fsync is on: an acknowledged commit is on disk, as on a production server.
+//   - the destructor stops the server (-m fast), waits until the postmaster process is gone and
+//     removes the directory. No subprocess runs through a shell with our strings in it.
+//   - not thread-safe: one thread drives the server; any number of clients may connect.
+#pragma once
+
+#include <sys/types.h>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace clearcert::calibration::testing {
+
+class PostgresServer {
+ public:
+  // Why a server cannot run here (no binaries; root without a `postgres` user or runuser), or
+  // nullopt when it can.
+  static std::optional<std::string> unavailable();
+
+  PostgresServer();
+  ~PostgresServer();
+  PostgresServer(const PostgresServer&) = delete;
+  PostgresServer& operator=(const PostgresServer&) = delete;
+
+  // "postgresql://postgres@127.0.0.1:PORT/DB", DB "clearcert" by default.
+  std::string uri(const std::string& database = "clearcert") const;
+  int port() const { return port_; }
+
+  // Creates an empty database (name: [a-z0-9_], at most 63 bytes) and returns its uri.
+  std::string create_database(const std::string& name);
+
+  // pg_ctl stop -m immediate: the postmaster and its backends quit without a checkpoint, as in a
+  // crash; the next start() runs crash recovery. Waits until the postmaster is gone.
+  void stop_immediate();
+  // Starts the stopped server again on the same port and waits until it accepts connections.
+  void start();
+  bool running() const;
+
+  const std::filesystem::path& directory() const { return dir_; }
+  std::filesystem::path data_directory() const { return dir_ / "data"; }
+  // The postmaster's process id from data/postmaster.pid, or -1 when there is none.
+  pid_t postmaster_pid() const;
+  // The last `lines` lines of the server log.
+  std::string log_tail(std::size_t lines = 40) const;
+
+ private:
+  // Starts on port_ (pg_ctl -w start); false with the reason in `error` when it fails.
+  bool try_start(std::string& error);
+  void stop(const char* mode);
+
+  std::filesystem::path bindir_;
+  std::filesystem::path dir_;
+  bool as_postgres_user_ = false;  // root: server binaries run through runuser
+  int port_ = 0;
+};
+
+// True when no process `pid` exists any more (a zombie counts as gone: it is only waiting for a
+// parent, possibly a container's init, to reap it).
+bool process_gone(pid_t pid);
+
+}  // namespace clearcert::calibration::testing
