@@ -269,7 +269,7 @@ PostgresServer::PostgresServer() {
     }
     create_database("clearcert");
   } catch (...) {
-    if (running()) stop("immediate");
+    stop_quietly();  // the first error is the one to report
     std::error_code ignored;
     fs::remove_all(dir_, ignored);
     throw;
@@ -280,7 +280,7 @@ PostgresServer::~PostgresServer() {
   try {
     if (running()) stop("fast");
   } catch (const std::exception&) {
-    // A destructor cannot report; the directory goes regardless, and with it the data.
+    stop_quietly();  // a destructor cannot report; the server must not outlive the harness
   }
   std::error_code ignored;
   fs::remove_all(dir_, ignored);
@@ -322,7 +322,7 @@ bool PostgresServer::try_start(std::string& error) {
   if (o.status == 0) return true;
   error = describe(argv) + " failed:\n" + o.text + "\nserver log:\n" + log_tail();
   // A server that came up but not in time would hold the port and the directory.
-  if (running()) stop("immediate");
+  stop_quietly();
   return false;
 }
 
@@ -356,6 +356,14 @@ void PostgresServer::stop(const char* mode) {
   if (o.status != 0 || !process_gone(pid)) {
     throw std::runtime_error(describe(argv) + " failed:\n" + o.text + "\nserver log:\n" +
                              log_tail());
+  }
+}
+
+void PostgresServer::stop_quietly() noexcept {
+  try {
+    if (running()) stop("immediate");
+  } catch (const std::exception&) {
+    // Called on a path that already has an error to report.
   }
 }
 

@@ -62,6 +62,8 @@ class PostgresServer {
   // Starts on port_ (pg_ctl -w start); false with the reason in `error` when it fails.
   bool try_start(std::string& error);
   void stop(const char* mode);
+  // stop("immediate") if a server runs, ignoring errors: for paths with an error to report.
+  void stop_quietly() noexcept;
 
   std::filesystem::path bindir_;
   std::filesystem::path dir_;
