@@ -117,7 +117,7 @@ std::optional<fs::path> pg_config_bindir() {
   return std::nullopt;
 }
 
-const char* const kServerBinaries[] = {"initdb", "pg_ctl", "postgres", "createdb"};
+const char* const kServerBinaries[] = {"initdb", "pg_ctl", "postgres", "createdb", "dropdb"};
 
 bool has_server_binaries(const fs::path& dir) {
   for (const char* b : kServerBinaries) {
@@ -133,14 +133,14 @@ std::variant<fs::path, std::string> find_bindir() {
     // An explicit choice is not second-guessed by falling back to another installation.
     if (has_server_binaries(env)) return fs::path(env);
     return std::string("CLEARCERT_PG_BINDIR=") + env +
-           " lacks initdb, pg_ctl, postgres or createdb";
+           " lacks initdb, pg_ctl, postgres, createdb or dropdb";
   }
   if (has_server_binaries(kDefaultBindir)) return fs::path(kDefaultBindir);
   if (std::optional<fs::path> dir = pg_config_bindir(); dir && has_server_binaries(*dir)) {
     return *dir;
   }
   return std::string(
-      "no PostgreSQL server binaries (initdb, pg_ctl, postgres, createdb) in "
+      "no PostgreSQL server binaries (initdb, pg_ctl, postgres, createdb, dropdb) in "
       "/usr/lib/postgresql/15/bin or pg_config --bindir; install postgresql-15 or set "
       "CLEARCERT_PG_BINDIR");
 }
@@ -291,18 +291,26 @@ std::string PostgresServer::uri(const std::string& database) const {
 }
 
 std::string PostgresServer::create_database(const std::string& name) {
+  client("createdb", name);
+  return uri(name);
+}
+
+void PostgresServer::drop_database(const std::string& name) { client("dropdb", name); }
+
+void PostgresServer::client(const std::string& program, const std::string& database) {
   const bool valid =
-      !name.empty() && name.size() <= 63 &&
-      name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos;
-  if (!valid) throw std::invalid_argument("PostgresServer: bad database name '" + name + "'");
-  const std::vector<std::string> argv = {(bindir_ / "createdb").string(), "-h", "127.0.0.1", "-p",
-                                         std::to_string(port_),           "-U", "postgres",  name};
+      !database.empty() && database.size() <= 63 &&
+      database.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos;
+  if (!valid) {
+    throw std::invalid_argument("PostgresServer: bad database name '" + database + "'");
+  }
+  const std::vector<std::string> argv = {(bindir_ / program).string(), "-h", "127.0.0.1", "-p",
+                                         std::to_string(port_),        "-U", "postgres",  database};
   const Output o = run(argv, dir_);
   if (o.status != 0) {
     throw std::runtime_error(describe(argv) + " failed:\n" + o.text + "\nserver log:\n" +
                              log_tail());
   }
-  return uri(name);
 }
 
 bool PostgresServer::try_start(std::string& error) {

@@ -9,7 +9,7 @@
 //     server log when any step fails. Call unavailable() first to skip instead.
 //   - PostgreSQL refuses to run as root: as root the directory belongs to the `postgres` user and
 //     the server-side binaries run through `runuser -u postgres --`; otherwise they run as the
-//     current user. Client binaries (createdb) always run as the current user.
+//     current user. Client binaries (createdb, dropdb) always run as the current user.
 //   - the cluster's default collation is ICU "en-US" (linguistic: "a" < "B" < "b"), so a store
 //     that means byte order must say so (COLLATE "C") rather than pass by the luck of a C locale.
 //   - fsync is on: an acknowledged commit is on disk, as on a production server.
@@ -43,6 +43,9 @@ class PostgresServer {
 
   // Creates an empty database (name: [a-z0-9_], at most 63 bytes) and returns its uri.
   std::string create_database(const std::string& name);
+  // Drops it (nobody may be connected). A test that is done with its database drops it, so
+  // that the server's shutdown checkpoint does not write out every database a suite made.
+  void drop_database(const std::string& name);
 
   // pg_ctl stop -m immediate: the postmaster and its backends quit without a checkpoint, as in a
   // crash; the next start() runs crash recovery. Waits until the postmaster is gone.
@@ -61,6 +64,8 @@ class PostgresServer {
  private:
   // Starts on port_ (pg_ctl -w start); false with the reason in `error` when it fails.
   bool try_start(std::string& error);
+  // Runs the client `program` (createdb, dropdb) on `database` ([a-z0-9_], at most 63 bytes).
+  void client(const std::string& program, const std::string& database);
   void stop(const char* mode);
   // stop("immediate") if a server runs, ignoring errors: for paths with an error to report.
   void stop_quietly() noexcept;

@@ -62,6 +62,8 @@ TEST(PostgresServer, StartsAcceptsAConnectionAndStops) {
 
     const std::string other = server.create_database("second_db");
     EXPECT_EQ(query_one(other, "SELECT current_database()"), "second_db");
+    server.drop_database("second_db");
+    EXPECT_EQ(query_one(other, "SELECT 1").rfind("error: ", 0), 0u);
     pid = server.postmaster_pid();
     ASSERT_GT(pid, 0);
   }
