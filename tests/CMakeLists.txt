@@ -6,10 +6,12 @@ include(GoogleTest)
 # optional: $CLEARCERT_DATA_DIR (default ../shared/data) at run time; its tests skip without it.
 set(CLEARCERT_TEST_WORLD ${CMAKE_BINARY_DIR}/tests/sumo-world)
 
-# clearcert_add_test(NAME name SOURCES ... LIBS ... [WORLD]): one GoogleTest binary, its tests
-# discovered by CTest; WORLD: they need the SUMO world.
+# clearcert_add_test(NAME name SOURCES ... LIBS ... [WORLD] [ONE_PROCESS]): one GoogleTest
+# binary, its tests discovered by CTest; WORLD: they need the SUMO world; ONE_PROCESS: the
+# binary is one CTest test, so that its tests share what is costly to start (a PostgreSQL
+# server) instead of starting it once per test.
 function(clearcert_add_test)
-  cmake_parse_arguments(T "WORLD" "NAME" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "WORLD;ONE_PROCESS" "NAME" "SOURCES;LIBS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_compile_options(${T_NAME} PRIVATE ${CLEARCERT_WARNINGS})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
@@ -22,7 +24,12 @@ function(clearcert_add_test)
   if(T_WORLD)
     set(fixture FIXTURES_REQUIRED sumo_world)
   endif()
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${fixture})
+  if(T_ONE_PROCESS)
+    add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+    set_tests_properties(${T_NAME} PROPERTIES TIMEOUT 600 ${fixture})
+  else()
+    gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${fixture})
+  endif()
 endfunction()
 
 if(CLEARCERT_BUILD_SERVICES)

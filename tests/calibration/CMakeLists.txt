@@ -31,41 +31,21 @@ clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.
                    LIBS ${_calib_libs} gRPC::grpc++)
 clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
                    LIBS ${_calib_libs})
-# Against a real PostgreSQL server named by CLEARCERT_TEST_POSTGRES_URI; skipped without it.
+# The ResidualStore contract, one suite over every back end (store_contract_test.cpp), and the
+# PostgreSQL store's own tests, both against a real server (postgres_server.hpp) started once per
+# binary: they skip, saying why, only where the PostgreSQL binaries are missing.
 find_package(PostgreSQL REQUIRED)
-clearcert_add_test(NAME calibration_postgres_store_smoke_test
-                   SOURCES postgres_store_smoke_test.cpp support.cpp
+clearcert_add_test(NAME calibration_store_contract_test ONE_PROCESS
+                   SOURCES store_contract_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs})
+clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
+                   SOURCES postgres_store_test.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 
-# The ResidualStore contract, one suite over every back end (store_contract_test.cpp). The
-# PostgreSQL back end joins when the build has its store: the option adds the definition that
-# compiles its parameter in, and the tests start a real server (postgres_server.hpp), skipping
-# with the reason where none can run.
-option(CLEARCERT_HAVE_POSTGRES_STORE
-       "Run the store contract tests against the PostgreSQL store too (needs its library)" OFF)
-set(_contract_sources store_contract_test.cpp support.cpp)
-set(_contract_libs ${_calib_libs})
-if(CLEARCERT_HAVE_POSTGRES_STORE)
-  list(APPEND _contract_sources postgres_server.cpp)
-  if(TARGET clearcert_calibration_postgres)
-    list(APPEND _contract_libs clearcert_calibration_postgres)
-  endif()
-endif()
-clearcert_add_test(NAME calibration_store_contract_test SOURCES ${_contract_sources}
-                   LIBS ${_contract_libs})
-if(CLEARCERT_HAVE_POSTGRES_STORE)
-  target_compile_definitions(calibration_store_contract_test PRIVATE CLEARCERT_HAVE_POSTGRES_STORE)
-endif()
-
 # The PostgreSQL test harness itself, checked over libpq (a query, not only a port that answers).
-find_package(PostgreSQL)
-if(PostgreSQL_FOUND)
-  clearcert_add_test(NAME calibration_postgres_server_test
-                     SOURCES postgres_server_test.cpp postgres_server.cpp
-                     LIBS PostgreSQL::PostgreSQL)
-else()
-  message(STATUS "libpq not found: calibration_postgres_server_test is not built")
-endif()
+clearcert_add_test(NAME calibration_postgres_server_test
+                   SOURCES postgres_server_test.cpp postgres_server.cpp
+                   LIBS PostgreSQL::PostgreSQL)
 
 # A client of the standard reflection service the server also serves, generated from the
 # definition in Debian's grpc-proto package.

@@ -1,5 +1,5 @@
 // The contract of ResidualStore (store.hpp), one suite run against every back end: SQLite on a
-// temporary file and, when the build has it (CLEARCERT_HAVE_POSTGRES_STORE), PostgreSQL on a
+// temporary file and PostgreSQL on a
 // real server that this process starts (postgres_server.hpp), a fresh database per test. A back
 // end passes when it keeps every promise of the interface; what the SQLite store alone does (its
 // migrations, its file) is tested in sqlite_store_test.cpp.
@@ -23,14 +23,11 @@
 #include <tuple>
 #include <vector>
 
+#include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
 #include "clearcert/calibration/store.hpp"
-#include "support.hpp"
-
-#ifdef CLEARCERT_HAVE_POSTGRES_STORE
-#include "clearcert/calibration/postgres_store.hpp"
 #include "postgres_server.hpp"
-#endif
+#include "support.hpp"
 
 namespace clearcert::calibration {
 namespace {
@@ -55,7 +52,6 @@ StoreFactory sqlite_factory() {
           }};
 }
 
-#ifdef CLEARCERT_HAVE_POSTGRES_STORE
 // One server for the whole process: initdb and a start cost seconds, a database a few
 // milliseconds. Built on first use, so listing the tests starts nothing; stopped at exit.
 testing::PostgresServer& shared_postgres_server() {
@@ -85,7 +81,6 @@ StoreFactory postgres_factory() {
             return StoreOpener([db] { return open_postgres_store(db->uri); });
           }};
 }
-#endif
 
 constexpr const char* kFp = "0123456789abcdef";
 constexpr const char* kOtherFp = "fedcba9876543210";
@@ -775,26 +770,12 @@ TEST_P(StoreContract, AReopenedStoreSeesEverything) {
   EXPECT_EQ(store_->latest_version(kFp, std::nullopt)->note, "after");
 }
 
-std::vector<StoreFactory> back_ends() {
-  std::vector<StoreFactory> out = {sqlite_factory()};
-#ifdef CLEARCERT_HAVE_POSTGRES_STORE
-  out.push_back(postgres_factory());
-#endif
-  return out;
-}
+std::vector<StoreFactory> back_ends() { return {sqlite_factory(), postgres_factory()}; }
 
 INSTANTIATE_TEST_SUITE_P(BackEnds, StoreContract, ::testing::ValuesIn(back_ends()),
                          [](const ::testing::TestParamInfo<StoreFactory>& info) {
                            return info.param.name;
                          });
-
-#ifndef CLEARCERT_HAVE_POSTGRES_STORE
-// Says, in every run, that half of the contract is not being checked by this build.
-TEST(StoreContractPostgres, NotBuilt) {
-  GTEST_SKIP() << "built without the PostgreSQL store (CMake option "
-                  "CLEARCERT_HAVE_POSTGRES_STORE is OFF): the postgres back end is not tested";
-}
-#endif
 
 }  // namespace
 }  // namespace clearcert::calibration

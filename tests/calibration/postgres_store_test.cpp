@@ -1,9 +1,11 @@
 // The PostgreSQL store against a real server: every call next to the SQLite store doing the
 // same (results must be identical, doubles bit for bit), all-or-nothing batches, consecutive
 // version numbers under concurrent freezes from two stores (as two servers), concurrent
-// migrations, alias history. Needs CLEARCERT_TEST_POSTGRES_URI (a database the test may
-// create tables and databases in); skipped without it. Each run uses fresh fingerprints, so a
-// database can be reused.
+// migrations, alias history. On CLEARCERT_TEST_POSTGRES_URI when set (a database the test may
+// create tables and databases in), else a server it starts itself. Each run uses fresh
+// fingerprints, so a database can be reused.
+#include "clearcert/calibration/postgres_store.hpp"
+
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
 
@@ -19,9 +21,9 @@
 
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/open_store.hpp"
-#include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
 #include "clearcert/error.hpp"
+#include "postgres_server.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration {
@@ -29,15 +31,19 @@ namespace {
 
 using testing::TempDir;
 
+// The database under test: CLEARCERT_TEST_POSTGRES_URI when set (an existing server), else a
+// real server this process starts once (postgres_server.hpp).
 std::string test_uri() {
-  const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI");
-  return uri ? uri : "";
+  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI")) return uri;
+  if (testing::PostgresServer::unavailable()) return "";
+  static testing::PostgresServer server;
+  return server.uri();
 }
 
-#define REQUIRE_POSTGRES()                                                         \
-  if (test_uri().empty()) {                                                        \
-    GTEST_SKIP() << "CLEARCERT_TEST_POSTGRES_URI is not set (a postgresql:// URI " \
-                    "of a scratch database)";                                      \
+#define REQUIRE_POSTGRES()                                                              \
+  if (test_uri().empty()) {                                                             \
+    GTEST_SKIP() << "no PostgreSQL server: " << *testing::PostgresServer::unavailable() \
+                 << " (or set CLEARCERT_TEST_POSTGRES_URI)";                            \
   }
 
 // A fingerprint no earlier run used.
