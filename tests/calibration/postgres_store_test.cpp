@@ -10,11 +10,14 @@
 #include <libpq-fe.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <random>
+#include <set>
 #include <span>
 #include <thread>
 #include <tuple>
@@ -430,6 +433,83 @@ TEST(PostgresStore, ConfigKeepsAUriAndRefusesAPasswordInIt) {
   EXPECT_EQ(load("calibration.db").database, dir.path() / "calibration.db");
   EXPECT_THROW(load("postgresql://calib:pw@db/fleet"), InvalidArgument);
   EXPECT_THROW(load("calibration.db", "database_password_file: pgpass\n"), InvalidArgument);
+}
+
+// PostgreSQL itself stops as in a crash (pg_ctl stop -m immediate) while four writers ingest;
+// after the restart every acknowledged batch is there exactly once and every other batch is
+// there whole or not at all (a batch is one transaction).
+TEST(PostgresStore, AnImmediateShutdownDuringIngestLosesNoAcknowledgedRowAndHalvesNoBatch) {
+  if (const auto why = testing::PostgresServer::unavailable()) GTEST_SKIP() << *why;
+  testing::PostgresServer server;  // its own: this test stops it
+  const std::string uri = server.create_database("crash");
+  constexpr int kWriters = 4, kBatch = 50;
+  struct Sent {
+    std::vector<ResidualRecord> batch;
+    bool acknowledged = false;
+  };
+  std::vector<std::vector<Sent>> sent(kWriters);
+  std::atomic<bool> stop{false};
+  std::atomic<int> acknowledged{0};
+  {
+    const auto store = open_postgres_store(uri);
+    std::vector<std::thread> writers;
+    for (int w = 0; w < kWriters; ++w) {
+      writers.emplace_back([&, w] {
+        for (int b = 0; !stop; ++b) {
+          std::string prefix = "w";
+          prefix.append(std::to_string(w)).append("b").append(std::to_string(b)).append("s");
+          Sent s;
+          s.batch =
+              testing::make_records("crashfp", "nominal", 5, kBatch / 5, 1000 * w + b, prefix);
+          try {
+            const SubmitResult r = store->append_residuals(s.batch);
+            s.acknowledged = r.stored == s.batch.size();
+            ++acknowledged;
+          } catch (const StoreError&) {
+            // The server is gone: not acknowledged; whether it committed is what we check.
+          }
+          const bool acked = s.acknowledged;
+          sent[w].push_back(std::move(s));
+          if (!acked && stop) break;
+        }
+      });
+    }
+    while (acknowledged < 40) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    server.stop_immediate();
+    stop = true;
+    for (auto& t : writers) t.join();
+  }
+  server.start();
+  const auto store = open_postgres_store(uri);
+  const WindowSet all = store->list_windows("crashfp", "nominal", AllSessions{});
+  std::set<std::pair<std::string, std::uint32_t>> stored;
+  for (const StoredWindow& w : all.windows) {
+    EXPECT_TRUE(stored.insert({all.sessions[w.unit], w.window}).second) << "a key twice";
+  }
+  std::size_t acked = 0, whole = 0, absent = 0;
+  for (const auto& writer : sent) {
+    for (const Sent& s : writer) {
+      std::size_t present = 0;
+      for (const ResidualRecord& r : s.batch) present += stored.count({r.session, r.window});
+      if (s.acknowledged) {
+        ++acked;
+        EXPECT_EQ(present, s.batch.size()) << "an acknowledged batch lost rows";
+      } else {
+        EXPECT_TRUE(present == 0 || present == s.batch.size()) << "half a batch: " << present;
+        (present ? whole : absent) += 1;
+      }
+    }
+  }
+  EXPECT_GE(acked, 40u);
+  EXPECT_GE(whole + absent, 1u) << "the shutdown interrupted no batch: nothing was tested";
+  // Every stored row belongs to a batch that was sent.
+  std::size_t sent_rows = 0;
+  for (const auto& writer : sent) {
+    for (const Sent& s : writer) {
+      for (const ResidualRecord& r : s.batch) sent_rows += stored.count({r.session, r.window});
+    }
+  }
+  EXPECT_EQ(sent_rows, stored.size());
 }
 
 }  // namespace
