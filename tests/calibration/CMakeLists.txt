@@ -9,7 +9,7 @@ clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp suppor
 clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp support.cpp
                    LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp support.cpp LIBS ${_calib_libs})
-clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp support.cpp
+clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_crash_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
