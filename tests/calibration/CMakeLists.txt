@@ -24,6 +24,11 @@ if(TARGET clearcert)
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(calibration_replay_test clearcert)
 endif()
+clearcert_add_test(NAME calibration_listen_test SOURCES listen_test.cpp support.cpp
+                   LIBS ${_calib_libs})
+target_compile_definitions(calibration_listen_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_listen_test clearcert-calibration)
 clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.cpp
                    LIBS ${_calib_libs})
 find_package(gRPC CONFIG REQUIRED)

@@ -55,12 +55,17 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
+  // gRPC sets SO_REUSEPORT by default: a second server on a port already served would start
+  // and the kernel would split connections between the two (and their databases).
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.AddListeningPort(config.listen, credentials(config), &impl_->port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_message_bytes));
   builder.RegisterService(impl_->service.get());
   impl_->server = builder.BuildAndStart();
   if (!impl_->server || impl_->port == 0) {
-    throw std::runtime_error("cannot listen on " + config.listen);
+    throw std::runtime_error("cannot listen on " + config.listen +
+                             ": the address is in use (by another clearcert-calibration?) or "
+                             "not available on this machine");
   }
   impl_->server->GetHealthCheckService()->SetServingStatus("clearcert.v1.Calibration", true);
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
