@@ -1,0 +1,253 @@
+// The fleet store's benchmarks, on a real PostgreSQL server this program starts (numbers go to
+// docs/benchmarks.md, "Calibration service on PostgreSQL"), all in one run:
+//   1. ingest with durable acknowledgements (synchronous_commit on, fsync on): the same rows
+//      through 2 in-process replicas serving one database, 4 clients (2 per replica) sending
+//      1 000-row batches — side by side with a raw COPY of the same rows into a plain table of
+//      the same columns on the same server, 4 connections, one 1 000-row COPY per transaction;
+//   2. GetCalibration latency through one replica: p50 / p99 / max over sequential calls;
+//   3. FreezeVersion over --units stored units (one window each).
+#include <libpq-fe.h>
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "clearcert/calibration/client.hpp"
+#include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/server.hpp"
+#include "postgres_server.hpp"
+
+namespace cal = clearcert::calibration;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// The rows of calibration_bench: replay-style session names, one fingerprint, cvar0.30.
+std::vector<cal::ResidualRecord> make(std::size_t first_session, std::size_t sessions,
+                                      std::size_t windows, const std::string& fingerprint) {
+  std::vector<cal::ResidualRecord> out;
+  out.reserve(sessions * windows);
+  for (std::size_t s = first_session; s < first_session + sessions; ++s) {
+    const std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
+                                ".csv.gz#" + std::to_string(s);
+    for (std::size_t w = 0; w < windows; ++w) {
+      const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
+      out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,
+                     static_cast<std::uint32_t>(w), 1.0 + x, 1.5 - x, 1.6 - x,
+                     1.7e9 + static_cast<double>(s), "DR_USA_Roundabout_FT", "Berkeley"});
+    }
+  }
+  return out;
+}
+
+[[noreturn]] void fail(const char* what, PGconn* c) {
+  std::fprintf(stderr, "%s: %s\n", what, PQerrorMessage(c));
+  std::exit(1);
+}
+
+void exec(PGconn* c, const char* sql) {
+  std::unique_ptr<PGresult, decltype(&PQclear)> r(PQexec(c, sql), &PQclear);
+  const ExecStatusType s = PQresultStatus(r.get());
+  if (s != PGRES_COMMAND_OK && s != PGRES_TUPLES_OK) fail(sql, c);
+}
+
+using Connection = std::unique_ptr<PGconn, decltype(&PQfinish)>;
+Connection connect(const std::string& uri) {
+  Connection c(PQconnectdb(uri.c_str()), &PQfinish);
+  if (PQstatus(c.get()) != CONNECTION_OK) fail("connect", c.get());
+  return c;
+}
+
+// One record as a line of COPY's text format (no value here needs escaping).
+void append_copy_line(std::string& out, const cal::ResidualRecord& r) {
+  char numbers[160];
+  std::snprintf(numbers, sizeof numbers, "\t%u\t%s\t%.17g\t%.17g\t%.17g\t%.17g\t", r.window,
+                r.vehicle.c_str(), r.plan_time_margin, r.realized_certified_margin,
+                r.realized_distance, r.plan_time);
+  out.append(r.fingerprint).append("\t").append(r.statistic).append("\t").append(r.session);
+  out.append(numbers).append(r.site).append("\t").append(r.city).append("\t0\n");
+}
+
+// PostgreSQL alone: COPY into a table of the store's residual columns and primary key,
+// 4 connections, one 1 000-row COPY per transaction, synchronous_commit on.
+double raw_copy_rows_per_second(const std::string& uri,
+                                const std::vector<cal::ResidualRecord>& records, int writers) {
+  {
+    Connection c = connect(uri);
+    exec(c.get(), R"sql(CREATE TABLE raw_residuals (
+           fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+           session TEXT COLLATE "C" NOT NULL, window_index BIGINT NOT NULL,
+           vehicle TEXT NOT NULL, plan_time_margin DOUBLE PRECISION NOT NULL,
+           realized_certified_margin DOUBLE PRECISION NOT NULL,
+           realized_distance DOUBLE PRECISION NOT NULL, plan_time DOUBLE PRECISION NOT NULL,
+           site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
+           received_at_unix_ms BIGINT NOT NULL,
+           PRIMARY KEY (fingerprint, statistic, session, window_index)))sql");
+  }
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> threads;
+  const auto start = Clock::now();
+  for (int w = 0; w < writers; ++w) {
+    threads.emplace_back([&] {
+      Connection c = connect(uri);
+      exec(c.get(), "SET synchronous_commit = on");
+      std::string buffer;
+      for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
+        buffer.clear();
+        for (std::size_t j = i; j < std::min(records.size(), i + 1000); ++j)
+          append_copy_line(buffer, records[j]);
+        exec(c.get(), "BEGIN");
+        std::unique_ptr<PGresult, decltype(&PQclear)> r(
+            PQexec(c.get(), "COPY raw_residuals FROM STDIN"), &PQclear);
+        if (PQresultStatus(r.get()) != PGRES_COPY_IN) fail("COPY", c.get());
+        if (PQputCopyData(c.get(), buffer.data(), static_cast<int>(buffer.size())) != 1 ||
+            PQputCopyEnd(c.get(), nullptr) != 1)
+          fail("COPY data", c.get());
+        std::unique_ptr<PGresult, decltype(&PQclear)> done(PQgetResult(c.get()), &PQclear);
+        if (PQresultStatus(done.get()) != PGRES_COMMAND_OK) fail("COPY end", c.get());
+        while (PGresult* extra = PQgetResult(c.get())) PQclear(extra);
+        exec(c.get(), "COMMIT");
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  return static_cast<double>(records.size()) / seconds_since(start);
+}
+
+cal::ServerConfig replica_config(const std::string& uri) {
+  cal::ServerConfig c;
+  c.listen = "127.0.0.1:0";
+  c.database = uri;
+  c.insecure = true;
+  c.tokens = {{"bench", cal::Role::kOperator, cal::token_hash("bench-token")}};
+  c.max_message_bytes = 64u << 20;
+  c.max_batch_records = 10'000;
+  c.log_level = "warn";
+  return c;
+}
+
+cal::Client client_of(int port) {
+  cal::ConnectOptions o;
+  o.address = "127.0.0.1:" + std::to_string(port);
+  o.insecure = true;
+  o.token = "bench-token";
+  o.deadline = std::chrono::seconds(120);
+  return cal::Client::connect(o);
+}
+
+// 2 replicas on one database; client c sends through replica c % 2.
+double service_rows_per_second(const std::string& uri,
+                               const std::vector<cal::ResidualRecord>& records, int clients) {
+  cal::CalibrationServer a(replica_config(uri));
+  cal::CalibrationServer b(replica_config(uri));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> threads;
+  const auto start = Clock::now();
+  for (int c = 0; c < clients; ++c) {
+    threads.emplace_back([&, c] {
+      cal::Client client = client_of(c % 2 == 0 ? a.port() : b.port());
+      for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
+        client.submit_residuals(
+            std::span(records.data() + i, std::min<std::size_t>(1000, records.size() - i)));
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  return static_cast<double>(records.size()) / seconds_since(start);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"calibration service benchmarks on PostgreSQL (a server this program starts)"};
+  std::size_t ingest = 400'000;
+  std::size_t units = 1'000'000;
+  std::size_t gets = 20'000;
+  app.add_option("--ingest", ingest, "residuals for the ingest comparison")->capture_default_str();
+  app.add_option("--units", units, "stored units for FreezeVersion")->capture_default_str();
+  app.add_option("--gets", gets, "GetCalibration calls")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  if (const auto why = cal::testing::PostgresServer::unavailable()) {
+    std::fprintf(stderr, "fleet_bench: no PostgreSQL server can run here: %s\n", why->c_str());
+    return 1;
+  }
+  spdlog::set_level(spdlog::level::warn);  // the in-process replicas log through spdlog
+  cal::testing::PostgresServer server;
+  double load[3] = {0, 0, 0};
+  getloadavg(load, 3);
+  std::printf("machine: %u hardware threads, load average %.2f at start; PostgreSQL in %s\n",
+              std::thread::hardware_concurrency(), load[0], server.directory().c_str());
+
+  // 1. Ingest: raw COPY, then the service, the same rows, separate databases.
+  const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
+  const double n = static_cast<double>(records.size());
+  const double cpu0 = cpu_seconds();
+  const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, 4);
+  const double cpu1 = cpu_seconds();
+  const double service = service_rows_per_second(server.create_database("service"), records, 4);
+  const double cpu2 = cpu_seconds();
+  std::printf(
+      "ingest CPU in this process (clients and replicas; the PostgreSQL backends are not "
+      "counted): raw COPY %.2f us/row | service %.2f us/row\n",
+      (cpu1 - cpu0) / n * 1e6, (cpu2 - cpu1) / n * 1e6);
+  std::printf(
+      "ingest, durable acks, 1000-row batches: raw COPY (4 connections) %.0f rows/s | service (2 "
+      "replicas, 4 clients) %.0f rows/s | service/raw %.2f\n",
+      raw, service, service / raw);
+
+  // 2. GetCalibration through one replica.
+  {
+    cal::CalibrationServer replica(replica_config(server.create_database("get")));
+    cal::Client client = client_of(replica.port());
+    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
+    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+    client.set_alias("a7f3dab546d09f99", "production", 1);
+    std::vector<double> us;
+    us.reserve(gets);
+    for (std::size_t i = 0; i < gets + 1000; ++i) {
+      const auto t = Clock::now();
+      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
+      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
+    }
+    std::sort(us.begin(), us.end());
+    std::printf(
+        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
+        "%.0f us\n",
+        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  }
+
+  // 3. FreezeVersion over `units` stored units, loaded through the replica.
+  {
+    cal::CalibrationServer replica(replica_config(server.create_database("freeze")));
+    cal::Client client = client_of(replica.port());
+    for (std::size_t s = 0; s < units; s += 10'000)
+      client.submit_residuals(
+          make(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
+    const double cpu_before = cpu_seconds();
+    const auto t = Clock::now();
+    const cal::VersionInfo v = client.freeze_version(
+        {"b0b0b0b0b0b0b0b0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+    const double wall = seconds_since(t);
+    std::printf(
+        "FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s wall, %.2f s CPU in this process\n",
+        static_cast<unsigned long long>(v.n), wall, cpu_seconds() - cpu_before);
+  }
+  return 0;
+}

@@ -1,0 +1,135 @@
+#!/usr/bin/env bash
+# A fleet calibration store on this machine: one PostgreSQL server and two clearcert-calibration
+# replicas serving its one database, each replica on its own port (docs/calibration-service.md,
+# "Running a fleet store").
+#
+#   deploy/fleet/up.sh [--dir DIR] [--pg-port N] [--ports P1,P2] [--check]
+#
+# --dir      where PostgreSQL's data, the replicas' configs, logs and the tokens live
+#            (default /tmp/clearcert-fleet; reused when it already holds a cluster)
+# --pg-port  PostgreSQL's loopback port (default 55432)
+# --ports    the replicas' gRPC ports (default 50061,50062)
+# --check    bring the fleet up, push residuals through one replica, freeze, move an alias
+#            through the other, read it back through both, then stop everything
+#
+# Without --check it stays in the foreground until Ctrl-C, then stops the replicas and
+# PostgreSQL. Plaintext gRPC on 127.0.0.1: for a machine of your own; production replicas use
+# TLS and the systemd unit deploy/systemd/clearcert-calibration@.service.
+# Environment: CLEARCERT_BUILD_DIR (default build/release).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+build=${CLEARCERT_BUILD_DIR:-build/release}
+dir=/tmp/clearcert-fleet pg_port=55432 ports=50061,50062 check=
+while (($#)); do
+  case $1 in
+    --dir) dir=$2; shift 2 ;;
+    --pg-port) pg_port=$2; shift 2 ;;
+    --ports) ports=$2; shift 2 ;;
+    --check) check=1; shift ;;
+    -h | --help) sed -n '2,19p' "$0"; exit 0 ;;
+    *) echo "fleet: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+IFS=, read -r -a replica_ports <<<"$ports"
+pg_bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1)
+[[ -x $pg_bin/initdb ]] || { echo "fleet: PostgreSQL is missing: apt-get install postgresql-15" >&2; exit 1; }
+calibration_bin=$build/services/calibration/clearcert-calibration
+clearcert_bin=$build/cli/clearcert
+if [[ ! -x $calibration_bin || ! -x $clearcert_bin ]]; then
+  [[ -f $build/CMakeCache.txt ]] || { deploy/install-deps.sh && cmake --preset release >/dev/null; }
+  cmake --build "$build" --target clearcert clearcert-calibration
+fi
+
+# PostgreSQL refuses to run as root: as root, its files belong to the `postgres` user that the
+# Debian package creates, and it runs as that user.
+as_pg() { if ((EUID == 0)); then runuser -u postgres -- "$@"; else "$@"; fi; }
+mkdir -p "$dir"
+dir=$(cd "$dir" && pwd)
+pgdata=$dir/pgdata
+if [[ ! -f $pgdata/PG_VERSION ]]; then
+  mkdir -p "$pgdata"
+  ((EUID == 0)) && chown postgres: "$dir" "$pgdata"
+  as_pg "$pg_bin/initdb" -D "$pgdata" -A trust -U postgres --no-instructions >"$dir/initdb.log"
+fi
+((EUID == 0)) && chown postgres: "$dir"
+as_pg "$pg_bin/pg_ctl" -D "$pgdata" -l "$dir/postgresql.log" -w start \
+  -o "-c listen_addresses=127.0.0.1 -c port=$pg_port -c unix_socket_directories=$dir" >/dev/null
+psql() { as_pg "$pg_bin/psql" -h 127.0.0.1 -p "$pg_port" -U postgres -qAtX "$@"; }
+if [[ -z $(psql -d postgres -c "SELECT 1 FROM pg_database WHERE datname = 'clearcert'") ]]; then
+  psql -d postgres -c "CREATE DATABASE clearcert"
+fi
+uri="postgresql://postgres@127.0.0.1:$pg_port/clearcert"
+
+# Tokens for this fleet; the replicas store their SHA-256 only.
+tokens=$dir/tokens.env
+if [[ ! -f $tokens ]]; then
+  (umask 077; printf 'CLEARCERT_VEHICLE_TOKEN=%s\nCLEARCERT_OPERATOR_TOKEN=%s\n' \
+    "$(openssl rand -hex 16)" "$(openssl rand -hex 16)" >"$tokens")
+fi
+source "$tokens"
+sha() { printf %s "$1" | sha256sum | cut -d' ' -f1; }
+
+pids=()
+stop() {
+  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  as_pg "$pg_bin/pg_ctl" -D "$pgdata" -w stop -m fast >/dev/null || true
+}
+trap stop EXIT
+addresses=()
+for i in "${!replica_ports[@]}"; do
+  port=${replica_ports[$i]}
+  config=$dir/replica-$((i + 1)).yaml
+  cat >"$config" <<YAML
+listen: "127.0.0.1:$port"
+database: "$uri"
+insecure: true
+tokens:
+  - {name: fleet-vehicles, role: vehicle, sha256: $(sha "$CLEARCERT_VEHICLE_TOKEN")}
+  - {name: fleet-operators, role: operator, sha256: $(sha "$CLEARCERT_OPERATOR_TOKEN")}
+log:
+  level: info
+YAML
+  "$calibration_bin" --config "$config" --port-file "$dir/replica-$((i + 1)).port" \
+    >"$dir/replica-$((i + 1)).log" 2>&1 &
+  pids+=($!)
+  addresses+=("127.0.0.1:$port")
+done
+for i in "${!replica_ports[@]}"; do
+  for _ in $(seq 100); do [[ -f $dir/replica-$((i + 1)).port ]] && break; sleep 0.1; done
+  [[ -f $dir/replica-$((i + 1)).port ]] ||
+    { echo "fleet: replica $((i + 1)) did not start:" >&2; cat "$dir/replica-$((i + 1)).log" >&2; exit 1; }
+  rm -f "$dir/replica-$((i + 1)).port"
+done
+all=$(IFS=,; echo "${addresses[*]}")
+echo "fleet: PostgreSQL on 127.0.0.1:$pg_port ($uri), replicas on ${addresses[*]}"
+echo "fleet: tokens in $tokens; logs in $dir"
+
+if [[ -n $check ]]; then
+  a=${addresses[0]} b=${addresses[-1]}
+  calib() { "$clearcert_bin" calib --insecure --token "$CLEARCERT_OPERATOR_TOKEN" "$@"; }
+  residuals=$dir/check-residuals.csv
+  {
+    echo "fingerprint,statistic,vehicle,session,window,m_hat,realized_hc,d_star,plan_time,site,city"
+    for s in $(seq 1 40); do
+      for w in 0 1 2; do
+        echo "fleetcheck,nominal,v1,s$s,$w,$(((s * 7 + w * 3) % 11)).5,$(((s * 5 + w) % 9)).25,9.0,$((s * 10 + w)),site,city"
+      done
+    done
+  } >"$residuals"
+  calib --address "$a" submit "$residuals"
+  calib --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.1 --note "fleet check"
+  calib --address "$b" alias --fingerprint fleetcheck production 1
+  for address in "$a" "$b"; do
+    calib --address "$address" get --fingerprint fleetcheck --statistic nominal --eta 0.1 --alias production
+  done
+  echo "fleet: check passed"
+  exit 0
+fi
+cat <<EOF
+fleet: try, in another shell:
+  source $tokens
+  $clearcert_bin calib --insecure --address $all --token \$CLEARCERT_OPERATOR_TOKEN versions --fingerprint F
+fleet: Ctrl-C stops the replicas and PostgreSQL
+EOF
+wait
