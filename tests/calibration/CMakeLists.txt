@@ -76,3 +76,11 @@ clearcert_add_test(NAME calibration_reflection_test SOURCES reflection_test.cpp
 target_compile_definitions(calibration_reflection_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
 add_dependencies(calibration_reflection_test clearcert-calibration)
+
+# SQLite -> PostgreSQL migration (`--migrate-from`), against one real server per binary.
+clearcert_add_test(NAME calibration_migrate_test ONE_PROCESS
+                   SOURCES migrate_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+target_compile_definitions(calibration_migrate_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_migrate_test clearcert-calibration)

@@ -1,15 +1,19 @@
 // clearcert-calibration: the calibration service (docs/calibration-service.md).
 //   clearcert-calibration --config deploy/calibration.yaml [--insecure] [--port-file PATH]
 //   clearcert-calibration --config ... --backup DEST   (online backup of the live database)
+//   clearcert-calibration --config ... --migrate-from OLD.db   (SQLite store -> the configured
+//                                                                PostgreSQL database)
 // SIGTERM / SIGINT shut it down cleanly: streams end, in-flight calls finish, the store closes.
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <csignal>
 #include <fstream>
 #include <iostream>
 
 #include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/migrate_store.hpp"
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
@@ -23,10 +27,15 @@ int main(int argc, char** argv) {
   bool insecure = false;
   std::string port_file;
   std::string backup;
+  std::string migrate_from;
   app.add_option("--config", config_path, "YAML configuration")->required();
   app.add_flag("--insecure", insecure, "plaintext gRPC, for local development only");
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
-  app.add_option("--backup", backup, "copy the database to this file (online backup) and exit");
+  auto* backup_option =
+      app.add_option("--backup", backup, "copy the database to this file (online backup) and exit");
+  app.add_option("--migrate-from", migrate_from,
+                 "copy this SQLite store into the configured PostgreSQL database and exit")
+      ->excludes(backup_option);
   CLI11_PARSE(app, argc, argv);
 
   // Block the shutdown signals in every thread (gRPC's included); main waits for them.
@@ -49,6 +58,19 @@ int main(int argc, char** argv) {
       }
       backup_sqlite_database(config.database, backup);
       spdlog::info("backed up {} to {}", config.database.string(), backup);
+      return 0;
+    }
+    if (!migrate_from.empty()) {
+      StoreOptions options;
+      options.password_file = config.database_password_file.string();
+      const MigrationReport report =
+          migrate_sqlite_to_postgres(migrate_from, config.database.string(), options);
+      std::string text = describe(report);
+      std::cout << text << std::flush;
+      text.pop_back();
+      std::replace(text.begin(), text.end(), '\n', ',');
+      spdlog::info("migrated {} into {}: {}", migrate_from,
+                   describe_database(config.database.string()), text);
       return 0;
     }
     CalibrationServer server(config);

@@ -125,6 +125,8 @@ class Connection {
 
   // "postgresql <database>", the prefix of every error message.
   const std::string& name() const { return name_; }
+  // The libpq connection, for what has no wrapper here (postgres/copy_in.hpp).
+  PGconn* handle() const { return conn_.get(); }
   [[noreturn]] void fail(std::string_view what, const PGresult* r = nullptr) const;
 
  private:

@@ -1,0 +1,313 @@
+// SQLite store -> PostgreSQL store (migrate_store.hpp). The source is read through its tables
+// (docs/calibration-service.md, "Schema (SQLite, migration 2)"): residuals by partition and
+// session ids, which are mapped back to their names; alias history in rowid order, which the
+// target's identity ids then follow. The target is written with COPY FROM STDIN (binary), one
+// COPY per table, all in one transaction, rather than through the store's ingest statement:
+// that one stamps received_at with the time of the insert, and COPY is several times faster.
+#include "clearcert/calibration/migrate_store.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include "clearcert/calibration/postgres_store.hpp"
+#include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/error.hpp"
+#include "postgres/connection.hpp"
+#include "postgres/copy_in.hpp"
+#include "session_codec.hpp"
+#include "sqlite/connection.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+using postgres::ArrayParam;
+using postgres::CopyIn;
+using postgres::Params;
+using sqlite::Use;
+
+constexpr std::string_view kFlag = "--migrate-from";
+
+// The PostgreSQL schema this file fills completely. A new migration of the PostgreSQL store
+// makes every migration refuse to run until this file copies or fills what it adds, and this
+// number follows: a copy that leaves a table empty which the store maintains would be wrong.
+constexpr int kCopiedPostgresSchema = 1;
+
+// Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
+// base tables are copied, in the same transaction, with $1 = the copied fingerprints (text[]);
+// none of those had any row in the target before, so a statement fills their part from scratch
+// (INSERT INTO t SELECT ... FROM residuals WHERE fingerprint = ANY ($1) GROUP BY ...).
+const std::vector<std::string_view>& derived_fills() {
+  static const std::vector<std::string_view> kFills = {};
+  return kFills;
+}
+
+// Opens the source as the server does (its migrations: a newer schema is refused, an older one
+// brought up to date), then a connection of our own for the snapshot.
+std::unique_ptr<sqlite::Connection> open_source(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw InvalidArgument(std::string(kFlag), path.string() + ": no such SQLite database file");
+  }
+  try {
+    open_sqlite_store(path).reset();
+    auto c = std::make_unique<sqlite::Connection>(path, 5000);
+    c->exec("PRAGMA cache_size=-65536");
+    return c;
+  } catch (const StoreError& e) {
+    throw InvalidArgument(std::string(kFlag),
+                          path.string() + " is not a readable calibration store: " + e.what());
+  }
+}
+
+std::vector<std::string> source_fingerprints(sqlite::Connection& c) {
+  Use s(
+      c.prepare("SELECT fingerprint FROM partitions UNION SELECT fingerprint FROM versions "
+                "UNION SELECT fingerprint FROM aliases UNION SELECT fingerprint FROM alias_history "
+                "ORDER BY 1"));
+  std::vector<std::string> out;
+  while (s->step()) out.emplace_back(s->text(0));
+  return out;
+}
+
+ArrayParam text_array(const std::vector<std::string>& values) {
+  ArrayParam a(postgres::kText, values.size());
+  for (const std::string& v : values) a.add(std::string_view(v));
+  return a;
+}
+
+// The target is at the schema this file fills, and holds nothing of `fingerprints`.
+void check_target(postgres::Connection& c, const std::vector<std::string>& fingerprints) {
+  if (postgres_schema_version() != kCopiedPostgresSchema) {
+    throw StoreError("this build's PostgreSQL schema is version " +
+                     std::to_string(postgres_schema_version()) + ", the migration copies version " +
+                     std::to_string(kCopiedPostgresSchema) + " (src/migrate_store.cpp)");
+  }
+  const std::int64_t schema =
+      c.run("SELECT COALESCE(MAX(version), 0) FROM schema_migrations").int64(0, 0);
+  if (schema != kCopiedPostgresSchema) {
+    throw StoreError(c.name() + " has schema version " + std::to_string(schema) +
+                     ", this build writes " + std::to_string(kCopiedPostgresSchema));
+  }
+  for (const char* table :
+       {"residuals", "versions", "version_counters", "aliases", "alias_history"}) {
+    std::string sql = "SELECT f FROM unnest($1::text[]) AS u(f) WHERE EXISTS (SELECT 1 FROM ";
+    sql.append(table).append(" t WHERE t.fingerprint = u.f) ORDER BY f LIMIT 3");
+    const postgres::Result r =
+        c.run(sql, Params().array(postgres::kTextArray, text_array(fingerprints)));
+    if (r.rows() == 0) continue;
+    std::string which(r.text(0, 0));
+    for (int i = 1; i < r.rows(); ++i) which.append(", ").append(r.text(i, 0));
+    std::string message = c.name() + " already holds " + table + " of fingerprint " + which;
+    message += r.rows() > 1 ? " (and maybe more)" : "";
+    message += "; the copy is not idempotent, so it only goes into a database without them";
+    throw StoreError(message);
+  }
+}
+
+// Copies versions with their quantiles and session sets, numbers as they were.
+void copy_versions(sqlite::Connection& s, postgres::Connection& c, MigrationReport& report) {
+  {
+    CopyIn copy(c, "versions",
+                "fingerprint, version, statistic, units, windows, created_at_unix_ms, note, "
+                "selection");
+    Use q(s.prepare(
+        "SELECT fingerprint, version, statistic, units, windows, created_at_unix_ms, note, "
+        "selection FROM versions ORDER BY fingerprint, version"));
+    while (q->step()) {
+      copy.row(8).text(q->text(0)).int64(q->int64(1)).text(q->text(2)).int64(q->int64(3));
+      copy.int64(q->int64(4)).int64(q->int64(5)).text(q->text(6)).text(q->text(7));
+    }
+    report.versions = copy.finish();
+  }
+  {
+    CopyIn copy(c, "version_quantiles", "fingerprint, version, eta, k, q_hat");
+    Use q(
+        s.prepare("SELECT fingerprint, version, eta, k, q_hat FROM version_quantiles "
+                  "ORDER BY fingerprint, version, eta"));
+    while (q->step()) {
+      copy.row(5).text(q->text(0)).int64(q->int64(1)).float8(q->real(2));
+      if (q->is_null(3)) {
+        copy.null();
+      } else {
+        copy.int64(q->int64(3));
+      }
+      copy.float8(q->real(4));
+    }
+    report.version_quantiles = copy.finish();
+  }
+  {
+    CopyIn copy(c, "version_sessions", "fingerprint, version, sessions");
+    Use q(s.prepare(
+        "SELECT fingerprint, version, sessions FROM version_sessions ORDER BY fingerprint, "
+        "version"));
+    while (q->step()) {
+      // Decoded and encoded again: a corrupt set stops the copy here, not a later freeze.
+      const std::vector<std::string> sessions = decode_sessions(q->text(2), "sqlite");
+      report.set_sessions += sessions.size();
+      copy.row(3).text(q->text(0)).int64(q->int64(1)).text(encode_sessions(sessions));
+    }
+    report.version_sessions = copy.finish();
+  }
+}
+
+// Each fingerprint's counter at its highest copied version, so the next freeze gets max + 1.
+// Written before the versions: a concurrent freeze of one of these fingerprints on another
+// server then waits on the row lock and numbers after the copy.
+void set_counters(postgres::Connection& c, const std::map<std::string, std::int64_t>& last,
+                  MigrationReport& report) {
+  if (last.empty()) return;
+  ArrayParam names(postgres::kText, last.size());
+  ArrayParam numbers(postgres::kInt8, last.size());
+  for (const auto& [fingerprint, version] : last) {
+    names.add(std::string_view(fingerprint));
+    numbers.add(version);
+  }
+  report.version_counters = c.run(
+                                 "INSERT INTO version_counters (fingerprint, last_version) "
+                                 "SELECT * FROM unnest($1::text[], $2::int8[])",
+                                 Params()
+                                     .array(postgres::kTextArray, std::move(names))
+                                     .array(postgres::kInt8Array, std::move(numbers)))
+                                .affected();
+}
+
+std::map<std::string, std::int64_t> last_versions(sqlite::Connection& s) {
+  std::map<std::string, std::int64_t> out;
+  Use q(s.prepare("SELECT fingerprint, MAX(version) FROM versions GROUP BY fingerprint"));
+  while (q->step()) out[std::string(q->text(0))] = q->int64(1);
+  return out;
+}
+
+void copy_aliases(sqlite::Connection& s, postgres::Connection& c, MigrationReport& report) {
+  {
+    CopyIn copy(c, "aliases", "fingerprint, alias, version, updated_at_unix_ms");
+    Use q(
+        s.prepare("SELECT fingerprint, alias, version, updated_at_unix_ms FROM aliases "
+                  "ORDER BY fingerprint, alias"));
+    while (q->step()) {
+      copy.row(4).text(q->text(0)).text(q->text(1)).int64(q->int64(2)).int64(q->int64(3));
+    }
+    report.aliases = copy.finish();
+  }
+  CopyIn copy(c, "alias_history",
+              "fingerprint, alias, version, previous_version, changed_at_unix_ms");
+  Use q(
+      s.prepare("SELECT fingerprint, alias, version, previous_version, changed_at_unix_ms "
+                "FROM alias_history ORDER BY rowid"));
+  while (q->step()) {
+    copy.row(5).text(q->text(0)).text(q->text(1)).int64(q->int64(2));
+    if (q->is_null(3)) {
+      copy.null();
+    } else {
+      copy.int64(q->int64(3));
+    }
+    copy.int64(q->int64(4));
+  }
+  report.alias_history = copy.finish();
+}
+
+// In the target's key order, so its primary key grows at its right edge. The source's indexes
+// give that order without a sort (partitions and sessions by name, then a seek for each
+// session's windows); CROSS JOIN holds SQLite to that loop order, which it would otherwise
+// trade for a scan of the windows and a sort of all of them.
+void copy_residuals(sqlite::Connection& s, postgres::Connection& c, MigrationReport& report) {
+  std::int64_t expected = 0;
+  {
+    Use n(s.prepare("SELECT count(*) FROM residual_windows"));
+    if (n->step()) expected = n->int64(0);
+  }
+  CopyIn copy(c, "residuals",
+              "fingerprint, statistic, session, window_index, vehicle, plan_time_margin, "
+              "realized_certified_margin, realized_distance, plan_time, site, city, "
+              "received_at_unix_ms");
+  Use q(s.prepare(
+      "SELECT p.fingerprint, p.statistic, s.session, w.window_index, w.vehicle, "
+      "w.plan_time_margin, w.realized_certified_margin, w.realized_distance, w.plan_time, "
+      "w.site, w.city, w.received_at_unix_ms "
+      "FROM partitions p CROSS JOIN sessions s CROSS JOIN residual_windows w "
+      "WHERE s.partition_id = p.id AND w.partition_id = p.id AND w.session_id = s.id "
+      "ORDER BY p.fingerprint, p.statistic, s.session, w.window_index"));
+  while (q->step()) {
+    copy.row(12).text(q->text(0)).text(q->text(1)).text(q->text(2)).int64(q->int64(3));
+    copy.text(q->text(4)).float8(q->real(5)).float8(q->real(6)).float8(q->real(7));
+    copy.float8(q->real(8)).text(q->text(9)).text(q->text(10)).int64(q->int64(11));
+  }
+  report.residuals = copy.finish();
+  if (static_cast<std::int64_t>(report.residuals) != expected) {
+    throw StoreError("the source holds " + std::to_string(expected) + " residual windows, " +
+                     std::to_string(report.residuals) +
+                     " of them with a known partition and "
+                     "session");
+  }
+}
+
+}  // namespace
+
+MigrationReport migrate_sqlite_to_postgres(const std::filesystem::path& sqlite,
+                                           const std::string& uri, const StoreOptions& options) {
+  if (!is_postgres_uri(uri)) {
+    throw InvalidArgument(std::string(kFlag),
+                          "copies into a PostgreSQL database: the configured database must be a "
+                          "postgresql:// URI, not " +
+                              uri);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  std::unique_ptr<sqlite::Connection> source = open_source(sqlite);
+  MigrationReport report;
+  try {
+    // The target's schema, as a server of this build would create or migrate it.
+    PostgresOptions postgres;
+    postgres.password_file = options.password_file;
+    postgres.connections = 1;
+    open_postgres_store(uri, postgres).reset();
+
+    postgres::Connection target(uri, options.password_file);
+    sqlite::Transaction snapshot(*source, sqlite::Transaction::Kind::kRead);
+    postgres::Transaction tx(target);
+    const std::vector<std::string> fingerprints = source_fingerprints(*source);
+    report.fingerprints = fingerprints.size();
+    check_target(target, fingerprints);
+    set_counters(target, last_versions(*source), report);
+    copy_versions(*source, target, report);
+    copy_aliases(*source, target, report);
+    copy_residuals(*source, target, report);
+    for (std::string_view fill : derived_fills()) {
+      target.run(std::string(fill), Params().array(postgres::kTextArray, text_array(fingerprints)));
+    }
+    tx.commit();
+  } catch (const StoreError& e) {
+    std::string message(kFlag);
+    message.append(" ").append(sqlite.string()).append(": nothing was copied: ").append(e.what());
+    throw StoreError(message);
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+std::string describe(const MigrationReport& r) {
+  std::string out;
+  auto line = [&](std::string_view table, std::uint64_t rows) {
+    out.append(table).append(" ").append(std::to_string(rows)).append("\n");
+  };
+  line("fingerprints", r.fingerprints);
+  line("residuals", r.residuals);
+  line("versions", r.versions);
+  line("version_quantiles", r.version_quantiles);
+  line("version_sessions", r.version_sessions);
+  line("version_sessions.sessions", r.set_sessions);
+  line("version_counters", r.version_counters);
+  line("aliases", r.aliases);
+  line("alias_history", r.alias_history);
+  char tail[96];
+  std::snprintf(tail, sizeof tail, "seconds %.3f\nresiduals_per_second %.0f\n", r.seconds,
+                r.seconds > 0 ? static_cast<double>(r.residuals) / r.seconds : 0.0);
+  out.append(tail);
+  return out;
+}
+
+}  // namespace clearcert::calibration
