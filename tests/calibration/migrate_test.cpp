@@ -378,13 +378,6 @@ TEST(MigrateStore, RefusesATargetHoldingACopiedFingerprintAndLeavesItUnchanged) 
     EXPECT_NE(message.find("nothing was copied"), std::string::npos) << message;
   }
   EXPECT_EQ(pg_everything(target.uri), before);
-
-  // Copied once, the same source is refused the second time: the copy is not idempotent.
-  Database second("migrate_twice");
-  migrate_sqlite_to_postgres(db, second.uri, {});
-  const Rows once = pg_everything(second.uri);
-  EXPECT_THROW(migrate_sqlite_to_postgres(db, second.uri, {}), StoreError);
-  EXPECT_EQ(pg_everything(second.uri), once);
 }
 
 TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
@@ -535,9 +528,12 @@ TEST(MigrateStore, TheBinaryMigratesReportsAndExitsWithTheDocumentedCodes) {
       << text;  // the log line
   EXPECT_EQ(pg_rows(target.uri, "SELECT count(*) FROM residuals")[0][0], "138");
 
+  // The same copy again is refused (it is not idempotent) and changes nothing.
+  const Rows once = pg_everything(target.uri);
   std::tie(code, text) =
       run_binary({"--config", yaml.string(), "--migrate-from", db.string()}, out);
   EXPECT_EQ(code, 1) << text;
+  EXPECT_EQ(pg_everything(target.uri), once);
   EXPECT_NE(text.find("--migrate-from " + db.string() + ": nothing was copied"), std::string::npos)
       << text;
 
