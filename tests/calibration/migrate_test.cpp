@@ -9,9 +9,11 @@
 #include <libpq-fe.h>
 #include <spawn.h>
 #include <sqlite3.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -564,17 +566,42 @@ TEST(MigrateStore, DISABLED_Benchmark) {
   {
     auto sqlite = open_sqlite_store(db);
     for (int done = 0; done < rows; done += 10'000) {
-      std::string prefix = "DR_USA_Intersection_MA/vehicle_tracks_";
-      prefix.append(std::to_string(done / 10'000)).append(".csv.gz#");
+      std::string prefix = "DR_USA/t";  // make_records keeps ids under 32 bytes
+      prefix.append(std::to_string(done / 10'000)).append(".csv#");
       sqlite->append_residuals(testing::make_records("benchfingerprint", "nominal",
                                                      10'000 / kWindows, kWindows,
                                                      static_cast<std::uint64_t>(done), prefix));
     }
     sqlite->create_version(version_of(*sqlite, "benchfingerprint", "nominal", AllSessions{}, true));
   }
+  auto cpu = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  };
+  const double cpu_before = cpu();
   const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
-  std::printf("%s", describe(report).c_str());
+  // This process's CPU: the SQLite read and the COPY encoding; the rest is the server's.
+  std::printf("%sclient_cpu_seconds %.3f\n", describe(report).c_str(), cpu() - cpu_before);
   EXPECT_EQ(report.residuals, static_cast<std::uint64_t>(rows));
+
+  // For comparison: the same rows through the PostgreSQL store's ingest statement (batches of
+  // 10 000, one transaction each), into a database of their own.
+  Database ingest("migrate_bench_ingest");
+  auto postgres = open_postgres_store(ingest.uri);
+  const auto start = std::chrono::steady_clock::now();
+  for (int done = 0; done < rows; done += 10'000) {
+    std::string prefix = "DR_USA/t";
+    prefix.append(std::to_string(done / 10'000)).append(".csv#");
+    postgres->append_residuals(testing::make_records("benchfingerprint", "nominal",
+                                                     10'000 / kWindows, kWindows,
+                                                     static_cast<std::uint64_t>(done), prefix));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("ingest_statement_seconds %.3f\ningest_statement_residuals_per_second %.0f\n",
+              seconds, rows / seconds);
 }
 
 }  // namespace
