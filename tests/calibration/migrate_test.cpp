@@ -406,6 +406,27 @@ TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
   }
   EXPECT_EQ(pg_everything(target.uri), before);
   EXPECT_TRUE(pg_rows(target.uri, "SELECT 1 FROM versions").empty());
+
+  // A failure on this side, in the middle of a COPY (a corrupt session set, written past the
+  // immutability triggers): the COPY is aborted and the transaction rolled back.
+  const auto corrupt = dir.path() / "corrupt.db";
+  fill_source(*open_sqlite_store(corrupt));
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(corrupt.c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h,
+                         "DROP TRIGGER version_sessions_no_update; "
+                         "UPDATE version_sessions SET sessions = x'ffffffff' "
+                         "WHERE fingerprint = 'fp-b'",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(h);
+  try {
+    migrate_sqlite_to_postgres(corrupt, target.uri, {});
+    FAIL() << "a corrupt session set was copied";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt session set"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(pg_everything(target.uri), before);
 }
 
 TEST(MigrateStore, RefusesASourceOrTargetItCannotUseNamingTheFlag) {
@@ -447,20 +468,26 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
   const auto db = dir.path() / "live.db";
   auto sqlite = open_sqlite_store(db);
   constexpr int kBatch = 100;
-  sqlite->append_residuals(testing::make_records("fp-live", "nominal", 1, kBatch, 0, "first"));
+  std::atomic<int> batches{0};
   std::atomic<bool> stop{false};
   std::thread ingest([&] {
     for (int b = 0; !stop; ++b) {
       std::string prefix = std::to_string(b);
       prefix += "x";
       sqlite->append_residuals(testing::make_records("fp-live", "nominal", 1, kBatch, 1, prefix));
+      ++batches;
     }
   });
+  while (batches < 5) std::this_thread::yield();
   const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
+  // The writer goes on after the snapshot.
+  const int after = batches;
+  while (batches < after + 2) std::this_thread::yield();
   stop = true;
   ingest.join();
-  EXPECT_GE(report.residuals, static_cast<std::uint64_t>(kBatch));
+  EXPECT_GE(report.residuals, 5u * kBatch);
   EXPECT_EQ(report.residuals % kBatch, 0u) << "a batch was half copied";
+  EXPECT_LT(report.residuals, static_cast<std::uint64_t>(batches) * kBatch);
   EXPECT_EQ(pg_rows(target.uri, "SELECT count(*) FROM residuals")[0][0],
             std::to_string(report.residuals));
 }

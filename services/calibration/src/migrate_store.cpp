@@ -6,6 +6,7 @@
 // that one stamps received_at with the time of the insert, and COPY is several times faster.
 #include "clearcert/calibration/migrate_store.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -96,14 +97,15 @@ void check_target(postgres::Connection& c, const std::vector<std::string>& finge
   for (const char* table :
        {"residuals", "versions", "version_counters", "aliases", "alias_history"}) {
     std::string sql = "SELECT f FROM unnest($1::text[]) AS u(f) WHERE EXISTS (SELECT 1 FROM ";
-    sql.append(table).append(" t WHERE t.fingerprint = u.f) ORDER BY f LIMIT 3");
+    sql.append(table).append(" t WHERE t.fingerprint = u.f) ORDER BY f LIMIT 4");
     const postgres::Result r =
         c.run(sql, Params().array(postgres::kTextArray, text_array(fingerprints)));
     if (r.rows() == 0) continue;
-    std::string which(r.text(0, 0));
-    for (int i = 1; i < r.rows(); ++i) which.append(", ").append(r.text(i, 0));
-    std::string message = c.name() + " already holds " + table + " of fingerprint " + which;
-    message += r.rows() > 1 ? " (and maybe more)" : "";
+    std::string message = c.name() + " already holds " + table + " of fingerprint ";
+    for (int i = 0; i < std::min(r.rows(), 3); ++i) {
+      message.append(i > 0 ? ", " : "").append(r.text(i, 0));
+    }
+    message += r.rows() > 3 ? " and more" : "";
     message += "; the copy is not idempotent, so it only goes into a database without them";
     throw StoreError(message);
   }

@@ -74,8 +74,12 @@ CopyIn& CopyIn::null() {
 void CopyIn::flush() {
   if (buffer_.empty()) return;
   if (PQputCopyData(c_.handle(), buffer_.data(), static_cast<int>(buffer_.size())) != 1) {
-    abort();
-    c_.fail(what_);
+    try {
+      c_.fail(what_);  // the message first: ending the COPY replaces it
+    } catch (...) {
+      abort();
+      throw;
+    }
   }
   buffer_.clear();
 }
