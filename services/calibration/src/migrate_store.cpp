@@ -3,7 +3,8 @@
 // session ids, which are mapped back to their names; alias history in rowid order, which the
 // target's identity ids then follow. The target is written with COPY FROM STDIN (binary), one
 // COPY per table, all in one transaction, rather than through the store's ingest statement:
-// that one stamps received_at with the time of the insert, and COPY is several times faster.
+// that one stamps received_at with the time of the insert, and COPY is about 4x faster
+// (docs/benchmarks.md).
 #include "clearcert/calibration/migrate_store.hpp"
 
 #include <algorithm>
@@ -33,9 +34,10 @@ using sqlite::Use;
 
 constexpr std::string_view kFlag = "--migrate-from";
 
-// The PostgreSQL schema this file fills completely. A new migration of the PostgreSQL store
-// makes every migration refuse to run until this file copies or fills what it adds, and this
-// number follows: a copy that leaves a table empty which the store maintains would be wrong.
+// The PostgreSQL schema version this file fills completely. When the PostgreSQL store gets a
+// new schema migration, the copy refuses to run until this file copies or fills what that
+// migration adds and this number follows it: a copy that left empty a table the store
+// maintains would be wrong, and silently so.
 constexpr int kCopiedPostgresSchema = 1;
 
 // Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
