@@ -23,8 +23,10 @@ add_library(clearcert_calibration_service
   src/auth.cpp
   src/calibration.cpp
   src/config.cpp
+  src/health.cpp
   src/open_store.cpp
   src/postgres/connection.cpp
+  src/postgres/listener.cpp
   src/postgres_store.cpp
   src/server.cpp
   src/service.cpp

@@ -16,6 +16,7 @@ std::unique_ptr<ResidualStore> open_store(const std::string& database,
     PostgresOptions postgres;
     postgres.password_file = options.password_file;
     postgres.connections = options.connections;
+    postgres.wait_for_database = options.wait_for_database;
     return open_postgres_store(database, postgres);
   }
   return open_sqlite_store(database);

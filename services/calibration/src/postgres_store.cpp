@@ -3,9 +3,14 @@
 // memcmp. Every call leases one pooled connection and runs one transaction: writes in READ
 // COMMITTED (a conflicting concurrent insert waits for the other transaction, then counts as a
 // duplicate), reads in REPEATABLE READ READ ONLY (one snapshot for all their statements).
+// Creating a version and moving an alias NOTIFY the other servers on the database in their
+// transaction (postgres/listener.hpp). When the server cannot be reached, calls throw
+// StoreUnavailable; pooled connections are made again, and the schema migrated, when a call
+// finds it back.
 #include "clearcert/calibration/postgres_store.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <functional>
@@ -17,6 +22,7 @@
 #include <vector>
 
 #include "postgres/connection.hpp"
+#include "postgres/listener.hpp"
 #include "session_codec.hpp"
 
 namespace clearcert::calibration {
@@ -201,10 +207,23 @@ class PostgresStore final : public ResidualStore {
  public:
   PostgresStore(const std::string& uri, const PostgresOptions& options)
       : uri_(uri), password_file_(options.password_file) {
-    const int n = std::max(1, options.connections);
-    // All connections up front: a wrong URI or password fails the open, not a later call.
-    for (int i = 0; i < n; ++i) idle_.push_back(std::make_unique<Connection>(uri_, password_file_));
-    migrate(*idle_.front());
+    idle_.resize(static_cast<std::size_t>(std::max(1, options.connections)));
+    try {
+      // All connections up front: a wrong URI or password fails the open, not a later call.
+      for (std::unique_ptr<Connection>& c : idle_) ready(c);
+    } catch (const StoreUnavailable&) {
+      if (!options.wait_for_database) throw;
+      for (std::unique_ptr<Connection>& c : idle_) c.reset();  // made when a call needs them
+    }
+  }
+
+  void subscribe_changes(std::function<void()> on_change) override {
+    listener_ = std::make_unique<postgres::Listener>(uri_, password_file_, std::move(on_change));
+  }
+
+  void check_available() override {
+    Lease c(*this);
+    c->run("SELECT 1");
   }
 
   SubmitResult append_residuals(std::span<const ResidualRecord> records) override {
@@ -337,6 +356,7 @@ class PostgresStore final : public ResidualStore {
       }
       c.exec("INSERT INTO version_sessions (fingerprint, version, sessions) VALUES ($1, $2, $3)",
              Params().text(v.fingerprint).int64(number).bytea(encode_sessions(v.sessions)));
+      postgres::notify(c, v.fingerprint);
       tx.commit();
       return static_cast<std::uint64_t>(number);
     });
@@ -440,6 +460,7 @@ class PostgresStore final : public ResidualStore {
           "INSERT INTO alias_history (fingerprint, alias, version, previous_version, "
           "changed_at_unix_ms) VALUES ($1, $2, $3, $4, $5)",
           history);
+      postgres::notify(c, fingerprint);
       tx.commit();
       return previous;
     });
@@ -468,8 +489,25 @@ class PostgresStore final : public ResidualStore {
   }
 
  private:
-  // A connection borrowed from the pool for one call; waits while all are leased. A
-  // connection the server dropped is reconnected before use.
+  // Makes a pool slot usable: connects it when it has no connection yet, reconnects it when
+  // the server dropped it, and migrates the schema the first time the database is reached.
+  void ready(std::unique_ptr<Connection>& c) {
+    if (!c) {
+      c = std::make_unique<Connection>(uri_, password_file_);
+    } else if (!c->alive()) {
+      c->reconnect();
+    }
+    if (!migrated_.load(std::memory_order_acquire)) {
+      std::lock_guard lock(migrate_mutex_);
+      if (!migrated_.load(std::memory_order_relaxed)) {
+        migrate(*c);
+        migrated_.store(true, std::memory_order_release);
+      }
+    }
+  }
+
+  // A connection borrowed from the pool for one call; waits while all are leased. The slot is
+  // made ready (ready()) before use.
   class Lease {
    public:
     explicit Lease(PostgresStore& store) : store_(store) {
@@ -478,14 +516,13 @@ class PostgresStore final : public ResidualStore {
         store_.pool_cv_.wait(lock, [&] { return !store_.idle_.empty(); });
         c_ = std::move(store_.idle_.back());
         store_.idle_.pop_back();
+        held_ = true;
       }
-      if (!c_->ok()) {
-        try {
-          c_->reconnect();
-        } catch (...) {
-          give_back();
-          throw;
-        }
+      try {
+        store_.ready(c_);
+      } catch (...) {
+        give_back();
+        throw;
       }
     }
     ~Lease() { give_back(); }
@@ -496,14 +533,16 @@ class PostgresStore final : public ResidualStore {
 
    private:
     void give_back() {
-      if (!c_) return;
+      if (!held_) return;
+      held_ = false;
       std::lock_guard lock(store_.pool_mutex_);
-      store_.idle_.push_back(std::move(c_));
+      store_.idle_.push_back(std::move(c_));  // perhaps empty: made again by the next lease
       store_.pool_cv_.notify_one();
     }
 
     PostgresStore& store_;
     std::unique_ptr<Connection> c_;
+    bool held_ = false;
   };
 
   // Runs a write transaction, again when the server aborted it for a deadlock or a
@@ -589,7 +628,10 @@ class PostgresStore final : public ResidualStore {
   std::string password_file_;
   std::mutex pool_mutex_;
   std::condition_variable pool_cv_;
-  std::vector<std::unique_ptr<Connection>> idle_;
+  std::vector<std::unique_ptr<Connection>> idle_;  // a slot is empty until it is connected
+  std::mutex migrate_mutex_;
+  std::atomic<bool> migrated_{false};
+  std::unique_ptr<postgres::Listener> listener_;  // last: stops before the rest goes
 };
 
 }  // namespace

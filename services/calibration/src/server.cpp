@@ -12,6 +12,7 @@
 #include "auth.hpp"
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
+#include "health.hpp"
 #include "service.hpp"
 
 namespace clearcert::calibration {
@@ -44,11 +45,13 @@ struct CalibrationServer::Impl {
   std::unique_ptr<grpc::Server> server;
   int port = 0;
   std::once_flag shutdown_once;
+  std::unique_ptr<HealthMonitor> health;
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
   StoreOptions store;
   store.password_file = config.database_password_file.string();
+  store.wait_for_database = true;  // a replica starts NOT_SERVING and waits for its database
   impl_->store = open_store(config.database.string(), store);
   impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
                                                         config.max_batch_records);
@@ -62,7 +65,10 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   if (!impl_->server || impl_->port == 0) {
     throw std::runtime_error("cannot listen on " + config.listen);
   }
-  impl_->server->GetHealthCheckService()->SetServingStatus("clearcert.v1.Calibration", true);
+  // Changes other replicas make wake this one's watch streams too.
+  impl_->store->subscribe_changes([service = impl_->service.get()] { service->store_changed(); });
+  impl_->health =
+      std::make_unique<HealthMonitor>(*impl_->store, *impl_->server->GetHealthCheckService());
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
@@ -73,6 +79,7 @@ int CalibrationServer::port() const { return impl_->port; }
 
 void CalibrationServer::shutdown() {
   std::call_once(impl_->shutdown_once, [this] {
+    impl_->health.reset();
     impl_->server->GetHealthCheckService()->Shutdown();
     impl_->service->stop_watches();
     impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));

@@ -34,6 +34,9 @@ grpc::Status run_mapped(const char* rpc, F&& body) {
     return {grpc::StatusCode::NOT_FOUND, e.what()};
   } catch (const Failure& f) {
     return {f.code, f.message};
+  } catch (const StoreUnavailable& e) {
+    spdlog::warn("{}: {}", rpc, e.what());
+    return {grpc::StatusCode::UNAVAILABLE, std::string("store: ") + e.what()};
   } catch (const StoreError& e) {
     spdlog::error("{}: {}", rpc, e.what());
     return {grpc::StatusCode::INTERNAL, std::string("store: ") + e.what()};
@@ -282,12 +285,25 @@ grpc::Status CalibrationService::WatchCalibration(
     std::uint64_t generation = notifier_.generation();
     // The wait is bounded only to notice a cancelled stream; changes wake it at once.
     constexpr std::chrono::milliseconds kCancelCheck{50};
+    // After a read found the database away: read again this often, as well as when the store
+    // reports it back (it fires the notifier on reconnecting).
+    constexpr std::chrono::milliseconds kUnavailableRetry{1000};
+    bool resolved = false;
     while (!context->IsCancelled() && !notifier_.stopped()) {
       std::optional<VersionInfo> current;
-      if (latest) {
-        current = store_.latest_version(fingerprint, std::nullopt);
-      } else if (const auto target = store_.get_alias(fingerprint, request->alias())) {
-        current = versions_.get(fingerprint, *target);
+      bool away = false;
+      try {
+        if (latest) {
+          current = store_.latest_version(fingerprint, std::nullopt);
+        } else if (const auto target = store_.get_alias(fingerprint, request->alias())) {
+          current = versions_.get(fingerprint, *target);
+        }
+        resolved = true;
+      } catch (const StoreUnavailable& e) {
+        if (!resolved) throw;  // a new stream: UNAVAILABLE, the client may try another replica
+        // An open stream outlives an outage of the database and resumes after it.
+        spdlog::warn("WatchCalibration: {} (the stream waits for the database)", e.what());
+        away = true;
       }
       if (current && current->version != sent) {
         v1::CalibrationVersion message;
@@ -296,9 +312,11 @@ grpc::Status CalibrationService::WatchCalibration(
         sent = current->version;
       }
       std::uint64_t next;
+      const auto retry_at = std::chrono::steady_clock::now() + kUnavailableRetry;
       do {
         next = notifier_.wait(generation, kCancelCheck);
-      } while (next == generation && !context->IsCancelled() && !notifier_.stopped());
+      } while (next == generation && !context->IsCancelled() && !notifier_.stopped() &&
+               !(away && std::chrono::steady_clock::now() >= retry_at));
       generation = next;
     }
   });

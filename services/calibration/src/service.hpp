@@ -1,7 +1,8 @@
 // The gRPC service clearcert.v1.Calibration over a ResidualStore: authorization first, then
 // validation of the whole request (nothing is stored when any part is invalid), then one store
 // call. clearcert::InvalidArgument becomes INVALID_ARGUMENT with the field in the message,
-// store NotFound becomes NOT_FOUND, back-end failures INTERNAL.
+// store NotFound becomes NOT_FOUND, StoreUnavailable UNAVAILABLE (retry, perhaps on another
+// replica), other back-end failures INTERNAL.
 #pragma once
 
 #include "auth.hpp"
@@ -18,6 +19,8 @@ class CalibrationService final : public v1::Calibration::Service {
 
   // Ends every WatchCalibration stream (OK), for a clean shutdown.
   void stop_watches() { notifier_.stop(); }
+  // Wakes every watch stream to re-read the store: another process changed it (or may have).
+  void store_changed() { notifier_.notify(); }
 
   grpc::Status SubmitResiduals(grpc::ServerContext* context,
                                const v1::SubmitResidualsRequest* request,

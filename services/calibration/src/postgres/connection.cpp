@@ -1,5 +1,7 @@
 #include "postgres/connection.hpp"
 
+#include <poll.h>
+
 #include <cstring>
 #include <map>
 
@@ -186,7 +188,12 @@ Connection::Connection(const std::string& uri, const std::string& password_file)
   values.push_back(nullptr);
   conn_.reset(PQconnectdbParams(keys.data(), values.data(), 1));
   if (!conn_) throw Error(name_ + ": connect: out of memory", "");
-  if (!ok()) fail("connect");
+  if (!ok()) {
+    // Refused, unanswered or starting up: the server is not there (yet). Answered but not
+    // accepted (a password, a database name): a configuration error, not worth waiting on.
+    const PGPing ping = PQpingParams(keys.data(), values.data(), 1);
+    raise("connect", nullptr, ping == PQPING_NO_RESPONSE || ping == PQPING_REJECT);
+  }
   set_up_session();
 }
 
@@ -203,7 +210,22 @@ void Connection::reconnect() {
   set_up_session();
 }
 
+bool Connection::alive() {
+  if (!ok()) return false;
+  pollfd p{PQsocket(conn_.get()), POLLIN, 0};
+  if (p.fd >= 0 && poll(&p, 1, 0) > 0) PQconsumeInput(conn_.get());
+  return ok();
+}
+
 void Connection::fail(std::string_view what, const PGresult* r) const {
+  // A lost connection, or the server's own word that it shuts down or cannot accept us yet
+  // (class 08: connection exception; 57P01-03: admin/crash shutdown, cannot connect now).
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  const std::string_view s = state ? state : "";
+  raise(what, r, !ok() || s.starts_with("08") || s == "57P01" || s == "57P02" || s == "57P03");
+}
+
+void Connection::raise(std::string_view what, const PGresult* r, bool unavailable) const {
   std::string message = trimmed(r ? PQresultErrorMessage(r) : PQerrorMessage(conn_.get()));
   if (message.empty()) message = "no reply (connection lost?)";
   if (!password_.empty()) {
@@ -211,8 +233,11 @@ void Connection::fail(std::string_view what, const PGresult* r) const {
       message.replace(at, password_.size(), "***");
     }
   }
+  std::string full = name_ + ": ";
+  full.append(what).append(": ").append(message);
+  if (unavailable) throw StoreUnavailable(full);
   const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
-  throw Error(name_ + ": " + std::string(what) + ": " + message, state ? state : "");
+  throw Error(full, state ? state : "");
 }
 
 Result Connection::check(PGresult* r, std::string_view what) const {

@@ -2,7 +2,8 @@
 // statement once and caches it, parameters and results in binary format (doubles travel as
 // their IEEE bits, so they round-trip exactly, infinities included), and a transaction guard
 // that rolls back unless committed. Errors throw Error (a StoreError) naming the database,
-// never the password.
+// never the password; StoreUnavailable when the server cannot be reached or the connection
+// is lost (refused, shut down, restarting), so the caller can tell "try later" from a bug.
 #pragma once
 
 #include <libpq-fe.h>
@@ -121,7 +122,13 @@ class Connection {
 
   // false once the server is gone; reconnect() then tries again (the statement cache goes).
   bool ok() const { return PQstatus(conn_.get()) == CONNECTION_OK; }
+  // ok(), after reading what the server sent meanwhile without waiting: a server that shut
+  // down has closed the socket, and libpq notices only when it reads. No round trip.
+  bool alive();
   void reconnect();
+
+  // The libpq handle, for the change listener that waits on its socket.
+  PGconn* native() { return conn_.get(); }
 
   // "postgresql <database>", the prefix of every error message.
   const std::string& name() const { return name_; }
@@ -132,6 +139,7 @@ class Connection {
     void operator()(PGconn* c) const { PQfinish(c); }
   };
   Result check(PGresult* r, std::string_view what) const;
+  [[noreturn]] void raise(std::string_view what, const PGresult* r, bool unavailable) const;
   void set_up_session();
 
   std::unique_ptr<PGconn, Finish> conn_;

@@ -12,8 +12,9 @@
 namespace clearcert::calibration {
 
 struct StoreOptions {
-  std::string password_file;  // PostgreSQL only: a libpq password file; empty: libpq's lookup
-  int connections = 4;        // PostgreSQL only: pooled connections
+  std::string password_file;       // PostgreSQL only: a libpq password file; empty: libpq's lookup
+  int connections = 4;             // PostgreSQL only: pooled connections
+  bool wait_for_database = false;  // PostgreSQL only: open while the server is down (a replica)
 };
 
 bool is_postgres_uri(std::string_view database);

@@ -18,10 +18,16 @@ struct PostgresOptions {
   // ~/.pgpass). A password never comes from the YAML or the URI in a config file.
   std::string password_file;
   int connections = 4;  // pooled connections (reads run in parallel; writes serialize in SQL)
+  // When the server cannot be reached at open: false fails the open with StoreUnavailable;
+  // true opens anyway (calls throw StoreUnavailable until the server is back, then the store
+  // connects and migrates by itself). A server that answers but refuses (a password, a
+  // database name) fails the open either way.
+  bool wait_for_database = false;
 };
 
 // Connects to `uri` (libpq syntax, "postgresql://user@host:port/db"), migrates the schema and
 // returns the store. Throws StoreError naming the database (never the password) and the reason.
+// subscribe_changes() LISTENs for the changes other processes make (postgres/listener.hpp).
 std::unique_ptr<ResidualStore> open_postgres_store(const std::string& uri,
                                                    const PostgresOptions& options = {});
 

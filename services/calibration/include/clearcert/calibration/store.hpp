@@ -11,11 +11,13 @@
 //   - versions are immutable: there is no update or delete; create_version allocates the next
 //     version number of its fingerprint (1, 2, ...) atomically;
 //   - inputs are already validated by the service; failures of the back end are thrown as
-//     StoreError, a missing version for an alias as NotFound.
+//     StoreError (StoreUnavailable while it cannot be reached at all), a missing version for an
+//     alias as NotFound.
 // Nothing back-end specific (SQL, handles, error codes) appears in this header.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -30,6 +32,13 @@ namespace clearcert::calibration {
 class StoreError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// The back end cannot be reached now (a database server down or restarting); the call did
+// nothing or its outcome is unknown, and another replica or a later attempt may succeed.
+class StoreUnavailable : public StoreError {
+ public:
+  using StoreError::StoreError;
 };
 
 class NotFound : public std::runtime_error {
@@ -87,6 +96,17 @@ class ResidualStore {
                                                  const std::string& alias) = 0;
   virtual std::vector<std::pair<std::string, std::uint64_t>> list_aliases(
       const std::string& fingerprint) = 0;
+
+  // For back ends that several processes share: calls `on_change` (from a thread of the
+  // store's, so it must be quick) whenever another process may have created a version or moved
+  // an alias. Called at most once. The default does nothing: a store with one writer process
+  // has no changes but those its own process already knows of.
+  virtual void subscribe_changes(std::function<void()> on_change) { (void)on_change; }
+
+  // Returns when the store can serve calls now (connecting and migrating first when it has
+  // not yet); throws StoreError, StoreUnavailable while the back end cannot be reached.
+  // Cheap: health checks call it about twice a second. The default always returns.
+  virtual void check_available() {}
 };
 
 }  // namespace clearcert::calibration
