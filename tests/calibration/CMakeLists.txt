@@ -41,6 +41,11 @@ clearcert_add_test(NAME calibration_store_contract_test ONE_PROCESS
 clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
                    SOURCES postgres_store_test.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+# Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
+# follows the database, UNAVAILABLE while it is away.
+clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
+                   SOURCES replicas_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs} gRPC::grpc++)
 
 # The PostgreSQL test harness itself, checked over libpq (a query, not only a port that answers).
 clearcert_add_test(NAME calibration_postgres_server_test

@@ -253,7 +253,10 @@ PostgresServer::PostgresServer() {
       conf << "\n# clearcert test harness\n"
            << "listen_addresses = '127.0.0.1'\n"
            << "unix_socket_directories = " << conf_string(dir_.string()) << "\n"
-           << "fsync = on\n";
+           << "fsync = on\n"
+           // Crash recovery (after stop_immediate) starts by syncing the data directory: one
+           // syncfs instead of an fsync per file, ~0.1 s instead of ~5 s on a loaded disk.
+           << "recovery_init_sync_method = syncfs\n";
       if (!conf) throw std::runtime_error("cannot append to postgresql.conf");
     }
 

@@ -12,7 +12,8 @@
 //     current user. Client binaries (createdb, dropdb) always run as the current user.
 //   - the cluster's default collation is ICU "en-US" (linguistic: "a" < "B" < "b"), so a store
 //     that means byte order must say so (COLLATE "C") rather than pass by the luck of a C locale.
-//   - fsync is on: an acknowledged commit is on disk, as on a production server.
+//   - fsync is on: an acknowledged commit is on disk, as on a production server (crash
+//     recovery syncs the data directory with one syncfs, as PostgreSQL >= 14 allows).
 //   - the destructor stops the server (-m fast), waits until the postmaster process is gone and
 //     removes the directory. No subprocess runs through a shell with our strings in it.
 //   - not thread-safe: one thread drives the server; any number of clients may connect.

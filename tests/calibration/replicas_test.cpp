@@ -1,0 +1,257 @@
+// Several calibration servers on one PostgreSQL database, as stateless replicas (issue 10): two
+// real in-process servers, a real PostgreSQL server (one per binary, postgres_server.hpp).
+//   - a watch on replica B sees an alias moved, and a version frozen, through replica A within
+//     100 ms (LISTEN/NOTIFY, no polling);
+//   - a replica started while PostgreSQL is down starts, reports NOT_SERVING and answers
+//     UNAVAILABLE, then migrates and reports SERVING once PostgreSQL is up; it goes NOT_SERVING
+//     and back with the database, and its open watch streams resume after the outage.
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <future>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "postgres_server.hpp"
+#include "support.hpp"
+
+namespace clearcert::calibration::testing {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+constexpr const char* kFp = "0123456789abcdef";
+constexpr const char* kStat = "cvar0.30";
+
+PostgresServer* postgres() {
+  if (PostgresServer::unavailable()) return nullptr;
+  static PostgresServer server;
+  return &server;
+}
+
+#define REQUIRE_POSTGRES() \
+  if (!postgres()) GTEST_SKIP() << "no PostgreSQL server: " << *PostgresServer::unavailable()
+
+ServerConfig replica_config(const TempDir& dir, const std::string& uri) {
+  ServerConfig c = test_config(dir.path());
+  c.database = uri;
+  return c;
+}
+
+// grpc.health.v1.Health/Check by method name with hand-encoded messages, as health_test.cpp:
+// the status (1 SERVING, 2 NOT_SERVING), or -1 when the call failed.
+int health(int port, const std::string& service) {
+  auto channel =
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  std::string request = {0x0a, static_cast<char>(service.size())};
+  request += service;
+  const grpc::Slice slice(request);
+  const grpc::ByteBuffer in(&slice, 1);
+  grpc::ByteBuffer out;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in, &out,
+                 [&](grpc::Status s) { done.set_value(s); });
+  std::vector<grpc::Slice> slices;
+  if (!done.get_future().get().ok() || !out.Dump(&slices).ok()) return -1;
+  std::string bytes;
+  for (const grpc::Slice& s : slices)
+    bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  return bytes.size() == 2 && bytes[0] == 0x08 ? bytes[1] : -1;
+}
+
+constexpr int kServing = 1, kNotServing = 2;
+
+// Polls both health services until they report `status`; the time that took, or nullopt after
+// `limit`.
+std::optional<milliseconds> await_health(int port, int status, milliseconds limit) {
+  const auto start = Clock::now();
+  while (Clock::now() - start < limit) {
+    if (health(port, "") == status && health(port, "clearcert.v1.Calibration") == status) {
+      return std::chrono::duration_cast<milliseconds>(Clock::now() - start);
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return std::nullopt;
+}
+
+StatusCode code_of(const std::function<void()>& call) {
+  try {
+    call();
+  } catch (const RpcError& e) {
+    return e.code();
+  }
+  return StatusCode::kOk;
+}
+
+// The versions a watch stream delivered, with when they arrived.
+class Seen {
+ public:
+  void add(const VersionInfo& v) {
+    std::lock_guard lock(m_);
+    seen_.push_back({v.version, Clock::now()});
+    cv_.notify_all();
+  }
+  // Waits until `count` versions arrived; the last one and its arrival time.
+  std::optional<std::pair<std::uint64_t, Clock::time_point>> wait(std::size_t count,
+                                                                  milliseconds limit) {
+    std::unique_lock lock(m_);
+    if (!cv_.wait_for(lock, limit, [&] { return seen_.size() >= count; })) return std::nullopt;
+    return seen_[count - 1];
+  }
+  std::size_t size() {
+    std::lock_guard lock(m_);
+    return seen_.size();
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<std::pair<std::uint64_t, Clock::time_point>> seen_;
+};
+
+std::unique_ptr<Watch> watch(Client& client, const std::string& alias, Seen& seen,
+                             std::atomic<int>& ended) {
+  return client.watch_calibration(
+      kFp, alias, [&](const VersionInfo& v) { seen.add(v); },
+      [&](StatusCode code, const std::string&) { ended = static_cast<int>(code); });
+}
+
+FreezeRequest freeze_all() { return {kFp, kStat, {0.1}, AllSessions{}, ""}; }
+
+TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin100ms) {
+  REQUIRE_POSTGRES();
+  const std::string uri = postgres()->create_database("replicas_watch");
+  {
+    TempDir dir_a, dir_b;
+    CalibrationServer a(replica_config(dir_a, uri));
+    CalibrationServer b(replica_config(dir_b, uri));
+    Client op_a = connect_insecure(a.port(), kOperatorToken);
+    Client vehicle_a = connect_insecure(a.port(), kVehicleToken);
+    Client vehicle_b = connect_insecure(b.port(), kVehicleToken);
+    vehicle_a.submit_residuals(make_records(kFp, kStat, 20, 3, 1));
+    op_a.freeze_version(freeze_all());
+    op_a.freeze_version(freeze_all());
+    op_a.set_alias(kFp, "production", 1);
+
+    Seen production, latest;
+    std::atomic<int> ended_production{-1}, ended_latest{-1};
+    auto w1 = watch(vehicle_b, "production", production, ended_production);
+    auto w2 = watch(vehicle_b, "latest", latest, ended_latest);
+    ASSERT_TRUE(production.wait(1, milliseconds(5000)));
+    ASSERT_TRUE(latest.wait(1, milliseconds(5000)));
+    EXPECT_EQ(production.wait(1, milliseconds(0))->first, 1u);
+    EXPECT_EQ(latest.wait(1, milliseconds(0))->first, 2u);
+
+    // Alias moves through A: B's stream has each within 100 ms of A's acknowledgement.
+    std::size_t n = 1;
+    for (const std::uint64_t target : {2u, 1u, 2u}) {
+      op_a.set_alias(kFp, "production", target);
+      const auto acknowledged = Clock::now();
+      const auto got = production.wait(++n, milliseconds(5000));
+      ASSERT_TRUE(got) << "alias move to " << target << " never reached replica B";
+      EXPECT_EQ(got->first, target);
+      const auto latency = std::chrono::duration_cast<std::chrono::microseconds>(
+          std::max(got->second, acknowledged) - acknowledged);
+      EXPECT_LE(latency, milliseconds(100)) << "alias move to " << target;
+      std::printf("alias move through A seen on B after %.1f ms\n", latency.count() / 1e3);
+      // And B's unary read is not stale either.
+      EXPECT_EQ(vehicle_b.get_calibration(kFp, kStat, 0.1, AliasName{"production"}).version,
+                target);
+    }
+    // A new version frozen through A: B's "latest" stream has it within 100 ms.
+    const std::uint64_t v3 = op_a.freeze_version(freeze_all()).version;
+    const auto acknowledged = Clock::now();
+    const auto got = latest.wait(2, milliseconds(5000));
+    ASSERT_TRUE(got) << "version " << v3 << " never reached replica B";
+    EXPECT_EQ(got->first, v3);
+    const auto latency = std::chrono::duration_cast<std::chrono::microseconds>(
+        std::max(got->second, acknowledged) - acknowledged);
+    EXPECT_LE(latency, milliseconds(100));
+    std::printf("version frozen through A seen on B after %.1f ms\n", latency.count() / 1e3);
+
+    w1->cancel();
+    w2->cancel();
+    w1->wait();
+    w2->wait();
+    EXPECT_EQ(production.size(), 4u);
+    EXPECT_EQ(latest.size(), 2u);
+  }
+  postgres()->drop_database("replicas_watch");
+}
+
+TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume) {
+  REQUIRE_POSTGRES();
+  PostgresServer& pg = *postgres();
+  const std::string uri = pg.create_database("replicas_outage");  // empty: not migrated yet
+  pg.stop_immediate();
+  {
+    TempDir dir;
+    const auto started = Clock::now();
+    CalibrationServer r(replica_config(dir, uri));  // does not wait for, nor fail on, PostgreSQL
+    EXPECT_LT(Clock::now() - started, milliseconds(2000));
+    EXPECT_EQ(health(r.port(), ""), kNotServing);
+    EXPECT_EQ(health(r.port(), "clearcert.v1.Calibration"), kNotServing);
+    Client op = connect_insecure(r.port(), kOperatorToken);
+    Client vehicle = connect_insecure(r.port(), kVehicleToken);
+    EXPECT_EQ(code_of([&] { vehicle.submit_residuals(make_records(kFp, kStat, 20, 3, 2)); }),
+              StatusCode::kUnavailable);
+    EXPECT_EQ(code_of([&] { vehicle.get_calibration(kFp, kStat, 0.1, Latest{}); }),
+              StatusCode::kUnavailable);
+
+    // PostgreSQL comes up: the replica migrates and serves by itself.
+    pg.start();
+    const auto up = await_health(r.port(), kServing, milliseconds(5000));
+    ASSERT_TRUE(up) << "still not SERVING 5 s after PostgreSQL started";
+    std::printf("SERVING %lld ms after PostgreSQL accepted connections\n",
+                static_cast<long long>(up->count()));
+    vehicle.submit_residuals(make_records(kFp, kStat, 20, 3, 2));
+    EXPECT_EQ(op.freeze_version(freeze_all()).version, 1u);
+    EXPECT_EQ(vehicle.get_calibration(kFp, kStat, 0.1, Latest{}).version, 1u);
+    op.set_alias(kFp, "production", 1);
+
+    Seen seen;
+    std::atomic<int> ended{-1};
+    auto w = watch(vehicle, "production", seen, ended);
+    ASSERT_TRUE(seen.wait(1, milliseconds(5000)));
+
+    // PostgreSQL goes away as in a crash: NOT_SERVING, UNAVAILABLE; the stream stays open.
+    pg.stop_immediate();
+    const auto down = await_health(r.port(), kNotServing, milliseconds(3000));
+    ASSERT_TRUE(down) << "still SERVING 3 s after PostgreSQL stopped";
+    std::printf("NOT_SERVING %lld ms after PostgreSQL stopped\n",
+                static_cast<long long>(down->count()));
+    EXPECT_EQ(code_of([&] { op.freeze_version(freeze_all()); }), StatusCode::kUnavailable);
+    EXPECT_EQ(ended.load(), -1) << "the watch stream ended with the database";
+
+    pg.start();
+    ASSERT_TRUE(await_health(r.port(), kServing, milliseconds(5000)));
+    // Changes made through another replica after the outage reach the old stream.
+    TempDir dir_a;
+    CalibrationServer a(replica_config(dir_a, uri));
+    Client op_a = connect_insecure(a.port(), kOperatorToken);
+    EXPECT_EQ(op_a.freeze_version(freeze_all()).version, 2u);
+    op_a.set_alias(kFp, "production", 2);
+    const auto moved = Clock::now();
+    const auto got = seen.wait(2, milliseconds(3000));
+    ASSERT_TRUE(got) << "the watch stream did not resume after the outage";
+    EXPECT_EQ(got->first, 2u);
+    std::printf(
+        "after the outage, alias move through A seen on the stream after %.1f ms\n",
+        std::chrono::duration<double, std::milli>(std::max(got->second, moved) - moved).count());
+    EXPECT_EQ(ended.load(), -1);
+    w->cancel();
+    w->wait();
+  }
+  pg.drop_database("replicas_outage");
+}
+
+}  // namespace
+}  // namespace clearcert::calibration::testing
