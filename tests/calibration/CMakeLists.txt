@@ -45,7 +45,7 @@ clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
                    SOURCES replicas_test.cpp postgres_server.cpp support.cpp
-                   LIBS ${_calib_libs} gRPC::grpc++)
+                   LIBS ${_calib_libs} gRPC::grpc++ PostgreSQL::PostgreSQL)
 
 # The PostgreSQL test harness itself, checked over libpq (a query, not only a port that answers).
 clearcert_add_test(NAME calibration_postgres_server_test

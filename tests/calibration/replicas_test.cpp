@@ -4,10 +4,13 @@
 //     100 ms (LISTEN/NOTIFY, no polling);
 //   - a replica started while PostgreSQL is down starts, reports NOT_SERVING and answers
 //     UNAVAILABLE, then migrates and reports SERVING once PostgreSQL is up; it goes NOT_SERVING
-//     and back with the database, and its open watch streams resume after the outage.
+//     and back with the database, and its open watch streams resume after the outage;
+//   - under them, the store's listener wakes for every committed change of another store and
+//     after every reconnect (a change may have been missed meanwhile).
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <libpq-fe.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -16,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "clearcert/calibration/postgres_store.hpp"
 #include "postgres_server.hpp"
 #include "support.hpp"
 
@@ -126,6 +130,85 @@ std::unique_ptr<Watch> watch(Client& client, const std::string& alias, Seen& see
 
 FreezeRequest freeze_all() { return {kFp, kStat, {0.1}, AllSessions{}, ""}; }
 
+// Until `pred` holds, for at most `limit`.
+bool eventually(const std::function<bool()>& pred, milliseconds limit) {
+  const auto start = Clock::now();
+  while (!pred()) {
+    if (Clock::now() - start > limit) return false;
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  return true;
+}
+
+TEST(CalibrationReplicas, TheListenerWakesOnAnotherStoresChangesAndAfterEveryReconnect) {
+  REQUIRE_POSTGRES();
+  const std::string uri = postgres()->create_database("replicas_listener");
+  {
+    // A server that is down fails a plain open as unavailable; one that answers but has no such
+    // database fails even an open that waits for the database: that is a configuration error.
+    EXPECT_THROW(open_postgres_store("postgresql://postgres@127.0.0.1:1/x"), StoreUnavailable);
+    PostgresOptions waiting;
+    waiting.wait_for_database = true;
+    EXPECT_NO_THROW(open_postgres_store("postgresql://postgres@127.0.0.1:1/x", waiting));
+    try {
+      open_postgres_store(postgres()->uri("no_such_database"), waiting);
+      ADD_FAILURE() << "opened a database that does not exist";
+    } catch (const StoreUnavailable& e) {
+      ADD_FAILURE() << "a missing database counted as unavailable: " << e.what();
+    } catch (const StoreError&) {
+    }
+
+    const auto store = open_postgres_store(uri);
+    std::atomic<int> wakes{0};
+    store->subscribe_changes([&] { ++wakes; });
+    ASSERT_TRUE(eventually([&] { return wakes >= 1; }, milliseconds(3000)))
+        << "no wake-up after the listener connected";
+    std::this_thread::sleep_for(milliseconds(50));
+
+    const auto other = open_postgres_store(uri);
+    VersionInfo v;
+    v.fingerprint = kFp;
+    v.statistic = kStat;
+    v.n = 1;
+    v.windows = 1;
+    v.quantiles = {{0.1, std::nullopt, 0.5}};
+    v.sessions = {"s0000"};
+    int before = wakes;
+    other->create_version(v);
+    EXPECT_TRUE(eventually([&] { return wakes > before; }, milliseconds(100))) << "freeze";
+    std::this_thread::sleep_for(milliseconds(50));
+    before = wakes;
+    other->set_alias(kFp, "production", 1);
+    EXPECT_TRUE(eventually([&] { return wakes > before; }, milliseconds(100))) << "alias";
+    std::this_thread::sleep_for(milliseconds(50));
+    // Reads and residuals are no change; nor is a move to a version that does not exist.
+    before = wakes;
+    other->append_residuals(make_records(kFp, kStat, 2, 2, 3));
+    other->get_alias(kFp, "production");
+    EXPECT_THROW(other->set_alias(kFp, "production", 9), NotFound);
+    std::this_thread::sleep_for(milliseconds(200));
+    EXPECT_EQ(wakes, before);
+
+    // The listener's connection is cut and nothing changes: it reconnects and wakes anyway.
+    PGconn* admin = PQconnectdb(uri.c_str());
+    PGresult* r = PQexec(admin,
+                         "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+                         "datname = current_database() AND query LIKE 'LISTEN %'");
+    EXPECT_EQ(PQresultStatus(r), PGRES_TUPLES_OK) << PQerrorMessage(admin);
+    EXPECT_EQ(PQntuples(r), 1);
+    PQclear(r);
+    PQfinish(admin);
+    EXPECT_TRUE(eventually([&] { return wakes > before; }, milliseconds(3000)))
+        << "no wake-up after the listener reconnected";
+    // And it listens again.
+    std::this_thread::sleep_for(milliseconds(50));
+    before = wakes;
+    other->set_alias(kFp, "canary", 1);
+    EXPECT_TRUE(eventually([&] { return wakes > before; }, milliseconds(100))) << "after reconnect";
+  }
+  postgres()->drop_database("replicas_listener");
+}
+
 TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin100ms) {
   REQUIRE_POSTGRES();
   const std::string uri = postgres()->create_database("replicas_watch");
@@ -133,6 +216,9 @@ TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin1
     TempDir dir_a, dir_b;
     CalibrationServer a(replica_config(dir_a, uri));
     CalibrationServer b(replica_config(dir_b, uri));
+    // With the database up, a replica is SERVING as soon as it listens (its listener too).
+    EXPECT_EQ(health(a.port(), "clearcert.v1.Calibration"), kServing);
+    EXPECT_EQ(health(b.port(), ""), kServing);
     Client op_a = connect_insecure(a.port(), kOperatorToken);
     Client vehicle_a = connect_insecure(a.port(), kVehicleToken);
     Client vehicle_b = connect_insecure(b.port(), kVehicleToken);
@@ -153,6 +239,7 @@ TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin1
     // Alias moves through A: B's stream has each within 100 ms of A's acknowledgement.
     std::size_t n = 1;
     for (const std::uint64_t target : {2u, 1u, 2u}) {
+      const auto called = Clock::now();
       op_a.set_alias(kFp, "production", target);
       const auto acknowledged = Clock::now();
       const auto got = production.wait(++n, milliseconds(5000));
@@ -161,12 +248,15 @@ TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin1
       const auto latency = std::chrono::duration_cast<std::chrono::microseconds>(
           std::max(got->second, acknowledged) - acknowledged);
       EXPECT_LE(latency, milliseconds(100)) << "alias move to " << target;
-      std::printf("alias move through A seen on B after %.1f ms\n", latency.count() / 1e3);
+      std::printf("alias move through A seen on B %.1f ms after the call, %.1f ms after its ack\n",
+                  std::chrono::duration<double, std::milli>(got->second - called).count(),
+                  latency.count() / 1e3);
       // And B's unary read is not stale either.
       EXPECT_EQ(vehicle_b.get_calibration(kFp, kStat, 0.1, AliasName{"production"}).version,
                 target);
     }
     // A new version frozen through A: B's "latest" stream has it within 100 ms.
+    const auto called = Clock::now();
     const std::uint64_t v3 = op_a.freeze_version(freeze_all()).version;
     const auto acknowledged = Clock::now();
     const auto got = latest.wait(2, milliseconds(5000));
@@ -175,7 +265,10 @@ TEST(CalibrationReplicas, AWatchOnOneReplicaSeesChangesMadeThroughAnotherWithin1
     const auto latency = std::chrono::duration_cast<std::chrono::microseconds>(
         std::max(got->second, acknowledged) - acknowledged);
     EXPECT_LE(latency, milliseconds(100));
-    std::printf("version frozen through A seen on B after %.1f ms\n", latency.count() / 1e3);
+    std::printf(
+        "version frozen through A seen on B %.1f ms after the call, %.1f ms after its ack\n",
+        std::chrono::duration<double, std::milli>(got->second - called).count(),
+        latency.count() / 1e3);
 
     w1->cancel();
     w2->cancel();
@@ -233,7 +326,8 @@ TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume
 
     pg.start();
     ASSERT_TRUE(await_health(r.port(), kServing, milliseconds(5000)));
-    // Changes made through another replica after the outage reach the old stream.
+    // SERVING includes the listener: changes made through another replica after the outage
+    // reach the old stream as fast as before it.
     TempDir dir_a;
     CalibrationServer a(replica_config(dir_a, uri));
     Client op_a = connect_insecure(a.port(), kOperatorToken);
@@ -243,6 +337,7 @@ TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume
     const auto got = seen.wait(2, milliseconds(3000));
     ASSERT_TRUE(got) << "the watch stream did not resume after the outage";
     EXPECT_EQ(got->first, 2u);
+    EXPECT_LE(std::max(got->second, moved) - moved, milliseconds(100));
     std::printf(
         "after the outage, alias move through A seen on the stream after %.1f ms\n",
         std::chrono::duration<double, std::milli>(std::max(got->second, moved) - moved).count());

@@ -221,9 +221,14 @@ class PostgresStore final : public ResidualStore {
     listener_ = std::make_unique<postgres::Listener>(uri_, password_file_, std::move(on_change));
   }
 
+  // Available means calls and change notifications both work: a replica whose listener is
+  // away would serve watches late.
   void check_available() override {
     Lease c(*this);
     c->run("SELECT 1");
+    if (listener_ && !listener_->listening()) {
+      throw StoreUnavailable(c->name() + ": the change listener is not connected (yet)");
+    }
   }
 
   SubmitResult append_residuals(std::span<const ResidualRecord> records) override {

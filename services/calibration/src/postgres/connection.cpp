@@ -211,9 +211,11 @@ void Connection::reconnect() {
 }
 
 bool Connection::alive() {
-  if (!ok()) return false;
-  pollfd p{PQsocket(conn_.get()), POLLIN, 0};
-  if (p.fd >= 0 && poll(&p, 1, 0) > 0) PQconsumeInput(conn_.get());
+  // A server that shuts down sends a last message, then closes: the second read sees the end.
+  for (int reads = 0; reads < 4 && ok(); ++reads) {
+    pollfd p{PQsocket(conn_.get()), POLLIN, 0};
+    if (p.fd < 0 || poll(&p, 1, 0) <= 0 || PQconsumeInput(conn_.get()) == 0) break;
+  }
   return ok();
 }
 

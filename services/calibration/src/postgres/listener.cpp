@@ -12,7 +12,8 @@ namespace clearcert::calibration::postgres {
 namespace {
 
 constexpr std::chrono::milliseconds kFirstBackoff{50};
-constexpr std::chrono::milliseconds kLastBackoff{1000};
+constexpr std::chrono::milliseconds kLastBackoff{500};
+constexpr std::chrono::milliseconds kFirstAttemptWait{2000};
 // How often the thread looks up from its socket to see whether it should stop.
 constexpr int kPollMs = 100;
 
@@ -26,7 +27,10 @@ Listener::Listener(std::string uri, std::string password_file, std::function<voi
     : uri_(std::move(uri)),
       password_file_(std::move(password_file)),
       on_change_(std::move(on_change)),
-      thread_([this] { run(); }) {}
+      thread_([this] { run(); }) {
+  std::unique_lock lock(mutex_);
+  cv_.wait_for(lock, kFirstAttemptWait, [&] { return attempted_; });
+}
 
 Listener::~Listener() {
   {
@@ -50,6 +54,13 @@ bool Listener::pause(std::chrono::milliseconds d) {
 void Listener::run() {
   std::chrono::milliseconds backoff = kFirstBackoff;
   bool warned = false;  // once per outage, not once per attempt
+  auto attempted = [&] {
+    {
+      std::lock_guard lock(mutex_);
+      attempted_ = true;
+    }
+    cv_.notify_all();
+  };
   do {
     std::unique_ptr<Connection> c;
     try {
@@ -60,12 +71,14 @@ void Listener::run() {
     } catch (const StoreError& e) {
       if (!warned) spdlog::warn("change listener: {} (retrying)", e.what());
       warned = true;
+      attempted();
       continue;
     }
     if (warned) spdlog::info("change listener: {} is back", c->name());
     warned = false;
     backoff = kFirstBackoff;
     listening_ = true;
+    attempted();
     on_change_();  // whatever changed while nobody here listened
     listen(*c);
     listening_ = false;

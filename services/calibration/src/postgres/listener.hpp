@@ -4,7 +4,7 @@
 // after its rows are visible to every new snapshot. A Listener holds a connection of its own
 // that LISTENs, waits on its socket and calls `on_change` for every notification, and once
 // after every (re)connect, because changes made while it was away were not heard. A lost
-// connection is made again with backoff (50 ms doubling to 1 s). A connection that is lost
+// connection is made again with backoff (50 ms doubling to 500 ms). A connection that is lost
 // without the peer closing it (a network partition) is noticed only as TCP notices it: set
 // libpq's keepalives_* or tcp_user_timeout in the URI where that matters.
 #pragma once
@@ -29,7 +29,8 @@ void notify(Connection& c, std::string_view payload);
 
 class Listener {
  public:
-  // Starts the thread; it connects in the background (the database may be down now).
+  // Starts the thread and waits (at most 2 s) for its first attempt to connect, so that a
+  // database that is up is listened to on return; a database that is down is not waited for.
   Listener(std::string uri, std::string password_file, std::function<void()> on_change);
   ~Listener();  // stops the thread, within one poll interval
   Listener(const Listener&) = delete;
@@ -53,7 +54,8 @@ class Listener {
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stop_ = false;
-  std::thread thread_;  // last: starts once everything above exists
+  bool attempted_ = false;  // the first connect attempt is over
+  std::thread thread_;      // last: starts once everything above exists
 };
 
 }  // namespace clearcert::calibration::postgres
