@@ -288,10 +288,9 @@ grpc::Status CalibrationService::WatchCalibration(
     // After a read found the database away: read again this often, as well as when the store
     // reports it back (it fires the notifier on reconnecting).
     constexpr std::chrono::milliseconds kUnavailableRetry{1000};
-    bool resolved = false;
+    bool resolved = false, away = false;
     while (!context->IsCancelled() && !notifier_.stopped()) {
       std::optional<VersionInfo> current;
-      bool away = false;
       try {
         if (latest) {
           current = store_.latest_version(fingerprint, std::nullopt);
@@ -299,10 +298,11 @@ grpc::Status CalibrationService::WatchCalibration(
           current = versions_.get(fingerprint, *target);
         }
         resolved = true;
+        away = false;
       } catch (const StoreUnavailable& e) {
         if (!resolved) throw;  // a new stream: UNAVAILABLE, the client may try another replica
         // An open stream outlives an outage of the database and resumes after it.
-        spdlog::warn("WatchCalibration: {} (the stream waits for the database)", e.what());
+        if (!away) spdlog::warn("WatchCalibration: {} (the stream waits for it)", e.what());
         away = true;
       }
       if (current && current->version != sent) {
