@@ -65,9 +65,9 @@ void Listener::run() {
     std::unique_ptr<Connection> c;
     try {
       c = std::make_unique<Connection>(uri_, password_file_);
-      std::string listen = "LISTEN ";
-      listen.append(kChangeChannel);
-      c->run(listen);
+      std::string statement = "LISTEN ";
+      statement.append(kChangeChannel);
+      c->run(statement);
     } catch (const StoreError& e) {
       if (!warned) spdlog::warn("change listener: {} (retrying)", e.what());
       warned = true;
