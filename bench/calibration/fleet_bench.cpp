@@ -201,7 +201,8 @@ int main(int argc, char** argv) {
   const double cpu0 = cpu_seconds();
   const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, 4);
   const double cpu1 = cpu_seconds();
-  const double service = service_rows_per_second(server.create_database("service"), records, 4);
+  const std::string service_uri = server.create_database("service");
+  const double service = service_rows_per_second(service_uri, records, 4);
   const double cpu2 = cpu_seconds();
   std::printf(
       "ingest CPU in this process (clients and replicas; the PostgreSQL backends are not "
@@ -211,6 +212,26 @@ int main(int argc, char** argv) {
       "ingest, durable acks, 1000-row batches: raw COPY (4 connections) %.0f rows/s | service (2 "
       "replicas, 4 clients) %.0f rows/s | service/raw %.2f\n",
       raw, service, service / raw);
+  {
+    // On-disk cost: the whole database (tables, indexes, TOAST, summaries) after the ingest, less
+    // an empty store's, per residual; after a CHECKPOINT so that nothing waits in the WAL only.
+    Connection c = connect(service_uri);
+    exec(c.get(), "CHECKPOINT");
+    const std::string empty = server.create_database("empty");
+    { cal::CalibrationServer schema_only(replica_config(empty)); }
+    auto size_of = [&](const std::string& uri) {
+      Connection d = connect(uri);
+      std::unique_ptr<PGresult, decltype(&PQclear)> r(
+          PQexec(d.get(), "SELECT pg_database_size(current_database())"), &PQclear);
+      if (PQresultStatus(r.get()) != PGRES_TUPLES_OK) fail("pg_database_size", d.get());
+      return std::stod(PQgetvalue(r.get(), 0, 0));
+    };
+    const double bytes = (size_of(service_uri) - size_of(empty)) / n;
+    std::printf(
+        "on disk: %.0f bytes per residual (database size after ingest, less an empty "
+        "store's); 1 TB holds %.2e residuals\n",
+        bytes, 1e12 / bytes);
+  }
 
   // 2. GetCalibration through one replica.
   {

@@ -9,8 +9,8 @@
 #            (default /tmp/clearcert-fleet; reused when it already holds a cluster)
 # --pg-port  PostgreSQL's loopback port (default 55432)
 # --ports    the replicas' gRPC ports (default 50061,50062)
-# --check    bring the fleet up, push residuals through one replica, freeze, move an alias
-#            through the other, read it back through both, then stop everything
+# --check    bring the fleet up, push residuals through both replicas, freeze and move an alias
+#            through one while the other watches it, read it back through both, stop everything
 #
 # Without --check it stays in the foreground until Ctrl-C, then stops the replicas and
 # PostgreSQL. Plaintext gRPC on 127.0.0.1: for a machine of your own; production replicas use
@@ -117,11 +117,23 @@ if [[ -n $check ]]; then
       done
     done
   } >"$residuals"
-  calib --address "$a" submit "$residuals"
+  calib --address "$all" submit "$residuals"
   calib --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.1 --note "fleet check"
   calib --address "$b" alias --fingerprint fleetcheck production 1
+  # A watch on the last replica sees the next move, made through the first (LISTEN/NOTIFY).
+  calib --address "$b" watch --fingerprint fleetcheck --alias production --count 2 >"$dir/check-watch.txt" &
+  watch=$!
+  sleep 0.5
+  calib --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.05 --note "fleet check 2"
+  calib --address "$a" alias --fingerprint fleetcheck production 2
+  for _ in $(seq 50); do kill -0 "$watch" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$watch" 2>/dev/null; then
+    kill "$watch"; echo "fleet: the watch on $b did not see the alias move made through $a" >&2; exit 1
+  fi
+  wait "$watch"
+  sed 's/^/watch on '"$b"': /' "$dir/check-watch.txt"
   for address in "$a" "$b"; do
-    calib --address "$address" get --fingerprint fleetcheck --statistic nominal --eta 0.1 --alias production
+    calib --address "$address" get --fingerprint fleetcheck --statistic nominal --eta 0.05 --alias production
   done
   echo "fleet: check passed"
   exit 0
