@@ -29,7 +29,10 @@ add_library(clearcert_calibration_service
   src/server.cpp
   src/service.cpp
   src/session_codec.cpp
+  src/session_summary.cpp
+  src/postgres/session_summaries.cpp
   src/sqlite/connection.cpp
+  src/sqlite/session_summaries.cpp
   src/sqlite_store.cpp
   src/validation.cpp)
 target_compile_options(clearcert_calibration_service PRIVATE ${CLEARCERT_WARNINGS})

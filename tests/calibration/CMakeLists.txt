@@ -76,3 +76,11 @@ clearcert_add_test(NAME calibration_reflection_test SOURCES reflection_test.cpp
 target_compile_definitions(calibration_reflection_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
 add_dependencies(calibration_reflection_test clearcert-calibration)
+
+# Per-session summaries (FreezeVersion in sessions, not windows) against a recomputation from the
+# windows, on SQLite and on one real PostgreSQL server for the binary.
+clearcert_add_test(NAME calibration_session_summary_test ONE_PROCESS
+                   SOURCES session_summary_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+target_include_directories(calibration_session_summary_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)

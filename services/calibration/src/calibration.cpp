@@ -9,6 +9,18 @@ Proportion to_proportion(const clearcert::Proportion& p) {
   return {p.successes, p.trials, p.value, p.lower, p.upper};
 }
 
+// n, k and q̂ per η from the unit scores.
+VersionInfo version_of(std::span<const double> scores, std::span<const double> etas) {
+  VersionInfo v;
+  v.n = scores.size();
+  for (double eta : etas) {
+    const std::optional<std::size_t> k = conformal_rank(scores.size(), eta);
+    v.quantiles.push_back({eta, k ? std::optional<std::uint64_t>(*k) : std::nullopt,
+                           conformal_quantile(scores, eta)});
+  }
+  return v;
+}
+
 }  // namespace
 
 VersionInfo compute_version(WindowSet set, std::span<const double> etas) {
@@ -17,16 +29,23 @@ VersionInfo compute_version(WindowSet set, std::span<const double> etas) {
   for (const StoredWindow& w : set.windows) {
     residuals.push_back({w.unit, window_residual(w.plan_time_margin, w.realized_certified_margin)});
   }
-  const std::vector<double> scores = unit_scores(residuals);
-  VersionInfo v;
-  v.n = scores.size();
+  VersionInfo v = version_of(unit_scores(residuals), etas);
   v.windows = set.windows.size();
   v.sessions = std::move(set.sessions);
-  for (double eta : etas) {
-    const std::optional<std::size_t> k = conformal_rank(scores.size(), eta);
-    v.quantiles.push_back({eta, k ? std::optional<std::uint64_t>(*k) : std::nullopt,
-                           conformal_quantile(scores, eta)});
+  return v;
+}
+
+VersionInfo compute_version(SessionSummaries summaries, std::span<const double> etas) {
+  std::vector<double> scores;
+  scores.reserve(summaries.summaries.size());
+  std::uint64_t windows = 0;
+  for (const SessionSummary& s : summaries.summaries) {
+    scores.push_back(s.unit_score);
+    windows += s.windows;
   }
+  VersionInfo v = version_of(scores, etas);
+  v.windows = windows;
+  v.sessions = std::move(summaries.sessions);
   return v;
 }
 

@@ -15,6 +15,10 @@ namespace clearcert::calibration {
 // residual s = window_residual(m̂, h_c), unit score = max over the unit's windows.
 VersionInfo compute_version(WindowSet set, std::span<const double> etas);
 
+// The same version from the sessions' summaries (their unit scores and window counts): equal,
+// bit for bit, to compute_version over the windows the summaries were kept from.
+VersionInfo compute_version(SessionSummaries summaries, std::span<const double> etas);
+
 // Coverage, certificate rate and unit false certification with Wilson intervals.
 HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho);
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "postgres/connection.hpp"
+#include "postgres/session_summaries.hpp"
 #include "session_codec.hpp"
 
 namespace clearcert::calibration {
@@ -116,6 +117,8 @@ const std::vector<Migration>& migrations() {
             FOR EACH ROW EXECUTE FUNCTION clearcert_versions_immutable())sql",
         R"sql(CREATE TRIGGER version_sessions_no_truncate BEFORE TRUNCATE ON version_sessions
             FOR EACH STATEMENT EXECUTE FUNCTION clearcert_versions_immutable())sql"}},
+      // A freeze reads one row per session instead of every window (session_summaries.hpp).
+      {2, "per-session summaries and tags", postgres::session_summary_migration()},
   };
   return kMigrations;
 }
@@ -221,7 +224,8 @@ class PostgresStore final : public ResidualStore {
         "$9::float8[], $10::text[], $11::text[]) WITH ORDINALITY "
         "AS u(f, s, se, w, v, m, h, d, t, si, c, ord) "
         "ORDER BY f COLLATE \"C\", s COLLATE \"C\", se COLLATE \"C\", w, ord "
-        "ON CONFLICT DO NOTHING";
+        "ON CONFLICT DO NOTHING" +
+        std::string(postgres::kInsertedKeys);
     const std::size_t n = records.size();
     auto texts = [&](std::string ResidualRecord::*field) {
       ArrayParam a(postgres::kText, n);
@@ -251,7 +255,9 @@ class PostgresStore final : public ResidualStore {
         .int64(now_unix_ms());
     return with_retry([&](Connection& c) {
       Transaction tx(c);
-      const std::uint64_t stored = c.exec(kInsert, p).affected();
+      const Result inserted = c.exec(kInsert, p);
+      postgres::add_session_summaries(c, records, inserted);
+      const auto stored = static_cast<std::uint64_t>(inserted.rows());
       tx.commit();
       return SubmitResult{stored, n - stored};
     });
@@ -295,6 +301,16 @@ class PostgresStore final : public ResidualStore {
           Params().text(fingerprint).text(statistic), [](const Result&, int) { return true; },
           nullptr, out);
     }
+    tx.commit();
+    return out;
+  }
+
+  SessionSummaries list_session_summaries(const std::string& fingerprint,
+                                          const std::string& statistic,
+                                          const SessionSelection& selection) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    SessionSummaries out = postgres::read_session_summaries(*c, fingerprint, statistic, selection);
     tx.commit();
     return out;
   }

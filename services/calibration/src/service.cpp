@@ -72,12 +72,13 @@ SessionSelection selection_of(const v1::SessionSelection& in, bool has, const st
 }
 
 // With an explicit list, every listed session must have stored windows.
-void require_listed_sessions_present(const SessionSelection& selection, const WindowSet& set,
+void require_listed_sessions_present(const SessionSelection& selection,
+                                     const std::vector<std::string>& sessions,
                                      const std::string& field) {
   const auto* list = std::get_if<SessionList>(&selection);
   if (!list) return;
   for (std::size_t i = 0; i < list->sessions.size(); ++i) {
-    require(std::binary_search(set.sessions.begin(), set.sessions.end(), list->sessions[i]),
+    require(std::binary_search(sessions.begin(), sessions.end(), list->sessions[i]),
             field + ".sessions[" + std::to_string(i) + "]",
             "no residuals stored for session \"" + list->sessions[i] +
                 "\" with this fingerprint and statistic");
@@ -155,15 +156,17 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
     require(request->note().size() <= 4096, "note", "must be at most 4096 bytes");
 
     const double t0 = thread_cpu_ms();
-    WindowSet windows = store_.list_windows(request->fingerprint(), statistic, selection);
-    require_listed_sessions_present(selection, windows, "selection");
+    // One summary per session, kept on ingest: the cost is in sessions, not windows.
+    SessionSummaries sessions =
+        store_.list_session_summaries(request->fingerprint(), statistic, selection);
+    require_listed_sessions_present(selection, sessions.sessions, "selection");
     const double t1 = thread_cpu_ms();
-    if (windows.windows.empty()) {
+    if (sessions.sessions.empty()) {
       throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
                     "no residuals stored for fingerprint " + request->fingerprint() +
                         ", statistic " + statistic + " and selection " + describe(selection)};
     }
-    VersionInfo v = compute_version(std::move(windows), etas);
+    VersionInfo v = compute_version(std::move(sessions), etas);
     const double t2 = thread_cpu_ms();
     v.fingerprint = request->fingerprint();
     v.statistic = statistic;
@@ -320,7 +323,7 @@ grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
     const Quantile& q = require_quantile(v, request->eta());
     const std::vector<std::string> calibration = store_.version_sessions(fingerprint, v.version);
     WindowSet set = store_.list_windows(fingerprint, v.statistic, selection);
-    require_listed_sessions_present(selection, set, "selection");
+    require_listed_sessions_present(selection, set.sessions, "selection");
     std::vector<StoredWindow>& windows = set.windows;
     auto in_calibration = [&](const StoredWindow& w) {
       return std::binary_search(calibration.begin(), calibration.end(), set.sessions[w.unit]);

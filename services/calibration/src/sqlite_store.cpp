@@ -15,6 +15,7 @@
 
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
+#include "sqlite/session_summaries.hpp"
 
 namespace clearcert::calibration {
 namespace {
@@ -155,6 +156,8 @@ const std::vector<Migration>& migrations() {
             FROM residual_windows w
             JOIN partitions p ON p.id = w.partition_id
             JOIN sessions s ON s.id = w.session_id)sql"}},
+      // A freeze reads one row per session instead of every window (session_summaries.hpp).
+      {3, "per-session summaries and tags", sqlite::session_summary_migration()},
   };
   return kMigrations;
 }
@@ -278,6 +281,23 @@ class SqliteStore final : public ResidualStore {
         out = partition_windows(*c, *partition, selection);
       }
     }
+    tx.commit();
+    return out;
+  }
+
+  SessionSummaries list_session_summaries(const std::string& fingerprint,
+                                          const std::string& statistic,
+                                          const SessionSelection& selection) override {
+    Lease c(*this);
+    Transaction tx(*c, Transaction::Kind::kRead);
+    std::optional<std::int64_t> partition;
+    {
+      Use s(c->prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
+      s->bind(1, fingerprint).bind(2, statistic);
+      if (s->step()) partition = s->int64(0);
+    }
+    SessionSummaries out;
+    if (partition) out = sqlite::read_session_summaries(*c, *partition, selection);
     tx.commit();
     return out;
   }
@@ -487,11 +507,16 @@ class SqliteStore final : public ResidualStore {
     const ResidualRecord* run = nullptr;
     std::int64_t partition = 0;
     std::int64_t session = 0;
+    sqlite::SessionRun inserted;  // what the run adds to its session's summary
     for (const ResidualRecord& r : b.records) {
       const bool same_partition =
           run && r.fingerprint == run->fingerprint && r.statistic == run->statistic;
       if (!same_partition) partition = partition_id(r.fingerprint, r.statistic);
-      if (!same_partition || r.session != run->session) session = session_id(partition, r.session);
+      if (!same_partition || r.session != run->session) {
+        inserted.flush(writer_);
+        session = session_id(partition, r.session);
+        inserted.start(partition, session);
+      }
       run = &r;
       Use s(insert);  // the records outlive the step: bind their strings without copies
       s->bind(1, partition)
@@ -508,10 +533,12 @@ class SqliteStore final : public ResidualStore {
       s->run();
       if (sqlite3_changes(writer_.handle()) > 0) {
         ++b.result.stored;
+        inserted.add(r);
       } else {
         ++b.result.duplicates;
       }
     }
+    inserted.flush(writer_);
   }
 
   void commit_group(const std::vector<PendingBatch*>& group) {

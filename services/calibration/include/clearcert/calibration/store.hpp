@@ -53,6 +53,26 @@ struct WindowSet {
   std::vector<StoredWindow> windows;
 };
 
+// What one session contributes, kept up to date on ingest so that a freeze costs sessions,
+// not windows. Every field is a max, a min or a count over the session's stored windows, so
+// it does not depend on the order they arrived in.
+struct SessionSummary {
+  std::uint64_t windows = 0;
+  double unit_score = 0;      // max_w window_residual(m̂, h_c): the conformal unit score
+  double coverage_slack = 0;  // min_w (d* − m̂)
+};
+
+// summaries[u] is the summary of sessions[u] (ascending), exactly the sessions list_windows
+// returns for the same selection.
+struct SessionSummaries {
+  std::vector<std::string> sessions;
+  std::vector<SessionSummary> summaries;
+};
+
+// The summaries of a window set, computed from its windows: the reference every store's
+// list_session_summaries must equal, and the default for a store that keeps none.
+SessionSummaries summarize_windows(const WindowSet& set);
+
 class ResidualStore {
  public:
   virtual ~ResidualStore() = default;
@@ -63,6 +83,15 @@ class ResidualStore {
   // selects exactly the listed sessions that have windows.
   virtual WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
                                  const SessionSelection& selection) = 0;
+
+  // The summaries of the sessions list_windows would select, read without reading windows
+  // (both stores maintain them in the transaction that stores the windows). The default
+  // computes them from list_windows.
+  virtual SessionSummaries list_session_summaries(const std::string& fingerprint,
+                                                  const std::string& statistic,
+                                                  const SessionSelection& selection) {
+    return summarize_windows(list_windows(fingerprint, statistic, selection));
+  }
 
   // Stores `version` (its `version` field is ignored; `sessions` is the exact session set)
   // under the next number of its fingerprint and returns that number.

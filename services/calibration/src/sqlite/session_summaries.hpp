@@ -1,0 +1,42 @@
+// The SQLite store's per-session summaries (store.hpp, SessionSummary): the tables and their
+// back-fill (migration 3), their upkeep inside the writer's transaction, and their reads.
+// A summary row only ever grows by windows the same transaction inserted, so a re-sent window
+// (ON CONFLICT DO NOTHING, no change) and a rolled-back batch leave it as it was.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "clearcert/calibration/store.hpp"
+#include "clearcert/calibration/types.hpp"
+#include "session_summary.hpp"
+#include "sqlite/connection.hpp"
+
+namespace clearcert::calibration::sqlite {
+
+// Creates session_summaries and session_tags and fills them from residual_windows.
+const std::vector<std::string_view>& session_summary_migration();
+
+// The windows of one run of a batch (consecutive records of one session) that were actually
+// inserted; flush() adds them to the session's summary and tags.
+class SessionRun {
+ public:
+  void start(std::int64_t partition, std::int64_t session);
+  void add(const ResidualRecord& r);
+  void flush(Connection& writer);
+
+ private:
+  std::int64_t partition_ = 0;
+  std::int64_t session_ = 0;
+  SessionAccumulator windows_;
+  std::vector<std::pair<std::string_view, std::string_view>> tags_;  // (key, value), distinct
+};
+
+// The summaries of the partition's sessions that `selection` keeps, in name order.
+SessionSummaries read_session_summaries(Connection& c, std::int64_t partition,
+                                        const SessionSelection& selection);
+
+}  // namespace clearcert::calibration::sqlite
