@@ -1,7 +1,14 @@
 # Calibration service benchmarks: docs/benchmarks.md, section "Calibration service".
 find_package(SQLite3 REQUIRED)
 find_package(CLI11 REQUIRED)
-add_executable(calibration_bench calibration_bench.cpp)
+find_package(PostgreSQL REQUIRED)
+# The real PostgreSQL server of the tests (tests/calibration/postgres_server.hpp), compiled in;
+# and the service's private calibration.hpp, to time the freeze's two paths without gRPC.
+add_executable(calibration_bench calibration_bench.cpp
+               ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
 target_compile_options(calibration_bench PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(calibration_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
 target_link_libraries(calibration_bench PRIVATE clearcert_calibration_service
-                      clearcert_calibration_client SQLite::SQLite3 CLI11::CLI11)
+                      clearcert_calibration_client SQLite::SQLite3 CLI11::CLI11
+                      PostgreSQL::PostgreSQL)

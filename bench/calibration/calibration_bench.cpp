@@ -3,7 +3,12 @@
 //      SQLite (WAL, synchronous=FULL) — side by side, in the same run, with raw SQLite inserts of
 //      the same rows in 1 000-row transactions; the ratio is the service's overhead;
 //   2. GetCalibration latency on loopback, p50 / p99 / max over sequential calls;
-//   3. FreezeVersion over 1 000 000 stored units (one window each).
+//   3. FreezeVersion over 1 000 000 stored units (one window each);
+//   4. FreezeVersion's work (read + compute) from every window (the old path) and from the
+//      per-session summaries (the new one), side by side on SQLite and on a real PostgreSQL
+//      server started for the run, after a bulk load through append_residuals (its rate is the
+//      ingest cost, summaries included); then the FreezeVersion RPC end to end. The size
+//      is opt-in: --freeze-sessions 10000 --freeze-windows 1000 (10^7 windows).
 // The database lives in --dir (default: the current directory), on a real disk: fsync must
 // mean something.
 #include <sqlite3.h>
@@ -19,8 +24,11 @@
 
 #include "clearcert/calibration/client.hpp"
 #include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
+#include "calibration.hpp"
+#include "postgres_server.hpp"
 
 namespace cal = clearcert::calibration;
 using Clock = std::chrono::steady_clock;
@@ -180,6 +188,82 @@ double service_rows_per_second(const std::filesystem::path& dir,
   return static_cast<double>(records.size()) / seconds_since(start);
 }
 
+// 4. Loads `sessions` x `windows` through the store's bulk path, then times the freeze's work
+// both ways. Returns false when the two versions differ.
+bool compare_freeze_paths(const char* name, cal::ResidualStore& store, std::size_t sessions,
+                          std::size_t windows) {
+  const std::string fp = "c0c0c0c0c0c0c0c0";
+  const std::size_t per_batch = std::max<std::size_t>(1, 10'000 / windows);  // ~10^4 rows
+  const double cpu0 = cpu_seconds();
+  const auto t0 = Clock::now();
+  for (std::size_t s = 0; s < sessions; s += per_batch) {
+    store.append_residuals(make(s, std::min(per_batch, sessions - s), windows, fp));
+  }
+  const double load = seconds_since(t0);
+  const double rows = static_cast<double>(sessions * windows);
+  std::printf("%s: bulk load of %zu sessions x %zu windows, %zu-row batches: %.0f rows/s, %.2f "
+              "us CPU/row (client side only for PostgreSQL)\n",
+              name, sessions, windows, per_batch * windows, rows / load,
+              (cpu_seconds() - cpu0) / rows * 1e6);
+
+  const std::vector<double> etas = {0.1, 0.05};
+  auto best_of = [](int runs, auto&& body) {
+    double best = 1e300;
+    for (int i = 0; i < runs; ++i) {
+      const auto t = Clock::now();
+      body();
+      best = std::min(best, seconds_since(t));
+    }
+    return best;
+  };
+  cal::VersionInfo from_windows;
+  const double old_path = best_of(2, [&] {
+    from_windows = cal::compute_version(store.list_windows(fp, "cvar0.30", cal::AllSessions{}),
+                                        etas);
+  });
+#ifdef CLEARCERT_BENCH_BASELINE  // the parent commit's store: no summaries to read
+  std::printf("%s: freeze work over %llu units, %llu windows: from windows %.3f s\n", name,
+              static_cast<unsigned long long>(from_windows.n),
+              static_cast<unsigned long long>(from_windows.windows), old_path);
+  return true;
+#else
+  cal::VersionInfo from_summaries;
+  const double new_path = best_of(5, [&] {
+    from_summaries = cal::compute_version(
+        store.list_session_summaries(fp, "cvar0.30", cal::AllSessions{}), etas);
+  });
+  bool same = from_windows.n == from_summaries.n &&
+              from_windows.windows == from_summaries.windows &&
+              from_windows.sessions == from_summaries.sessions;
+  for (std::size_t i = 0; i < etas.size(); ++i) {
+    same = same && from_windows.quantiles[i].k == from_summaries.quantiles[i].k &&
+           std::bit_cast<std::uint64_t>(from_windows.quantiles[i].q_hat) ==
+               std::bit_cast<std::uint64_t>(from_summaries.quantiles[i].q_hat);
+  }
+  std::printf(
+      "%s: freeze work (read + compute, best of 2 / 5) over %llu units, %llu windows: from "
+      "windows %.3f s | from summaries %.4f s | windows/summaries %.0fx | versions %s\n",
+      name, static_cast<unsigned long long>(from_summaries.n),
+      static_cast<unsigned long long>(from_summaries.windows), old_path, new_path,
+      old_path / new_path, same ? "identical" : "DIFFER");
+  return same;
+#endif
+}
+
+// The FreezeVersion RPC end to end (gRPC, the service, create_version) on `database`.
+void freeze_rpc(const char* name, const std::filesystem::path& dir, const std::string& database) {
+  cal::ServerConfig config = config_in(dir);
+  config.database = database;
+  cal::CalibrationServer server(config);
+  cal::Client client = client_of(server.port());
+  const auto t = Clock::now();
+  const cal::VersionInfo v = client.freeze_version(
+      {"c0c0c0c0c0c0c0c0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+  std::printf("%s: FreezeVersion RPC over %llu units, %llu windows: %.3f s wall\n", name,
+              static_cast<unsigned long long>(v.n), static_cast<unsigned long long>(v.windows),
+              seconds_since(t));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -192,10 +276,18 @@ int main(int argc, char** argv) {
   app.add_option("--ingest", ingest, "residuals for the ingest comparison")->capture_default_str();
   app.add_option("--units", units, "stored units for FreezeVersion")->capture_default_str();
   app.add_option("--gets", gets, "GetCalibration calls")->capture_default_str();
+  std::size_t freeze_sessions = 1000;
+  std::size_t freeze_windows = 100;
+  bool comparison_only = false;
+  app.add_option("--freeze-sessions", freeze_sessions, "sessions for the freeze paths (4.)")
+      ->capture_default_str();
+  app.add_option("--freeze-windows", freeze_windows, "windows per session for (4.)")
+      ->capture_default_str();
+  app.add_flag("--freeze-comparison-only", comparison_only, "run only (4.)");
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);
-  for (const char* d : {"raw", "service", "get", "freeze"})
+  for (const char* d : {"raw", "service", "get", "freeze", "paths"})
     std::filesystem::create_directories(dir / d);
 
   double load[3] = {0, 0, 0};
@@ -203,6 +295,7 @@ int main(int argc, char** argv) {
   std::printf("machine: %u hardware threads, load average %.2f at start\n",
               std::thread::hardware_concurrency(), load[0]);
 
+  if (!comparison_only) {
   // 1. Ingest: SQLite alone, then the service, the same rows.
   const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
   const double cpu0 = cpu_seconds();
@@ -261,6 +354,28 @@ int main(int argc, char** argv) {
     std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s wall, %.2f s CPU\n",
                 static_cast<unsigned long long>(v.n), wall, cpu_seconds() - cpu_before);
   }
+  }
+
+  // 4. The freeze from windows and from summaries, on both back ends.
+  bool same = true;
+  {
+    const auto database = dir / "paths/calibration.db";
+    {
+      auto store = cal::open_sqlite_store(database);
+      same = compare_freeze_paths("sqlite", *store, freeze_sessions, freeze_windows) && same;
+    }
+    freeze_rpc("sqlite", dir / "paths", database.string());
+  }
+  if (const auto why = cal::testing::PostgresServer::unavailable()) {
+    std::printf("postgres: skipped (%s)\n", why->c_str());
+  } else {
+    cal::testing::PostgresServer server;
+    {
+      auto store = cal::open_postgres_store(server.uri());
+      same = compare_freeze_paths("postgres", *store, freeze_sessions, freeze_windows) && same;
+    }
+    freeze_rpc("postgres", dir / "paths", server.uri());
+  }
   std::filesystem::remove_all(dir);
-  return 0;
+  return same ? 0 : 1;
 }
