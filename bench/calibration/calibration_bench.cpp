@@ -22,12 +22,12 @@
 #include <filesystem>
 #include <thread>
 
+#include "calibration.hpp"
 #include "clearcert/calibration/client.hpp"
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
-#include "calibration.hpp"
 #include "postgres_server.hpp"
 
 namespace cal = clearcert::calibration;
@@ -201,10 +201,11 @@ bool compare_freeze_paths(const char* name, cal::ResidualStore& store, std::size
   }
   const double load = seconds_since(t0);
   const double rows = static_cast<double>(sessions * windows);
-  std::printf("%s: bulk load of %zu sessions x %zu windows, %zu-row batches: %.0f rows/s, %.2f "
-              "us CPU/row (client side only for PostgreSQL)\n",
-              name, sessions, windows, per_batch * windows, rows / load,
-              (cpu_seconds() - cpu0) / rows * 1e6);
+  std::printf(
+      "%s: bulk load of %zu sessions x %zu windows, %zu-row batches: %.0f rows/s, %.2f "
+      "us CPU/row (client side only for PostgreSQL)\n",
+      name, sessions, windows, per_batch * windows, rows / load,
+      (cpu_seconds() - cpu0) / rows * 1e6);
 
   const std::vector<double> etas = {0.1, 0.05};
   auto best_of = [](int runs, auto&& body) {
@@ -218,8 +219,8 @@ bool compare_freeze_paths(const char* name, cal::ResidualStore& store, std::size
   };
   cal::VersionInfo from_windows;
   const double old_path = best_of(2, [&] {
-    from_windows = cal::compute_version(store.list_windows(fp, "cvar0.30", cal::AllSessions{}),
-                                        etas);
+    from_windows =
+        cal::compute_version(store.list_windows(fp, "cvar0.30", cal::AllSessions{}), etas);
   });
 #ifdef CLEARCERT_BENCH_BASELINE  // the parent commit's store: no summaries to read
   std::printf("%s: freeze work over %llu units, %llu windows: from windows %.3f s\n", name,
@@ -257,8 +258,8 @@ void freeze_rpc(const char* name, const std::filesystem::path& dir, const std::s
   cal::CalibrationServer server(config);
   cal::Client client = client_of(server.port());
   const auto t = Clock::now();
-  const cal::VersionInfo v = client.freeze_version(
-      {"c0c0c0c0c0c0c0c0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+  const cal::VersionInfo v =
+      client.freeze_version({"c0c0c0c0c0c0c0c0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
   std::printf("%s: FreezeVersion RPC over %llu units, %llu windows: %.3f s wall\n", name,
               static_cast<unsigned long long>(v.n), static_cast<unsigned long long>(v.windows),
               seconds_since(t));
@@ -296,64 +297,65 @@ int main(int argc, char** argv) {
               std::thread::hardware_concurrency(), load[0]);
 
   if (!comparison_only) {
-  // 1. Ingest: SQLite alone, then the service, the same rows.
-  const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
-  const double cpu0 = cpu_seconds();
-  const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
-  const double cpu1 = cpu_seconds();
-  const double service = service_rows_per_second(dir / "service", records, 4);
-  const double cpu2 = cpu_seconds();
-  const double n = static_cast<double>(records.size());
-  std::printf(
-      "ingest CPU (process user+sys, client and server): raw SQLite %.2f us/row | service %.2f "
-      "us/row | ratio %.2f\n",
-      (cpu1 - cpu0) / n * 1e6, (cpu2 - cpu1) / n * 1e6, (cpu2 - cpu1) / (cpu1 - cpu0));
-  std::printf(
-      "ingest, durable acks, 1000-row batches: raw SQLite %.0f rows/s | service (4 clients) %.0f "
-      "rows/s | service/raw %.2f\n",
-      raw, service, service / raw);
-
-  // 2. GetCalibration on loopback.
-  {
-    cal::CalibrationServer server(config_in(dir / "get"));
-    cal::Client client = client_of(server.port());
-    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
-    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
-    client.set_alias("a7f3dab546d09f99", "production", 1);
-    std::vector<double> us;
-    us.reserve(gets);
-    for (std::size_t i = 0; i < gets + 1000; ++i) {
-      const auto t = Clock::now();
-      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
-      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
-    }
-    std::sort(us.begin(), us.end());
+    // 1. Ingest: SQLite alone, then the service, the same rows.
+    const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
+    const double cpu0 = cpu_seconds();
+    const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
+    const double cpu1 = cpu_seconds();
+    const double service = service_rows_per_second(dir / "service", records, 4);
+    const double cpu2 = cpu_seconds();
+    const double n = static_cast<double>(records.size());
     std::printf(
-        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
-        "%.0f us\n",
-        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
-  }
+        "ingest CPU (process user+sys, client and server): raw SQLite %.2f us/row | service %.2f "
+        "us/row | ratio %.2f\n",
+        (cpu1 - cpu0) / n * 1e6, (cpu2 - cpu1) / n * 1e6, (cpu2 - cpu1) / (cpu1 - cpu0));
+    std::printf(
+        "ingest, durable acks, 1000-row batches: raw SQLite %.0f rows/s | service (4 clients) %.0f "
+        "rows/s | service/raw %.2f\n",
+        raw, service, service / raw);
 
-  // 3. FreezeVersion over `units` stored units.
-  {
-    const cal::ServerConfig config = config_in(dir / "freeze");
+    // 2. GetCalibration on loopback.
     {
-      auto store = cal::open_sqlite_store(config.database);
-      for (std::size_t s = 0; s < units; s += 10'000) {
-        store->append_residuals(
-            make(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
+      cal::CalibrationServer server(config_in(dir / "get"));
+      cal::Client client = client_of(server.port());
+      client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
+      client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+      client.set_alias("a7f3dab546d09f99", "production", 1);
+      std::vector<double> us;
+      us.reserve(gets);
+      for (std::size_t i = 0; i < gets + 1000; ++i) {
+        const auto t = Clock::now();
+        client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
+        if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
       }
+      std::sort(us.begin(), us.end());
+      std::printf(
+          "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | "
+          "max "
+          "%.0f us\n",
+          us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
     }
-    cal::CalibrationServer server(config);
-    cal::Client client = client_of(server.port());
-    const double cpu_before = cpu_seconds();
-    const auto t = Clock::now();
-    const cal::VersionInfo v = client.freeze_version(
-        {"b0b0b0b0b0b0b0b0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
-    const double wall = seconds_since(t);
-    std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s wall, %.2f s CPU\n",
-                static_cast<unsigned long long>(v.n), wall, cpu_seconds() - cpu_before);
-  }
+
+    // 3. FreezeVersion over `units` stored units.
+    {
+      const cal::ServerConfig config = config_in(dir / "freeze");
+      {
+        auto store = cal::open_sqlite_store(config.database);
+        for (std::size_t s = 0; s < units; s += 10'000) {
+          store->append_residuals(
+              make(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
+        }
+      }
+      cal::CalibrationServer server(config);
+      cal::Client client = client_of(server.port());
+      const double cpu_before = cpu_seconds();
+      const auto t = Clock::now();
+      const cal::VersionInfo v = client.freeze_version(
+          {"b0b0b0b0b0b0b0b0", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+      const double wall = seconds_since(t);
+      std::printf("FreezeVersion over %llu units (eta 0.1, 0.05): %.2f s wall, %.2f s CPU\n",
+                  static_cast<unsigned long long>(v.n), wall, cpu_seconds() - cpu_before);
+    }
   }
 
   // 4. The freeze from windows and from summaries, on both back ends.

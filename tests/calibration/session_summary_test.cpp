@@ -9,14 +9,18 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
+#include <ostream>
 #include <random>
+#include <span>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -52,27 +56,28 @@ struct BackendFactory {
   std::function<Backend()> fresh;
 };
 
+void PrintTo(const BackendFactory& f, std::ostream* os) { *os << f.name; }
+
 BackendFactory sqlite_backend() {
   return {"sqlite", [] { return std::optional<std::string>(); },
           [] {
             auto dir = std::make_shared<testing::TempDir>();
             const auto path = dir->path() / "store.sqlite";
-            return Backend{[path] { return open_sqlite_store(path); },
-                           [path](const std::string& sql) {
-                             sqlite3* db = nullptr;
-                             char* error = nullptr;
-                             if (sqlite3_open(path.c_str(), &db) != SQLITE_OK ||
-                                 sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error) !=
-                                     SQLITE_OK) {
-                               ADD_FAILURE() << sql << ": " << sqlite3_errmsg(db);
-                             }
-                             sqlite3_free(error);
-                             sqlite3_close(db);
-                           },
-                           {"DROP TABLE session_summaries", "DROP TABLE session_tags",
-                            "DELETE FROM schema_migrations WHERE version = 3",
-                            "PRAGMA user_version = 2"},
-                           dir};
+            return Backend{
+                [path] { return open_sqlite_store(path); },
+                [path](const std::string& sql) {
+                  sqlite3* db = nullptr;
+                  char* error = nullptr;
+                  if (sqlite3_open(path.c_str(), &db) != SQLITE_OK ||
+                      sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error) != SQLITE_OK) {
+                    ADD_FAILURE() << sql << ": " << sqlite3_errmsg(db);
+                  }
+                  sqlite3_free(error);
+                  sqlite3_close(db);
+                },
+                {"DROP TABLE session_summaries", "DROP TABLE session_tags",
+                 "DELETE FROM schema_migrations WHERE version = 3", "PRAGMA user_version = 2"},
+                dir};
           }};
 }
 
@@ -121,11 +126,16 @@ std::vector<ResidualRecord> random_windows(std::mt19937_64& rng, std::size_t cou
   std::uniform_real_distribution<double> u(-2, 2), t(0, 100);
   auto value = [&] {
     switch (pick(rng)) {
-      case 0: return 0.0;
-      case 1: return -0.0;
-      case 2: return std::floor(u(rng) * 1e6);
-      case 3: return std::copysign(1.5e308, u(rng));
-      default: return u(rng);
+      case 0:
+        return 0.0;
+      case 1:
+        return -0.0;
+      case 2:
+        return std::floor(u(rng) * 1e6);
+      case 3:
+        return std::copysign(1.5e308, u(rng));
+      default:
+        return u(rng);
     }
   };
   const std::vector<std::string> sites = {"site-a", "site-b", ""};
@@ -156,8 +166,8 @@ std::vector<ResidualRecord> random_windows(std::mt19937_64& rng, std::size_t cou
 
 std::vector<SessionSelection> selections() {
   return {AllSessions{},
-          SessionList{{"DR_USA/track_3.csv#3", "nope", "DR_USA/track_0.csv#14",
-                       "DR_USA/track_3.csv#3"}},
+          SessionList{
+              {"DR_USA/track_3.csv#3", "nope", "DR_USA/track_0.csv#14", "DR_USA/track_3.csv#3"}},
           TagSelection{"site", "site-a"},
           TagSelection{"site", ""},
           TagSelection{"city", "Pasadena"},
@@ -292,6 +302,26 @@ TEST_P(SessionSummaryTest, TheMigrationBackFillsADatabaseOfThePreviousSchema) {
   for (ResidualRecord& r : more) r.window += 2000;
   EXPECT_GT(store_->append_residuals(more).stored, 0u);
   expect_summaries_match_windows(*store_, "after ingest on the back-filled database");
+}
+
+TEST_P(SessionSummaryTest, ConcurrentOverlappingBatchesCountEveryWindowOnce) {
+  // Four writers send the same pool in different orders: each window is stored by one of them
+  // and must be counted by that one only.
+  std::mt19937_64 rng(11);
+  const std::vector<ResidualRecord> pool = random_windows(rng, 1200);
+  std::vector<std::thread> writers;
+  for (int w = 0; w < 4; ++w) {
+    writers.emplace_back([&, w] {
+      std::vector<ResidualRecord> mine = pool;
+      std::shuffle(mine.begin(), mine.end(), std::mt19937_64(static_cast<std::uint64_t>(w)));
+      for (std::size_t i = 0; i < mine.size(); i += 200) {
+        store_->append_residuals(
+            std::span(mine).subspan(i, std::min<std::size_t>(200, mine.size() - i)));
+      }
+    });
+  }
+  for (std::thread& t : writers) t.join();
+  expect_summaries_match_windows(*store_, "after concurrent writers");
 }
 
 INSTANTIATE_TEST_SUITE_P(BackEnds, SessionSummaryTest,

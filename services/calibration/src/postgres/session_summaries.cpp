@@ -173,8 +173,8 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
   out.summaries.reserve(static_cast<std::size_t>(r.rows()));
   for (int i = 0; i < r.rows(); ++i) {
     out.sessions.emplace_back(r.text(i, 0));
-    out.summaries.push_back({static_cast<std::uint64_t>(r.int64(i, 1)), r.float8(i, 2),
-                             r.float8(i, 3)});
+    out.summaries.push_back(
+        {static_cast<std::uint64_t>(r.int64(i, 1)), r.float8(i, 2), r.float8(i, 3)});
   }
   return out;
 }
