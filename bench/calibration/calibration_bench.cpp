@@ -285,6 +285,8 @@ int main(int argc, char** argv) {
   app.add_option("--freeze-windows", freeze_windows, "windows per session for (4.)")
       ->capture_default_str();
   app.add_flag("--freeze-comparison-only", comparison_only, "run only (4.)");
+  bool skip_postgres = false;
+  app.add_flag("--skip-postgres", skip_postgres, "run (4.) on SQLite only");
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);
@@ -368,7 +370,9 @@ int main(int argc, char** argv) {
     }
     freeze_rpc("sqlite", dir / "paths", database.string());
   }
-  if (const auto why = cal::testing::PostgresServer::unavailable()) {
+  if (skip_postgres) {
+    std::printf("postgres: skipped (--skip-postgres)\n");
+  } else if (const auto why = cal::testing::PostgresServer::unavailable()) {
     std::printf("postgres: skipped (%s)\n", why->c_str());
   } else {
     cal::testing::PostgresServer server;
