@@ -1,13 +1,19 @@
 # Calibration service benchmarks: docs/benchmarks.md, section "Calibration service".
 find_package(SQLite3 REQUIRED)
 find_package(CLI11 REQUIRED)
-add_executable(calibration_bench calibration_bench.cpp)
-target_compile_options(calibration_bench PRIVATE ${CLEARCERT_WARNINGS})
-target_link_libraries(calibration_bench PRIVATE clearcert_calibration_service
-                      clearcert_calibration_client SQLite::SQLite3 CLI11::CLI11)
-
-# On a real PostgreSQL server it starts with the tests' harness (tests/calibration).
 find_package(PostgreSQL REQUIRED)
+# The real PostgreSQL server of the tests (tests/calibration/postgres_server.hpp), compiled in;
+# and the service's private calibration.hpp, to time the freeze's two paths without gRPC.
+add_executable(calibration_bench calibration_bench.cpp
+               ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
+target_compile_options(calibration_bench PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(calibration_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
+target_link_libraries(calibration_bench PRIVATE clearcert_calibration_service
+                      clearcert_calibration_client SQLite::SQLite3 CLI11::CLI11
+                      PostgreSQL::PostgreSQL)
+
+# The fleet store on PostgreSQL (2 replicas, raw COPY alongside), on the tests' real server.
 find_package(spdlog REQUIRED)
 add_executable(fleet_bench fleet_bench.cpp ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
 target_include_directories(fleet_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration)

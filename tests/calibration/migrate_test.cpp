@@ -249,6 +249,22 @@ void expect_same_stores(ResidualStore& sqlite, ResidualStore& postgres,
         expect_same(sqlite.list_windows(f, statistic, selections[i]),
                     postgres.list_windows(f, statistic, selections[i]),
                     f + " " + statistic + " selection " + std::to_string(i));
+        // The summaries the copy filled, against the source's and against its own windows.
+        const SessionSummaries x = sqlite.list_session_summaries(f, statistic, selections[i]);
+        const SessionSummaries y = postgres.list_session_summaries(f, statistic, selections[i]);
+        const SessionSummaries z =
+            summarize_windows(postgres.list_windows(f, statistic, selections[i]));
+        ASSERT_EQ(x.sessions, y.sessions) << f << " " << statistic << " selection " << i;
+        ASSERT_EQ(z.sessions, y.sessions) << f << " " << statistic << " selection " << i;
+        for (std::size_t u = 0; u < y.summaries.size(); ++u) {
+          for (const SessionSummary* other : {&x.summaries[u], &z.summaries[u]}) {
+            EXPECT_EQ(std::make_tuple(other->windows, exact(other->unit_score),
+                                      exact(other->coverage_slack)),
+                      std::make_tuple(y.summaries[u].windows, exact(y.summaries[u].unit_score),
+                                      exact(y.summaries[u].coverage_slack)))
+                << f << " " << statistic << " session " << y.sessions[u];
+          }
+        }
       }
       const auto a = sqlite.latest_version(f, statistic);
       const auto b = postgres.latest_version(f, statistic);

@@ -21,6 +21,7 @@
 #include "clearcert/error.hpp"
 #include "postgres/connection.hpp"
 #include "postgres/copy_in.hpp"
+#include "postgres/session_summaries.hpp"
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
 
@@ -38,15 +39,14 @@ constexpr std::string_view kFlag = "--migrate-from";
 // new schema migration, the copy refuses to run until this file copies or fills what that
 // migration adds and this number follows it: a copy that left empty a table the store
 // maintains would be wrong, and silently so.
-constexpr int kCopiedPostgresSchema = 1;
+constexpr int kCopiedPostgresSchema = 2;
 
 // Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
 // base tables are copied, in the same transaction, with $1 = the copied fingerprints (text[]);
 // none of those had any row in the target before, so a statement fills their part from scratch
 // (INSERT INTO t SELECT ... FROM residuals WHERE fingerprint = ANY ($1) GROUP BY ...).
-const std::vector<std::string_view>& derived_fills() {
-  static const std::vector<std::string_view> kFills = {};
-  return kFills;
+const std::vector<std::string>& derived_fills() {
+  return postgres::session_summary_fill(/*only_listed_fingerprints=*/true);
 }
 
 // Opens the source as the server does (its migrations: a newer schema is refused, an older one
@@ -280,8 +280,8 @@ MigrationReport migrate_sqlite_to_postgres(const std::filesystem::path& sqlite,
     copy_versions(*source, target, report);
     copy_aliases(*source, target, report);
     copy_residuals(*source, target, report);
-    for (std::string_view fill : derived_fills()) {
-      target.run(std::string(fill), Params().array(postgres::kTextArray, text_array(fingerprints)));
+    for (const std::string& fill : derived_fills()) {
+      target.run(fill, Params().array(postgres::kTextArray, text_array(fingerprints)));
     }
     tx.commit();
   } catch (const StoreError& e) {
