@@ -10,6 +10,7 @@
 #include <iostream>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "clearcert/calibration/client.hpp"
 #include "clearcert/calibration/residuals_csv.hpp"
@@ -32,6 +33,7 @@ struct Connection {
   cal::Client connect() const {
     cal::ConnectOptions o;
     o.address = address;
+    o.address_option = "--address";
     o.token = token;
     o.insecure = insecure;
     o.tls_server_name = server_name;
@@ -207,39 +209,65 @@ void alias(const CalibOptions& o) {
             << (previous ? std::to_string(*previous) : "unset") << ")\n";
 }
 
+// One stream at a time; when the replica serving it goes away (the stream ends OK on a clean
+// shutdown, UNAVAILABLE on a crash) a new one starts, which round_robin sends to a live replica.
+// The new stream first repeats the alias's version, which is printed only if it changed. It
+// gives up after kRetries streams in a row that ended without delivering anything or within
+// a second, with a growing pause between them, so a fleet that is down is reported.
 void watch(const CalibOptions& o) {
+  constexpr int kRetries = 5;
   std::mutex m;
   std::condition_variable cv;
   int seen = 0;
-  bool ended = false;
-  cal::StatusCode end_code = cal::StatusCode::kOk;
-  std::string end_message;
+  std::uint64_t last = 0;  // the version printed last; versions start at 1
   cal::Client client = o.connection.connect();
-  auto stream = client.watch_calibration(
-      o.fingerprint, o.alias,
-      [&](const cal::VersionInfo& v) {
-        std::lock_guard lock(m);
-        print_version(v);
-        std::cout.flush();
-        ++seen;
-        cv.notify_all();
-      },
-      [&](cal::StatusCode code, const std::string& message) {
-        std::lock_guard lock(m);
-        ended = true;
-        end_code = code;
-        end_message = message;
-        cv.notify_all();
-      });
-  std::unique_lock lock(m);
-  cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
-  if (!ended) {
+  for (int failures = 0;;) {
+    bool ended = false, delivered = false;
+    cal::StatusCode end_code = cal::StatusCode::kOk;
+    std::string end_message;
+    const auto started = std::chrono::steady_clock::now();
+    auto stream = client.watch_calibration(
+        o.fingerprint, o.alias,
+        [&](const cal::VersionInfo& v) {
+          std::lock_guard lock(m);
+          delivered = true;
+          if (v.version == last || (o.count > 0 && seen >= o.count)) return;
+          print_version(v);
+          std::cout.flush();
+          last = v.version;
+          ++seen;
+          cv.notify_all();
+        },
+        [&](cal::StatusCode code, const std::string& message) {
+          std::lock_guard lock(m);
+          ended = true;
+          end_code = code;
+          end_message = message;
+          cv.notify_all();
+        });
+    std::unique_lock lock(m);
+    cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
+    if (!ended) {
+      lock.unlock();
+      stream->cancel();
+      stream->wait();
+      return;
+    }
     lock.unlock();
-    stream->cancel();
-    stream->wait();
-    return;
+    stream->wait();  // its callbacks are done before the next stream's locals exist
+    const bool replica_gone =
+        end_code == cal::StatusCode::kOk || end_code == cal::StatusCode::kUnavailable;
+    if (delivered || std::chrono::steady_clock::now() - started > std::chrono::seconds(1)) {
+      failures = 0;
+    }
+    if (!replica_gone || ++failures > kRetries) {
+      if (end_code == cal::StatusCode::kOk) return;
+      throw cal::RpcError(end_code, end_message);
+    }
+    std::cerr << "calib watch: stream ended (" << cal::status_code_name(end_code)
+              << (end_message.empty() ? "" : ": " + end_message) << "); reconnecting\n";
+    std::this_thread::sleep_for(std::chrono::milliseconds(100) * (1 << failures));
   }
-  if (end_code != cal::StatusCode::kOk) throw cal::RpcError(end_code, end_message);
 }
 
 void evaluate(const CalibOptions& o) {
@@ -259,7 +287,9 @@ void add_calib_command(CLI::App& app) {
   CLI::App* calib = app.add_subcommand("calib", "client of the calibration service (gRPC)");
   calib->require_subcommand(1);
   Connection& c = o->connection;
-  calib->add_option("--address", c.address, "host:port of clearcert-calibration")
+  calib
+      ->add_option("--address", c.address,
+                   "host:port of clearcert-calibration, or replicas host:port,host:port")
       ->envname("CLEARCERT_CALIBRATION_ADDRESS")
       ->capture_default_str();
   calib->add_option("--token", c.token, "bearer token")->envname("CLEARCERT_TOKEN");

@@ -9,7 +9,8 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
-add_library(clearcert_calibration_client src/client.cpp src/residuals_csv.cpp src/wire.cpp)
+add_library(clearcert_calibration_client src/address_list.cpp src/channel.cpp src/client.cpp
+  src/residuals_csv.cpp src/wire.cpp)
 target_compile_options(clearcert_calibration_client PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_calibration_client
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -52,6 +52,20 @@ clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
                    SOURCES replicas_test.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs} gRPC::grpc++ PostgreSQL::PostgreSQL)
 
+# Clients with several replicas (issue 10): real replicas, the binary and in-process, on one
+# PostgreSQL server per binary; the CLI part only where the CLI is built.
+clearcert_add_test(NAME calibration_failover_test ONE_PROCESS
+                   SOURCES failover_test.cpp postgres_server.cpp server_process.cpp support.cpp
+                   LIBS ${_calib_libs})
+target_compile_definitions(calibration_failover_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_failover_test clearcert-calibration)
+if(TARGET clearcert)
+  target_compile_definitions(calibration_failover_test PRIVATE
+    CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
+  add_dependencies(calibration_failover_test clearcert)
+endif()
+
 # The PostgreSQL test harness itself, checked over libpq (a query, not only a port that answers).
 clearcert_add_test(NAME calibration_postgres_server_test
                    SOURCES postgres_server_test.cpp postgres_server.cpp

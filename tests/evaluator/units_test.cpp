@@ -67,6 +67,10 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
   EXPECT_EQ(field_of([&] { load_config(write("calibration: {etaa: 0.1}\n")); }),
             "config.calibration.etaa");
   EXPECT_EQ(field_of([&] { load_config(write("calibration: {eta: 1.5}\n")); }), "eta");
+  EXPECT_EQ(field_of([&] {
+              load_config(write("calibration: {enabled: true, address: \"127.0.0.1:50051,\"}\n"));
+            }),
+            "config.calibration.address");
   EXPECT_EQ(field_of([&] { load_config(write("pipeline: {statistics: [nominal, cvarX]}\n")); }),
             "config.pipeline.statistics[1]");
   EXPECT_EQ(field_of([&] { load_config(write("pipeline: {alpha: -1}\n")); }),

@@ -6,6 +6,7 @@
 #include <mutex>
 #include <thread>
 
+#include "channel.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
 #include "wire.hpp"
 
@@ -123,22 +124,7 @@ Client::~Client() = default;
 Client Client::connect(const ConnectOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  std::shared_ptr<grpc::ChannelCredentials> credentials;
-  if (options.insecure) {
-    credentials = grpc::InsecureChannelCredentials();
-  } else {
-    grpc::SslCredentialsOptions ssl;
-    ssl.pem_root_certs = options.root_certificate_pem;
-    credentials = grpc::SslCredentials(ssl);
-  }
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
-  args.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
-  if (!options.tls_server_name.empty()) {
-    args.SetSslTargetNameOverride(options.tls_server_name);
-  }
-  impl->stub =
-      v1::Calibration::NewStub(grpc::CreateCustomChannel(options.address, credentials, args));
+  impl->stub = v1::Calibration::NewStub(make_channel(options));
   return Client(std::move(impl));
 }
 

@@ -106,6 +106,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     if (config.calibration.enabled) {
       calibration::ConnectOptions o;
       o.address = config.calibration.address;
+      o.address_option = "config.calibration.address";
       o.insecure = config.calibration.insecure;
       if (!config.calibration.root_certificate.empty()) {
         o.root_certificate_pem = read_file(config.calibration.root_certificate);

@@ -2,7 +2,9 @@
 // evaluators and the `clearcert calib` CLI. Plain C++ types in and out; no gRPC or protobuf
 // header leaks through this one.
 //
-// Every call is a blocking RPC with the configured deadline. A non-OK status is thrown as
+// Every call is a blocking RPC with the configured deadline. Calls are spread over the
+// replicas of the address list, and UNAVAILABLE is retried on another replica for the calls
+// where that is safe (src/channel.cpp says which and why). A non-OK status is thrown as
 // RpcError carrying the gRPC status code and the server's message (for INVALID_ARGUMENT it
 // names the record and the field). A Client is safe to use from several threads at once.
 #pragma once
@@ -55,7 +57,11 @@ class RpcError : public std::runtime_error {
 };
 
 struct ConnectOptions {
-  std::string address;  // "host:port"
+  // One replica "host:port", a list "host:port,host:port" of IP addresses, or a gRPC target
+  // ("dns:///name:port", "ipv4:a:p,b:p"); address_list.hpp has the grammar.
+  std::string address;
+  // The setting `address` came from, named in the InvalidArgument a bad list throws.
+  std::string address_option = "address";
   // TLS unless insecure: the CA certificate (PEM) the server's certificate must chain to;
   // empty means the system's roots.
   std::string root_certificate_pem;
@@ -78,7 +84,8 @@ class Watch {
 
 class Client {
  public:
-  // Creates the channel; does not wait for the server (the first call does).
+  // Creates the channel; does not wait for the server (the first call does). Throws
+  // clearcert::InvalidArgument naming options.address_option for a bad address list.
   static Client connect(const ConnectOptions& options);
 
   Client(Client&&) noexcept;
