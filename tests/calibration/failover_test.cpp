@@ -95,6 +95,62 @@ TEST(AddressList, ConnectThrowsNamingTheOption) {
   }
 }
 
+// ---------------------------------------------------------------- a list over TLS
+
+// Two TLS replicas (certificates from deploy/certs/make-dev-certs.sh: SAN 127.0.0.1 and
+// localhost), each on its own SQLite file so that each one's share can be counted: calls are
+// spread over both (round_robin, not pick_first), with and without a server name override;
+// the name checked without one is the first entry's, and a wrong override is refused.
+TEST(ReplicaList, TlsSpreadsCallsOverBothReplicas) {
+  TempDir dir;
+  const std::string command = std::string(CLEARCERT_SOURCE_DIR) +
+                              "/deploy/certs/make-dev-certs.sh '" +
+                              (dir.path() / "certs").string() + "' localhost >/dev/null";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  auto tls_config = [&](const std::string& name) {
+    std::filesystem::create_directories(dir.path() / name);
+    ServerConfig c = test_config(dir.path() / name);
+    c.insecure = false;
+    c.tls_certificate = dir.path() / "certs/server.crt";
+    c.tls_key = dir.path() / "certs/server.key";
+    return c;
+  };
+  const ServerConfig config_a = tls_config("a"), config_b = tls_config("b");
+  CalibrationServer a(config_a), b(config_b);
+  std::string addresses = "127.0.0.1:";
+  addresses.append(std::to_string(a.port())).append(",127.0.0.1:").append(std::to_string(b.port()));
+  auto connect = [&](const std::string& server_name) {
+    ConnectOptions o;
+    o.address = addresses;
+    o.root_certificate_pem = read_file(dir.path() / "certs/ca.crt");
+    o.tls_server_name = server_name;
+    o.token = kVehicleToken;
+    o.deadline = std::chrono::milliseconds(3000);
+    return Client::connect(o);
+  };
+  int session = 0;
+  for (const std::string server_name : {"localhost", ""}) {
+    Client client = connect(server_name);
+    for (int i = 0; i < 4; ++i) {
+      std::string prefix = "tls";
+      prefix.append(std::to_string(session++)).append("s");
+      EXPECT_EQ(client.submit_residuals(make_records("tlsfp", "nominal", 1, 5, 1, prefix)).stored,
+                5u)
+          << "server name '" << server_name << "'";
+    }
+  }
+  const std::string count = "SELECT count(*) FROM residuals";
+  EXPECT_EQ(sql_int(config_a.database, count) + sql_int(config_b.database, count), 40);
+  EXPECT_GT(sql_int(config_a.database, count), 0);
+  EXPECT_GT(sql_int(config_b.database, count), 0);
+  try {
+    connect("calibration.fleet").submit_residuals(make_records("tlsfp", "nominal", 1, 1, 1));
+    ADD_FAILURE() << "a certificate without the name was accepted";
+  } catch (const RpcError& e) {
+    EXPECT_EQ(e.code(), StatusCode::kUnavailable);
+  }
+}
+
 // ---------------------------------------------------------------- replicas on PostgreSQL
 
 class Failover : public ::testing::Test {

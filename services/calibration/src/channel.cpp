@@ -12,8 +12,11 @@ namespace {
 // replica's graceful shutdown wait out its whole grace period; a replica that answers
 // UNAVAILABLE (its database gone) is skipped by the retries below instead.
 //
-// What is retried, on UNAVAILABLE only, up to 5 attempts (gRPC's cap) with 0.1 s..1 s jittered
-// backoff, each attempt on the next replica of the rotation:
+// What is retried, on UNAVAILABLE only, up to 4 attempts, each on the next replica of the
+// rotation. The backoff is short (jittered 20, 60, 180 ms: at most 0.26 s in all) because it
+// only has to outlast a replica's dying connection; when no replica is up, longer waits would
+// not help, and every client here (the shipper, the watcher, the CLI's watch) already retries
+// on its own schedule:
 //   - SubmitResiduals: idempotent. The store keeps the first write of (fingerprint, statistic,
 //     session, window), so a retry of a batch that a dying replica had committed stores nothing
 //     twice (its reply then counts those rows as duplicates).
@@ -41,10 +44,10 @@ constexpr const char* kServiceConfig = R"json({
       {"service": "clearcert.v1.Calibration", "method": "WatchCalibration"}
     ],
     "retryPolicy": {
-      "maxAttempts": 5,
-      "initialBackoff": "0.1s",
-      "maxBackoff": "1s",
-      "backoffMultiplier": 2,
+      "maxAttempts": 4,
+      "initialBackoff": "0.02s",
+      "maxBackoff": "0.2s",
+      "backoffMultiplier": 3,
       "retryableStatusCodes": ["UNAVAILABLE"]
     }
   }]
