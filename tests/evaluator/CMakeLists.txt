@@ -16,6 +16,9 @@ clearcert_add_test(NAME evaluator_unit_test
 clearcert_add_test(NAME evaluator_dds_test
   SOURCES dds_service_test.cpp
   LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+clearcert_add_test(NAME evaluator_watcher_failover_test
+  SOURCES watcher_failover_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness)
 
 clearcert_add_test(NAME evaluator_process_test
   SOURCES process_test.cpp
