@@ -45,6 +45,11 @@ TEST(AddressList, TurnsOperatorListsIntoGrpcTargets) {
   EXPECT_EQ(grpc_target("127.0.0.1:5001,127.0.0.1:5002", "--address"),
             "ipv4:127.0.0.1:5001,127.0.0.1:5002");
   EXPECT_EQ(grpc_target("[::1]:5001,[::1]:5002", "--address"), "ipv6:[::1]:5001,[::1]:5002");
+  // Blanks after a comma, as operators type lists, are dropped.
+  EXPECT_EQ(grpc_target(" 127.0.0.1:5001, 127.0.0.2:5002 ", "--address"),
+            "ipv4:127.0.0.1:5001,127.0.0.2:5002");
+  EXPECT_EQ(grpc_target("ipv4:127.0.0.1:5001, 127.0.0.2:5002", "--address"),
+            "ipv4:127.0.0.1:5001,127.0.0.2:5002");
   // Targets that name their scheme pass through, once checked.
   for (const char* target :
        {"ipv4:127.0.0.1:5001,127.0.0.2:5002", "ipv6:[::1]:5001", "dns:///calibration.fleet:50051",
@@ -63,6 +68,8 @@ TEST(AddressList, BadListsNameTheOption) {
   bad("127.0.0.1:5001,", "entry 2 is empty");
   bad(",127.0.0.1:5001", "entry 1 is empty");
   bad("127.0.0.1:5001,,127.0.0.1:5002", "entry 2 is empty");
+  bad("127.0.0.1:5001, ,127.0.0.1:5002", "entry 2 is empty");
+  bad("  ", "the address is empty");
   bad("127.0.0.1", "no port");
   bad("127.0.0.1:5001,127.0.0.1", "no port");
   bad("127.0.0.1:", "port '' is not a number");

@@ -23,14 +23,36 @@ bool is_ip(const std::string& host, int family) {
   return inet_pton(family, host.c_str(), buffer) == 1;
 }
 
+std::string_view trim(std::string_view s) {
+  const std::size_t first = s.find_first_not_of(" \t");
+  if (first == std::string_view::npos) return {};
+  return s.substr(first, s.find_last_not_of(" \t") - first + 1);
+}
+
+// Entries without the blanks an operator may type after a comma.
 std::vector<std::string_view> split(std::string_view list) {
   std::vector<std::string_view> out;
   for (std::size_t start = 0;;) {
     const std::size_t comma = list.find(',', start);
-    out.push_back(list.substr(start, comma - start));
+    out.push_back(trim(list.substr(start, comma - start)));
     if (comma == std::string_view::npos) return out;
     start = comma + 1;
   }
+}
+
+// "ipv4:a:p,b:p" or "ipv6:[a]:p,[b]:p".
+std::string static_target(const std::vector<Entry>& entries, HostKind kind) {
+  std::string target = kind == HostKind::kIpv6 ? "ipv6:" : "ipv4:";
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (i > 0) target.push_back(',');
+    if (kind == HostKind::kIpv6) {
+      target.append("[").append(entries[i].host).append("]");
+    } else {
+      target.append(entries[i].host);
+    }
+    target.append(":").append(entries[i].port);
+  }
+  return target;
 }
 
 // "host:port" or "[v6]:port"; `what` says which entry, for the error.
@@ -94,7 +116,7 @@ std::string checked_static(std::string_view target, std::string_view scheme, Hos
                 (kind == HostKind::kIpv4 ? "IPv4" : "IPv6") + " address, as " +
                 std::string(scheme) + " needs");
   }
-  return std::string(target);
+  return static_target(entries, kind);
 }
 
 // dns:[//authority/]host:port — one name; its address records are the replicas.
@@ -132,26 +154,17 @@ std::string grpc_target(std::string_view addresses, std::string_view option) {
   }
 
   const std::vector<Entry> entries = parse_list(addresses, option);
-  if (entries.size() == 1) return std::string(addresses);
+  if (entries.size() == 1) return std::string(trim(addresses));
   const HostKind kind = entries.front().kind;
-  std::string target = kind == HostKind::kIpv6 ? "ipv6:" : "ipv4:";
   for (std::size_t i = 0; i < entries.size(); ++i) {
-    const Entry& e = entries[i];
-    require(e.kind != HostKind::kName, std::string(option),
-            entry_name(i, entries.size()) + " (" + e.host +
+    require(entries[i].kind != HostKind::kName, std::string(option),
+            entry_name(i, entries.size()) + " (" + entries[i].host +
                 ") is a host name: a list takes IP addresses; for names use one dns: name "
                 "with an address record per replica (dns:///calibration.fleet:50051)");
-    require(e.kind == kind, std::string(option),
+    require(entries[i].kind == kind, std::string(option),
             "mixes IPv4 and IPv6 addresses; list one family (or use one dns: name)");
-    if (i > 0) target.push_back(',');
-    if (kind == HostKind::kIpv6) {
-      target.append("[").append(e.host).append("]");
-    } else {
-      target.append(e.host);
-    }
-    target.append(":").append(e.port);
   }
-  return target;
+  return static_target(entries, kind);
 }
 
 }  // namespace clearcert::calibration
