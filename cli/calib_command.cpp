@@ -210,7 +210,8 @@ void alias(const CalibOptions& o) {
 }
 
 // One stream at a time; when the replica serving it goes away (the stream ends OK on a clean
-// shutdown, UNAVAILABLE on a crash) a new one starts, which round_robin sends to a live replica.
+// shutdown, UNAVAILABLE on a crash, CANCELLED when it was starting on a replica shutting
+// down) a new one starts, which round_robin sends to a live replica.
 // The new stream first repeats the alias's version, which is printed only if it changed. It
 // gives up after kRetries streams in a row that ended without delivering anything or within
 // a second, with a growing pause between them, so a fleet that is down is reported.
@@ -255,8 +256,11 @@ void watch(const CalibOptions& o) {
     }
     lock.unlock();
     stream->wait();  // its callbacks are done before the next stream's locals exist
-    const bool replica_gone =
-        end_code == cal::StatusCode::kOk || end_code == cal::StatusCode::kUnavailable;
+    // We cancel only once --count is reached (returned above): a CANCELLED here is a replica
+    // that shut down while the stream was starting.
+    const bool replica_gone = end_code == cal::StatusCode::kOk ||
+                              end_code == cal::StatusCode::kUnavailable ||
+                              end_code == cal::StatusCode::kCancelled;
     if (delivered || std::chrono::steady_clock::now() - started > std::chrono::seconds(1)) {
       failures = 0;
     }

@@ -397,6 +397,11 @@ TEST(EvaluatorDds, ServiceDownThenBackDeliversEveryResidual) {
   }
   ASSERT_EQ(spool.unshipped_count(), 3 * kWindows);
   EXPECT_EQ(planner.residuals(0, std::chrono::milliseconds(0)).size(), 0u);
+  // A failed submit takes its retries first (services/calibration/src/channel.cpp),
+  // so the first failure may be counted a little after the spool is full.
+  while (service.stats().ship_failures == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   EXPECT_GT(service.stats().ship_failures, 0u);
 
   // Back (same port, same database): the spool drains, every residual arrives once.

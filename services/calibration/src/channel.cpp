@@ -77,7 +77,8 @@ std::shared_ptr<grpc::Channel> make_channel(const ConnectOptions& options) {
   // A replica that comes back rejoins the rotation within 5 s, not gRPC's default of up to
   // 120 s: until it has, the others carry everything, and losing one more would leave none.
   // A refused connection attempt every 5 s per client costs a dead replica's host nothing.
-  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
+  // The first reconnect stays at gRPC's 1 s: while a replica's subchannel waits out that
+  // backoff, picks skip it at once instead of queueing behind a new connection attempt.
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
   if (!options.tls_server_name.empty()) {
     args.SetSslTargetNameOverride(options.tls_server_name);
