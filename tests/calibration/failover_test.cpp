@@ -292,6 +292,32 @@ TEST_F(Failover, KilledReplicaLosesNoBatchAndStoresNothingTwice) {
   EXPECT_EQ(stored.windows.size(), static_cast<std::size_t>(batches) * kBatch);
 }
 
+// A replica whose database is down (here: a PostgreSQL port nobody serves) starts NOT_SERVING
+// and answers every call UNAVAILABLE; a client given it and a healthy replica never notices:
+// each call that lands on the sick one is retried on the other.
+TEST_F(Failover, AReplicaWithoutItsDatabaseIsSkippedByTheRetries) {
+  const std::string db = database("failover_sick");
+  std::string nowhere = "postgresql://postgres@127.0.0.1:";
+  nowhere.append(std::to_string(free_port())).append("/clearcert");
+  CalibrationServer sick(replica_config(nowhere, 0)), healthy(replica_config(db, 0));
+  EXPECT_THROW(connect_insecure(sick.port(), kVehicleToken).list_versions("sickfp"), RpcError);
+
+  Client client = connect_list(list_of(sick.port(), healthy.port()), kVehicleToken);
+  constexpr int kBatches = 20, kWindows = 10;
+  for (int n = 0; n < kBatches; ++n) {
+    std::string prefix = "sick";
+    prefix.append(std::to_string(n)).append("s");
+    EXPECT_EQ(
+        client.submit_residuals(make_records("sickfp", "nominal", 1, kWindows, 1, prefix)).stored,
+        static_cast<std::uint64_t>(kWindows))
+        << "batch " << n;
+    EXPECT_TRUE(client.list_versions("sickfp").versions.empty());
+  }
+  EXPECT_EQ(
+      open_postgres_store(db)->list_windows("sickfp", "nominal", AllSessions{}).windows.size(),
+      static_cast<std::size_t>(kBatches * kWindows));
+}
+
 // Two in-process replicas on one database, four clients (two through each) submitting their
 // own sessions and freezing one shared fingerprint in turn: each acknowledged row is stored
 // once, and the versions handed out are distinct and exactly 1..N.
