@@ -123,6 +123,7 @@ if [[ -n $check ]]; then
   for address in "$a" "$b"; do
     calib --address "$address" get --fingerprint fleetcheck --statistic nominal --eta 0.1 --alias production
   done
+  calib --address "$all" versions --fingerprint fleetcheck  # a client given every replica
   echo "fleet: check passed"
   exit 0
 fi
