@@ -13,7 +13,8 @@ namespace {
 // UNAVAILABLE (its database gone) is skipped by the retries below instead.
 //
 // What is retried, on UNAVAILABLE only, up to 4 attempts, each on the next replica of the
-// rotation. The backoff is short (jittered 20, 60, 180 ms: at most 0.26 s in all) because it
+// rotation. The backoff is short (20, 60, 180 ms, gRPC adds ±20 % jitter: about 0.3 s in all,
+// measured 0.25 s) because it
 // only has to outlast a replica's dying connection; when no replica is up, longer waits would
 // not help, and every client here (the shipper, the watcher, the CLI's watch) already retries
 // on its own schedule:
@@ -77,8 +78,7 @@ std::shared_ptr<grpc::Channel> make_channel(const ConnectOptions& options) {
   // A replica that comes back rejoins the rotation within 5 s, not gRPC's default of up to
   // 120 s: until it has, the others carry everything, and losing one more would leave none.
   // A refused connection attempt every 5 s per client costs a dead replica's host nothing.
-  // The first reconnect stays at gRPC's 1 s: while a replica's subchannel waits out that
-  // backoff, picks skip it at once instead of queueing behind a new connection attempt.
+  // The first reconnect stays at gRPC's 1 s.
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
   if (!options.tls_server_name.empty()) {
     args.SetSslTargetNameOverride(options.tls_server_name);
