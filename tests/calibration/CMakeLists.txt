@@ -55,7 +55,8 @@ clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
 # Clients with several replicas (issue 10): real replicas, the binary and in-process, on one
 # PostgreSQL server per binary; the CLI part only where the CLI is built.
 clearcert_add_test(NAME calibration_failover_test ONE_PROCESS
-                   SOURCES failover_test.cpp postgres_server.cpp server_process.cpp support.cpp
+                   SOURCES failover_test.cpp dns_responder.cpp postgres_server.cpp server_process.cpp
+                           support.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_failover_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")

@@ -17,6 +17,7 @@
 #include "clearcert/calibration/address_list.hpp"
 #include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/error.hpp"
+#include "dns_responder.hpp"
 #include "postgres_server.hpp"
 #include "server_process.hpp"
 #include "support.hpp"
@@ -158,6 +159,53 @@ TEST(ReplicaList, TlsSpreadsCallsOverBothReplicas) {
   }
 }
 
+// One name with two address records (served by dns_responder.hpp to gRPC's dns resolver),
+// replicas on 127.0.0.1 and 127.0.0.2 with the same port, each on its own SQLite file: calls
+// reach both, and when one stops the name keeps working through the other.
+TEST(ReplicaList, ADnsNameWithTwoAddressRecordsReachesBothReplicas) {
+  TempDir dir;
+  const int port = free_port();
+  auto config = [&](const std::string& name, const std::string& ip) {
+    std::filesystem::create_directories(dir.path() / name);
+    ServerConfig c = test_config(dir.path() / name);
+    c.listen = ip + ":" + std::to_string(port);
+    return c;
+  };
+  const ServerConfig config_a = config("a", "127.0.0.1"), config_b = config("b", "127.0.0.2");
+  auto a = std::make_unique<CalibrationServer>(config_a);
+  CalibrationServer b(config_b);
+  DnsResponder dns({"127.0.0.1", "127.0.0.2"});
+  std::string target = "dns://127.0.0.1:";
+  target.append(std::to_string(dns.port()))
+      .append("/calibration.test:")
+      .append(std::to_string(port));
+  ConnectOptions o;
+  o.address = target;
+  o.insecure = true;
+  o.token = kVehicleToken;
+  Client client = Client::connect(o);
+  int session = 0;
+  auto submit_four = [&] {
+    for (int i = 0; i < 4; ++i) {
+      std::string prefix = "dns";
+      prefix.append(std::to_string(session++)).append("s");
+      EXPECT_EQ(client.submit_residuals(make_records("dnsfp", "nominal", 1, 5, 1, prefix)).stored,
+                5u);
+    }
+  };
+  const std::string count = "SELECT count(*) FROM residuals";
+  submit_four();
+  const std::int64_t on_a = sql_int(config_a.database, count);
+  EXPECT_GT(on_a, 0);
+  EXPECT_GT(sql_int(config_b.database, count), 0);
+  EXPECT_EQ(on_a + sql_int(config_b.database, count), 20);
+  EXPECT_GT(dns.queries(), 0);
+
+  a.reset();  // stops A: the name's other address carries on
+  submit_four();
+  EXPECT_EQ(on_a + sql_int(config_b.database, count), 40);
+}
+
 // ---------------------------------------------------------------- replicas on PostgreSQL
 
 class Failover : public ::testing::Test {
@@ -270,8 +318,9 @@ TEST_F(Failover, KilledReplicaLosesNoBatchAndStoresNothingTwice) {
   await(acknowledged, acknowledged + 20);
   a = std::make_unique<ServerProcess>(binary, config_a, dir_.path() / "a.port");
   EXPECT_EQ(a->port(), port_a);
-  // Long enough for the client's reconnect backoff (200 ms, growing) to find A again.
-  std::this_thread::sleep_for(2000ms);
+  // Long enough for the client's reconnect backoff (1 s, then 1.6 s, ... ±20 %) to find A
+  // again even when the restart itself took a couple of seconds on a loaded machine.
+  std::this_thread::sleep_for(3000ms);
   b->stop(SIGKILL);
   await(acknowledged, acknowledged + 20);
   stop = true;
