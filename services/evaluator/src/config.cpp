@@ -236,8 +236,9 @@ void validate(const EvaluatorConfig& c) {
   require(c.calibration.reconnect_seconds > 0, "config.calibration.reconnect_seconds",
           "must be positive");
   require(!c.calibration.alias.empty(), "config.calibration.alias", "must not be empty");
-  if (c.calibration.enabled)
+  if (c.calibration.enabled) {
     calibration::grpc_target(c.calibration.address, "config.calibration.address");
+  }
   require(!c.spool.path.empty(), "config.spool.path", "must not be empty");
   require(c.spool.batch_size > 0, "config.spool.batch_size", "must be positive");
   require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");

@@ -1,7 +1,7 @@
 // The calibration service's address setting, as operators write it, turned into a gRPC target.
 //
 // Contract of grpc_target(addresses, option):
-//   - "host:port" (one entry, a name or an IP literal, IPv6 in brackets) is returned unchanged:
+//   - "host:port" (one entry, a name or an IP literal, IPv6 in brackets) is returned trimmed:
 //     gRPC's default dns resolver takes it, as before lists existed; a name that resolves to
 //     several addresses gives one subchannel per address.
 //   - "a:p,b:p,..." (several IP literals of one family; blanks around entries are dropped)
