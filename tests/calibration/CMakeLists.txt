@@ -1,4 +1,6 @@
 # Calibration service tests: real servers on 127.0.0.1 (ephemeral ports), real SQLite files.
+# None of them reads the recorded traffic: CI's run without recordings leaves them out.
+set(CLEARCERT_TEST_LABELS no_recordings)
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
 set(_calib_libs clearcert_calibration_service clearcert_calibration_client SQLite::SQLite3
