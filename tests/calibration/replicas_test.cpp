@@ -7,10 +7,14 @@
 //     and back with the database, and its open watch streams resume after the outage;
 //   - under them, the store's listener wakes for every committed change of another store and
 //     after every reconnect (a change may have been missed meanwhile).
+#include <arpa/inet.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -346,6 +350,41 @@ TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume
     w->wait();
   }
   pg.drop_database("replicas_outage");
+}
+
+// The failover set-up of docs/calibration-service.md ("Running a fleet store"): a URI that lists
+// the primary and its standby with target_session_attrs=read-write. Here the first host is a
+// port nobody serves (a primary that is gone): libpq moves on to the next, and the replica
+// serves from it.
+TEST(CalibrationReplicas, AUriListingSeveralHostsServesFromTheOneThatTakesWrites) {
+  REQUIRE_POSTGRES();
+  const std::string db = "replicas_hosts";
+  postgres()->create_database(db);
+  int dead = 0;
+  {
+    // A port that was free a moment ago and that nobody listens on.
+    const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    socklen_t length = sizeof a;
+    ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &length);
+    dead = ntohs(a.sin_port);
+    ::close(s);
+  }
+  const std::string uri = "postgresql://postgres@127.0.0.1:" + std::to_string(dead) +
+                          ",127.0.0.1:" + std::to_string(postgres()->port()) + "/" + db +
+                          "?target_session_attrs=read-write";
+  {
+    TempDir dir;
+    CalibrationServer replica(replica_config(dir, uri));
+    EXPECT_EQ(health(replica.port(), "clearcert.v1.Calibration"), kServing);
+    Client op = connect_insecure(replica.port(), kOperatorToken);
+    EXPECT_EQ(op.submit_residuals(make_records(kFp, kStat, 10, 2, 3)).stored, 20u);
+    EXPECT_EQ(op.freeze_version(freeze_all()).version, 1u);
+  }
+  postgres()->drop_database(db);
 }
 
 }  // namespace
