@@ -1,10 +1,11 @@
 // The fleet store's benchmarks, on a real PostgreSQL server this program starts (numbers go to
 // docs/benchmarks.md, "Calibration service on PostgreSQL"), all in one run:
-//   1. ingest with durable acknowledgements (synchronous_commit on, fsync on): the same rows
+//   1. GetCalibration latency through one replica: p50 / p99 / max over sequential calls;
+//   2. ingest with durable acknowledgements (synchronous_commit on, fsync on): the same rows
 //      through 2 in-process replicas serving one database, 4 clients (2 per replica) sending
 //      1 000-row batches — side by side with a raw COPY of the same rows into a plain table of
-//      the same columns on the same server, 4 connections, one 1 000-row COPY per transaction;
-//   2. GetCalibration latency through one replica: p50 / p99 / max over sequential calls;
+//      the same columns on the same server, 4 connections, one 1 000-row COPY per transaction —
+//      and the bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
 #include <libpq-fe.h>
 #include <spdlog/spdlog.h>
@@ -195,7 +196,29 @@ int main(int argc, char** argv) {
   std::printf("machine: %u hardware threads, load average %.2f at start; PostgreSQL in %s\n",
               std::thread::hardware_concurrency(), load[0], server.directory().c_str());
 
-  // 1. Ingest: raw COPY, then the service, the same rows, separate databases.
+  // 1. GetCalibration through one replica, before the bulk loads: right after them the server
+  // is busy with checkpoints and autovacuum for a while (docs/benchmarks.md).
+  {
+    cal::CalibrationServer replica(replica_config(server.create_database("get")));
+    cal::Client client = client_of(replica.port());
+    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
+    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
+    client.set_alias("a7f3dab546d09f99", "production", 1);
+    std::vector<double> us;
+    us.reserve(gets);
+    for (std::size_t i = 0; i < gets + 1000; ++i) {
+      const auto t = Clock::now();
+      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
+      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
+    }
+    std::sort(us.begin(), us.end());
+    std::printf(
+        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
+        "%.0f us\n",
+        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  }
+
+  // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
   const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
   const double n = static_cast<double>(records.size());
   const double cpu0 = cpu_seconds();
@@ -231,27 +254,6 @@ int main(int argc, char** argv) {
         "on disk: %.0f bytes per residual (database size after ingest, less an empty "
         "store's); 1 TB holds %.2e residuals\n",
         bytes, 1e12 / bytes);
-  }
-
-  // 2. GetCalibration through one replica.
-  {
-    cal::CalibrationServer replica(replica_config(server.create_database("get")));
-    cal::Client client = client_of(replica.port());
-    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
-    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
-    client.set_alias("a7f3dab546d09f99", "production", 1);
-    std::vector<double> us;
-    us.reserve(gets);
-    for (std::size_t i = 0; i < gets + 1000; ++i) {
-      const auto t = Clock::now();
-      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
-      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
-    }
-    std::sort(us.begin(), us.end());
-    std::printf(
-        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
-        "%.0f us\n",
-        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
   }
 
   // 3. FreezeVersion over `units` stored units, loaded through the replica.

@@ -7,8 +7,8 @@
 #
 # --dir      where PostgreSQL's data, the replicas' configs, logs and the tokens live
 #            (default /tmp/clearcert-fleet; reused when it already holds a cluster)
-# --pg-port  PostgreSQL's loopback port (default 55432)
-# --ports    the replicas' gRPC ports (default 50061,50062)
+# --pg-port  PostgreSQL's loopback port (default 55432; 0: the first free one from 55432 up)
+# --ports    the replicas' gRPC ports (default 50061,50062; 0: an ephemeral port)
 # --check    bring the fleet up, push residuals through both replicas, freeze and move an alias
 #            through one while the other watches it, read it back through both, stop everything
 #
@@ -32,7 +32,8 @@ while (($#)); do
 done
 IFS=, read -r -a replica_ports <<<"$ports"
 pg_bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1)
-[[ -x $pg_bin/initdb ]] || { echo "fleet: PostgreSQL is missing: apt-get install postgresql-15" >&2; exit 1; }
+# Exit code 77 (what test runners read as "skipped") when PostgreSQL is not installed.
+[[ -x $pg_bin/initdb ]] || { echo "fleet: PostgreSQL is missing: apt-get install postgresql-15" >&2; exit 77; }
 calibration_bin=$build/services/calibration/clearcert-calibration
 clearcert_bin=$build/cli/clearcert
 if [[ ! -x $calibration_bin || ! -x $clearcert_bin ]]; then
@@ -52,6 +53,10 @@ if [[ ! -f $pgdata/PG_VERSION ]]; then
   as_pg "$pg_bin/initdb" -D "$pgdata" -A trust -U postgres --no-instructions >"$dir/initdb.log"
 fi
 ((EUID == 0)) && chown postgres: "$dir"
+if [[ $pg_port == 0 ]]; then
+  pg_port=55432
+  while (exec 3<>"/dev/tcp/127.0.0.1/$pg_port") 2>/dev/null; do pg_port=$((pg_port + 1)); done
+fi
 as_pg "$pg_bin/pg_ctl" -D "$pgdata" -l "$dir/postgresql.log" -w start \
   -o "-c listen_addresses=127.0.0.1 -c port=$pg_port -c unix_socket_directories=$dir" >/dev/null
 psql() { as_pg "$pg_bin/psql" -h 127.0.0.1 -p "$pg_port" -U postgres -qAtX "$@"; }
@@ -93,13 +98,14 @@ YAML
   "$calibration_bin" --config "$config" --port-file "$dir/replica-$((i + 1)).port" \
     >"$dir/replica-$((i + 1)).log" 2>&1 &
   pids+=($!)
-  addresses+=("127.0.0.1:$port")
 done
 for i in "${!replica_ports[@]}"; do
-  for _ in $(seq 100); do [[ -f $dir/replica-$((i + 1)).port ]] && break; sleep 0.1; done
-  [[ -f $dir/replica-$((i + 1)).port ]] ||
+  port_file=$dir/replica-$((i + 1)).port
+  for _ in $(seq 100); do [[ -f $port_file ]] && break; sleep 0.1; done
+  [[ -f $port_file ]] ||
     { echo "fleet: replica $((i + 1)) did not start:" >&2; cat "$dir/replica-$((i + 1)).log" >&2; exit 1; }
-  rm -f "$dir/replica-$((i + 1)).port"
+  addresses+=("127.0.0.1:$(<"$port_file")")
+  rm -f "$port_file"
 done
 all=$(IFS=,; echo "${addresses[*]}")
 echo "fleet: PostgreSQL on 127.0.0.1:$pg_port ($uri), replicas on ${addresses[*]}"

@@ -118,3 +118,13 @@ clearcert_add_test(NAME calibration_session_summary_test ONE_PROCESS
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_session_summary_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
+
+# The fleet script as an operator runs it (deploy/fleet/up.sh --check): a PostgreSQL cluster,
+# two replica processes on ephemeral ports, a round trip and a watch across them.
+if(TARGET clearcert)
+  add_test(NAME fleet_up_check
+    COMMAND sh -c "d=$(mktemp -d /tmp/clearcert-fleet-check.XXXXXX) && \"$0\" --dir \"$d\" --pg-port 0 --ports 0,0 --check; rc=$?; rm -rf \"$d\"; exit $rc"
+            ${PROJECT_SOURCE_DIR}/deploy/fleet/up.sh)
+  set_tests_properties(fleet_up_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77
+    LABELS no_recordings ENVIRONMENT "CLEARCERT_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endif()
