@@ -4,7 +4,7 @@ find_package(CLI11 REQUIRED)
 find_package(PostgreSQL REQUIRED)
 # The real PostgreSQL server of the tests (tests/calibration/postgres_server.hpp), compiled in;
 # and the service's private calibration.hpp, to time the freeze's two paths without gRPC.
-add_executable(calibration_bench calibration_bench.cpp
+add_executable(calibration_bench calibration_bench.cpp bench_support.cpp
                ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
 target_compile_options(calibration_bench PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(calibration_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration
@@ -15,7 +15,7 @@ target_link_libraries(calibration_bench PRIVATE clearcert_calibration_service
 
 # The fleet store on PostgreSQL (2 replicas, raw COPY alongside), on the tests' real server.
 find_package(spdlog REQUIRED)
-add_executable(fleet_bench fleet_bench.cpp ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
+add_executable(fleet_bench fleet_bench.cpp bench_support.cpp ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
 target_include_directories(fleet_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration)
 target_compile_options(fleet_bench PRIVATE ${CLEARCERT_WARNINGS})
 target_link_libraries(fleet_bench PRIVATE clearcert_calibration_service clearcert_calibration_client

@@ -9,7 +9,6 @@
 //   3. FreezeVersion over --units stored units (one window each).
 #include <libpq-fe.h>
 #include <spdlog/spdlog.h>
-#include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -19,44 +18,19 @@
 #include <memory>
 #include <thread>
 
+#include "bench_support.hpp"
 #include "clearcert/calibration/client.hpp"
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "postgres_server.hpp"
 
 namespace cal = clearcert::calibration;
-using Clock = std::chrono::steady_clock;
+using cal::bench::Clock;
+using cal::bench::cpu_seconds;
+using cal::bench::make_records;
+using cal::bench::seconds_since;
 
 namespace {
-
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
-}
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-// The rows of calibration_bench: replay-style session names, one fingerprint, cvar0.30.
-std::vector<cal::ResidualRecord> make(std::size_t first_session, std::size_t sessions,
-                                      std::size_t windows, const std::string& fingerprint) {
-  std::vector<cal::ResidualRecord> out;
-  out.reserve(sessions * windows);
-  for (std::size_t s = first_session; s < first_session + sessions; ++s) {
-    const std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
-                                ".csv.gz#" + std::to_string(s);
-    for (std::size_t w = 0; w < windows; ++w) {
-      const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
-      out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,
-                     static_cast<std::uint32_t>(w), 1.0 + x, 1.5 - x, 1.6 - x,
-                     1.7e9 + static_cast<double>(s), "DR_USA_Roundabout_FT", "Berkeley"});
-    }
-  }
-  return out;
-}
 
 [[noreturn]] void fail(const char* what, PGconn* c) {
   std::fprintf(stderr, "%s: %s\n", what, PQerrorMessage(c));
@@ -201,25 +175,11 @@ int main(int argc, char** argv) {
   {
     cal::CalibrationServer replica(replica_config(server.create_database("get")));
     cal::Client client = client_of(replica.port());
-    client.submit_residuals(make(0, 1000, 1, "a7f3dab546d09f99"));
-    client.freeze_version({"a7f3dab546d09f99", "cvar0.30", {0.1, 0.05}, cal::AllSessions{}, ""});
-    client.set_alias("a7f3dab546d09f99", "production", 1);
-    std::vector<double> us;
-    us.reserve(gets);
-    for (std::size_t i = 0; i < gets + 1000; ++i) {
-      const auto t = Clock::now();
-      client.get_calibration("a7f3dab546d09f99", "cvar0.30", 0.1, cal::AliasName{"production"});
-      if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
-    }
-    std::sort(us.begin(), us.end());
-    std::printf(
-        "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
-        "%.0f us\n",
-        us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+    cal::bench::print_get_calibration_latency(client, gets);
   }
 
   // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
-  const auto records = make(0, ingest / 10, 10, "a7f3dab546d09f99");
+  const auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
   const double n = static_cast<double>(records.size());
   const double cpu0 = cpu_seconds();
   const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, 4);
@@ -262,7 +222,7 @@ int main(int argc, char** argv) {
     cal::Client client = client_of(replica.port());
     for (std::size_t s = 0; s < units; s += 10'000)
       client.submit_residuals(
-          make(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
+          make_records(s, std::min<std::size_t>(10'000, units - s), 1, "b0b0b0b0b0b0b0b0"));
     const double cpu_before = cpu_seconds();
     const auto t = Clock::now();
     const cal::VersionInfo v = client.freeze_version(

@@ -34,7 +34,7 @@ add_dependencies(calibration_listen_test clearcert-calibration)
 clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.cpp
                    LIBS ${_calib_libs})
 find_package(gRPC CONFIG REQUIRED)
-clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp support.cpp
+clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp health_check.cpp support.cpp
                    LIBS ${_calib_libs} gRPC::grpc++)
 clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
                    LIBS ${_calib_libs})
@@ -51,7 +51,7 @@ clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
 # Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
-                   SOURCES replicas_test.cpp postgres_server.cpp support.cpp
+                   SOURCES replicas_test.cpp health_check.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs} gRPC::grpc++ PostgreSQL::PostgreSQL)
 
 # Clients with several replicas (issue 10): real replicas, the binary and in-process, on one

@@ -8,7 +8,6 @@
 //   - under them, the store's listener wakes for every committed change of another store and
 //     after every reconnect (a change may have been missed meanwhile).
 #include <arpa/inet.h>
-#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
@@ -24,6 +23,7 @@
 #include <vector>
 
 #include "clearcert/calibration/postgres_store.hpp"
+#include "health_check.hpp"
 #include "postgres_server.hpp"
 #include "support.hpp"
 
@@ -51,31 +51,7 @@ ServerConfig replica_config(const TempDir& dir, const std::string& uri) {
   return c;
 }
 
-// grpc.health.v1.Health/Check by method name with hand-encoded messages, as health_test.cpp:
-// the status (1 SERVING, 2 NOT_SERVING), or -1 when the call failed.
-int health(int port, const std::string& service) {
-  auto channel =
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
-  grpc::GenericStub stub(channel);
-  std::string request = {0x0a, static_cast<char>(service.size())};
-  request += service;
-  const grpc::Slice slice(request);
-  const grpc::ByteBuffer in(&slice, 1);
-  grpc::ByteBuffer out;
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
-  std::promise<grpc::Status> done;
-  stub.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in, &out,
-                 [&](grpc::Status s) { done.set_value(s); });
-  std::vector<grpc::Slice> slices;
-  if (!done.get_future().get().ok() || !out.Dump(&slices).ok()) return -1;
-  std::string bytes;
-  for (const grpc::Slice& s : slices)
-    bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  return bytes.size() == 2 && bytes[0] == 0x08 ? bytes[1] : -1;
-}
-
-constexpr int kServing = 1, kNotServing = 2;
+int health(int port, const std::string& service) { return check_health(port, service).status(); }
 
 // Polls both health services until they report `status`; the time that took, or nullopt after
 // `limit`.

@@ -1,0 +1,57 @@
+#include "bench_support.hpp"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+
+namespace clearcert::calibration::bench {
+
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
+                                         std::size_t windows, const std::string& fingerprint) {
+  std::vector<ResidualRecord> out;
+  out.reserve(sessions * windows);
+  for (std::size_t s = first_session; s < first_session + sessions; ++s) {
+    const std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
+                                ".csv.gz#" + std::to_string(s);
+    for (std::size_t w = 0; w < windows; ++w) {
+      const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
+      out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,
+                     static_cast<std::uint32_t>(w), 1.0 + x, 1.5 - x, 1.6 - x,
+                     1.7e9 + static_cast<double>(s), "DR_USA_Roundabout_FT", "Berkeley"});
+    }
+  }
+  return out;
+}
+
+void print_get_calibration_latency(Client& client, std::size_t calls) {
+  const std::string fingerprint = "a7f3dab546d09f99";
+  client.submit_residuals(make_records(0, 1000, 1, fingerprint));
+  client.freeze_version({fingerprint, "cvar0.30", {0.1, 0.05}, AllSessions{}, ""});
+  client.set_alias(fingerprint, "production", 1);
+  std::vector<double> us;
+  us.reserve(calls);
+  for (std::size_t i = 0; i < calls + 1000; ++i) {
+    const auto t = Clock::now();
+    client.get_calibration(fingerprint, "cvar0.30", 0.1, AliasName{"production"});
+    if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
+  }
+  std::sort(us.begin(), us.end());
+  std::printf(
+      "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
+      "%.0f us\n",
+      us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+}
+
+}  // namespace clearcert::calibration::bench

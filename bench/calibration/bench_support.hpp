@@ -1,0 +1,32 @@
+// What the calibration benchmarks share: clocks, the replay-style residual rows they load, and
+// the GetCalibration latency loop, so that calibration_bench (SQLite) and fleet_bench
+// (PostgreSQL) measure the same thing the same way.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "clearcert/calibration/client.hpp"
+#include "clearcert/calibration/types.hpp"
+
+namespace clearcert::calibration::bench {
+
+using Clock = std::chrono::steady_clock;
+
+// User + system time of the whole process (clients and in-process servers).
+double cpu_seconds();
+double seconds_since(Clock::time_point t);
+
+// `sessions` sessions from `first_session` on, `windows` windows each: replay-style session
+// names, one fingerprint, statistic cvar0.30, deterministic values.
+std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
+                                         std::size_t windows, const std::string& fingerprint);
+
+// Stores 1 000 one-window sessions, freezes version 1, points `production` at it, then times
+// `calls` sequential GetCalibration calls by alias after 1 000 warm-up calls and prints
+// p50 / p99 / max.
+void print_get_calibration_latency(Client& client, std::size_t calls);
+
+}  // namespace clearcert::calibration::bench
