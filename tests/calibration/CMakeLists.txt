@@ -11,7 +11,7 @@ clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp suppor
 clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp support.cpp
                    LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp support.cpp LIBS ${_calib_libs})
-clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp postgres_server.cpp support.cpp
+clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp postgres_server.cpp server_process.cpp support.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_crash_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
@@ -51,7 +51,7 @@ clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
 # Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
-                   SOURCES replicas_test.cpp health_check.cpp postgres_server.cpp support.cpp
+                   SOURCES replicas_test.cpp health_check.cpp server_process.cpp postgres_server.cpp support.cpp
                    LIBS ${_calib_libs} gRPC::grpc++ PostgreSQL::PostgreSQL)
 
 # Clients with several replicas (issue 10): real replicas, the binary and in-process, on one

@@ -4,7 +4,6 @@
 // SQLite's integrity_check must pass.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,9 +16,8 @@
 
 #include "clearcert/calibration/postgres_store.hpp"
 #include "postgres_server.hpp"
+#include "server_process.hpp"
 #include "support.hpp"
-
-extern char** environ;
 
 namespace clearcert::calibration::testing {
 namespace {
@@ -37,48 +35,6 @@ const std::string kCountSession =
     "SELECT count(*) FROM residuals WHERE fingerprint = 'crashfingerprint' AND "
     "statistic = 'nominal' AND session = ";
 
-class ServerProcess {
- public:
-  ServerProcess(const std::filesystem::path& config, const std::filesystem::path& port_file)
-      : port_file_(port_file) {
-    std::filesystem::remove(port_file_);
-    const std::string binary = CLEARCERT_CALIBRATION_BINARY;
-    std::vector<std::string> args = {binary, "--config", config.string(), "--port-file",
-                                     port_file_.string()};
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, binary.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-      throw std::runtime_error("cannot spawn " + binary);
-    }
-  }
-  // Waits for the port file (written once the server listens).
-  int port() {
-    for (int i = 0; i < 1000; ++i) {
-      std::ifstream in(port_file_);
-      int port = 0;
-      if (in >> port && port > 0) return port;
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    throw std::runtime_error("server did not start");
-  }
-  // Sends `signal` and reaps the process; returns its wait status.
-  int stop(int signal) {
-    kill(pid_, signal);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
-  ~ServerProcess() {
-    if (pid_ > 0) stop(SIGKILL);
-  }
-
- private:
-  std::filesystem::path port_file_;
-  pid_t pid_ = -1;
-};
-
 // What the rounds sent: the batches a server acknowledged, and those in flight when it died.
 struct Ingest {
   std::vector<int> acknowledged;  // batch numbers
@@ -95,7 +51,7 @@ Ingest kill_during_ingest(const std::filesystem::path& config_file,
   Ingest out;
   int next_batch = 0;
   for (int round = 0; round <= kills; ++round) {
-    ServerProcess server(config_file, port_file);
+    ServerProcess server(CLEARCERT_CALIBRATION_BINARY, config_file, port_file);
     if (round == kills) {
       {
         Client client = connect_insecure(server.port(), kVehicleToken);

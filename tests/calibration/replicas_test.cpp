@@ -7,13 +7,9 @@
 //     and back with the database, and its open watch streams resume after the outage;
 //   - under them, the store's listener wakes for every committed change of another store and
 //     after every reconnect (a change may have been missed meanwhile).
-#include <arpa/inet.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -25,6 +21,7 @@
 #include "clearcert/calibration/postgres_store.hpp"
 #include "health_check.hpp"
 #include "postgres_server.hpp"
+#include "server_process.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration::testing {
@@ -336,19 +333,7 @@ TEST(CalibrationReplicas, AUriListingSeveralHostsServesFromTheOneThatTakesWrites
   REQUIRE_POSTGRES();
   const std::string db = "replicas_hosts";
   postgres()->create_database(db);
-  int dead = 0;
-  {
-    // A port that was free a moment ago and that nobody listens on.
-    const int s = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ASSERT_EQ(::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-    socklen_t length = sizeof a;
-    ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &length);
-    dead = ntohs(a.sin_port);
-    ::close(s);
-  }
+  const int dead = free_port();  // a primary that is gone
   const std::string uri = "postgresql://postgres@127.0.0.1:" + std::to_string(dead) +
                           ",127.0.0.1:" + std::to_string(postgres()->port()) + "/" + db +
                           "?target_session_attrs=read-write";
