@@ -31,6 +31,7 @@ add_library(clearcert_calibration_service
   src/postgres/copy_in.cpp
   src/postgres/listener.cpp
   src/postgres_store.cpp
+  src/retention.cpp
   src/server.cpp
   src/service.cpp
   src/session_codec.cpp

@@ -122,6 +122,11 @@ ServerConfig load_config(const std::filesystem::path& path) {
   require(c.max_message_bytes >= 1024 && c.max_message_bytes <= (1u << 30),
           "limits.max_message_bytes", "must be in [1 KiB, 1 GiB]");
   require(c.max_batch_records >= 1, "limits.max_batch_records", "must be at least 1");
+  c.retention_days = read<int>(root["retention_days"], "retention_days", c.retention_days);
+  require(c.retention_days >= 0 && c.retention_days <= 36'500, "retention_days",
+          "must be a whole number of days in [0, 36500] (0 keeps every window)");
+  require(c.retention_days == 0 || !is_postgres_uri(database), "retention_days",
+          "is not implemented for a PostgreSQL database yet; use 0");
   if (const YAML::Node log = root["log"])
     c.log_level = read<std::string>(log["level"], "log.level", c.log_level);
   return c;

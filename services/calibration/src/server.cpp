@@ -13,6 +13,7 @@
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
 #include "health.hpp"
+#include "retention.hpp"
 #include "service.hpp"
 
 namespace clearcert::calibration {
@@ -46,6 +47,7 @@ struct CalibrationServer::Impl {
   int port = 0;
   std::once_flag shutdown_once;
   std::unique_ptr<HealthMonitor> health;
+  std::unique_ptr<RetentionTask> retention;
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
@@ -74,6 +76,11 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   impl_->store->subscribe_changes([service = impl_->service.get()] { service->store_changed(); });
   impl_->health =
       std::make_unique<HealthMonitor>(*impl_->store, *impl_->server->GetHealthCheckService());
+  if (config.retention_days > 0) {
+    // Hourly: a day's sessions go at most an hour after their last day.
+    impl_->retention = std::make_unique<RetentionTask>(*impl_->store, config.retention_days,
+                                                       std::chrono::hours(1));
+  }
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
@@ -84,6 +91,7 @@ int CalibrationServer::port() const { return impl_->port; }
 
 void CalibrationServer::shutdown() {
   std::call_once(impl_->shutdown_once, [this] {
+    impl_->retention.reset();
     impl_->health.reset();
     impl_->server->GetHealthCheckService()->Shutdown();
     impl_->service->stop_watches();

@@ -7,12 +7,14 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <optional>
 #include <string_view>
 #include <vector>
 
+#include "retention.hpp"
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
 #include "sqlite/session_summaries.hpp"
@@ -158,6 +160,17 @@ const std::vector<Migration>& migrations() {
             JOIN sessions s ON s.id = w.session_id)sql"}},
       // A freeze reads one row per session instead of every window (session_summaries.hpp).
       {3, "per-session summaries and tags", sqlite::session_summary_migration()},
+      // Retention: a session belongs to the UTC day its first window was stored on (days since
+      // the epoch); a retired session's windows are deleted, its id, summary and tags stay.
+      // Existing sessions get the day of their earliest stored window.
+      {4,
+       "session days and retirement, for retention",
+       {R"sql(ALTER TABLE sessions ADD COLUMN first_day INTEGER NOT NULL DEFAULT 0)sql",
+        R"sql(ALTER TABLE sessions ADD COLUMN retired INTEGER NOT NULL DEFAULT 0)sql",
+        R"sql(UPDATE sessions SET first_day = COALESCE(
+            (SELECT MIN(received_at_unix_ms) / 86400000 FROM residual_windows w
+             WHERE w.partition_id = sessions.partition_id AND w.session_id = sessions.id), 0))sql",
+        R"sql(CREATE INDEX sessions_live_by_day ON sessions (first_day) WHERE retired = 0)sql"}},
   };
   return kMigrations;
 }
@@ -231,6 +244,7 @@ class SqliteStore final : public ResidualStore {
   SqliteStore(std::filesystem::path path, const SqliteOptions& options)
       : path_(std::move(path)),
         busy_timeout_ms_(static_cast<int>(options.busy_timeout.count())),
+        clock_(options.clock_unix_ms ? options.clock_unix_ms : now_unix_ms),
         writer_(path_, busy_timeout_ms_) {
     configure(writer_);
     migrate(writer_);
@@ -417,7 +431,7 @@ class SqliteStore final : public ResidualStore {
       }
     }
     const std::optional<std::uint64_t> previous = alias_of(writer_, fingerprint, alias);
-    const std::int64_t now = now_unix_ms();
+    const std::int64_t now = clock_();
     {
       Use upsert(writer_.prepare(
           "INSERT INTO aliases (fingerprint, alias, version, updated_at_unix_ms) "
@@ -462,6 +476,42 @@ class SqliteStore final : public ResidualStore {
     return out;
   }
 
+  // Each batch of sessions is one transaction, so appends (which wait for the writer) are
+  // held up for one batch at a time, not for the whole pass.
+  RetireResult retire_windows_before(std::int64_t first_kept_day) override {
+    constexpr std::int64_t kSessionsPerTransaction = 256;
+    RetireResult out;
+    for (;;) {
+      std::lock_guard lock(write_mutex_);
+      Transaction tx(writer_, Transaction::Kind::kWrite);
+      std::vector<std::pair<std::int64_t, std::int64_t>> batch;  // (partition, session)
+      {
+        Use s(writer_.prepare(
+            "SELECT partition_id, id FROM sessions WHERE retired = 0 AND first_day < ?1 "
+            "ORDER BY first_day LIMIT ?2"));
+        s->bind(1, first_kept_day).bind(2, kSessionsPerTransaction);
+        while (s->step()) batch.emplace_back(s->int64(0), s->int64(1));
+      }
+      if (batch.empty()) return out;
+      Statement& drop = writer_.prepare(
+          "DELETE FROM residual_windows WHERE partition_id = ?1 AND session_id = ?2");
+      Statement& retire = writer_.prepare("UPDATE sessions SET retired = 1 WHERE id = ?1");
+      for (const auto& [partition, session] : batch) {
+        {
+          Use d(drop);
+          d->bind(1, partition).bind(2, session);
+          d->run();
+          out.windows += static_cast<std::uint64_t>(sqlite3_changes(writer_.handle()));
+        }
+        Use r(retire);
+        r->bind(1, session);
+        r->run();
+      }
+      tx.commit();
+      out.sessions += batch.size();
+    }
+  }
+
  private:
   struct PendingBatch {
     std::span<const ResidualRecord> records;
@@ -485,16 +535,23 @@ class SqliteStore final : public ResidualStore {
     return sqlite3_last_insert_rowid(writer_.handle());
   }
 
-  std::int64_t session_id(std::int64_t partition, std::string_view session) {
+  // A new session belongs to `day` (the batch's day of arrival) from now on.
+  struct SessionId {
+    std::int64_t id = 0;
+    bool retired = false;
+  };
+  SessionId session_id(std::int64_t partition, std::string_view session, std::int64_t day) {
     {
-      Use find(writer_.prepare("SELECT id FROM sessions WHERE partition_id = ?1 AND session = ?2"));
+      Use find(writer_.prepare(
+          "SELECT id, retired FROM sessions WHERE partition_id = ?1 AND session = ?2"));
       find->bind(1, partition).bind_view(2, session);
-      if (find->step()) return find->int64(0);
+      if (find->step()) return {find->int64(0), find->int64(1) != 0};
     }
-    Use add(writer_.prepare("INSERT INTO sessions (partition_id, session) VALUES (?1, ?2)"));
-    add->bind(1, partition).bind_view(2, session);
+    Use add(writer_.prepare(
+        "INSERT INTO sessions (partition_id, session, first_day) VALUES (?1, ?2, ?3)"));
+    add->bind(1, partition).bind_view(2, session).bind(3, day);
     add->run();
-    return sqlite3_last_insert_rowid(writer_.handle());
+    return {sqlite3_last_insert_rowid(writer_.handle()), false};
   }
 
   void insert_batch(PendingBatch& b, std::int64_t received) {
@@ -506,7 +563,7 @@ class SqliteStore final : public ResidualStore {
     // A batch holds runs of one session's windows: the ids are looked up once per run.
     const ResidualRecord* run = nullptr;
     std::int64_t partition = 0;
-    std::int64_t session = 0;
+    SessionId session;
     sqlite::SessionRun inserted;  // what the run adds to its session's summary
     for (const ResidualRecord& r : b.records) {
       const bool same_partition =
@@ -514,13 +571,17 @@ class SqliteStore final : public ResidualStore {
       if (!same_partition) partition = partition_id(r.fingerprint, r.statistic);
       if (!same_partition || r.session != run->session) {
         inserted.flush(writer_);
-        session = session_id(partition, r.session);
-        inserted.start(partition, session);
+        session = session_id(partition, r.session, utc_day(received));
+        inserted.start(partition, session.id);
       }
       run = &r;
+      if (session.retired) {  // its windows are gone on purpose: nothing sent now is new
+        ++b.result.duplicates;
+        continue;
+      }
       Use s(insert);  // the records outlive the step: bind their strings without copies
       s->bind(1, partition)
-          .bind(2, session)
+          .bind(2, session.id)
           .bind(3, std::int64_t{r.window})
           .bind_view(4, r.vehicle)
           .bind(5, r.plan_time_margin)
@@ -542,7 +603,7 @@ class SqliteStore final : public ResidualStore {
   }
 
   void commit_group(const std::vector<PendingBatch*>& group) {
-    const std::int64_t received = now_unix_ms();
+    const std::int64_t received = clock_();
     std::lock_guard lock(write_mutex_);
     try {
       Transaction tx(writer_, Transaction::Kind::kWrite);
@@ -754,6 +815,7 @@ class SqliteStore final : public ResidualStore {
 
   std::filesystem::path path_;
   int busy_timeout_ms_;
+  std::function<std::int64_t()> clock_;
   std::mutex write_mutex_;
   Connection writer_;
   std::mutex pool_mutex_;

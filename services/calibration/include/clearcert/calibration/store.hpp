@@ -82,6 +82,12 @@ struct SessionSummaries {
 // list_session_summaries must equal, and the default for a store that keeps none.
 SessionSummaries summarize_windows(const WindowSet& set);
 
+// What one retention pass removed (ResidualStore::retire_windows_before).
+struct RetireResult {
+  std::uint64_t sessions = 0;  // sessions newly retired
+  std::uint64_t windows = 0;   // raw windows deleted
+};
+
 class ResidualStore {
  public:
   virtual ~ResidualStore() = default;
@@ -125,6 +131,17 @@ class ResidualStore {
                                                  const std::string& alias) = 0;
   virtual std::vector<std::pair<std::string, std::uint64_t>> list_aliases(
       const std::string& fingerprint) = 0;
+
+  // Retention (docs/calibration-service.md, "Retention"). Every session belongs to the UTC day
+  // (days since the Unix epoch, server clock) its first window was stored on. Deletes the raw
+  // windows of every session of a day before `first_kept_day` and marks it retired, in
+  // batches of sessions (each batch one transaction). A retired session keeps its summary,
+  // its tags and its place in every version; windows sent for it later are acknowledged as
+  // duplicates and not stored. The default: a store that keeps no retention throws StoreError.
+  virtual RetireResult retire_windows_before(std::int64_t first_kept_day) {
+    (void)first_kept_day;
+    throw StoreError("this store does not implement retention");
+  }
 
   // For back ends that several processes share: calls `on_change` (from a thread of the
   // store's, so it must be quick) whenever another process may have created a version or moved
