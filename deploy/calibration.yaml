@@ -40,5 +40,11 @@ limits:
   # Most records in one SubmitResiduals; more gets INVALID_ARGUMENT, nothing stored.
   max_batch_records: 10000
 
+# Raw residual windows of a session are deleted this many days after the UTC day its first
+# window arrived (0: never). Versions, their q̂ and session sets, and the per-session summaries
+# stay, so freezes and GetCalibration are unaffected (docs/calibration-service.md, "Retention").
+# SQLite only for now: a PostgreSQL database must keep 0.
+retention_days: 0
+
 log:
   level: info  # trace, debug, info, warn, error

@@ -30,6 +30,7 @@ add_library(clearcert_calibration_service
   src/postgres/connection.cpp
   src/postgres/copy_in.cpp
   src/postgres/listener.cpp
+  src/postgres/residual_partitions.cpp
   src/postgres_store.cpp
   src/retention.cpp
   src/server.cpp

@@ -116,8 +116,10 @@ clearcert_add_test(NAME calibration_session_summary_test ONE_PROCESS
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_session_summary_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
-# Retention of raw windows (SQLite): days from an injected clock, retirement, what survives it.
-clearcert_add_test(NAME calibration_retention_test SOURCES retention_test.cpp support.cpp
-                   LIBS ${_calib_libs})
+# Retention of raw windows: days from an injected clock, retirement, what survives it, on SQLite
+# and on one real PostgreSQL server for the binary.
+clearcert_add_test(NAME calibration_retention_test ONE_PROCESS
+                   SOURCES retention_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_retention_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)

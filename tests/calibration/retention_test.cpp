@@ -1,7 +1,8 @@
-// Retention of raw windows on the SQLite store (docs/calibration-service.md, "Retention"): the
-// day each session belongs to, retirement of old days, what survives it (summaries, versions,
-// their q̂), re-sent windows of retired sessions, the schema migration, the config key. The
-// days come from an injected clock: nothing sleeps.
+// Retention of raw windows (docs/calibration-service.md, "Retention"), on SQLite and on one real
+// PostgreSQL server for the binary: the day each session belongs to (PostgreSQL: its
+// partition), retirement of old days, what survives it (summaries, versions, their q̂),
+// re-sent windows of retired sessions, the schema migrations, the config key. The days come
+// from an injected clock: nothing sleeps.
 #include <gtest/gtest.h>
 
 #include <sqlite3.h>
@@ -10,8 +11,12 @@
 #include <stdexcept>
 
 #include "clearcert/calibration/config.hpp"
+#include "clearcert/calibration/postgres_store.hpp"
+#include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
 #include "clearcert/error.hpp"
+#include "postgres/connection.hpp"
+#include "postgres_server.hpp"
 #include "retention.hpp"
 #include "support.hpp"
 
@@ -217,7 +222,159 @@ TEST(CalibrationRetention, ConfigKeyIsValidated) {
       EXPECT_NE(std::string(e.what()).find("retention_days"), std::string::npos) << e.what();
     }
   }
-  EXPECT_THROW(load("postgresql://calib@db/fleet", "retention_days: 30\n"), InvalidArgument);
+  EXPECT_EQ(load("postgresql://calib@db/fleet", "retention_days: 30\n").retention_days, 30);
+}
+
+// PostgreSQL: one server for the binary, a database per test.
+testing::PostgresServer& shared_postgres_server() {
+  static testing::PostgresServer server;
+  return server;
+}
+
+class PostgresRetention : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (const auto why = testing::PostgresServer::unavailable()) GTEST_SKIP() << *why;
+    static int next = 0;
+    name_ = "retention_" + std::to_string(next++);
+    uri_ = shared_postgres_server().create_database(name_);
+  }
+  void TearDown() override {
+    if (name_.empty()) return;
+    try {
+      shared_postgres_server().drop_database(name_);
+    } catch (const std::exception&) {
+    }
+  }
+  std::unique_ptr<ResidualStore> open(std::int64_t* now) {
+    PostgresOptions options;
+    options.connections = 2;
+    options.clock_unix_ms = [now] { return *now; };
+    return open_postgres_store(uri_, options);
+  }
+  std::int64_t sql_int(const std::string& sql) {
+    postgres::Connection c(uri_, "");
+    return c.run(sql).int64(0, 0);
+  }
+  std::vector<std::string> partitions() {
+    postgres::Connection c(uri_, "");
+    const postgres::Result r = c.run(
+        "SELECT p.relname::text FROM pg_inherits i JOIN pg_class p ON p.oid = i.inhrelid "
+        "WHERE i.inhparent = 'residuals'::regclass ORDER BY 1");
+    std::vector<std::string> out;
+    for (int i = 0; i < r.rows(); ++i) out.emplace_back(r.text(i, 0));
+    return out;
+  }
+  std::string name_;
+  std::string uri_;
+};
+
+TEST_F(PostgresRetention, PartitionsFollowSessionDaysAndRetireWhole) {
+  std::int64_t now = 100 * kDayMs + 1000;
+  auto store = open(&now);
+  const auto old_sessions = windows_of("old", 3, 4, 1);
+  ASSERT_EQ(store->append_residuals(old_sessions).stored, 12u);
+  now = 101 * kDayMs + 1000;  // the day changes: a new partition, the old sessions stay put
+  std::vector<ResidualRecord> late = {old_sessions.front()};
+  late[0].window = 99;
+  ASSERT_EQ(store->append_residuals(late).stored, 1u);
+  ASSERT_EQ(store->append_residuals(windows_of("new", 2, 4, 2)).stored, 8u);
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_100", "residuals_101"}));
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_100"), 13);
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_101"), 8);
+  const SessionSummaries before = store->list_session_summaries(kFp, kStat, AllSessions{});
+  ASSERT_EQ(before.sessions.size(), 5u);
+
+  const RetireResult r = store->retire_windows_before(101);
+  EXPECT_EQ(r.sessions, 3u);
+  EXPECT_EQ(r.windows, 13u);
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_101"}));
+  EXPECT_EQ(store->retire_windows_before(101).sessions, 0u);
+  EXPECT_EQ(store->list_windows(kFp, kStat, AllSessions{}).sessions,
+            (std::vector<std::string>{"new0000", "new0001"}));
+  const SessionSummaries after = store->list_session_summaries(kFp, kStat, AllSessions{});
+  EXPECT_EQ(after.sessions, before.sessions);
+  for (std::size_t i = 0; i < before.summaries.size(); ++i) {
+    EXPECT_EQ(after.summaries[i].windows, before.summaries[i].windows);
+    EXPECT_EQ(after.summaries[i].unit_score, before.summaries[i].unit_score);
+    EXPECT_EQ(after.summaries[i].coverage_slack, before.summaries[i].coverage_slack);
+  }
+
+  // Re-sent on a later day: duplicates, no partition made again for the old day.
+  now = 102 * kDayMs + 1000;
+  std::vector<ResidualRecord> again = old_sessions;
+  again.push_back(late[0]);
+  const SubmitResult resent = store->append_residuals(again);
+  EXPECT_EQ(resent.stored, 0u);
+  EXPECT_EQ(resent.duplicates, 13u);
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_101", "residuals_102"}));
+  EXPECT_EQ(store->list_session_summaries(kFp, kStat, AllSessions{}).summaries[0].windows,
+            before.summaries[0].windows);
+}
+
+// Through a real server on PostgreSQL: freezes before and after retirement are the same bits.
+TEST_F(PostgresRetention, VersionsAndFreezesSurviveRetirement) {
+  testing::TempDir dir;
+  ServerConfig config = testing::test_config(dir.path());
+  config.database = uri_;
+  CalibrationServer server(config);
+  Client vehicle = testing::connect_insecure(server.port(), testing::kVehicleToken);
+  Client op = testing::connect_insecure(server.port(), testing::kOperatorToken);
+  const auto records = windows_of("s", 30, 5, 7);
+  ASSERT_EQ(vehicle.submit_residuals(records).stored, 150u);
+  const FreezeRequest freeze{kFp, kStat, {0.1, 0.05}, AllSessions{}, ""};
+  const VersionInfo v1 = op.freeze_version(freeze);
+  const Calibration c1 = vehicle.get_calibration(kFp, kStat, 0.05, std::uint64_t{1});
+  {
+    std::int64_t later = sql_int("SELECT max(received_at_unix_ms) FROM residuals") + 30 * kDayMs;
+    auto store = open(&later);
+    EXPECT_EQ(store->retire_windows_before(utc_day(later) - 7).windows, 150u);
+  }
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals"), 0);
+  const VersionInfo v2 = op.freeze_version(freeze);
+  EXPECT_EQ(v2.n, v1.n);
+  EXPECT_EQ(v2.windows, v1.windows);
+  ASSERT_EQ(v2.quantiles.size(), v1.quantiles.size());
+  for (std::size_t i = 0; i < v1.quantiles.size(); ++i) {
+    EXPECT_EQ(v2.quantiles[i].k, v1.quantiles[i].k);
+    EXPECT_EQ(v2.quantiles[i].q_hat, v1.quantiles[i].q_hat);
+  }
+  const Calibration c1_after = vehicle.get_calibration(kFp, kStat, 0.05, std::uint64_t{1});
+  EXPECT_EQ(c1_after.q_hat, c1.q_hat);
+  EXPECT_EQ(c1_after.k, c1.k);
+  EXPECT_EQ(vehicle.submit_residuals(records).duplicates, 150u);
+}
+
+// Migration 3 moves the rows of a flat residuals table into one partition per session day.
+TEST_F(PostgresRetention, MigrationPartitionsExistingWindows) {
+  std::int64_t now = 5 * kDayMs + 1000;
+  {
+    auto store = open(&now);
+    ASSERT_EQ(store->append_residuals(windows_of("a", 2, 3, 8)).stored, 6u);
+    now = 6 * kDayMs + 1000;
+    ASSERT_EQ(store->append_residuals(windows_of("b", 1, 3, 9)).stored, 3u);
+  }
+  {  // Back to schema 2, as a database written before partitions existed.
+    postgres::Connection c(uri_, "");
+    for (const char* sql :
+         {"CREATE TABLE residuals_flat (LIKE residuals)", "ALTER TABLE residuals_flat DROP COLUMN day",
+          "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, window_index, "
+          "vehicle, plan_time_margin, realized_certified_margin, realized_distance, plan_time, "
+          "site, city, received_at_unix_ms FROM residuals",
+          "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
+          "ALTER TABLE residuals ADD PRIMARY KEY (fingerprint, statistic, session, window_index)",
+          "DROP FUNCTION clearcert_residual_partition",
+          "ALTER TABLE session_summaries DROP COLUMN first_day, DROP COLUMN retired",
+          "DELETE FROM schema_migrations WHERE version = 3"}) {
+      c.run(sql);
+    }
+  }
+  auto store = open(&now);
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_5", "residuals_6"}));
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_5"), 6);
+  EXPECT_EQ(sql_int("SELECT count(*) FROM session_summaries WHERE first_day = 6"), 1);
+  EXPECT_EQ(store->retire_windows_before(6).windows, 6u);
+  EXPECT_EQ(store->list_windows(kFp, kStat, AllSessions{}).windows.size(), 3u);
 }
 
 }  // namespace

@@ -75,7 +75,11 @@ BackendFactory sqlite_backend() {
                   sqlite3_free(error);
                   sqlite3_close(db);
                 },
-                {"DROP TABLE session_summaries", "DROP TABLE session_tags",
+                // Migration 4 (retention) first: the schema version is the highest applied.
+                {"DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
+                 "ALTER TABLE sessions DROP COLUMN retired",
+                 "DELETE FROM schema_migrations WHERE version = 4",
+                 "DROP TABLE session_summaries", "DROP TABLE session_tags",
                  "DELETE FROM schema_migrations WHERE version = 3", "PRAGMA user_version = 2"},
                 dir};
           }};
@@ -109,7 +113,20 @@ BackendFactory postgres_backend() {
                              PQclear(r);
                              PQfinish(c);
                            },
-                           {"DROP TABLE session_summaries", "DROP TABLE session_tags",
+                           // Migration 3 (day partitions) first: the schema version is the
+                           // highest applied.
+                           {"CREATE TABLE residuals_flat (LIKE residuals)",
+                            "ALTER TABLE residuals_flat DROP COLUMN day",
+                            "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
+                            "window_index, vehicle, plan_time_margin, realized_certified_margin, "
+                            "realized_distance, plan_time, site, city, received_at_unix_ms "
+                            "FROM residuals",
+                            "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
+                            "ALTER TABLE residuals ADD PRIMARY KEY "
+                            "(fingerprint, statistic, session, window_index)",
+                            "DROP FUNCTION clearcert_residual_partition",
+                            "DELETE FROM schema_migrations WHERE version = 3",
+                            "DROP TABLE session_summaries", "DROP TABLE session_tags",
                             "DROP FUNCTION clearcert_ieee_minus",
                             "DELETE FROM schema_migrations WHERE version = 2"},
                            db};

@@ -125,8 +125,6 @@ ServerConfig load_config(const std::filesystem::path& path) {
   c.retention_days = read<int>(root["retention_days"], "retention_days", c.retention_days);
   require(c.retention_days >= 0 && c.retention_days <= 36'500, "retention_days",
           "must be a whole number of days in [0, 36500] (0 keeps every window)");
-  require(c.retention_days == 0 || !is_postgres_uri(database), "retention_days",
-          "is not implemented for a PostgreSQL database yet; use 0");
   if (const YAML::Node log = root["log"])
     c.log_level = read<std::string>(log["level"], "log.level", c.log_level);
   return c;

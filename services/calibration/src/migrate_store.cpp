@@ -21,6 +21,7 @@
 #include "clearcert/error.hpp"
 #include "postgres/connection.hpp"
 #include "postgres/copy_in.hpp"
+#include "postgres/residual_partitions.hpp"
 #include "postgres/session_summaries.hpp"
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
@@ -39,14 +40,24 @@ constexpr std::string_view kFlag = "--migrate-from";
 // new schema migration, the copy refuses to run until this file copies or fills what that
 // migration adds and this number follows it: a copy that left empty a table the store
 // maintains would be wrong, and silently so.
-constexpr int kCopiedPostgresSchema = 2;
+constexpr int kCopiedPostgresSchema = 3;
 
 // Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
 // base tables are copied, in the same transaction, with $1 = the copied fingerprints (text[]);
 // none of those had any row in the target before, so a statement fills their part from scratch
 // (INSERT INTO t SELECT ... FROM residuals WHERE fingerprint = ANY ($1) GROUP BY ...).
 const std::vector<std::string>& derived_fills() {
-  return postgres::session_summary_fill(/*only_listed_fingerprints=*/true);
+  static const std::vector<std::string> kFills = [] {
+    std::vector<std::string> all = postgres::session_summary_fill(/*only_listed_fingerprints=*/true);
+    // Migration 3: a summary holds its session's day (the day its windows were copied with).
+    all.emplace_back(
+        "UPDATE session_summaries a SET first_day = d.day FROM (SELECT fingerprint, statistic, "
+        "session, MIN(day) AS day FROM residuals WHERE fingerprint = ANY ($1::text[]) "
+        "GROUP BY fingerprint, statistic, session) d WHERE a.fingerprint = d.fingerprint "
+        "AND a.statistic = d.statistic AND a.session = d.session");
+    return all;
+  }();
+  return kFills;
 }
 
 // Opens the source as the server does (its migrations: a newer schema is refused, an older one
@@ -225,21 +236,36 @@ void copy_residuals(sqlite::Connection& s, postgres::Connection& c, MigrationRep
     Use n(s.prepare("SELECT count(*) FROM residual_windows"));
     if (n->step()) expected = n->int64(0);
   }
+  {
+    // Retired sessions keep a summary but no windows; the fills below derive summaries from
+    // windows, so they would be lost.
+    Use r(s.prepare("SELECT count(*) FROM sessions WHERE retired <> 0"));
+    if (r->step() && r->int64(0) > 0) {
+      throw StoreError("the source has " + std::to_string(r->int64(0)) +
+                       " sessions retired by retention; copying them is not supported yet");
+    }
+  }
+  {
+    // Each session keeps its day (its partition in the target), which must exist first.
+    Use days(s.prepare("SELECT DISTINCT first_day FROM sessions ORDER BY 1"));
+    while (days->step()) postgres::ensure_partition(c, days->int64(0));
+  }
   CopyIn copy(c, "residuals",
               "fingerprint, statistic, session, window_index, vehicle, plan_time_margin, "
               "realized_certified_margin, realized_distance, plan_time, site, city, "
-              "received_at_unix_ms");
+              "received_at_unix_ms, day");
   Use q(s.prepare(
       "SELECT p.fingerprint, p.statistic, s.session, w.window_index, w.vehicle, "
       "w.plan_time_margin, w.realized_certified_margin, w.realized_distance, w.plan_time, "
-      "w.site, w.city, w.received_at_unix_ms "
+      "w.site, w.city, w.received_at_unix_ms, s.first_day "
       "FROM partitions p CROSS JOIN sessions s CROSS JOIN residual_windows w "
       "WHERE s.partition_id = p.id AND w.partition_id = p.id AND w.session_id = s.id "
       "ORDER BY p.fingerprint, p.statistic, s.session, w.window_index"));
   while (q->step()) {
-    copy.row(12).text(q->text(0)).text(q->text(1)).text(q->text(2)).int64(q->int64(3));
+    copy.row(13).text(q->text(0)).text(q->text(1)).text(q->text(2)).int64(q->int64(3));
     copy.text(q->text(4)).float8(q->real(5)).float8(q->real(6)).float8(q->real(7));
     copy.float8(q->real(8)).text(q->text(9)).text(q->text(10)).int64(q->int64(11));
+    copy.int64(q->int64(12));
   }
   report.residuals = copy.finish();
   if (static_cast<std::int64_t>(report.residuals) != expected) {

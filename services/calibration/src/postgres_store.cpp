@@ -23,7 +23,9 @@
 
 #include "postgres/connection.hpp"
 #include "postgres/listener.hpp"
+#include "postgres/residual_partitions.hpp"
 #include "postgres/session_summaries.hpp"
+#include "retention.hpp"
 #include "session_codec.hpp"
 
 namespace clearcert::calibration {
@@ -125,6 +127,8 @@ const std::vector<Migration>& migrations() {
             FOR EACH STATEMENT EXECUTE FUNCTION clearcert_versions_immutable())sql"}},
       // A freeze reads one row per session instead of every window (session_summaries.hpp).
       {2, "per-session summaries and tags", postgres::session_summary_migration()},
+      // Retention drops a day of windows as one partition (residual_partitions.hpp).
+      {3, "residuals partitioned by session day", postgres::residual_partition_migration()},
   };
   return kMigrations;
 }
@@ -209,7 +213,9 @@ constexpr int kFetchRows = 20000;
 class PostgresStore final : public ResidualStore {
  public:
   PostgresStore(const std::string& uri, const PostgresOptions& options)
-      : uri_(uri), password_file_(options.password_file) {
+      : uri_(uri),
+        password_file_(options.password_file),
+        clock_(options.clock_unix_ms ? options.clock_unix_ms : now_unix_ms) {
     idle_.resize(static_cast<std::size_t>(std::max(1, options.connections)));
     try {
       // All connections up front: a wrong URI or password fails the open, not a later call.
@@ -242,27 +248,75 @@ class PostgresStore final : public ResidualStore {
     static const std::string kInsert =
         "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
         "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
-        "received_at_unix_ms) "
-        "SELECT f, s, se, w, v, m, h, d, t, si, c, $12 FROM unnest($1::text[], $2::text[], "
+        "received_at_unix_ms, day) "
+        "SELECT f, s, se, w, v, m, h, d, t, si, c, $12, day FROM unnest($1::text[], $2::text[], "
         "$3::text[], $4::int8[], $5::text[], $6::float8[], $7::float8[], $8::float8[], "
-        "$9::float8[], $10::text[], $11::text[]) WITH ORDINALITY "
-        "AS u(f, s, se, w, v, m, h, d, t, si, c, ord) "
+        "$9::float8[], $10::text[], $11::text[], $13::int8[]) WITH ORDINALITY "
+        "AS u(f, s, se, w, v, m, h, d, t, si, c, day, ord) "
         "ORDER BY f COLLATE \"C\", s COLLATE \"C\", se COLLATE \"C\", w, ord "
         "ON CONFLICT DO NOTHING" +
         std::string(postgres::kInsertedKeys);
     const std::size_t n = records.size();
+    const std::int64_t now = clock_();
+    const std::int64_t today = utc_day(now);
+    if (partition_day_.load(std::memory_order_acquire) != today) {
+      // Once a day per process, in its own transaction: creating a partition locks residuals.
+      with_retry([&](Connection& c) {
+        Transaction tx(c);
+        postgres::ensure_partition(c, today);
+        tx.commit();
+        return 0;
+      });
+      partition_day_.store(today, std::memory_order_release);
+    }
+    return with_retry([&](Connection& c) {
+      Transaction tx(c);
+      // Rows of retired sessions (day -1) are left out: they count as duplicates.
+      const std::vector<std::int64_t> day = postgres::session_days(c, records, today);
+      std::size_t kept = 0;
+      for (const std::int64_t d : day) kept += d >= 0 ? 1 : 0;
+      const Result inserted = c.exec(kInsert, insert_params(records, day, kept, now));
+      postgres::add_session_summaries(c, records, inserted);
+      const auto stored = static_cast<std::uint64_t>(inserted.rows());
+      tx.commit();
+      return SubmitResult{stored, n - stored};
+    });
+  }
+
+  RetireResult retire_windows_before(std::int64_t first_kept_day) override {
+    return with_retry([&](Connection& c) {
+      Transaction tx(c);
+      const RetireResult r = postgres::retire_days_before(c, first_kept_day);
+      tx.commit();
+      return r;
+    });
+  }
+
+  // The columns of the kept records (day[i] >= 0) as arrays, in the INSERT's parameter order.
+  static Params insert_params(std::span<const ResidualRecord> records,
+                              const std::vector<std::int64_t>& day, std::size_t n,
+                              std::int64_t now) {
     auto texts = [&](std::string ResidualRecord::*field) {
       ArrayParam a(postgres::kText, n);
-      for (const ResidualRecord& r : records) a.add(std::string_view(r.*field));
+      for (std::size_t i = 0; i < records.size(); ++i) {
+        if (day[i] >= 0) a.add(std::string_view(records[i].*field));
+      }
       return a;
     };
     auto reals = [&](double ResidualRecord::*field) {
       ArrayParam a(postgres::kFloat8, n);
-      for (const ResidualRecord& r : records) a.add(as_sqlite_reads(r.*field));
+      for (std::size_t i = 0; i < records.size(); ++i) {
+        if (day[i] >= 0) a.add(as_sqlite_reads(records[i].*field));
+      }
       return a;
     };
     ArrayParam windows(postgres::kInt8, n);
-    for (const ResidualRecord& r : records) windows.add(std::int64_t{r.window});
+    ArrayParam days(postgres::kInt8, n);
+    for (std::size_t i = 0; i < records.size(); ++i) {
+      if (day[i] < 0) continue;
+      windows.add(std::int64_t{records[i].window});
+      days.add(day[i]);
+    }
     using R = ResidualRecord;
     Params p;
     p.array(postgres::kTextArray, texts(&R::fingerprint))
@@ -276,15 +330,9 @@ class PostgresStore final : public ResidualStore {
         .array(postgres::kFloat8Array, reals(&R::plan_time))
         .array(postgres::kTextArray, texts(&R::site))
         .array(postgres::kTextArray, texts(&R::city))
-        .int64(now_unix_ms());
-    return with_retry([&](Connection& c) {
-      Transaction tx(c);
-      const Result inserted = c.exec(kInsert, p);
-      postgres::add_session_summaries(c, records, inserted);
-      const auto stored = static_cast<std::uint64_t>(inserted.rows());
-      tx.commit();
-      return SubmitResult{stored, n - stored};
-    });
+        .int64(now)
+        .array(postgres::kInt8Array, std::move(days));
+    return p;
   }
 
   WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
@@ -647,6 +695,9 @@ class PostgresStore final : public ResidualStore {
 
   std::string uri_;
   std::string password_file_;
+  std::function<std::int64_t()> clock_;
+  // The last day whose partition this process made sure of.
+  std::atomic<std::int64_t> partition_day_{std::numeric_limits<std::int64_t>::min()};
   std::mutex pool_mutex_;
   std::condition_variable pool_cv_;
   std::vector<std::unique_ptr<Connection>> idle_;  // a slot is empty until it is connected

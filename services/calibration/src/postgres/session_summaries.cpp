@@ -174,7 +174,7 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
                                         const SessionSelection& selection) {
   std::string sql =
       "SELECT session, windows, unit_score, coverage_slack FROM session_summaries s "
-      "WHERE fingerprint = $1 AND statistic = $2 ";
+      "WHERE fingerprint = $1 AND statistic = $2 AND windows > 0 ";  // > 0: see session_days
   Params p;
   p.text(fingerprint).text(statistic);
   if (const auto* list = std::get_if<SessionList>(&selection)) {

@@ -6,6 +6,8 @@
 // SQLite store's bit for bit, which is why a stored -0.0 reads back as 0.0 here too.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -23,6 +25,9 @@ struct PostgresOptions {
   // connects and migrates by itself). A server that answers but refuses (a password, a
   // database name) fails the open either way.
   bool wait_for_database = false;
+  // "Now" in Unix milliseconds for received_at and the day of a new session (retention);
+  // empty: the system clock. Tests inject days this way instead of sleeping.
+  std::function<std::int64_t()> clock_unix_ms;
 };
 
 // Connects to `uri` (libpq syntax, "postgresql://user@host:port/db"), migrates the schema and

@@ -1,0 +1,136 @@
+#include "postgres/residual_partitions.hpp"
+
+#include <map>
+#include <string>
+#include <tuple>
+
+namespace clearcert::calibration::postgres {
+
+const std::vector<std::string_view>& residual_partition_migration() {
+  static const std::vector<std::string_view> kStatements = {
+      R"sql(ALTER TABLE session_summaries
+            ADD COLUMN first_day BIGINT NOT NULL DEFAULT 0,
+            ADD COLUMN retired BOOLEAN NOT NULL DEFAULT false)sql",
+      R"sql(UPDATE session_summaries s SET first_day = d.day
+            FROM (SELECT fingerprint, statistic, session,
+                         MIN(received_at_unix_ms) / 86400000 AS day
+                  FROM residuals GROUP BY fingerprint, statistic, session) d
+            WHERE s.fingerprint = d.fingerprint AND s.statistic = d.statistic
+              AND s.session = d.session)sql",
+      R"sql(CREATE INDEX session_summaries_live_by_day ON session_summaries (first_day)
+            WHERE NOT retired)sql",
+      R"sql(ALTER TABLE residuals RENAME TO residuals_unpartitioned)sql",
+      R"sql(ALTER INDEX residuals_pkey RENAME TO residuals_unpartitioned_pkey)sql",
+      R"sql(CREATE TABLE residuals (
+            fingerprint TEXT COLLATE "C" NOT NULL,
+            statistic TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL,
+            window_index BIGINT NOT NULL,
+            vehicle TEXT NOT NULL,
+            plan_time_margin DOUBLE PRECISION NOT NULL,
+            realized_certified_margin DOUBLE PRECISION NOT NULL,
+            realized_distance DOUBLE PRECISION NOT NULL,
+            plan_time DOUBLE PRECISION NOT NULL,
+            site TEXT COLLATE "C" NOT NULL,
+            city TEXT COLLATE "C" NOT NULL,
+            received_at_unix_ms BIGINT NOT NULL,
+            day BIGINT NOT NULL,  -- session_summaries.first_day of the session
+            PRIMARY KEY (fingerprint, statistic, session, window_index, day))
+            PARTITION BY RANGE (day))sql",
+      // Lock key: the store's advisory class ("clca"), purpose 2 (1 is the migration lock).
+      R"sql(CREATE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
+            LANGUAGE plpgsql AS $$
+            BEGIN
+              PERFORM pg_advisory_xact_lock(1668047713, 2);
+              EXECUTE format('CREATE TABLE IF NOT EXISTS %I PARTITION OF residuals '
+                             'FOR VALUES FROM (%s) TO (%s)', 'residuals_' || d, d, d + 1);
+            END $$)sql",
+      R"sql(SELECT clearcert_residual_partition(d)
+            FROM (SELECT DISTINCT first_day FROM session_summaries) AS u(d))sql",
+      R"sql(INSERT INTO residuals
+            SELECT r.*, s.first_day FROM residuals_unpartitioned r
+            JOIN session_summaries s ON s.fingerprint = r.fingerprint
+              AND s.statistic = r.statistic AND s.session = r.session)sql",
+      R"sql(DROP TABLE residuals_unpartitioned)sql",
+  };
+  return kStatements;
+}
+
+void ensure_partition(Connection& c, std::int64_t day) {
+  c.exec("SELECT clearcert_residual_partition($1)", Params().int64(day));
+}
+
+std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRecord> records,
+                                       std::int64_t today) {
+  using SessionKey = std::tuple<std::string_view, std::string_view, std::string_view>;
+  std::map<SessionKey, std::int64_t> day;  // byte order: the "C" collation, rows in key order
+  for (const ResidualRecord& r : records) day.emplace(SessionKey{r.fingerprint, r.statistic, r.session}, 0);
+  const std::size_t n = day.size();
+  auto keys = [&] {
+    ArrayParam f(kText, n), s(kText, n), se(kText, n);
+    for (const auto& [key, unused] : day) {
+      f.add(std::get<0>(key));
+      s.add(std::get<1>(key));
+      se.add(std::get<2>(key));
+    }
+    Params p;
+    p.array(kTextArray, std::move(f)).array(kTextArray, std::move(s)).array(kTextArray, std::move(se));
+    return p;
+  };
+  // The placeholder's min and max start at their identities, so the upsert of the windows
+  // leaves exactly the windows' values.
+  c.exec(
+      "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
+      "coverage_slack, first_plan_time, last_plan_time, first_day) "
+      "SELECT f, s, se, 0, '-Infinity', 'Infinity', 'Infinity', '-Infinity', $4 "
+      "FROM unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
+      "ON CONFLICT (fingerprint, statistic, session) DO NOTHING",
+      keys().int64(today));
+  const Result r = c.exec(
+      "SELECT a.fingerprint, a.statistic, a.session, a.first_day, a.retired::int4 "
+      "FROM session_summaries a JOIN unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
+      "ON a.fingerprint = u.f AND a.statistic = u.s AND a.session = u.se "
+      "ORDER BY a.fingerprint, a.statistic, a.session FOR SHARE OF a",
+      keys());
+  for (int i = 0; i < r.rows(); ++i) {
+    const auto at = day.find(SessionKey{r.text(i, 0), r.text(i, 1), r.text(i, 2)});
+    if (at == day.end()) throw StoreError(c.name() + ": a session day for a session not asked for");
+    at->second = r.int64(i, 4) != 0 ? -1 : r.int64(i, 3);
+  }
+  if (static_cast<std::size_t>(r.rows()) != n) {
+    throw StoreError(c.name() + ": a session of the batch has no summary row");
+  }
+  std::vector<std::int64_t> out;
+  out.reserve(records.size());
+  for (const ResidualRecord& r2 : records) {
+    out.push_back(day.at(SessionKey{r2.fingerprint, r2.statistic, r2.session}));
+  }
+  return out;
+}
+
+RetireResult retire_days_before(Connection& c, std::int64_t first_kept_day) {
+  RetireResult out;
+  // The summaries' window counts are the windows stored: no count over the partitions.
+  const Result retired = c.exec(
+      "UPDATE session_summaries SET retired = true WHERE NOT retired AND first_day < $1 "
+      "RETURNING windows",
+      Params().int64(first_kept_day));
+  out.sessions = static_cast<std::uint64_t>(retired.rows());
+  for (int i = 0; i < retired.rows(); ++i) out.windows += static_cast<std::uint64_t>(retired.int64(i, 0));
+  const Result partitions = c.exec(
+      "SELECT p.relname FROM pg_inherits i JOIN pg_class p ON p.oid = i.inhrelid "
+      "WHERE i.inhparent = 'residuals'::regclass ORDER BY 1");
+  for (int i = 0; i < partitions.rows(); ++i) {
+    const std::string name(partitions.text(i, 0));
+    constexpr std::string_view kPrefix = "residuals_";
+    if (name.rfind(kPrefix, 0) != 0) continue;
+    const std::int64_t day = std::stoll(name.substr(kPrefix.size()));
+    if (day >= first_kept_day) continue;
+    std::string drop = "DROP TABLE \"";
+    drop.append(name).append("\"");
+    c.run(drop);
+  }
+  return out;
+}
+
+}  // namespace clearcert::calibration::postgres
