@@ -43,7 +43,7 @@ limits:
 # Raw residual windows of a session are deleted this many days after the UTC day its first
 # window arrived (0: never). Versions, their q̂ and session sets, and the per-session summaries
 # stay, so freezes and GetCalibration are unaffected (docs/calibration-service.md, "Retention").
-# SQLite only for now: a PostgreSQL database must keep 0.
+# SQLite deletes the rows; PostgreSQL drops the day's partition of `residuals`.
 retention_days: 0
 
 log:

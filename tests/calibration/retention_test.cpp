@@ -3,8 +3,9 @@
 // partition), retirement of old days, what survives it (summaries, versions, their q̂),
 // re-sent windows of retired sessions, the schema migrations, the config key. The days come
 // from an injected clock: nothing sleeps.
-#include <gtest/gtest.h>
+#include "retention.hpp"
 
+#include <gtest/gtest.h>
 #include <sqlite3.h>
 
 #include <fstream>
@@ -17,7 +18,6 @@
 #include "clearcert/error.hpp"
 #include "postgres/connection.hpp"
 #include "postgres_server.hpp"
-#include "retention.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration {
@@ -80,9 +80,9 @@ TEST(CalibrationRetention, RetiresOnlyOldDaysAndKeepsTheirSummaries) {
   late[0].window = 99;
   ASSERT_EQ(s.store->append_residuals(late).stored, 1u);
   ASSERT_EQ(s.store->append_residuals(new_sessions).stored, 8u);
-  EXPECT_EQ(testing::sql_int(dir.path() / "c.db",
-                             "SELECT count(*) FROM sessions WHERE first_day = 100"),
-            3);
+  EXPECT_EQ(
+      testing::sql_int(dir.path() / "c.db", "SELECT count(*) FROM sessions WHERE first_day = 100"),
+      3);
   const SessionSummaries before = s.store->list_session_summaries(kFp, kStat, AllSessions{});
   ASSERT_EQ(before.sessions.size(), 5u);
 
@@ -180,6 +180,20 @@ TEST(CalibrationRetention, VersionsAndFreezesSurviveRetirement) {
   EXPECT_EQ(again.stored, 0u);
   EXPECT_EQ(again.duplicates, 240u);
   EXPECT_EQ(t.op.freeze_version(freeze).quantiles[0].q_hat, v1.quantiles[0].q_hat);
+
+  // EvaluateVersion reads windows: it evaluates the sessions whose windows are kept, and an
+  // explicit list naming a retired session is refused, naming it.
+  ASSERT_EQ(t.vehicle.submit_residuals(windows_of("h", 5, 6, 6)).stored, 30u);
+  EvaluateRequest evaluate{kFp, 1, 0.1, 0.0, AllSessions{}, true};
+  EXPECT_EQ(t.op.evaluate_version(evaluate).units, 5u);
+  evaluate.selection = SessionList{{"h0000", "s0003"}};
+  try {
+    t.op.evaluate_version(evaluate);
+    ADD_FAILURE() << "a retired session was evaluated";
+  } catch (const RpcError& e) {
+    EXPECT_EQ(e.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(e.message().find("s0003"), std::string::npos) << e.message();
+  }
 }
 
 // Migration 4 gives an existing session the day of its earliest stored window.
@@ -357,7 +371,8 @@ TEST_F(PostgresRetention, MigrationPartitionsExistingWindows) {
   {  // Back to schema 2, as a database written before partitions existed.
     postgres::Connection c(uri_, "");
     for (const char* sql :
-         {"CREATE TABLE residuals_flat (LIKE residuals)", "ALTER TABLE residuals_flat DROP COLUMN day",
+         {"CREATE TABLE residuals_flat (LIKE residuals)",
+          "ALTER TABLE residuals_flat DROP COLUMN day",
           "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, window_index, "
           "vehicle, plan_time_margin, realized_certified_margin, realized_distance, plan_time, "
           "site, city, received_at_unix_ms FROM residuals",

@@ -40,8 +40,9 @@ void RetentionTask::run() {
     try {
       const RetireResult r = store_.retire_windows_before(kept);
       if (r.sessions > 0) {
-        spdlog::info("retention: retired {} sessions first stored before day {}, {} windows deleted",
-                     r.sessions, kept, r.windows);
+        spdlog::info(
+            "retention: retired {} sessions first stored before day {}, {} windows deleted",
+            r.sessions, kept, r.windows);
       }
     } catch (const std::exception& e) {
       spdlog::warn("retention pass failed (tried again in {} s): {}",

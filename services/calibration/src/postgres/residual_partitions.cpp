@@ -64,7 +64,8 @@ std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRe
                                        std::int64_t today) {
   using SessionKey = std::tuple<std::string_view, std::string_view, std::string_view>;
   std::map<SessionKey, std::int64_t> day;  // byte order: the "C" collation, rows in key order
-  for (const ResidualRecord& r : records) day.emplace(SessionKey{r.fingerprint, r.statistic, r.session}, 0);
+  for (const ResidualRecord& r : records)
+    day.emplace(SessionKey{r.fingerprint, r.statistic, r.session}, 0);
   const std::size_t n = day.size();
   auto keys = [&] {
     ArrayParam f(kText, n), s(kText, n), se(kText, n);
@@ -74,7 +75,9 @@ std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRe
       se.add(std::get<2>(key));
     }
     Params p;
-    p.array(kTextArray, std::move(f)).array(kTextArray, std::move(s)).array(kTextArray, std::move(se));
+    p.array(kTextArray, std::move(f))
+        .array(kTextArray, std::move(s))
+        .array(kTextArray, std::move(se));
     return p;
   };
   // The placeholder's min and max start at their identities, so the upsert of the windows
@@ -90,7 +93,7 @@ std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRe
       "SELECT a.fingerprint, a.statistic, a.session, a.first_day, a.retired::int4 "
       "FROM session_summaries a JOIN unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
       "ON a.fingerprint = u.f AND a.statistic = u.s AND a.session = u.se "
-      "ORDER BY a.fingerprint, a.statistic, a.session FOR SHARE OF a",
+      "ORDER BY a.fingerprint, a.statistic, a.session FOR NO KEY UPDATE OF a",
       keys());
   for (int i = 0; i < r.rows(); ++i) {
     const auto at = day.find(SessionKey{r.text(i, 0), r.text(i, 1), r.text(i, 2)});
@@ -116,7 +119,8 @@ RetireResult retire_days_before(Connection& c, std::int64_t first_kept_day) {
       "RETURNING windows",
       Params().int64(first_kept_day));
   out.sessions = static_cast<std::uint64_t>(retired.rows());
-  for (int i = 0; i < retired.rows(); ++i) out.windows += static_cast<std::uint64_t>(retired.int64(i, 0));
+  for (int i = 0; i < retired.rows(); ++i)
+    out.windows += static_cast<std::uint64_t>(retired.int64(i, 0));
   const Result partitions = c.exec(
       "SELECT p.relname FROM pg_inherits i JOIN pg_class p ON p.oid = i.inhrelid "
       "WHERE i.inhparent = 'residuals'::regclass ORDER BY 1");

@@ -28,7 +28,9 @@ void ensure_partition(Connection& c, std::int64_t day);
 // Inside the ingest transaction, before the windows go in: gives every new session of the
 // batch the day `today` (a summary row with no windows yet, which the INSERT of its windows
 // fills), then reads each batch session's day and whether it is retired, locking the summary
-// rows FOR SHARE so that retirement waits for this batch (or this batch for it). Returns, per
+// rows in key order, so that retirement waits for this batch (or this batch for it). The lock
+// is the one the summaries' upsert takes anyway (FOR NO KEY UPDATE): a weaker one taken first
+// would let two batches of one session share it and deadlock upgrading it. Returns, per
 // record, its session's day, or -1 when the session is retired (its windows are not stored).
 std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRecord> records,
                                        std::int64_t today);

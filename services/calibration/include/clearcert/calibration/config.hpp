@@ -31,7 +31,7 @@ struct ServerConfig {
   std::size_t max_message_bytes = 8u << 20;
   std::size_t max_batch_records = 10'000;
   // Raw windows of a session are deleted this many days after the UTC day it was first stored
-  // on (docs/calibration-service.md, "Retention"); 0 keeps them forever. SQLite only for now.
+  // on (docs/calibration-service.md, "Retention"); 0 keeps them forever.
   int retention_days = 0;
   std::string log_level = "info";
 };

@@ -27,7 +27,7 @@ struct PostgresOptions {
   bool wait_for_database = false;
   // "Now" in Unix milliseconds for received_at and the day of a new session (retention);
   // empty: the system clock. Tests inject days this way instead of sleeping.
-  std::function<std::int64_t()> clock_unix_ms;
+  std::function<std::int64_t()> clock_unix_ms = {};
 };
 
 // Connects to `uri` (libpq syntax, "postgresql://user@host:port/db"), migrates the schema and

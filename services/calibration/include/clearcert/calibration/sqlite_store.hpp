@@ -18,7 +18,7 @@ struct SqliteOptions {
   std::chrono::milliseconds busy_timeout{5000};
   // "Now" in Unix milliseconds for received_at and for the day a session is first stored on
   // (retention); empty: the system clock. Tests inject days this way instead of sleeping.
-  std::function<std::int64_t()> clock_unix_ms;
+  std::function<std::int64_t()> clock_unix_ms = {};
 };
 
 // Opens (creating it if needed) and migrates the database. Throws StoreError.
