@@ -8,8 +8,10 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <chrono>
 #include <fstream>
 #include <stdexcept>
+#include <thread>
 
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/postgres_store.hpp"
@@ -194,6 +196,31 @@ TEST(CalibrationRetention, VersionsAndFreezesSurviveRetirement) {
     EXPECT_EQ(e.code(), StatusCode::kInvalidArgument);
     EXPECT_NE(e.message().find("s0003"), std::string::npos) << e.message();
   }
+}
+
+// The server's pass: one at start retires what is older than the retention, and the task stops
+// at once when it goes (it waits on a condition, not a sleep).
+TEST(CalibrationRetention, TheTaskRunsAPassAtStartAndStopsPromptly) {
+  TempDir dir;
+  ClockedStore s(dir.path() / "c.db");
+  const std::int64_t today = utc_day(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                         std::chrono::system_clock::now().time_since_epoch())
+                                         .count());
+  s.day(today - 30);
+  ASSERT_EQ(s.store->append_residuals(windows_of("old", 2, 3, 10)).stored, 6u);
+  s.day(today);
+  ASSERT_EQ(s.store->append_residuals(windows_of("new", 1, 3, 11)).stored, 3u);
+  const auto start = std::chrono::steady_clock::now();
+  {
+    RetentionTask task(*s.store, 7, std::chrono::hours(1));
+    while (s.store->list_windows(kFp, kStat, AllSessions{}).windows.size() != 3 &&
+           std::chrono::steady_clock::now() - start < std::chrono::seconds(10)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  EXPECT_EQ(s.store->list_windows(kFp, kStat, AllSessions{}).sessions,
+            (std::vector<std::string>{"new0000"}));
 }
 
 // Migration 4 gives an existing session the day of its earliest stored window.

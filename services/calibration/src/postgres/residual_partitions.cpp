@@ -51,6 +51,14 @@ const std::vector<std::string_view>& residual_partition_migration() {
             SELECT r.*, s.first_day FROM residuals_unpartitioned r
             JOIN session_summaries s ON s.fingerprint = r.fingerprint
               AND s.statistic = r.statistic AND s.session = r.session)sql",
+      // Every window has its session's summary (migration 2 and ingest keep them); should one
+      // not, the migration stops here, rolled back, rather than drop the window.
+      R"sql(DO $$ BEGIN
+              IF (SELECT count(*) FROM residuals_unpartitioned) <>
+                 (SELECT count(*) FROM residuals) THEN
+                RAISE EXCEPTION 'migration 3: residual windows without a session summary';
+              END IF;
+            END $$)sql",
       R"sql(DROP TABLE residuals_unpartitioned)sql",
   };
   return kStatements;
@@ -128,7 +136,10 @@ RetireResult retire_days_before(Connection& c, std::int64_t first_kept_day) {
     const std::string name(partitions.text(i, 0));
     constexpr std::string_view kPrefix = "residuals_";
     if (name.rfind(kPrefix, 0) != 0) continue;
-    const std::int64_t day = std::stoll(name.substr(kPrefix.size()));
+    // Only the partitions clearcert_residual_partition makes: residuals_<day>.
+    const std::string digits = name.substr(kPrefix.size());
+    if (digits.empty() || digits.find_first_not_of("-0123456789") != std::string::npos) continue;
+    const std::int64_t day = std::stoll(digits);
     if (day >= first_kept_day) continue;
     std::string drop = "DROP TABLE \"";
     drop.append(name).append("\"");
