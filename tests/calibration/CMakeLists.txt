@@ -118,6 +118,13 @@ clearcert_add_test(NAME calibration_session_summary_test ONE_PROCESS
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_session_summary_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
+# Retention of raw windows: days from an injected clock, retirement, what survives it, on SQLite
+# and on one real PostgreSQL server for the binary.
+clearcert_add_test(NAME calibration_retention_test ONE_PROCESS
+                   SOURCES retention_test.cpp postgres_server.cpp support.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+target_include_directories(calibration_retention_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
 
 # The fleet script as an operator runs it (deploy/fleet/up.sh --check): a PostgreSQL cluster,
 # two replica processes on ephemeral ports, a round trip and a watch across them.
