@@ -7,6 +7,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)  # Debian prometheus-cpp-dev: prometheus-cpp::pull
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
 add_library(clearcert_calibration_client src/address_list.cpp src/channel.cpp src/client.cpp
@@ -25,6 +26,7 @@ add_library(clearcert_calibration_service
   src/calibration.cpp
   src/config.cpp
   src/health.cpp
+  src/metrics.cpp
   src/migrate_store.cpp
   src/open_store.cpp
   src/postgres/connection.cpp
@@ -47,7 +49,8 @@ target_include_directories(clearcert_calibration_service
 target_link_libraries(clearcert_calibration_service
   PUBLIC clearcert::core Threads::Threads
   PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
-          SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto)
+          SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto
+          prometheus-cpp::pull)
 
 find_package(CLI11 REQUIRED)
 add_executable(clearcert-calibration src/main.cpp)

@@ -128,3 +128,11 @@ if(TARGET clearcert)
   set_tests_properties(fleet_up_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77
     LABELS no_recordings ENVIRONMENT "CLEARCERT_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endif()
+
+# /metrics of an in-process server and of the real binary, scraped over loopback HTTP.
+clearcert_add_test(NAME calibration_metrics_test
+                   SOURCES metrics_test.cpp server_process.cpp support.cpp
+                   LIBS ${_calib_libs} clearcert_test_http)
+target_compile_definitions(calibration_metrics_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_metrics_test clearcert-calibration)

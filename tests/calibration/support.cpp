@@ -40,6 +40,7 @@ std::filesystem::path write_config(const ServerConfig& c, const std::filesystem:
   out << "listen: \"" << c.listen << "\"\n"
       << "database: \"" << c.database.string() << "\"\n"
       << "insecure: " << (c.insecure ? "true" : "false") << "\n";
+  if (!c.metrics_listen.empty()) out << "metrics_listen: \"" << c.metrics_listen << "\"\n";
   if (!c.insecure) {
     out << "tls:\n  certificate: \"" << c.tls_certificate.string() << "\"\n  key: \""
         << c.tls_key.string() << "\"\n";

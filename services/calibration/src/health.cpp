@@ -4,8 +4,9 @@
 
 namespace clearcert::calibration {
 
-HealthMonitor::HealthMonitor(ResidualStore& store, grpc::HealthCheckServiceInterface& health)
-    : store_(store), health_(health) {
+HealthMonitor::HealthMonitor(ResidualStore& store, grpc::HealthCheckServiceInterface& health,
+                             Probed probed)
+    : store_(store), health_(health), probed_(std::move(probed)) {
   probe();
   thread_ = std::thread([this] {
     std::unique_lock lock(mutex_);
@@ -28,12 +29,14 @@ HealthMonitor::~HealthMonitor() {
 
 void HealthMonitor::probe() {
   std::string why;
+  const auto start = std::chrono::steady_clock::now();
   try {
     store_.check_available();
   } catch (const std::exception& e) {
     why = e.what();
   }
   const bool serving = why.empty();
+  if (probed_) probed_(serving, std::chrono::steady_clock::now() - start);
   if (serving_ == serving) return;
   health_.SetServingStatus("", serving);
   health_.SetServingStatus("clearcert.v1.Calibration", serving);

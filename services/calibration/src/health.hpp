@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -23,7 +24,10 @@ class HealthMonitor {
  public:
   static constexpr std::chrono::milliseconds kInterval{500};
 
-  HealthMonitor(ResidualStore& store, grpc::HealthCheckServiceInterface& health);
+  // `probed` (optional) hears every probe: whether the store answered, and how long it took.
+  using Probed = std::function<void(bool available, std::chrono::steady_clock::duration)>;
+  HealthMonitor(ResidualStore& store, grpc::HealthCheckServiceInterface& health,
+                Probed probed = {});
   ~HealthMonitor();  // stops probing (it waits for a probe in progress)
   HealthMonitor(const HealthMonitor&) = delete;
   HealthMonitor& operator=(const HealthMonitor&) = delete;
@@ -33,6 +37,7 @@ class HealthMonitor {
 
   ResidualStore& store_;
   grpc::HealthCheckServiceInterface& health_;
+  Probed probed_;
   std::optional<bool> serving_;  // as last reported; only the probing thread touches it
   std::mutex mutex_;
   std::condition_variable cv_;

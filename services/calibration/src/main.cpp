@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "YAML configuration")->required();
   app.add_flag("--insecure", insecure, "plaintext gRPC, for local development only");
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
+  std::string metrics_port_file;
+  app.add_option("--metrics-port-file", metrics_port_file,
+                 "write the bound port of metrics_listen to this file once listening");
   auto* backup_option =
       app.add_option("--backup", backup, "copy the database to this file (online backup) and exit");
   app.add_option("--migrate-from", migrate_from,
@@ -74,12 +77,16 @@ int main(int argc, char** argv) {
       return 0;
     }
     CalibrationServer server(config);
-    if (!port_file.empty()) {
-      // Written then renamed, so a reader never sees a partial number.
-      const std::string tmp = port_file + ".tmp";
-      std::ofstream(tmp) << server.port() << "\n";
-      std::filesystem::rename(tmp, port_file);
-    }
+    // Written then renamed, so a reader never sees a partial number; the metrics port first,
+    // so a reader that waits for --port-file finds both.
+    const auto write_port = [](const std::string& path, int port) {
+      if (path.empty()) return;
+      const std::string tmp = path + ".tmp";
+      std::ofstream(tmp) << port << "\n";
+      std::filesystem::rename(tmp, path);
+    };
+    write_port(metrics_port_file, server.metrics_port());
+    write_port(port_file, server.port());
     int signal = 0;
     sigwait(&signals, &signal);
     spdlog::info("signal {}: shutting down", signal);

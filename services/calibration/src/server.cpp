@@ -13,6 +13,7 @@
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
 #include "health.hpp"
+#include "metrics.hpp"
 #include "service.hpp"
 
 namespace clearcert::calibration {
@@ -40,6 +41,7 @@ std::shared_ptr<grpc::ServerCredentials> credentials(const ServerConfig& config)
 }  // namespace
 
 struct CalibrationServer::Impl {
+  CalibrationMetrics metrics;  // first in, last out: the service and health monitor feed it
   std::unique_ptr<ResidualStore> store;
   std::unique_ptr<CalibrationService> service;
   std::unique_ptr<grpc::Server> server;
@@ -54,7 +56,9 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   store.wait_for_database = true;  // a replica starts NOT_SERVING and waits for its database
   impl_->store = open_store(config.database.string(), store);
   impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
-                                                        config.max_batch_records);
+                                                        config.max_batch_records, impl_->metrics);
+  // Before gRPC listens: a bad metrics address fails the start with nothing served.
+  if (!config.metrics_listen.empty()) impl_->metrics.serve(config.metrics_listen);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -73,7 +77,10 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   // Changes other replicas make wake this one's watch streams too.
   impl_->store->subscribe_changes([service = impl_->service.get()] { service->store_changed(); });
   impl_->health =
-      std::make_unique<HealthMonitor>(*impl_->store, *impl_->server->GetHealthCheckService());
+      std::make_unique<HealthMonitor>(*impl_->store, *impl_->server->GetHealthCheckService(),
+                                      [m = &impl_->metrics](bool up, auto elapsed) {
+                                        m->store_probed(up, elapsed);
+                                      });
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
@@ -81,6 +88,8 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
 CalibrationServer::~CalibrationServer() { shutdown(); }
 
 int CalibrationServer::port() const { return impl_->port; }
+
+int CalibrationServer::metrics_port() const { return impl_->metrics.port(); }
 
 void CalibrationServer::shutdown() {
   std::call_once(impl_->shutdown_once, [this] {

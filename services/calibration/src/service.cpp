@@ -111,17 +111,22 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
 }  // namespace
 
 CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
-                                       std::size_t max_batch_records)
+                                       std::size_t max_batch_records,
+                                       CalibrationMetrics& metrics)
     : store_(store),
       authorizer_(std::move(authorizer)),
       max_batch_records_(max_batch_records),
-      versions_(store) {}
+      versions_(store),
+      metrics_(metrics) {}
 
 template <typename F>
 grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
                                        const char* rpc, F&& body) {
-  if (grpc::Status s = authorizer_.check(context, role, rpc); !s.ok()) return s;
-  return run_mapped(rpc, std::forward<F>(body));
+  const auto start = std::chrono::steady_clock::now();
+  grpc::Status s = authorizer_.check(context, role, rpc);
+  if (s.ok()) s = run_mapped(rpc, std::forward<F>(body));
+  metrics_.rpc_done(rpc, s.error_code(), std::chrono::steady_clock::now() - start);
+  return s;
 }
 
 grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
@@ -141,6 +146,7 @@ grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
       validate_record(records.back(), i, statistics);
     }
     const SubmitResult r = store_.append_residuals(records);
+    metrics_.residuals_submitted(r.stored, r.duplicates);
     response->set_stored(r.stored);
     response->set_duplicates(r.duplicates);
   });
@@ -177,6 +183,7 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
     v.note = request->note();
     v.selection = describe(selection);
     v.version = store_.create_version(v);
+    metrics_.version_frozen();
     const double t3 = thread_cpu_ms();
     notifier_.notify();
     spdlog::info(
@@ -267,6 +274,7 @@ grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
     require(request->version() > 0, "version", "must be at least 1");
     const std::optional<std::uint64_t> previous =
         store_.set_alias(request->fingerprint(), request->alias(), request->version());
+    metrics_.alias_set();
     notifier_.notify();
     spdlog::info("SetAlias: fingerprint {} alias {} -> version {} (was {})", request->fingerprint(),
                  request->alias(), request->version(),
@@ -283,6 +291,7 @@ grpc::Status CalibrationService::WatchCalibration(
     validate_fingerprint(fingerprint, "fingerprint");
     validate_alias(request->alias(), "alias", /*allow_latest=*/true);
     const bool latest = request->alias() == "latest";
+    const CalibrationMetrics::WatchScope open_stream = metrics_.watch_stream();
     std::uint64_t sent = 0;  // versions start at 1
     // Read the generation before resolving, so a change between the two is never missed.
     std::uint64_t generation = notifier_.generation();

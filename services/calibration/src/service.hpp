@@ -8,6 +8,7 @@
 #include "auth.hpp"
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
+#include "metrics.hpp"
 #include "notifier.hpp"
 #include "version_cache.hpp"
 
@@ -15,7 +16,9 @@ namespace clearcert::calibration {
 
 class CalibrationService final : public v1::Calibration::Service {
  public:
-  CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records);
+  // `metrics` outlives the service.
+  CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records,
+                     CalibrationMetrics& metrics);
 
   // Ends every WatchCalibration stream (OK), for a clean shutdown.
   void stop_watches() { notifier_.stop(); }
@@ -42,7 +45,7 @@ class CalibrationService final : public v1::Calibration::Service {
                                v1::EvaluateVersionResponse* response) override;
 
  private:
-  // Authorizes `role`, then runs `body`, mapping its exceptions to a status.
+  // Authorizes `role`, then runs `body`, mapping its exceptions to a status; times the call.
   template <typename F>
   grpc::Status serve(const grpc::ServerContext& context, Role role, const char* rpc, F&& body);
 
@@ -51,6 +54,7 @@ class CalibrationService final : public v1::Calibration::Service {
   std::size_t max_batch_records_;
   VersionCache versions_;
   ChangeNotifier notifier_;
+  CalibrationMetrics& metrics_;
 };
 
 }  // namespace clearcert::calibration

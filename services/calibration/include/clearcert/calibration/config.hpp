@@ -31,6 +31,8 @@ struct ServerConfig {
   std::size_t max_message_bytes = 8u << 20;
   std::size_t max_batch_records = 10'000;
   std::string log_level = "info";
+  // HOST:PORT of the Prometheus /metrics endpoint (port 0: ephemeral); empty: no endpoint.
+  std::string metrics_listen;
 };
 
 // Throws clearcert::InvalidArgument naming the key (e.g. "tokens[2].sha256").

@@ -21,6 +21,8 @@ class CalibrationServer {
 
   // The bound port (the ephemeral one when the config asked for port 0).
   int port() const;
+  // The bound port of the metrics endpoint (config.metrics_listen), 0 when it is off.
+  int metrics_port() const;
   // Ends watch streams, stops accepting, finishes in-flight calls (cancelling them after a
   // grace period) and closes the store. Idempotent.
   void shutdown();

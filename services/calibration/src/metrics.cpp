@@ -1,0 +1,118 @@
+#include "metrics.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cstring>
+#include <stdexcept>
+
+namespace clearcert::calibration {
+namespace {
+
+constexpr const char* kMethodNames[] = {"SubmitResiduals", "FreezeVersion", "GetCalibration",
+                                        "ListVersions",    "SetAlias",      "WatchCalibration",
+                                        "EvaluateVersion", "other"};
+
+// grpc::StatusCode names, as grpc_cli and the clients print them.
+constexpr const char* kCodeNames[] = {
+    "OK",        "CANCELLED",      "UNKNOWN",           "INVALID_ARGUMENT",   "DEADLINE_EXCEEDED",
+    "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
+    "ABORTED",   "OUT_OF_RANGE",   "UNIMPLEMENTED",     "INTERNAL",           "UNAVAILABLE",
+    "DATA_LOSS", "UNAUTHENTICATED"};
+
+double seconds(std::chrono::steady_clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
+
+}  // namespace
+
+CalibrationMetrics::CalibrationMetrics()
+    : registry_(std::make_shared<prometheus::Registry>()),
+      rpc_family_(prometheus::BuildHistogram()
+                      .Name("clearcert_calibration_rpc_seconds")
+                      .Help("Time to serve an RPC (a WatchCalibration: the stream's lifetime), by "
+                            "method and gRPC status code")
+                      .Register(*registry_)),
+      residuals_stored_(prometheus::BuildCounter()
+                            .Name("clearcert_calibration_residuals_stored_total")
+                            .Help("Residual records stored by SubmitResiduals")
+                            .Register(*registry_)
+                            .Add({})),
+      residual_duplicates_(prometheus::BuildCounter()
+                               .Name("clearcert_calibration_residual_duplicates_total")
+                               .Help("Submitted records already stored (ignored, idempotent retry)")
+                               .Register(*registry_)
+                               .Add({})),
+      versions_frozen_(prometheus::BuildCounter()
+                           .Name("clearcert_calibration_versions_frozen_total")
+                           .Help("Calibration versions frozen by FreezeVersion on this replica")
+                           .Register(*registry_)
+                           .Add({})),
+      aliases_set_(prometheus::BuildCounter()
+                       .Name("clearcert_calibration_aliases_set_total")
+                       .Help("SetAlias calls that moved an alias on this replica")
+                       .Register(*registry_)
+                       .Add({})),
+      watch_streams_(prometheus::BuildGauge()
+                         .Name("clearcert_calibration_watch_streams")
+                         .Help("Open WatchCalibration streams")
+                         .Register(*registry_)
+                         .Add({})),
+      store_up_(
+          prometheus::BuildGauge()
+              .Name("clearcert_calibration_store_up")
+              .Help("1 while the store answers the health probe (gRPC health SERVING), else 0")
+              .Register(*registry_)
+              .Add({})),
+      store_probe_seconds_(prometheus::BuildGauge()
+                               .Name("clearcert_calibration_store_probe_seconds")
+                               .Help("Duration of the last store health probe (every 500 ms)")
+                               .Register(*registry_)
+                               .Add({})) {
+  for (auto& row : rpc_)
+    for (auto& h : row) h.store(nullptr, std::memory_order_relaxed);
+}
+
+CalibrationMetrics::~CalibrationMetrics() = default;
+
+int CalibrationMetrics::serve(const std::string& listen) {
+  try {
+    exposer_ = std::make_unique<prometheus::Exposer>(listen, /*num_threads=*/1);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("metrics: cannot listen on " + listen + ": " + e.what());
+  }
+  exposer_->RegisterCollectable(registry_);
+  const std::vector<int> ports = exposer_->GetListeningPorts();
+  port_ = ports.empty() ? 0 : ports.front();
+  spdlog::info("metrics: serving http://{}/metrics (port {})", listen, port_);
+  return port_;
+}
+
+void CalibrationMetrics::rpc_done(const char* method, int grpc_code,
+                                  std::chrono::steady_clock::duration elapsed) {
+  std::size_t m = 0;
+  while (m + 1 < kMethods && std::strcmp(kMethodNames[m], method) != 0) ++m;
+  const std::size_t c = grpc_code >= 0 && grpc_code < static_cast<int>(kCodes)
+                            ? static_cast<std::size_t>(grpc_code)
+                            : 2;  // UNKNOWN
+  prometheus::Histogram* h = rpc_[m][c].load(std::memory_order_acquire);
+  if (h == nullptr) {
+    std::lock_guard lock(rpc_mutex_);
+    h = rpc_[m][c].load(std::memory_order_relaxed);
+    if (h == nullptr) {
+      // 100 µs .. 10 s: a GetCalibration from the cache to a large FreezeVersion.
+      h = &rpc_family_.Add(
+          {{"method", kMethodNames[m]}, {"code", kCodeNames[c]}},
+          prometheus::Histogram::BucketBoundaries{0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005,
+                                                  0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 10});
+      rpc_[m][c].store(h, std::memory_order_release);
+    }
+  }
+  h->Observe(seconds(elapsed));
+}
+
+void CalibrationMetrics::store_probed(bool available, std::chrono::steady_clock::duration elapsed) {
+  store_up_.Set(available ? 1 : 0);
+  store_probe_seconds_.Set(seconds(elapsed));
+}
+
+}  // namespace clearcert::calibration
