@@ -7,6 +7,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)  # Debian prometheus-cpp-dev: prometheus-cpp::pull
 
 add_library(clearcert_evaluator_wire
   src/dds.cpp
@@ -20,6 +21,7 @@ add_library(clearcert_evaluator
   src/calibration_state.cpp
   src/certifier.cpp
   src/config.cpp
+  src/metrics.cpp
   src/pending_windows.cpp
   src/pipeline.cpp
   src/service.cpp
@@ -31,7 +33,7 @@ target_compile_options(clearcert_evaluator PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(clearcert_evaluator
   PUBLIC clearcert::core clearcert_evaluator_wire clearcert_calibration_client
-  PRIVATE SQLite::SQLite3 yaml-cpp spdlog::spdlog Threads::Threads)
+  PRIVATE SQLite::SQLite3 yaml-cpp spdlog::spdlog Threads::Threads prometheus-cpp::pull)
 
 add_executable(clearcert-evaluator src/evaluator_main.cpp)
 target_compile_options(clearcert-evaluator PRIVATE ${CLEARCERT_WARNINGS})

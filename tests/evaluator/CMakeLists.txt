@@ -39,3 +39,11 @@ add_dependencies(evaluator_demo_test clearcert clearcert-calibration clearcert-e
 clearcert_add_test(NAME evaluator_security_test
   SOURCES security_test.cpp
   LIBS clearcert_evaluator clearcert_evaluator_test_harness)
+
+# /metrics in-process and of the real binary, scraped over loopback HTTP during DDS traffic.
+clearcert_add_test(NAME evaluator_metrics_test
+  SOURCES metrics_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness clearcert_test_http)
+target_compile_definitions(evaluator_metrics_test PRIVATE
+  CLEARCERT_EVALUATOR_BIN="$<TARGET_FILE:clearcert-evaluator>")
+add_dependencies(evaluator_metrics_test clearcert-evaluator)

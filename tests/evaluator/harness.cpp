@@ -198,6 +198,7 @@ std::filesystem::path write_evaluator_yaml(const std::filesystem::path& dir,
     << ", stale_after_seconds: " << c.calibration.stale_after_seconds << "}\n"
     << "spool: {path: " << c.spool.path.string() << ", retry_seconds: " << c.spool.retry_seconds
     << "}\n";
+  if (!c.metrics_listen.empty()) y << "metrics_listen: \"" << c.metrics_listen << "\"\n";
   const auto path = dir / "evaluator.yaml";
   std::ofstream(path) << y.str();
   return path;

@@ -49,6 +49,13 @@ void CalibrationState::stream_lost(const std::string& fingerprint, Clock::time_p
   it->second.lost_since = now;
 }
 
+std::map<std::string, std::string> CalibrationState::pipelines() const {
+  std::lock_guard lock(mutex_);
+  std::map<std::string, std::string> out;
+  for (const auto& [fingerprint, e] : entries_) out.emplace(fingerprint, e.statistic);
+  return out;
+}
+
 CalibrationView CalibrationState::view(const std::string& fingerprint,
                                        Clock::time_point now) const {
   std::lock_guard lock(mutex_);
@@ -65,6 +72,7 @@ CalibrationView CalibrationState::view(const std::string& fingerprint,
     return v;
   }
   v.version = e.version->version;
+  v.created_at_unix_ms = e.version->created_at_unix_ms;
   if (!e.version->q_hat) {
     std::ostringstream s;
     s << "q_hat: version " << v.version << " has no q̂ for eta " << eta_;

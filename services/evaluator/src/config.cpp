@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <initializer_list>
@@ -77,6 +78,19 @@ class Section {
   std::set<std::string> used_;
 };
 
+// HOST:PORT or [IPv6]:PORT, the port a number in [0, 65535] (0: ephemeral).
+void check_metrics_listen(const std::string& listen) {
+  const char* field = "config.metrics_listen";
+  const std::size_t colon = listen.rfind(':');
+  require(colon != std::string::npos && colon > 0, field,
+          "must be HOST:PORT or [IPv6]:PORT, got \"" + listen + "\"");
+  const std::string port = listen.substr(colon + 1);
+  require(!port.empty() && port.size() <= 5 &&
+              std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }),
+          field, "port \"" + port + "\" is not a number in [0, 65535]");
+  require(std::stoi(port) <= 65535, field, "port " + port + " is out of range [0, 65535]");
+}
+
 void read_pipeline(Section s, PipelineSettings& out) {
   const YAML::Node statistics = s.lookup("statistics");
   if (present(statistics)) {
@@ -119,6 +133,7 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   EvaluatorConfig c;
   Section top(root, "");
   top.read("log_level", c.log_level);
+  top.read("metrics_listen", c.metrics_listen);
   read_pipeline(top.section("pipeline"), c.pipeline);
   const YAML::Node planners = top.lookup("planners");
   if (present(planners)) {
@@ -244,6 +259,7 @@ void validate(const EvaluatorConfig& c) {
   require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");
   require(c.pending.capacity > 0, "config.pending.capacity", "must be positive");
   require(c.pending.ttl_seconds > 0, "config.pending.ttl_seconds", "must be positive");
+  if (!c.metrics_listen.empty()) check_metrics_listen(c.metrics_listen);
 }
 
 }  // namespace clearcert::evaluator

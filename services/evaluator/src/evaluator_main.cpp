@@ -3,6 +3,8 @@
 
 #include <CLI/CLI.hpp>
 #include <csignal>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include "clearcert/error.hpp"
@@ -21,12 +23,15 @@ int main(int argc, char** argv) {
   std::string config_path = "deploy/evaluator.yaml";
   int domain_id = -1;
   std::string print_for;
+  std::string metrics_port_file;
   app.add_option("--config", config_path, "YAML configuration (deploy/evaluator.yaml)");
   app.add_option("--domain-id", domain_id, "DDS domain id, overrides dds.domain_id");
   app.add_option("--print-fingerprints", print_for,
                  "print 'statistic fingerprint' of each pipeline this configuration runs for the "
                  "planner identity PLANNER_FINGERPRINT, and exit")
       ->type_name("PLANNER_FINGERPRINT");
+  app.add_option("--metrics-port-file", metrics_port_file,
+                 "write the bound port of metrics_listen to this file before printing 'ready'");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -46,6 +51,12 @@ int main(int argc, char** argv) {
     spdlog::info(
         "evaluator: serving on DDS domain {} ({} statistics per planner identity); spool {}",
         config.dds.domain_id, config.pipeline.statistics.size(), config.spool.path.string());
+    if (!metrics_port_file.empty()) {
+      // Written then renamed, so a reader never sees a partial number.
+      const std::string tmp = metrics_port_file + ".tmp";
+      std::ofstream(tmp) << service.metrics_port() << "\n";
+      std::filesystem::rename(tmp, metrics_port_file);
+    }
     std::cout << "ready" << std::endl;  // for scripts and tests that start us
     while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const auto s = service.stats();

@@ -19,6 +19,7 @@
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/evaluator/watcher.hpp"
 #include "clearcert/v2/residual.h"
+#include "metrics.hpp"
 
 namespace clearcert::evaluator {
 namespace dds = eprosima::fastdds::dds;
@@ -92,6 +93,15 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   mutable std::mutex stats_mutex;
   ServiceStats counters;
+  std::atomic<bool> started{false};  // every DDS entity exists
+  // Last: destroyed first, so no scrape reads a member being destroyed.
+  EvaluatorMetrics metrics{statistic_names(config.pipeline.statistics)};
+
+  static std::vector<std::string> statistic_names(const std::vector<Statistic>& statistics) {
+    std::vector<std::string> out;
+    for (const auto& s : statistics) out.push_back(statistic_name(s));
+    return out;
+  }
 
   explicit Impl(const EvaluatorConfig& c)
       : config(c),
@@ -153,12 +163,17 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
               static_cast<long>(std::lround(config.spool.retry_seconds * 1000))),
           config.spool.keep_shipped);
     }
+    if (!config.metrics_listen.empty()) {
+      metrics.serve(config.metrics_listen, [this] { return snapshot(); });
+    }
     query_reader = participant->reader("query", this);
     outcome_reader = participant->reader("outcome", this);
     outcome_worker = std::thread([this] { run_outcomes(); });
+    started = query_reader && outcome_reader && certificate_writer && residual_writer;
   }
 
   ~Impl() override {
+    metrics.stop();
     // Readers first (no more callbacks), then the workers they feed, then the writers.
     if (participant) {
       participant->remove_reader(query_reader);
@@ -204,6 +219,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       const eprosima::fastrtps::RequestedDeadlineMissedStatus& status) override {
     const auto total = static_cast<std::uint64_t>(status.total_count);
     // Logged at the 1st, 2nd, 4th, 8th ... miss: a paused planner must not flood the log.
+    if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0) {
+      metrics.deadline_missed(static_cast<std::uint64_t>(status.total_count_change));
+    }
     if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0 &&
         (total & (total - 1)) == 0) {
       spdlog::warn("dds: a planner missed its query deadline ({} times in total)",
@@ -214,6 +232,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
   void on_liveliness_changed(dds::DataReader* reader,
                              const eprosima::fastrtps::LivelinessChangedStatus& status) override {
     if (reads_topic(reader, kQueryTopic) && status.not_alive_count_change > 0) {
+      metrics.liveliness_lost(static_cast<std::uint64_t>(status.not_alive_count_change));
       spdlog::warn("dds: a planner lost liveliness ({} alive)", status.alive_count);
     }
   }
@@ -267,6 +286,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       certified += c.certified() ? 1 : 0;
       certificate_writer->write(&c);
     }
+    metrics.query_answered(certificates, elapsed);
     std::lock_guard lock(stats_mutex);
     ++counters.queries;
     counters.invalid_queries += invalid ? 1 : 0;
@@ -363,7 +383,49 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     counters.residuals_spooled += added;
     counters.unscorable += unscorable;
   }
+
+  ServiceStats stats() const;
+  bool ready() const;
+  MetricsSnapshot snapshot();  // on the exposer's thread, at each scrape
 };
+
+bool EvaluatorService::Impl::ready() const {
+  if (!started) return false;
+  const auto now = Clock::now();
+  const auto served = calibration_state.pipelines();
+  return !served.empty() && std::all_of(served.begin(), served.end(), [&](const auto& p) {
+    return calibration_state.view(p.first, now).status == CalibrationStatus::kOk;
+  });
+}
+
+MetricsSnapshot EvaluatorService::Impl::snapshot() {
+  MetricsSnapshot m;
+  if (!started) return m;  // still starting: the members the rest reads may not exist yet
+  m.ready = ready();
+  const auto now = Clock::now();
+  for (const auto& [fingerprint, statistic] : calibration_state.pipelines()) {
+    const CalibrationView v = calibration_state.view(fingerprint, now);
+    m.pipelines.push_back({fingerprint, statistic, v.version, v.created_at_unix_ms,
+                           v.status == CalibrationStatus::kOk});
+  }
+  const ServiceStats s = stats();
+  m.queries = s.queries;
+  m.invalid_queries = s.invalid_queries;
+  m.outcomes = s.outcomes;
+  m.unmatched_outcomes = s.unmatched_outcomes;
+  m.invalid_outcomes = s.invalid_outcomes;
+  m.residuals_spooled = s.residuals_spooled;
+  m.residuals_shipped = s.residuals_shipped;
+  m.ship_failures = s.ship_failures;
+  m.pending_expired = s.pending_expired;
+  m.pending_evicted = s.pending_evicted;
+  try {
+    m.spool_unshipped = spool.unshipped_count();
+  } catch (const std::exception& e) {
+    spdlog::warn("metrics: cannot count the spool: {}", e.what());
+  }
+  return m;
+}
 
 EvaluatorService::EvaluatorService(const EvaluatorConfig& config)
     : impl_(std::make_unique<Impl>(config)) {}
@@ -374,18 +436,24 @@ std::vector<Pipeline> EvaluatorService::pipelines_of(const std::string& planner)
   return *impl_->serve(planner);
 }
 
-ServiceStats EvaluatorService::stats() const {
+int EvaluatorService::metrics_port() const { return impl_->metrics.port(); }
+
+bool EvaluatorService::ready() const { return impl_->ready(); }
+
+ServiceStats EvaluatorService::stats() const { return impl_->stats(); }
+
+ServiceStats EvaluatorService::Impl::stats() const {
   ServiceStats s;
   {
-    std::lock_guard lock(impl_->stats_mutex);
-    s = impl_->counters;
+    std::lock_guard lock(stats_mutex);
+    s = counters;
   }
-  if (impl_->shipper) {
-    s.residuals_shipped = impl_->shipper->shipped();
-    s.ship_failures = impl_->shipper->failures();
+  if (shipper) {
+    s.residuals_shipped = shipper->shipped();
+    s.ship_failures = shipper->failures();
   }
-  s.pending_expired = impl_->pending.expired();
-  s.pending_evicted = impl_->pending.evicted();
+  s.pending_expired = pending.expired();
+  s.pending_evicted = pending.evicted();
   return s;
 }
 

@@ -7,7 +7,8 @@
 namespace clearcert::evaluator {
 
 VersionUpdate version_update(const calibration::VersionInfo& version, double eta) {
-  VersionUpdate u{version.fingerprint, version.statistic, version.version, std::nullopt};
+  VersionUpdate u{version.fingerprint, version.statistic, version.version, std::nullopt,
+                  version.created_at_unix_ms};
   for (const auto& q : version.quantiles) {
     if (std::abs(q.eta - eta) <= 1e-12) u.q_hat = q.q_hat;
   }

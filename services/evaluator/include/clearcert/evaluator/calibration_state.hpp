@@ -28,6 +28,7 @@ struct VersionUpdate {
   std::string statistic;
   std::uint64_t version = 0;
   std::optional<double> q_hat;  // q̂ for the configured η, if the version has that η
+  std::int64_t created_at_unix_ms = 0;  // when the version was frozen (0: unknown)
 };
 
 enum class CalibrationStatus { kOk, kNoCalibration, kStale };
@@ -37,6 +38,7 @@ struct CalibrationView {
   std::uint64_t version = 0;                               // 0 = none
   double q_hat = std::numeric_limits<double>::infinity();  // +∞ when none
   std::string reason;                                      // why not OK
+  std::int64_t created_at_unix_ms = 0;                     // of `version`; 0 when none
 };
 
 class CalibrationState {
@@ -55,6 +57,8 @@ class CalibrationState {
   void stream_lost(const std::string& fingerprint, Clock::time_point now);
 
   CalibrationView view(const std::string& fingerprint, Clock::time_point now) const;
+  // Fingerprint → statistic name of every pipeline served so far (for metrics and readiness).
+  std::map<std::string, std::string> pipelines() const;
 
  private:
   struct Entry {

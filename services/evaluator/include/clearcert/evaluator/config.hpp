@@ -92,6 +92,8 @@ struct EvaluatorConfig {
   SpoolSettings spool{};
   PendingSettings pending{};
   std::string log_level = "info";
+  // HOST:PORT of the Prometheus /metrics endpoint (port 0: ephemeral); empty: no endpoint.
+  std::string metrics_listen;
 };
 
 EvaluatorConfig load_config(const std::filesystem::path& file);

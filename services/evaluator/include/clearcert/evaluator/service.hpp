@@ -55,6 +55,11 @@ class EvaluatorService {
   // InvalidArgument("planner_fingerprint", …) for one this evaluator does not serve.
   std::vector<Pipeline> pipelines_of(const std::string& planner);
   ServiceStats stats() const;
+  // The bound port of config.metrics_listen (the ephemeral one for port 0); 0 when off.
+  int metrics_port() const;
+  // Up, with its DDS entities, and a usable calibration for every pipeline served (at least
+  // one): what clearcert_evaluator_ready exports.
+  bool ready() const;
 
   struct Impl;
 
