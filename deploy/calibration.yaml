@@ -5,6 +5,10 @@
 # host:port to listen on; port 0 picks an ephemeral port (see --port-file).
 listen: "0.0.0.0:50051"
 
+# Prometheus metrics over HTTP at /metrics (docs/calibration-service.md, "Metrics"): host:port,
+# port 0 picks an ephemeral port (see --metrics-port-file); empty or absent: no endpoint.
+metrics_listen: "127.0.0.1:9464"
+
 # The SQLite database (WAL mode; keep it on a local disk, not NFS), or, for several servers
 # sharing one store, a PostgreSQL URI: "postgresql://calibration@db.internal:5432/clearcert".
 # A URI must not hold a password: database_password_file names a libpq password file

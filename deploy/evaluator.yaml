@@ -2,6 +2,11 @@
 # Relative paths are resolved against this file's directory.
 log_level: info
 
+# Prometheus metrics over HTTP at /metrics, with the readiness gauge clearcert_evaluator_ready
+# (docs/evaluator.md, "Metrics"): host:port, port 0 picks an ephemeral port (see
+# --metrics-port-file); empty or absent: no endpoint.
+metrics_listen: "127.0.0.1:9465"
+
 # The evaluator's part of the fixed pipeline. The planner's part (proposals, predictor,
 # samples, native selector) arrives in every query as its planner_fingerprint; the two make
 # the pipeline fingerprint, the same one `clearcert replay` computes for the same settings.

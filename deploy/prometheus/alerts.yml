@@ -1,0 +1,71 @@
+# Example Prometheus alert rules for clearcert (docs/calibration-service.md and
+# docs/evaluator.md, "Metrics"). Job names are examples: scrape clearcert-calibration's
+# metrics_listen as job "clearcert-calibration" and each evaluator's as "clearcert-evaluator".
+# Thresholds are starting points; tune them to the fleet.
+groups:
+  - name: clearcert-calibration
+    rules:
+      - alert: ClearcertCalibrationDown
+        expr: up{job="clearcert-calibration"} == 0
+        for: 2m
+        labels: {severity: critical}
+        annotations:
+          summary: "calibration replica {{ $labels.instance }} is not scraped"
+      - alert: ClearcertCalibrationStoreDown
+        expr: clearcert_calibration_store_up == 0
+        for: 1m
+        labels: {severity: critical}
+        annotations:
+          summary: "calibration replica {{ $labels.instance }} cannot reach its store (NOT_SERVING)"
+      - alert: ClearcertCalibrationRpcErrors
+        # Server-side failures; INVALID_ARGUMENT / NOT_FOUND are the callers' and are left out.
+        expr: |
+          sum by (instance, method) (rate(clearcert_calibration_rpc_seconds_count{code=~"INTERNAL|UNAVAILABLE|UNKNOWN|DATA_LOSS"}[5m]))
+            / sum by (instance, method) (rate(clearcert_calibration_rpc_seconds_count[5m])) > 0.05
+        for: 10m
+        labels: {severity: warning}
+        annotations:
+          summary: "{{ $labels.method }} on {{ $labels.instance }}: {{ $value | humanizePercentage }} server errors"
+  - name: clearcert-evaluator
+    rules:
+      - alert: ClearcertEvaluatorDown
+        expr: up{job="clearcert-evaluator"} == 0
+        for: 2m
+        labels: {severity: critical}
+        annotations:
+          summary: "evaluator {{ $labels.instance }} is not scraped"
+      - alert: ClearcertEvaluatorNotReady
+        expr: clearcert_evaluator_ready == 0
+        for: 5m
+        labels: {severity: warning}
+        annotations:
+          summary: "evaluator {{ $labels.instance }} is not ready (a pipeline has no usable calibration)"
+      - alert: ClearcertSpoolBackingUp
+        # Unshipped residuals growing for 30 min, or shipments failing.
+        expr: |
+          (clearcert_spool_unshipped > 1000 and delta(clearcert_spool_unshipped[30m]) > 0)
+            or rate(clearcert_shipping_errors_total[10m]) > 0
+        for: 30m
+        labels: {severity: warning}
+        annotations:
+          summary: "evaluator {{ $labels.instance }}: residuals are not reaching the calibration service"
+      - alert: ClearcertCalibrationStale
+        # The certificates of a pipeline are NO/STALE_CALIBRATION: nothing is certified.
+        expr: clearcert_calibration_usable == 0
+        for: 10m
+        labels: {severity: critical}
+        annotations:
+          summary: "evaluator {{ $labels.instance }}: pipeline {{ $labels.statistic }} {{ $labels.fingerprint }} has no usable calibration"
+      - alert: ClearcertCalibrationOld
+        # The version in use was frozen long ago: is a newer calibration due?
+        expr: clearcert_calibration_age_seconds > 30 * 86400
+        for: 1h
+        labels: {severity: info}
+        annotations:
+          summary: "pipeline {{ $labels.statistic }} on {{ $labels.instance }} uses a version {{ $value | humanizeDuration }} old"
+      - alert: ClearcertQueriesRejected
+        expr: rate(clearcert_queries_rejected_total[10m]) / rate(clearcert_queries_total[10m]) > 0.01
+        for: 10m
+        labels: {severity: warning}
+        annotations:
+          summary: "evaluator {{ $labels.instance }}: {{ $value | humanizePercentage }} of queries are INVALID_QUERY"
