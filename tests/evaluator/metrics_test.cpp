@@ -87,9 +87,9 @@ TEST(EvaluatorMetrics, ReadinessAndCountersFollowCalibrationAndQueries) {
   ASSERT_TRUE(planner.wait_matched());
   planner.publish(to_message(q));
   ASSERT_EQ(planner.certificates(1).at(0).status(), v2::NO_CALIBRATION);
-  EXPECT_EQ(value(port, "clearcert_queries_total"), 1);
-  EXPECT_EQ(value(port, certificates_of("no_calibration")), 1);
-  EXPECT_EQ(value(port, "clearcert_query_compute_seconds_count"), 1);
+  EXPECT_TRUE(wait_for(port, "clearcert_queries_total", 1));
+  EXPECT_TRUE(wait_for(port, certificates_of("no_calibration"), 1));
+  EXPECT_TRUE(wait_for(port, "clearcert_query_compute_seconds_count", 1));
 
   auto op = server.operator_client();
   op.submit_residuals(records_for(nominal, 19));
@@ -109,16 +109,16 @@ TEST(EvaluatorMetrics, ReadinessAndCountersFollowCalibrationAndQueries) {
   planner.publish(to_message(next));
   const v2::Certificate c = planner.certificates(2).at(1);
   ASSERT_EQ(c.status(), v2::OK) << c.reason();
-  EXPECT_EQ(value(port, "clearcert_queries_total"), 2);
-  EXPECT_EQ(value(port, certificates_of(c.certified() ? "certified" : "not_certified")), 1);
-  EXPECT_EQ(value(port, "clearcert_query_compute_seconds_count"), 2);
+  EXPECT_TRUE(wait_for(port, "clearcert_queries_total", 2));
+  EXPECT_TRUE(wait_for(port, certificates_of(c.certified() ? "certified" : "not_certified"), 1));
+  EXPECT_TRUE(wait_for(port, "clearcert_query_compute_seconds_count", 2));
 
   QueryData bad = q;
   bad.window = 2;
   bad.statistic = "bogus";
   planner.publish(to_message(bad));
   ASSERT_EQ(planner.certificates(3).at(2).status(), v2::INVALID_QUERY);
-  EXPECT_EQ(value(port, "clearcert_queries_rejected_total"), 1);
+  EXPECT_TRUE(wait_for(port, "clearcert_queries_rejected_total", 1));
   // The echoed bad statistic is counted as "other": a planner cannot grow the label set.
   EXPECT_EQ(value(port,
                   "clearcert_certificates_total{statistic=\"other\",status=\"invalid_"
@@ -162,7 +162,7 @@ TEST(EvaluatorMetrics, TheRealBinaryServesMetrics) {
   ASSERT_TRUE(planner.wait_matched());
   planner.publish(to_message(synthetic_query(22, {6, 21, 4, 16})));
   ASSERT_EQ(planner.certificates(3).size(), 3u);
-  EXPECT_EQ(value(port, "clearcert_queries_total"), 1);
+  EXPECT_TRUE(wait_for(port, "clearcert_queries_total", 1));
   EXPECT_EQ(value(port,
                   "clearcert_certificates_total{statistic=\"cvar0.30\",status=\"no_"
                   "calibration\"}"),
