@@ -34,6 +34,8 @@ struct ServerConfig {
   // on (docs/calibration-service.md, "Retention"); 0 keeps them forever.
   int retention_days = 0;
   std::string log_level = "info";
+  // HOST:PORT of the Prometheus /metrics endpoint (port 0: ephemeral); empty: no endpoint.
+  std::string metrics_listen;
 };
 
 // Throws clearcert::InvalidArgument naming the key (e.g. "tokens[2].sha256").
