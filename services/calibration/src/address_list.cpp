@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 
+#include <algorithm>
 #include <charconv>
 #include <vector>
 
@@ -165,6 +166,26 @@ std::string grpc_target(std::string_view addresses, std::string_view option) {
             "mixes IPv4 and IPv6 addresses; list one family (or use one dns: name)");
   }
   return static_target(entries, kind);
+}
+
+void check_listen_address(std::string_view listen, std::string_view field, bool allow_unix) {
+  const std::string at(field);
+  if (listen.starts_with("unix:")) {
+    require(allow_unix, at, "must be HOST:PORT (TCP)");
+    require(listen.size() > 5, at, "unix: needs a socket path");
+    return;
+  }
+  const std::size_t colon = listen.rfind(':');
+  require(colon != std::string_view::npos && colon > 0, at,
+          std::string(allow_unix ? "must be HOST:PORT, [IPv6]:PORT or unix:PATH, got \""
+                                 : "must be HOST:PORT or [IPv6]:PORT, got \"")
+              .append(listen)
+              .append("\""));
+  const std::string port(listen.substr(colon + 1));
+  require(!port.empty() && port.size() <= 5 &&
+              std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }),
+          at, "port \"" + port + "\" is not a number in [0, 65535]");
+  require(std::stoi(port) <= 65535, at, "port " + port + " is out of range [0, 65535]");
 }
 
 }  // namespace clearcert::calibration

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 
+#include "clearcert/calibration/address_list.hpp"
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
 
@@ -33,24 +34,6 @@ bool is_sha256_hex(const std::string& s) {
          });
 }
 
-// "HOST:PORT", "[IPv6]:PORT" or "unix:PATH", the port a number in [0, 65535] (0: ephemeral).
-// gRPC itself reads a port modulo 65536, so "127.0.0.1:99999" would start a server on 34463.
-void check_listen(const std::string& listen, const std::string& field = "listen") {
-  if (listen.rfind("unix:", 0) == 0) {
-    require(field == "listen", field, "must be HOST:PORT (HTTP over TCP)");
-    require(listen.size() > 5, field, "unix: needs a socket path");
-    return;
-  }
-  const std::size_t colon = listen.rfind(':');
-  require(colon != std::string::npos && colon > 0, field,
-          "must be HOST:PORT, [IPv6]:PORT or unix:PATH, got \"" + listen + "\"");
-  const std::string port = listen.substr(colon + 1);
-  require(!port.empty() && port.size() <= 5 &&
-              std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }),
-          field, "port \"" + port + "\" is not a number in [0, 65535]");
-  require(std::stoi(port) <= 65535, field, "port " + port + " is out of range [0, 65535]");
-}
-
 }  // namespace
 
 std::string token_hash(const std::string& token) {
@@ -76,9 +59,10 @@ ServerConfig load_config(const std::filesystem::path& path) {
   const std::filesystem::path base = std::filesystem::absolute(path).parent_path();
   ServerConfig c;
   c.listen = read<std::string>(root["listen"], "listen", c.listen);
-  check_listen(c.listen);
+  check_listen_address(c.listen, "listen", /*allow_unix=*/true);
   c.metrics_listen = read<std::string>(root["metrics_listen"], "metrics_listen", "");
-  if (!c.metrics_listen.empty()) check_listen(c.metrics_listen, "metrics_listen");
+  if (!c.metrics_listen.empty())
+    check_listen_address(c.metrics_listen, "metrics_listen", /*allow_unix=*/false);
   const std::string database = read<std::string>(root["database"], "database", "");
   require(!database.empty(), "database", "must be set");
   // A URI is not a path: resolving it against the config's directory would mangle it.

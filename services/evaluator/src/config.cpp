@@ -78,19 +78,6 @@ class Section {
   std::set<std::string> used_;
 };
 
-// HOST:PORT or [IPv6]:PORT, the port a number in [0, 65535] (0: ephemeral).
-void check_metrics_listen(const std::string& listen) {
-  const char* field = "config.metrics_listen";
-  const std::size_t colon = listen.rfind(':');
-  require(colon != std::string::npos && colon > 0, field,
-          "must be HOST:PORT or [IPv6]:PORT, got \"" + listen + "\"");
-  const std::string port = listen.substr(colon + 1);
-  require(!port.empty() && port.size() <= 5 &&
-              std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }),
-          field, "port \"" + port + "\" is not a number in [0, 65535]");
-  require(std::stoi(port) <= 65535, field, "port " + port + " is out of range [0, 65535]");
-}
-
 void read_pipeline(Section s, PipelineSettings& out) {
   const YAML::Node statistics = s.lookup("statistics");
   if (present(statistics)) {
@@ -259,7 +246,10 @@ void validate(const EvaluatorConfig& c) {
   require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");
   require(c.pending.capacity > 0, "config.pending.capacity", "must be positive");
   require(c.pending.ttl_seconds > 0, "config.pending.ttl_seconds", "must be positive");
-  if (!c.metrics_listen.empty()) check_metrics_listen(c.metrics_listen);
+  if (!c.metrics_listen.empty()) {
+    calibration::check_listen_address(c.metrics_listen, "config.metrics_listen",
+                                      /*allow_unix=*/false);
+  }
 }
 
 }  // namespace clearcert::evaluator

@@ -24,4 +24,11 @@ namespace clearcert::calibration {
 
 std::string grpc_target(std::string_view addresses, std::string_view option);
 
+// A server's own listening address (the calibration service's `listen`, either service's
+// `metrics_listen`): "HOST:PORT" or "[IPv6]:PORT", and "unix:PATH" when allow_unix; the port a
+// number in [0, 65535] (0: ephemeral). gRPC and the metrics HTTP server read a larger port modulo
+// 65536 ("127.0.0.1:99999" would serve on 34463), so it is refused like anything malformed:
+// clearcert::InvalidArgument(field, reason).
+void check_listen_address(std::string_view listen, std::string_view field, bool allow_unix);
+
 }  // namespace clearcert::calibration
