@@ -35,6 +35,27 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
   return out;
 }
 
+ServerConfig server_config(const std::string& database) {
+  ServerConfig c;
+  c.listen = "127.0.0.1:0";
+  c.database = database;
+  c.insecure = true;
+  c.tokens = {{"bench", Role::kOperator, token_hash("bench-token")}};
+  c.max_message_bytes = 64u << 20;
+  c.max_batch_records = 10'000;
+  c.log_level = "warn";
+  return c;
+}
+
+Client client_of(int port) {
+  ConnectOptions o;
+  o.address = "127.0.0.1:" + std::to_string(port);
+  o.insecure = true;
+  o.token = "bench-token";
+  o.deadline = std::chrono::seconds(120);
+  return Client::connect(o);
+}
+
 void print_get_calibration_latency(Client& client, std::size_t calls) {
   const std::string fingerprint = "a7f3dab546d09f99";
   client.submit_residuals(make_records(0, 1000, 1, fingerprint));

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "clearcert/calibration/client.hpp"
+#include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/types.hpp"
 
 namespace clearcert::calibration::bench {
@@ -23,6 +24,11 @@ double seconds_since(Clock::time_point t);
 // names, one fingerprint, statistic cvar0.30, deterministic values.
 std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
                                          std::size_t windows, const std::string& fingerprint);
+
+// A plaintext server on 127.0.0.1:0 over `database` (a SQLite path or a postgresql:// URI), one
+// operator token, 64 MiB messages and 10 000-record batches; and a client of it with that token.
+ServerConfig server_config(const std::string& database);
+Client client_of(int port);
 
 // Stores 1 000 one-window sessions, freezes version 1, points `production` at it, then times
 // `calls` sequential GetCalibration calls by alias after 1 000 warm-up calls and prints

@@ -32,6 +32,7 @@
 #include "postgres_server.hpp"
 
 namespace cal = clearcert::calibration;
+using cal::bench::client_of;
 using cal::bench::Clock;
 using cal::bench::cpu_seconds;
 using cal::bench::make_records;
@@ -126,23 +127,7 @@ double raw_sqlite_rows_per_second(const std::filesystem::path& path,
 }
 
 cal::ServerConfig config_in(const std::filesystem::path& dir) {
-  cal::ServerConfig c;
-  c.listen = "127.0.0.1:0";
-  c.database = dir / "calibration.db";
-  c.insecure = true;
-  c.tokens = {{"bench", cal::Role::kOperator, cal::token_hash("bench-token")}};
-  c.max_message_bytes = 64u << 20;
-  c.max_batch_records = 10'000;
-  return c;
-}
-
-cal::Client client_of(int port) {
-  cal::ConnectOptions o;
-  o.address = "127.0.0.1:" + std::to_string(port);
-  o.insecure = true;
-  o.token = "bench-token";
-  o.deadline = std::chrono::seconds(60);
-  return cal::Client::connect(o);
+  return cal::bench::server_config((dir / "calibration.db").string());
 }
 
 double service_rows_per_second(const std::filesystem::path& dir,

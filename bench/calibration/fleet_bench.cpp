@@ -25,6 +25,7 @@
 #include "postgres_server.hpp"
 
 namespace cal = clearcert::calibration;
+using cal::bench::client_of;
 using cal::bench::Clock;
 using cal::bench::cpu_seconds;
 using cal::bench::make_records;
@@ -106,26 +107,7 @@ double raw_copy_rows_per_second(const std::string& uri,
   return static_cast<double>(records.size()) / seconds_since(start);
 }
 
-cal::ServerConfig replica_config(const std::string& uri) {
-  cal::ServerConfig c;
-  c.listen = "127.0.0.1:0";
-  c.database = uri;
-  c.insecure = true;
-  c.tokens = {{"bench", cal::Role::kOperator, cal::token_hash("bench-token")}};
-  c.max_message_bytes = 64u << 20;
-  c.max_batch_records = 10'000;
-  c.log_level = "warn";
-  return c;
-}
-
-cal::Client client_of(int port) {
-  cal::ConnectOptions o;
-  o.address = "127.0.0.1:" + std::to_string(port);
-  o.insecure = true;
-  o.token = "bench-token";
-  o.deadline = std::chrono::seconds(120);
-  return cal::Client::connect(o);
-}
+cal::ServerConfig replica_config(const std::string& uri) { return cal::bench::server_config(uri); }
 
 // 2 replicas on one database; client c sends through replica c % 2.
 double service_rows_per_second(const std::string& uri,
