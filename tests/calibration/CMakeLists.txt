@@ -3,15 +3,23 @@
 set(CLEARCERT_TEST_LABELS no_recordings)
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
-set(_calib_libs clearcert_calibration_service clearcert_calibration_client SQLite::SQLite3
-                spdlog::spdlog)
+find_package(gRPC CONFIG REQUIRED)
+# What the test binaries here share (support.hpp, postgres_server.hpp, server_process.hpp,
+# health_check.hpp), compiled once rather than once per binary.
+add_library(calibration_test_support STATIC support.cpp postgres_server.cpp server_process.cpp
+                                            health_check.cpp)
+target_compile_options(calibration_test_support PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(calibration_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calibration_test_support PUBLIC clearcert_calibration_service
+                      clearcert_calibration_client SQLite::SQLite3 spdlog::spdlog gRPC::grpc++)
+set(_calib_libs calibration_test_support)
 
-clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp support.cpp
+clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp
                    LIBS ${_calib_libs})
-clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp support.cpp
+clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp
                    LIBS ${_calib_libs})
-clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp support.cpp LIBS ${_calib_libs})
-clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp postgres_server.cpp server_process.cpp support.cpp
+clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp LIBS ${_calib_libs})
+clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_crash_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
@@ -20,45 +28,43 @@ add_dependencies(calibration_crash_test clearcert-calibration)
 # Through the real CLI, when it is part of the build.
 if(TARGET clearcert)
   find_package(nlohmann_json REQUIRED)
-  clearcert_add_test(NAME calibration_replay_test SOURCES replay_roundtrip_test.cpp support.cpp
+  clearcert_add_test(NAME calibration_replay_test SOURCES replay_roundtrip_test.cpp
                      LIBS ${_calib_libs} nlohmann_json::nlohmann_json WORLD)
   target_compile_definitions(calibration_replay_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(calibration_replay_test clearcert)
 endif()
-clearcert_add_test(NAME calibration_listen_test SOURCES listen_test.cpp support.cpp
+clearcert_add_test(NAME calibration_listen_test SOURCES listen_test.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_listen_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
 add_dependencies(calibration_listen_test clearcert-calibration)
-clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp support.cpp
+clearcert_add_test(NAME calibration_backup_test SOURCES backup_test.cpp
                    LIBS ${_calib_libs})
-find_package(gRPC CONFIG REQUIRED)
-clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp health_check.cpp support.cpp
+clearcert_add_test(NAME calibration_health_test SOURCES health_test.cpp
                    LIBS ${_calib_libs} gRPC::grpc++)
-clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp support.cpp
+clearcert_add_test(NAME calibration_sqlite_store_test SOURCES sqlite_store_test.cpp
                    LIBS ${_calib_libs})
 # The ResidualStore contract, one suite over every back end (store_contract_test.cpp), and the
 # PostgreSQL store's own tests, both against a real server (postgres_server.hpp) started once per
 # binary: they skip, saying why, only where the PostgreSQL binaries are missing.
 find_package(PostgreSQL REQUIRED)
 clearcert_add_test(NAME calibration_store_contract_test ONE_PROCESS
-                   SOURCES store_contract_test.cpp postgres_server.cpp support.cpp
+                   SOURCES store_contract_test.cpp
                    LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
-                   SOURCES postgres_store_test.cpp postgres_server.cpp support.cpp
+                   SOURCES postgres_store_test.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 # Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
-                   SOURCES replicas_test.cpp health_check.cpp server_process.cpp postgres_server.cpp support.cpp
+                   SOURCES replicas_test.cpp
                    LIBS ${_calib_libs} gRPC::grpc++ PostgreSQL::PostgreSQL)
 
 # Clients with several replicas (issue 10): real replicas, the binary and in-process, on one
 # PostgreSQL server per binary; the CLI part only where the CLI is built.
 clearcert_add_test(NAME calibration_failover_test ONE_PROCESS
-                   SOURCES failover_test.cpp dns_responder.cpp postgres_server.cpp server_process.cpp
-                           support.cpp
+                   SOURCES failover_test.cpp dns_responder.cpp
                    LIBS ${_calib_libs})
 target_compile_definitions(calibration_failover_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
@@ -71,8 +77,8 @@ endif()
 
 # The PostgreSQL test harness itself, checked over libpq (a query, not only a port that answers).
 clearcert_add_test(NAME calibration_postgres_server_test
-                   SOURCES postgres_server_test.cpp postgres_server.cpp
-                   LIBS PostgreSQL::PostgreSQL)
+                   SOURCES postgres_server_test.cpp
+                   LIBS calibration_test_support PostgreSQL::PostgreSQL)
 
 # A client of the standard reflection service the server also serves, generated from the
 # definition in Debian's grpc-proto package.
@@ -106,7 +112,7 @@ add_dependencies(calibration_reflection_test clearcert-calibration)
 
 # SQLite -> PostgreSQL migration (`--migrate-from`), against one real server per binary.
 clearcert_add_test(NAME calibration_migrate_test ONE_PROCESS
-                   SOURCES migrate_test.cpp postgres_server.cpp support.cpp
+                   SOURCES migrate_test.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_compile_definitions(calibration_migrate_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
@@ -114,14 +120,14 @@ add_dependencies(calibration_migrate_test clearcert-calibration)
 # Per-session summaries (FreezeVersion in sessions, not windows) against a recomputation from the
 # windows, on SQLite and on one real PostgreSQL server for the binary.
 clearcert_add_test(NAME calibration_session_summary_test ONE_PROCESS
-                   SOURCES session_summary_test.cpp postgres_server.cpp support.cpp
+                   SOURCES session_summary_test.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_session_summary_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
 # Retention of raw windows: days from an injected clock, retirement, what survives it, on SQLite
 # and on one real PostgreSQL server for the binary.
 clearcert_add_test(NAME calibration_retention_test ONE_PROCESS
-                   SOURCES retention_test.cpp postgres_server.cpp support.cpp
+                   SOURCES retention_test.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_retention_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
@@ -138,7 +144,7 @@ endif()
 
 # /metrics of an in-process server and of the real binary, scraped over loopback HTTP.
 clearcert_add_test(NAME calibration_metrics_test
-                   SOURCES metrics_test.cpp server_process.cpp support.cpp
+                   SOURCES metrics_test.cpp
                    LIBS ${_calib_libs} clearcert_test_http)
 target_compile_definitions(calibration_metrics_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
