@@ -50,11 +50,8 @@ testing::PostgresServer* server() {
   }
 
 // A database of its own for one test, dropped at the end (declare it before the stores).
-struct Database {
-  explicit Database(std::string n) : name(std::move(n)), uri(server()->create_database(name)) {}
-  ~Database() { server()->drop_database(name); }
-  std::string name;
-  std::string uri;
+struct Database : testing::ScratchDatabase {
+  explicit Database(std::string name) : ScratchDatabase(*server(), std::move(name)) {}
 };
 
 // Rows as text; doubles in hexadecimal (%a), so equal text means equal bits.
@@ -335,15 +332,15 @@ TEST(MigrateStore, CopiesEveryRowAndEveryCallExactlyAndNumberingContinues) {
   // Another fingerprint already on PostgreSQL, with alias history: the copy goes next to it,
   // and the history ids of the copied rows are not SQLite's rowids.
   {
-    auto before = open_postgres_store(target.uri);
+    auto before = open_postgres_store(target.uri());
     before->append_residuals(records_for("fp-other", 7));
     before->create_version(version_of(*before, "fp-other", "nominal", AllSessions{}, false));
     before->set_alias("fp-other", "production", 1);
     before->set_alias("fp-other", "production", 1);
   }
-  const Rows other = pg_everything(target.uri);
+  const Rows other = pg_everything(target.uri());
 
-  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
+  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   EXPECT_EQ(report.fingerprints, 3u);
   EXPECT_EQ(report.residuals, 3 * records_for("x", 0).size());
   EXPECT_EQ(report.versions, 4u);
@@ -354,9 +351,9 @@ TEST(MigrateStore, CopiesEveryRowAndEveryCallExactlyAndNumberingContinues) {
   EXPECT_EQ(report.alias_history, 6u);
   EXPECT_NE(describe(report).find("residuals 138\n"), std::string::npos) << describe(report);
 
-  auto postgres = open_postgres_store(target.uri);
+  auto postgres = open_postgres_store(target.uri());
   expect_same_stores(*sqlite, *postgres, {"fp-a", "fp-b", "fp-c", "fp-none"});
-  expect_same_rows(db, target.uri);
+  expect_same_rows(db, target.uri());
   EXPECT_EQ(postgres->get_alias("fp-other", "production"), std::optional<std::uint64_t>(1));
   EXPECT_EQ(postgres->list_versions("fp-other").size(), 1u);
 
@@ -379,15 +376,15 @@ TEST(MigrateStore, RefusesATargetHoldingACopiedFingerprintAndLeavesItUnchanged) 
   const auto db = dir.path() / "old.db";
   fill_source(*open_sqlite_store(db));
   {
-    auto before = open_postgres_store(target.uri);
+    auto before = open_postgres_store(target.uri());
     std::vector<ResidualRecord> one = records_for("fp-c", 1);
     one.resize(1);
     before->append_residuals(one);  // a single residual of one copied fingerprint
     before->append_residuals(records_for("fp-other", 2));
   }
-  const Rows before = pg_everything(target.uri);
+  const Rows before = pg_everything(target.uri());
   try {
-    migrate_sqlite_to_postgres(db, target.uri, {});
+    migrate_sqlite_to_postgres(db, target.uri(), {});
     FAIL() << "a target holding fp-c was accepted";
   } catch (const StoreError& e) {
     const std::string message = e.what();
@@ -395,7 +392,7 @@ TEST(MigrateStore, RefusesATargetHoldingACopiedFingerprintAndLeavesItUnchanged) 
     EXPECT_NE(message.find("residuals of fingerprint fp-c"), std::string::npos) << message;
     EXPECT_NE(message.find("nothing was copied"), std::string::npos) << message;
   }
-  EXPECT_EQ(pg_everything(target.uri), before);
+  EXPECT_EQ(pg_everything(target.uri()), before);
 }
 
 TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
@@ -412,16 +409,16 @@ TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
     bad.back().session = "bad\xff";
     sqlite->append_residuals(bad);
   }
-  { open_postgres_store(target.uri)->append_residuals(records_for("fp-other", 2)); }
-  const Rows before = pg_everything(target.uri);
+  { open_postgres_store(target.uri())->append_residuals(records_for("fp-other", 2)); }
+  const Rows before = pg_everything(target.uri());
   try {
-    migrate_sqlite_to_postgres(db, target.uri, {});
+    migrate_sqlite_to_postgres(db, target.uri(), {});
     FAIL() << "invalid UTF-8 was copied";
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("COPY residuals"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(pg_everything(target.uri), before);
-  EXPECT_TRUE(pg_rows(target.uri, "SELECT 1 FROM versions").empty());
+  EXPECT_EQ(pg_everything(target.uri()), before);
+  EXPECT_TRUE(pg_rows(target.uri(), "SELECT 1 FROM versions").empty());
 
   // A failure on this side, in the middle of a COPY (a corrupt session set, written past the
   // immutability triggers): the COPY is aborted and the transaction rolled back.
@@ -437,12 +434,12 @@ TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
             SQLITE_OK);
   sqlite3_close(h);
   try {
-    migrate_sqlite_to_postgres(corrupt, target.uri, {});
+    migrate_sqlite_to_postgres(corrupt, target.uri(), {});
     FAIL() << "a corrupt session set was copied";
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("corrupt session set"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(pg_everything(target.uri), before);
+  EXPECT_EQ(pg_everything(target.uri()), before);
 }
 
 TEST(MigrateStore, RefusesASourceOrTargetItCannotUseNamingTheFlag) {
@@ -495,7 +492,7 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
     }
   });
   while (batches < 5) std::this_thread::yield();
-  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
+  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   // The writer goes on after the snapshot.
   const int after = batches;
   while (batches < after + 2) std::this_thread::yield();
@@ -504,7 +501,7 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
   EXPECT_GE(report.residuals, 5u * kBatch);
   EXPECT_EQ(report.residuals % kBatch, 0u) << "a batch was half copied";
   EXPECT_LT(report.residuals, static_cast<std::uint64_t>(batches) * kBatch);
-  EXPECT_EQ(pg_rows(target.uri, "SELECT count(*) FROM residuals")[0][0],
+  EXPECT_EQ(pg_rows(target.uri(), "SELECT count(*) FROM residuals")[0][0],
             std::to_string(report.residuals));
 }
 
@@ -521,10 +518,10 @@ TEST(MigrateStore, CopiesADatabaseOfThePreviousRelease) {
     ASSERT_EQ(sqlite3_exec(h, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(h);
   }
-  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
+  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   EXPECT_EQ(report.residuals, 144u);  // the source is migrated first, as a server would
   auto sqlite = open_sqlite_store(db);
-  auto postgres = open_postgres_store(target.uri);
+  auto postgres = open_postgres_store(target.uri());
   expect_same_stores(*sqlite, *postgres, {"aaaaaaaaaaaaaaaa", "bbbbbbbbbbbbbbbb"});
   EXPECT_EQ(postgres->version_sessions("aaaaaaaaaaaaaaaa", 1).size(), 12u);
 }
@@ -558,7 +555,7 @@ TEST(MigrateStore, TheBinaryMigratesReportsAndExitsWithTheDocumentedCodes) {
   fill_source(*open_sqlite_store(db));
   ServerConfig config = testing::test_config(dir.path());
   config.log_level = "info";
-  config.database = target.uri;
+  config.database = target.uri();
   const auto yaml = testing::write_config(config, dir.path() / "fleet.yaml");
   const auto out = dir.path() / "out.txt";
 
@@ -571,14 +568,14 @@ TEST(MigrateStore, TheBinaryMigratesReportsAndExitsWithTheDocumentedCodes) {
   }
   EXPECT_NE(text.find("migrated " + db.string() + " into postgresql://"), std::string::npos)
       << text;  // the log line
-  EXPECT_EQ(pg_rows(target.uri, "SELECT count(*) FROM residuals")[0][0], "138");
+  EXPECT_EQ(pg_rows(target.uri(), "SELECT count(*) FROM residuals")[0][0], "138");
 
   // The same copy again is refused (it is not idempotent) and changes nothing.
-  const Rows once = pg_everything(target.uri);
+  const Rows once = pg_everything(target.uri());
   std::tie(code, text) =
       run_binary({"--config", yaml.string(), "--migrate-from", db.string()}, out);
   EXPECT_EQ(code, 1) << text;
-  EXPECT_EQ(pg_everything(target.uri), once);
+  EXPECT_EQ(pg_everything(target.uri()), once);
   EXPECT_NE(text.find("--migrate-from " + db.string() + ": nothing was copied"), std::string::npos)
       << text;
 
@@ -624,7 +621,7 @@ TEST(MigrateStore, DISABLED_Benchmark) {
            1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
   };
   const double cpu_before = cpu();
-  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri, {});
+  const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   // This process's CPU: the SQLite read and the COPY encoding; the rest is the server's.
   std::printf("%sclient_cpu_seconds %.3f\n", describe(report).c_str(), cpu() - cpu_before);
   EXPECT_EQ(report.residuals, static_cast<std::uint64_t>(rows));
@@ -632,7 +629,7 @@ TEST(MigrateStore, DISABLED_Benchmark) {
   // For comparison: the same rows through the PostgreSQL store's ingest statement (batches of
   // 10 000, one transaction each), into a database of their own.
   Database ingest("migrate_bench_ingest");
-  auto postgres = open_postgres_store(ingest.uri);
+  auto postgres = open_postgres_store(ingest.uri());
   const auto start = std::chrono::steady_clock::now();
   for (int done = 0; done < rows; done += 10'000) {
     std::string prefix = "DR_USA/t";

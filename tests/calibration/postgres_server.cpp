@@ -300,6 +300,13 @@ std::string PostgresServer::create_database(const std::string& name) {
 
 void PostgresServer::drop_database(const std::string& name) { client("dropdb", name); }
 
+ScratchDatabase::~ScratchDatabase() {
+  try {
+    server_.drop_database(name_);
+  } catch (const std::exception&) {
+  }
+}
+
 void PostgresServer::client(const std::string& program, const std::string& database) {
   const bool valid =
       !database.empty() && database.size() <= 63 &&

@@ -24,6 +24,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 
 namespace clearcert::calibration::testing {
 
@@ -75,6 +76,26 @@ class PostgresServer {
   std::filesystem::path dir_;
   bool as_postgres_user_ = false;  // root: server binaries run through runuser
   int port_ = 0;
+};
+
+// A database of its own on `server` for one test or one store, dropped when this goes (declare
+// it before the stores that use it). A failed drop is ignored: a database left behind costs
+// only space, and goes with the server's directory.
+class ScratchDatabase {
+ public:
+  ScratchDatabase(PostgresServer& server, std::string name)
+      : server_(server), name_(std::move(name)), uri_(server_.create_database(name_)) {}
+  ~ScratchDatabase();
+  ScratchDatabase(const ScratchDatabase&) = delete;
+  ScratchDatabase& operator=(const ScratchDatabase&) = delete;
+
+  const std::string& name() const { return name_; }
+  const std::string& uri() const { return uri_; }
+
+ private:
+  PostgresServer& server_;
+  std::string name_;
+  std::string uri_;
 };
 
 // True when no process `pid` exists any more (a zombie counts as gone: it is only waiting for a

@@ -78,9 +78,9 @@ BackendFactory sqlite_backend() {
                 // Migration 4 (retention) first: the schema version is the highest applied.
                 {"DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
                  "ALTER TABLE sessions DROP COLUMN retired",
-                 "DELETE FROM schema_migrations WHERE version = 4",
-                 "DROP TABLE session_summaries", "DROP TABLE session_tags",
-                 "DELETE FROM schema_migrations WHERE version = 3", "PRAGMA user_version = 2"},
+                 "DELETE FROM schema_migrations WHERE version = 4", "DROP TABLE session_summaries",
+                 "DROP TABLE session_tags", "DELETE FROM schema_migrations WHERE version = 3",
+                 "PRAGMA user_version = 2"},
                 dir};
           }};
 }
@@ -88,48 +88,37 @@ BackendFactory sqlite_backend() {
 BackendFactory postgres_backend() {
   return {"postgres", [] { return testing::PostgresServer::unavailable(); },
           [] {
-            struct Database {
-              std::string name;
-              std::string uri;
-              ~Database() {
-                try {
-                  shared_postgres_server().drop_database(name);
-                } catch (const std::exception&) {
-                }
-              }
-            };
             static int next = 0;
-            auto db = std::make_shared<Database>();
-            db->name = "summaries_" + std::to_string(next++);
-            db->uri = shared_postgres_server().create_database(db->name);
-            return Backend{[db] { return open_postgres_store(db->uri); },
-                           [db](const std::string& sql) {
-                             PGconn* c = PQconnectdb(db->uri.c_str());
-                             PGresult* r = PQexec(c, sql.c_str());
-                             const ExecStatusType status = PQresultStatus(r);
-                             if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
-                               ADD_FAILURE() << sql << ": " << PQresultErrorMessage(r);
-                             }
-                             PQclear(r);
-                             PQfinish(c);
-                           },
-                           // Migration 3 (day partitions) first: the schema version is the
-                           // highest applied.
-                           {"CREATE TABLE residuals_flat (LIKE residuals)",
-                            "ALTER TABLE residuals_flat DROP COLUMN day",
-                            "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
-                            "window_index, vehicle, plan_time_margin, realized_certified_margin, "
-                            "realized_distance, plan_time, site, city, received_at_unix_ms "
-                            "FROM residuals",
-                            "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
-                            "ALTER TABLE residuals ADD PRIMARY KEY "
-                            "(fingerprint, statistic, session, window_index)",
-                            "DROP FUNCTION clearcert_residual_partition",
-                            "DELETE FROM schema_migrations WHERE version = 3",
-                            "DROP TABLE session_summaries", "DROP TABLE session_tags",
-                            "DROP FUNCTION clearcert_ieee_minus",
-                            "DELETE FROM schema_migrations WHERE version = 2"},
-                           db};
+            auto db = std::make_shared<testing::ScratchDatabase>(
+                shared_postgres_server(), "summaries_" + std::to_string(next++));
+            return Backend{
+                [db] { return open_postgres_store(db->uri()); },
+                [db](const std::string& sql) {
+                  PGconn* c = PQconnectdb(db->uri().c_str());
+                  PGresult* r = PQexec(c, sql.c_str());
+                  const ExecStatusType status = PQresultStatus(r);
+                  if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
+                    ADD_FAILURE() << sql << ": " << PQresultErrorMessage(r);
+                  }
+                  PQclear(r);
+                  PQfinish(c);
+                },
+                // Migration 3 (day partitions) first: the schema version is the
+                // highest applied.
+                {"CREATE TABLE residuals_flat (LIKE residuals)",
+                 "ALTER TABLE residuals_flat DROP COLUMN day",
+                 "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
+                 "window_index, vehicle, plan_time_margin, realized_certified_margin, "
+                 "realized_distance, plan_time, site, city, received_at_unix_ms "
+                 "FROM residuals",
+                 "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
+                 "ALTER TABLE residuals ADD PRIMARY KEY "
+                 "(fingerprint, statistic, session, window_index)",
+                 "DROP FUNCTION clearcert_residual_partition",
+                 "DELETE FROM schema_migrations WHERE version = 3", "DROP TABLE session_summaries",
+                 "DROP TABLE session_tags", "DROP FUNCTION clearcert_ieee_minus",
+                 "DELETE FROM schema_migrations WHERE version = 2"},
+                db};
           }};
 }
 

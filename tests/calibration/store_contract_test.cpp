@@ -63,22 +63,10 @@ StoreFactory postgres_factory() {
   return {"postgres", [] { return testing::PostgresServer::unavailable(); },
           [] {
             // Dropped with the last opener, after the fixture has closed its store.
-            struct Database {
-              std::string name;
-              std::string uri;
-              ~Database() {
-                try {
-                  shared_postgres_server().drop_database(name);
-                } catch (const std::exception&) {
-                  // A database left behind costs only space, and goes with the server.
-                }
-              }
-            };
             static std::atomic<int> next{0};
-            auto db = std::make_shared<Database>();
-            db->name = "contract_" + std::to_string(next++);
-            db->uri = shared_postgres_server().create_database(db->name);
-            return StoreOpener([db] { return open_postgres_store(db->uri); });
+            auto db = std::make_shared<testing::ScratchDatabase>(
+                shared_postgres_server(), "contract_" + std::to_string(next++));
+            return StoreOpener([db] { return open_postgres_store(db->uri()); });
           }};
 }
 
