@@ -7,6 +7,7 @@ clearcert_add_test(NAME common_tests
   SOURCES
     conformal_test.cpp
     evaluation_test.cpp
+    exchangeability_test.cpp
     features_test.cpp
     fingerprint_test.cpp
     geometry_test.cpp

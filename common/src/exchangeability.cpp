@@ -1,0 +1,69 @@
+#include "clearcert/exchangeability.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert {
+
+double conformal_p_value(std::size_t greater, std::size_t equal, std::size_t size, double theta) {
+  require(theta > 0 && theta < 1, "theta", "must be in (0, 1)");
+  require(equal >= 1, "equal", "must count the score itself");
+  require(greater + equal <= size, "size", "must be at least greater + equal");
+  return (static_cast<double>(greater) + theta * static_cast<double>(equal)) /
+         static_cast<double>(size);
+}
+
+ConformalTestMartingale::ConformalTestMartingale(std::span<const double> calibration_scores,
+                                                 double jump_rate)
+    : bag_(calibration_scores.begin(), calibration_scores.end()), jump_rate_(jump_rate) {
+  require(jump_rate >= 0 && jump_rate <= 1, "jump_rate", "must be in [0, 1]");
+  for (double s : bag_) require(!std::isnan(s), "calibration_scores", "must not contain NaN");
+  std::sort(bag_.begin(), bag_.end());
+  capital_.shares.fill(1.0 / static_cast<double>(kBettingExponents.size()));
+}
+
+void ConformalTestMartingale::insert(double score) {
+  bag_.insert(std::upper_bound(bag_.begin(), bag_.end(), score), score);
+  ++added_;
+}
+
+double ConformalTestMartingale::update(double score, double theta) {
+  require(!std::isnan(score), "score", "must not be NaN");
+  insert(score);
+  const auto [first, last] = std::equal_range(bag_.begin(), bag_.end(), score);
+  const double p = conformal_p_value(static_cast<std::size_t>(bag_.end() - last),
+                                     static_cast<std::size_t>(last - first), bag_.size(), theta);
+  // Simple Jumper: a share J of the capital is spread evenly over the betting functions, then
+  // each share is multiplied by its bet f_κ(p) = κ p^(κ−1), whose integral over (0, 1) is 1.
+  constexpr double kStates = static_cast<double>(kBettingExponents.size());
+  double total = 0;
+  for (std::size_t k = 0; k < kBettingExponents.size(); ++k) {
+    const double kappa = kBettingExponents[k];
+    const double share = (1 - jump_rate_) * capital_.shares[k] + jump_rate_ / kStates;
+    capital_.shares[k] = share * kappa * std::pow(p, kappa - 1);
+    total += capital_.shares[k];
+  }
+  for (double& share : capital_.shares) share /= total;
+  capital_.log_value += std::log(total);
+  return p;
+}
+
+void ConformalTestMartingale::restore(std::span<const double> added_scores,
+                                      const Capital& capital) {
+  for (double s : added_scores) {
+    require(!std::isnan(s), "added_scores", "must not contain NaN");
+    insert(s);
+  }
+  capital_ = capital;
+}
+
+double ConformalTestMartingale::value() const { return std::exp(capital_.log_value); }
+
+double alarm_threshold(double delta) {
+  require(std::isfinite(delta) && delta > 0 && delta < 1, "delta", "must be in (0, 1)");
+  return 1 / delta;
+}
+
+}  // namespace clearcert
