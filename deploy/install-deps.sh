@@ -10,7 +10,7 @@ packages=(
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev prometheus-cpp-dev
   sumo sumo-tools python3 libexpat1-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev lld
 )
 
 missing=()
