@@ -1,4 +1,4 @@
-// `clearcert calib submit|freeze|get|versions|alias|watch|evaluate`: the operator's client of
+// `clearcert calib submit|freeze|get|versions|alias|watch|monitor|evaluate`: the operator's client of
 // the calibration service (docs/calibration-service.md). Connection settings come from flags
 // or the environment (CLEARCERT_CALIBRATION_ADDRESS, CLEARCERT_TOKEN); errors of the service
 // (RpcError) propagate to main(), which prints them and exits non-zero.
@@ -147,6 +147,8 @@ struct CalibOptions {
   bool with_sessions = false;
   bool exclude_calibration = false;
   int count = 0;
+  bool follow = false;
+  bool fail_on_alarm = false;
 };
 
 void submit(const CalibOptions& o) {
@@ -274,6 +276,80 @@ void watch(const CalibOptions& o) {
   }
 }
 
+void print_monitor(const cal::MonitorReport& r) {
+  std::cout << "monitor  fingerprint " << r.fingerprint << "  alias " << r.alias << " -> version "
+            << r.version << "  statistic " << r.statistic << "  calibration_units "
+            << r.calibration_units << "\n";
+  std::cout << "  sessions " << r.units << "  windows " << r.windows << "  rho " << num(r.rho)
+            << "  (sessions begun after the version was frozen, outside its calibration set)\n";
+  for (const cal::MonitorEtaReport& e : r.etas) {
+    std::cout << "  eta " << num(e.eta) << "  q_hat " << num(e.q_hat) << "\n    ";
+    print_proportion("coverage", e.coverage);
+    std::cout << "    ";
+    print_proportion("certificate_rate", e.certificate_rate);
+    std::cout << "    ";
+    print_proportion("unit_false_certification", e.false_certification);
+  }
+  std::cout << "  martingale " << num(r.martingale) << "  max " << num(r.max_martingale)
+            << "  alarm at 1/delta = " << num(1 / r.delta) << "\n";
+  if (r.alarm) {
+    std::cout << "  ALARM: raised after session " << r.alarm_unit << " (" << r.alarm_session
+              << ") at unix_ms " << r.alarm_at_unix_ms
+              << ": the sessions are no longer exchangeable with the calibration's";
+    if (r.canary_version > 0) {
+      std::cout << "; candidate version " << r.canary_version << " is under alias canary";
+    }
+    std::cout << "\n";
+  } else {
+    std::cout << "  alarm: no\n";
+  }
+}
+
+// Exits 3 with --fail-on-alarm when the alarm is raised, for scripts and cron.
+void monitor(const CalibOptions& o) {
+  cal::Client client = o.connection.connect();
+  bool alarm = false;
+  if (!o.follow) {
+    const cal::MonitorReport r = client.get_monitor(o.fingerprint, o.alias);
+    print_monitor(r);
+    alarm = r.alarm;
+  } else {
+    std::mutex m;
+    std::condition_variable cv;
+    int seen = 0;
+    bool ended = false;
+    cal::StatusCode end_code = cal::StatusCode::kOk;
+    std::string end_message;
+    auto stream = client.watch_monitor(
+        o.fingerprint, o.alias,
+        [&](const cal::MonitorReport& r) {
+          std::lock_guard lock(m);
+          if (o.count > 0 && seen >= o.count) return;
+          print_monitor(r);
+          std::cout.flush();
+          alarm = alarm || r.alarm;
+          ++seen;
+          cv.notify_all();
+        },
+        [&](cal::StatusCode code, const std::string& message) {
+          std::lock_guard lock(m);
+          ended = true;
+          end_code = code;
+          end_message = message;
+          cv.notify_all();
+        });
+    std::unique_lock lock(m);
+    cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
+    lock.unlock();
+    stream->cancel();
+    stream->wait();
+    if (ended && end_code != cal::StatusCode::kOk && !(o.count > 0 && seen >= o.count)) {
+      throw cal::RpcError(end_code, end_message);
+    }
+  }
+  if (alarm && o.fail_on_alarm) throw CLI::RuntimeError(3);
+}
+
 void evaluate(const CalibOptions& o) {
   const cal::HeldOutMetrics m = o.connection.connect().evaluate_version(
       {o.fingerprint, o.version, o.eta, o.rho, o.selection.get(), o.exclude_calibration});
@@ -350,6 +426,16 @@ void add_calib_command(CLI::App& app) {
   s->add_option("--alias", o->alias, "alias to follow (\"latest\": every new version)")->required();
   s->add_option("--count", o->count, "exit after this many versions (default: run until killed)");
   s->callback(run(watch));
+
+  s = calib->add_subcommand("monitor",
+                            "coverage of the alias's version on the sessions after its freeze, "
+                            "and the drift alarm");
+  fingerprint(s);
+  s->add_option("--alias", o->alias, "a monitored alias, e.g. production")->required();
+  s->add_flag("--watch", o->follow, "print the report again at every change");
+  s->add_option("--count", o->count, "with --watch: exit after this many reports");
+  s->add_flag("--fail-on-alarm", o->fail_on_alarm, "exit with status 3 when the alarm is raised");
+  s->callback(run(monitor));
 
   s = calib->add_subcommand("evaluate",
                             "held-out coverage, certificate rate and unit FC of a version");

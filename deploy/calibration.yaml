@@ -50,5 +50,16 @@ limits:
 # SQLite deletes the rows; PostgreSQL drops the day's partition of `residuals`.
 retention_days: 0
 
+# The coverage monitor and its drift alarm (docs/calibration-service.md, "Coverage monitor"):
+# for each alias listed, on every fingerprint where it is set, coverage of the version it points
+# to on the sessions begun after its freeze, and a conformal test martingale that raises the
+# alarm (clearcert_coverage_alarm = 1) at 1/delta. Absent or no aliases: off.
+monitor:
+  aliases: [production]
+  delta: 0.01            # P(a false alarm, ever) <= delta; fixed per version when it starts
+  quiet_seconds: 60      # a session becomes a unit once no window came for this long
+  interval_seconds: 5
+  canary_sessions: 0     # > 0: on an alarm, freeze a candidate from the latest N units -> canary
+
 log:
   level: info  # trace, debug, info, warn, error

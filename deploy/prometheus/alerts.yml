@@ -26,6 +26,14 @@ groups:
         labels: {severity: warning}
         annotations:
           summary: "{{ $labels.method }} on {{ $labels.instance }}: {{ $value | humanizePercentage }} server errors"
+      - alert: ClearcertCoverageAlarm
+        # The coverage monitor's drift alarm (docs/calibration-service.md, "Coverage monitor"):
+        # sessions since the version's freeze are not exchangeable with its calibration
+        # sessions (false alarm probability <= delta). Max over replicas: each exports its view.
+        expr: max by (fingerprint, alias) (clearcert_coverage_alarm) == 1
+        labels: {severity: critical}
+        annotations:
+          summary: "{{ $labels.alias }} of {{ $labels.fingerprint }}: the certificate may no longer cover what the fleet drives; re-calibrate (calib monitor, calib evaluate)"
   - name: clearcert-evaluator
     rules:
       - alert: ClearcertEvaluatorDown

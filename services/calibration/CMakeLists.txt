@@ -7,6 +7,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)  # Debian prometheus-cpp-dev: prometheus-cpp::pull
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
@@ -25,13 +26,17 @@ add_library(clearcert_calibration_service
   src/auth.cpp
   src/calibration.cpp
   src/config.cpp
+  src/freeze.cpp
   src/health.cpp
   src/metrics.cpp
   src/migrate_store.cpp
+  src/monitor.cpp
+  src/monitor_state.cpp
   src/open_store.cpp
   src/postgres/connection.cpp
   src/postgres/copy_in.cpp
   src/postgres/listener.cpp
+  src/postgres/monitor_tables.cpp
   src/postgres/residual_partitions.cpp
   src/postgres_store.cpp
   src/retention.cpp
@@ -41,6 +46,7 @@ add_library(clearcert_calibration_service
   src/session_summary.cpp
   src/postgres/session_summaries.cpp
   src/sqlite/connection.cpp
+  src/sqlite/monitor_tables.cpp
   src/sqlite/session_summaries.cpp
   src/sqlite_store.cpp
   src/validation.cpp)
@@ -52,6 +58,7 @@ target_link_libraries(clearcert_calibration_service
   PUBLIC clearcert::core Threads::Threads
   PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
           SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto
+          nlohmann_json::nlohmann_json
           prometheus-cpp::pull)
 
 find_package(CLI11 REQUIRED)

@@ -132,6 +132,19 @@ clearcert_add_test(NAME calibration_retention_test ONE_PROCESS
 target_include_directories(calibration_retention_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
 
+# The coverage monitor and drift alarm: store records on SQLite and one real PostgreSQL server
+# for the binary, passes with an injected clock, a real server's RPCs, metrics and CLI.
+clearcert_add_test(NAME calibration_monitor_test ONE_PROCESS
+                   SOURCES monitor_test.cpp
+                   LIBS ${_calib_libs} clearcert_test_http PostgreSQL::PostgreSQL)
+target_include_directories(calibration_monitor_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
+if(TARGET clearcert)
+  target_compile_definitions(calibration_monitor_test PRIVATE
+    CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
+  add_dependencies(calibration_monitor_test clearcert)
+endif()
+
 # The fleet script as an operator runs it (deploy/fleet/up.sh --check): a PostgreSQL cluster,
 # two replica processes on ephemeral ports, a round trip and a watch across them.
 if(TARGET clearcert)

@@ -205,6 +205,18 @@ void fill_source(ResidualStore& store) {
   store.set_alias("fp-b", "production", 1);
   store.set_alias("fp-a", "production", 1);  // a rollback
   store.set_alias("fp-a", "canary", 3);
+  // The coverage monitor's record of production -> 1, saved twice (revision 2, two units).
+  MonitorRecord m;
+  m.fingerprint = "fp-a";
+  m.alias = "production";
+  m.version = 1;
+  m.calibration = "0x1p-2 0x0p+0";
+  m.state = "{\"pass\": 1}";
+  ASSERT_TRUE(store.save_monitor(m, {}));
+  m.revision = 1;
+  m.state = "{\"pass\": 2}";
+  const std::vector<MonitorUnit> units = {{"b_1", 0.5}, {"a_1", -0.25}};
+  ASSERT_TRUE(store.save_monitor(m, units));
 }
 
 void expect_same(const WindowSet& a, const WindowSet& b, const std::string& what) {
@@ -287,6 +299,17 @@ void expect_same_stores(ResidualStore& sqlite, ResidualStore& postgres,
     EXPECT_EQ(sqlite.list_aliases(f), postgres.list_aliases(f)) << f;
     for (const auto& [alias, version] : sqlite.list_aliases(f)) {
       EXPECT_EQ(postgres.get_alias(f, alias), std::optional<std::uint64_t>(version));
+      const std::optional<MonitorRecord> x = sqlite.load_monitor(f, alias, version, true);
+      const std::optional<MonitorRecord> y = postgres.load_monitor(f, alias, version, true);
+      ASSERT_EQ(x.has_value(), y.has_value()) << f << " " << alias;
+      if (!x) continue;
+      EXPECT_EQ(std::tie(x->revision, x->calibration, x->state, x->updated_at_unix_ms),
+                std::tie(y->revision, y->calibration, y->state, y->updated_at_unix_ms));
+      ASSERT_EQ(x->units.size(), y->units.size());
+      for (std::size_t i = 0; i < x->units.size(); ++i) {
+        EXPECT_EQ(x->units[i].session, y->units[i].session);
+        EXPECT_EQ(exact(x->units[i].unit_score), exact(y->units[i].unit_score));
+      }
     }
   }
 }

@@ -126,7 +126,7 @@ TEST(CalibrationReflection, ListsTheServicesAndDescribesTheContract) {
   for (const auto& m : file.service(0).method()) methods.push_back(m.name());
   EXPECT_EQ(methods, (std::vector<std::string>{"SubmitResiduals", "FreezeVersion", "GetCalibration",
                                                "ListVersions", "SetAlias", "WatchCalibration",
-                                               "EvaluateVersion"}));
+                                               "EvaluateVersion", "GetMonitor", "WatchMonitor"}));
 
   reflection::ServerReflectionRequest unknown;
   unknown.set_file_containing_symbol("clearcert.v1.NoSuchService");

@@ -234,7 +234,8 @@ TEST(CalibrationRetention, MigrationDatesExistingSessions) {
   }
   // Back to schema 3, as a database written before retention existed.
   exec_sql(db,
-           "DROP INDEX sessions_live_by_day; ALTER TABLE sessions DROP COLUMN first_day; "
+           "DROP TABLE monitors; DROP TABLE monitor_units; "
+           "DELETE FROM schema_migrations WHERE version = 5; DROP INDEX sessions_live_by_day; ALTER TABLE sessions DROP COLUMN first_day; "
            "ALTER TABLE sessions DROP COLUMN retired; "
            "DELETE FROM schema_migrations WHERE version = 4; PRAGMA user_version = 3");
   {
@@ -398,7 +399,9 @@ TEST_F(PostgresRetention, MigrationPartitionsExistingWindows) {
   {  // Back to schema 2, as a database written before partitions existed.
     postgres::Connection c(uri_, "");
     for (const char* sql :
-         {"CREATE TABLE residuals_flat (LIKE residuals)",
+         {"DROP TABLE monitors", "DROP TABLE monitor_units",
+          "DELETE FROM schema_migrations WHERE version = 4",
+          "CREATE TABLE residuals_flat (LIKE residuals)",
           "ALTER TABLE residuals_flat DROP COLUMN day",
           "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, window_index, "
           "vehicle, plan_time_margin, realized_certified_margin, realized_distance, plan_time, "

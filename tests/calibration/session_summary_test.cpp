@@ -75,8 +75,11 @@ BackendFactory sqlite_backend() {
                   sqlite3_free(error);
                   sqlite3_close(db);
                 },
-                // Migration 4 (retention) first: the schema version is the highest applied.
-                {"DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
+                // Migrations 5 (monitor) and 4 (retention) first: the schema version is the
+                // highest applied.
+                {"DROP TABLE monitors", "DROP TABLE monitor_units",
+                 "DELETE FROM schema_migrations WHERE version = 5",
+                 "DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
                  "ALTER TABLE sessions DROP COLUMN retired",
                  "DELETE FROM schema_migrations WHERE version = 4", "DROP TABLE session_summaries",
                  "DROP TABLE session_tags", "DELETE FROM schema_migrations WHERE version = 3",
@@ -103,9 +106,11 @@ BackendFactory postgres_backend() {
                   PQclear(r);
                   PQfinish(c);
                 },
-                // Migration 3 (day partitions) first: the schema version is the
-                // highest applied.
-                {"CREATE TABLE residuals_flat (LIKE residuals)",
+                // Migrations 4 (monitor) and 3 (day partitions) first: the schema version
+                // is the highest applied.
+                {"DROP TABLE monitors", "DROP TABLE monitor_units",
+                 "DELETE FROM schema_migrations WHERE version = 4",
+                 "CREATE TABLE residuals_flat (LIKE residuals)",
                  "ALTER TABLE residuals_flat DROP COLUMN day",
                  "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
                  "window_index, vehicle, plan_time_margin, realized_certified_margin, "

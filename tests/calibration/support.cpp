@@ -51,6 +51,15 @@ std::filesystem::path write_config(const ServerConfig& c, const std::filesystem:
         << "\n    role: " << (t.role == Role::kOperator ? "operator" : "vehicle")
         << "\n    sha256: " << t.sha256 << "\n";
   }
+  if (!c.monitor.aliases.empty()) {
+    out << "monitor:\n  aliases: [";
+    for (std::size_t i = 0; i < c.monitor.aliases.size(); ++i) {
+      out << (i > 0 ? ", " : "") << c.monitor.aliases[i];
+    }
+    out << "]\n  delta: " << c.monitor.delta << "\n  quiet_seconds: " << c.monitor.quiet_seconds
+        << "\n  interval_seconds: " << c.monitor.interval_seconds
+        << "\n  canary_sessions: " << c.monitor.canary_sessions << "\n";
+  }
   out << "limits:\n  max_message_bytes: " << c.max_message_bytes
       << "\n  max_batch_records: " << c.max_batch_records << "\nlog:\n  level: " << c.log_level
       << "\n";

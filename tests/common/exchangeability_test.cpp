@@ -157,9 +157,11 @@ Delays delays_after_doubling(Model model, int streams, int after) {
     out.median = delays[delays.size() / 2];
     out.p90 = delays[delays.size() * 9 / 10];
   }
-  std::printf("%s, x2 after 100 units: delay median %d, p90 %d units; %d early, %d missed "
-              "(of %d, within %d)\n", model == Model::kTied ? "tied" : "session max", out.median,
-              out.p90, out.early, out.missed, streams, after);
+  std::printf(
+      "%s, x2 after 100 units: delay median %d, p90 %d units; %d early, %d missed "
+      "(of %d, within %d)\n",
+      model == Model::kTied ? "tied" : "session max", out.median, out.p90, out.early, out.missed,
+      streams, after);
   return out;
 }
 

@@ -49,6 +49,10 @@ VersionInfo compute_version(SessionSummaries summaries, std::span<const double> 
   return v;
 }
 
+Proportion wilson_proportion(std::uint64_t successes, std::uint64_t trials) {
+  return to_proportion(wilson_interval(successes, trials));
+}
+
 HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho) {
   std::vector<TestWindow> test;
   test.reserve(windows.size());

@@ -19,6 +19,9 @@ VersionInfo compute_version(WindowSet set, std::span<const double> etas);
 // bit for bit, to compute_version over the windows the summaries were kept from.
 VersionInfo compute_version(SessionSummaries summaries, std::span<const double> etas);
 
+// successes / trials with its Wilson 95 % interval.
+Proportion wilson_proportion(std::uint64_t successes, std::uint64_t trials);
+
 // Coverage, certificate rate and unit false certification with Wilson intervals.
 HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho);
 

@@ -21,7 +21,8 @@ namespace {
 //   - SubmitResiduals: idempotent. The store keeps the first write of (fingerprint, statistic,
 //     session, window), so a retry of a batch that a dying replica had committed stores nothing
 //     twice (its reply then counts those rows as duplicates).
-//   - GetCalibration, ListVersions, EvaluateVersion, WatchCalibration: they only read. gRPC
+//   - GetCalibration, ListVersions, EvaluateVersion, WatchCalibration, GetMonitor,
+//     WatchMonitor: they only read. gRPC
 //     retries a stream only until its first message, so a watch that was already delivering is
 //     not replayed; its owner reconnects (the evaluator's watcher, `clearcert calib watch`).
 // Not retried by the policy: FreezeVersion (each call creates a version, so a retry after a
@@ -42,7 +43,9 @@ constexpr const char* kServiceConfig = R"json({
       {"service": "clearcert.v1.Calibration", "method": "GetCalibration"},
       {"service": "clearcert.v1.Calibration", "method": "ListVersions"},
       {"service": "clearcert.v1.Calibration", "method": "EvaluateVersion"},
-      {"service": "clearcert.v1.Calibration", "method": "WatchCalibration"}
+      {"service": "clearcert.v1.Calibration", "method": "WatchCalibration"},
+      {"service": "clearcert.v1.Calibration", "method": "GetMonitor"},
+      {"service": "clearcert.v1.Calibration", "method": "WatchMonitor"}
     ],
     "retryPolicy": {
       "maxAttempts": 4,

@@ -62,22 +62,24 @@ void set_ref(const VersionRef& ref, v1::GetCalibrationRequest* request) {
   }
 }
 
-// The stream's reader thread: delivers each version, then the final status, once.
+// The stream's reader thread: delivers each message, converted, then the final status, once.
+template <typename Request, typename Message, typename Value>
 class StreamWatch final : public Watch {
  public:
+  using Open = std::unique_ptr<grpc::ClientReader<Message>> (v1::Calibration::Stub::*)(
+      grpc::ClientContext*, const Request&);
+
   // The stream keeps the stub alive, so it may outlive the Client.
   StreamWatch(std::shared_ptr<v1::Calibration::Stub> stub, const ConnectOptions& options,
-              v1::WatchCalibrationRequest request,
-              std::function<void(const VersionInfo&)> on_version,
+              Open open, Request request, std::function<void(const Value&)> on_value,
               std::function<void(StatusCode, const std::string&)> on_end) {
     prepare(context_, options, /*unary=*/false);
-    thread_ = std::thread([this, stub = std::move(stub), request = std::move(request),
-                           on_version = std::move(on_version), on_end = std::move(on_end)] {
-      std::unique_ptr<grpc::ClientReader<v1::CalibrationVersion>> reader =
-          stub->WatchCalibration(&context_, request);
-      v1::CalibrationVersion message;
+    thread_ = std::thread([this, stub = std::move(stub), open, request = std::move(request),
+                           on_value = std::move(on_value), on_end = std::move(on_end)] {
+      std::unique_ptr<grpc::ClientReader<Message>> reader = ((*stub).*open)(&context_, request);
+      Message message;
       while (reader->Read(&message)) {
-        if (on_version) on_version(wire::from_proto(message));
+        if (on_value) on_value(wire::from_proto(message));
       }
       const grpc::Status status = reader->Finish();
       if (on_end) on_end(static_cast<StatusCode>(status.error_code()), status.error_message());
@@ -215,8 +217,32 @@ std::unique_ptr<Watch> Client::watch_calibration(
   v1::WatchCalibrationRequest request;
   request.set_fingerprint(fingerprint);
   request.set_alias(alias);
-  return std::make_unique<StreamWatch>(impl_->stub, impl_->options, std::move(request),
-                                       std::move(on_version), std::move(on_end));
+  using Stream = StreamWatch<v1::WatchCalibrationRequest, v1::CalibrationVersion, VersionInfo>;
+  return std::make_unique<Stream>(impl_->stub, impl_->options,
+                                  &v1::Calibration::Stub::WatchCalibration, std::move(request),
+                                  std::move(on_version), std::move(on_end));
+}
+
+MonitorReport Client::get_monitor(const std::string& fingerprint, const std::string& alias) {
+  v1::GetMonitorRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_alias(alias);
+  v1::MonitorReport r;
+  impl_->call(&v1::Calibration::Stub::GetMonitor, request, &r);
+  return wire::from_proto(r);
+}
+
+std::unique_ptr<Watch> Client::watch_monitor(
+    const std::string& fingerprint, const std::string& alias,
+    std::function<void(const MonitorReport&)> on_report,
+    std::function<void(StatusCode, const std::string&)> on_end) {
+  v1::GetMonitorRequest request;
+  request.set_fingerprint(fingerprint);
+  request.set_alias(alias);
+  using Stream = StreamWatch<v1::GetMonitorRequest, v1::MonitorReport, MonitorReport>;
+  return std::make_unique<Stream>(impl_->stub, impl_->options,
+                                  &v1::Calibration::Stub::WatchMonitor, std::move(request),
+                                  std::move(on_report), std::move(on_end));
 }
 
 }  // namespace clearcert::calibration

@@ -4,10 +4,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "clearcert/calibration/address_list.hpp"
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/error.hpp"
+#include "validation.hpp"
 
 namespace clearcert::calibration {
 namespace {
@@ -112,6 +114,40 @@ ServerConfig load_config(const std::filesystem::path& path) {
   c.retention_days = read<int>(root["retention_days"], "retention_days", c.retention_days);
   require(c.retention_days >= 0 && c.retention_days <= 36'500, "retention_days",
           "must be a whole number of days in [0, 36500] (0 keeps every window)");
+  if (const YAML::Node m = root["monitor"]) {
+    MonitorConfig& mc = c.monitor;
+    if (const YAML::Node aliases = m["aliases"]) {
+      require(aliases.IsSequence(), "monitor.aliases", "must be a list of alias names");
+      for (std::size_t i = 0; i < aliases.size(); ++i) {
+        const std::string at = "monitor.aliases[" + std::to_string(i) + "]";
+        mc.aliases.push_back(read<std::string>(aliases[i], at, ""));
+        validate_alias(mc.aliases.back(), at, /*allow_latest=*/false);
+      }
+    }
+    mc.delta = read<double>(m["delta"], "monitor.delta", mc.delta);
+    require(mc.delta > 0 && mc.delta < 1, "monitor.delta", "must be in (0, 1)");
+    mc.jump_rate = read<double>(m["jump_rate"], "monitor.jump_rate", mc.jump_rate);
+    require(mc.jump_rate > 0 && mc.jump_rate < 1, "monitor.jump_rate", "must be in (0, 1)");
+    mc.rho = read<double>(m["rho"], "monitor.rho", mc.rho);
+    require(std::isfinite(mc.rho) && mc.rho >= 0, "monitor.rho", "must be finite and >= 0");
+    mc.quiet_seconds = read<double>(m["quiet_seconds"], "monitor.quiet_seconds", mc.quiet_seconds);
+    require(std::isfinite(mc.quiet_seconds) && mc.quiet_seconds >= 0 &&
+                mc.quiet_seconds <= 86'400,
+            "monitor.quiet_seconds", "must be in [0, 86400]");
+    mc.interval_seconds =
+        read<double>(m["interval_seconds"], "monitor.interval_seconds", mc.interval_seconds);
+    require(std::isfinite(mc.interval_seconds) && mc.interval_seconds >= 0.01 &&
+                mc.interval_seconds <= 3600,
+            "monitor.interval_seconds", "must be in [0.01, 3600]");
+    mc.canary_sessions =
+        read<std::uint64_t>(m["canary_sessions"], "monitor.canary_sessions", mc.canary_sessions);
+    require(mc.canary_sessions <= 1'000'000, "monitor.canary_sessions",
+            "must be at most 1000000");
+    require(mc.canary_sessions == 0 ||
+                std::find(mc.aliases.begin(), mc.aliases.end(), "canary") == mc.aliases.end(),
+            "monitor.canary_sessions",
+            "must be 0 while alias canary is monitored (an alarm would move what it follows)");
+  }
   if (const YAML::Node log = root["log"])
     c.log_level = read<std::string>(log["level"], "log.level", c.log_level);
   return c;

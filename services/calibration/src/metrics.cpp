@@ -2,15 +2,16 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
 namespace clearcert::calibration {
 namespace {
 
-constexpr const char* kMethodNames[] = {"SubmitResiduals", "FreezeVersion", "GetCalibration",
-                                        "ListVersions",    "SetAlias",      "WatchCalibration",
-                                        "EvaluateVersion", "other"};
+constexpr const char* kMethodNames[] = {
+    "SubmitResiduals", "FreezeVersion", "GetCalibration", "ListVersions", "SetAlias",
+    "WatchCalibration", "EvaluateVersion", "GetMonitor", "WatchMonitor", "other"};
 
 // grpc::StatusCode names, as grpc_cli and the clients print them.
 constexpr const char* kCodeNames[] = {
@@ -67,7 +68,29 @@ CalibrationMetrics::CalibrationMetrics()
                                .Name("clearcert_calibration_store_probe_seconds")
                                .Help("Duration of the last store health probe (every 500 ms)")
                                .Register(*registry_)
-                               .Add({})) {
+                               .Add({})),
+      coverage_alarm_(prometheus::BuildGauge()
+                          .Name("clearcert_coverage_alarm")
+                          .Help("1 once the coverage monitor's test martingale reached 1/delta "
+                                "for the version the alias points to, else 0")
+                          .Register(*registry_)),
+      monitor_martingale_(prometheus::BuildGauge()
+                              .Name("clearcert_monitor_martingale")
+                              .Help("The coverage monitor's conformal test martingale M_n")
+                              .Register(*registry_)),
+      monitor_units_(prometheus::BuildGauge()
+                         .Name("clearcert_monitor_units")
+                         .Help("Sessions the coverage monitor took for the alias's version")
+                         .Register(*registry_)),
+      monitor_version_(prometheus::BuildGauge()
+                           .Name("clearcert_monitor_version")
+                           .Help("The version the monitored alias points to")
+                           .Register(*registry_)),
+      monitor_coverage_(prometheus::BuildGauge()
+                            .Name("clearcert_monitor_coverage")
+                            .Help("Exact coverage of the alias's version on the sessions after "
+                                  "its freeze, by eta")
+                            .Register(*registry_)) {
   for (auto& row : rpc_)
     for (auto& h : row) h.store(nullptr, std::memory_order_relaxed);
 }
@@ -108,6 +131,21 @@ void CalibrationMetrics::rpc_done(const char* method, int grpc_code,
     }
   }
   h->Observe(seconds(elapsed));
+}
+
+void CalibrationMetrics::monitor_updated(const MonitorReport& r) {
+  const prometheus::Labels labels{{"fingerprint", r.fingerprint}, {"alias", r.alias}};
+  coverage_alarm_.Add(labels).Set(r.alarm ? 1 : 0);
+  monitor_martingale_.Add(labels).Set(r.martingale);
+  monitor_units_.Add(labels).Set(static_cast<double>(r.units));
+  monitor_version_.Add(labels).Set(static_cast<double>(r.version));
+  for (const MonitorEtaReport& e : r.etas) {
+    char eta[32];
+    std::snprintf(eta, sizeof eta, "%g", e.eta);
+    prometheus::Labels by_eta = labels;
+    by_eta.emplace("eta", eta);
+    monitor_coverage_.Add(by_eta).Set(e.coverage.value);
+  }
 }
 
 void CalibrationMetrics::store_probed(bool available, std::chrono::steady_clock::duration elapsed) {

@@ -18,6 +18,8 @@
 #include <mutex>
 #include <string>
 
+#include "clearcert/calibration/types.hpp"
+
 namespace clearcert::calibration {
 
 class CalibrationMetrics {
@@ -39,6 +41,8 @@ class CalibrationMetrics {
   void version_frozen() { versions_frozen_.Increment(); }
   void alias_set() { aliases_set_.Increment(); }
   void store_probed(bool available, std::chrono::steady_clock::duration elapsed);
+  // The coverage monitor's state of one (fingerprint, alias), after a pass.
+  void monitor_updated(const MonitorReport& report);
 
   // Counts an open WatchCalibration stream for its lifetime.
   class WatchScope {
@@ -54,7 +58,7 @@ class CalibrationMetrics {
   WatchScope watch_stream() { return WatchScope(watch_streams_); }
 
  private:
-  static constexpr std::size_t kMethods = 8;  // 7 RPCs and "other"
+  static constexpr std::size_t kMethods = 10;  // 9 RPCs and "other"
   static constexpr std::size_t kCodes = 17;   // grpc::StatusCode 0..16
 
   std::shared_ptr<prometheus::Registry> registry_;
@@ -68,6 +72,11 @@ class CalibrationMetrics {
   prometheus::Gauge& watch_streams_;
   prometheus::Gauge& store_up_;
   prometheus::Gauge& store_probe_seconds_;
+  prometheus::Family<prometheus::Gauge>& coverage_alarm_;
+  prometheus::Family<prometheus::Gauge>& monitor_martingale_;
+  prometheus::Family<prometheus::Gauge>& monitor_units_;
+  prometheus::Family<prometheus::Gauge>& monitor_version_;
+  prometheus::Family<prometheus::Gauge>& monitor_coverage_;
   std::unique_ptr<prometheus::Exposer> exposer_;
   int port_ = 0;
 };

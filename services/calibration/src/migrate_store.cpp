@@ -40,7 +40,7 @@ constexpr std::string_view kFlag = "--migrate-from";
 // new schema migration, the copy refuses to run until this file copies or fills what that
 // migration adds and this number follows it: a copy that left empty a table the store
 // maintains would be wrong, and silently so.
-constexpr int kCopiedPostgresSchema = 3;
+constexpr int kCopiedPostgresSchema = 4;
 
 // Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
 // base tables are copied, in the same transaction, with $1 = the copied fingerprints (text[]);
@@ -82,6 +82,7 @@ std::vector<std::string> source_fingerprints(sqlite::Connection& c) {
   Use s(
       c.prepare("SELECT fingerprint FROM partitions UNION SELECT fingerprint FROM versions "
                 "UNION SELECT fingerprint FROM aliases UNION SELECT fingerprint FROM alias_history "
+                "UNION SELECT fingerprint FROM monitors "
                 "ORDER BY 1"));
   std::vector<std::string> out;
   while (s->step()) out.emplace_back(s->text(0));
@@ -108,7 +109,7 @@ void check_target(postgres::Connection& c, const std::vector<std::string>& finge
                      ", this build writes " + std::to_string(kCopiedPostgresSchema));
   }
   for (const char* table :
-       {"residuals", "versions", "version_counters", "aliases", "alias_history"}) {
+       {"residuals", "versions", "version_counters", "aliases", "alias_history", "monitors"}) {
     std::string sql = "SELECT f FROM unnest($1::text[]) AS u(f) WHERE EXISTS (SELECT 1 FROM ";
     sql.append(table).append(" t WHERE t.fingerprint = u.f) ORDER BY f LIMIT 4");
     const postgres::Result r =
@@ -226,6 +227,32 @@ void copy_aliases(sqlite::Connection& s, postgres::Connection& c, MigrationRepor
   report.alias_history = copy.finish();
 }
 
+// The coverage monitor's records and units (migration 4), as they are: its state is opaque
+// here, and the units keep their order.
+void copy_monitors(sqlite::Connection& s, postgres::Connection& c, MigrationReport& report) {
+  {
+    CopyIn copy(c, "monitors",
+                "fingerprint, alias, version, revision, calibration, state, updated_at_unix_ms");
+    Use q(s.prepare(
+        "SELECT fingerprint, alias, version, revision, calibration, state, updated_at_unix_ms "
+        "FROM monitors ORDER BY fingerprint, alias, version"));
+    while (q->step()) {
+      copy.row(7).text(q->text(0)).text(q->text(1)).int64(q->int64(2)).int64(q->int64(3));
+      copy.text(q->text(4)).text(q->text(5)).int64(q->int64(6));
+    }
+    report.monitors = copy.finish();
+  }
+  CopyIn copy(c, "monitor_units", "fingerprint, alias, version, seq, session, unit_score");
+  Use q(s.prepare(
+      "SELECT fingerprint, alias, version, seq, session, unit_score FROM monitor_units "
+      "ORDER BY fingerprint, alias, version, seq"));
+  while (q->step()) {
+    copy.row(6).text(q->text(0)).text(q->text(1)).int64(q->int64(2)).int64(q->int64(3));
+    copy.text(q->text(4)).float8(q->real(5));
+  }
+  report.monitor_units = copy.finish();
+}
+
 // In the target's key order, so its primary key grows at its right edge. The source's indexes
 // give that order without a sort (partitions and sessions by name, then a seek for each
 // session's windows); CROSS JOIN holds SQLite to that loop order, which it would otherwise
@@ -305,6 +332,7 @@ MigrationReport migrate_sqlite_to_postgres(const std::filesystem::path& sqlite,
     set_counters(target, last_versions(*source), report);
     copy_versions(*source, target, report);
     copy_aliases(*source, target, report);
+    copy_monitors(*source, target, report);
     copy_residuals(*source, target, report);
     for (const std::string& fill : derived_fills()) {
       target.run(fill, Params().array(postgres::kTextArray, text_array(fingerprints)));
@@ -333,6 +361,8 @@ std::string describe(const MigrationReport& r) {
   line("version_counters", r.version_counters);
   line("aliases", r.aliases);
   line("alias_history", r.alias_history);
+  line("monitors", r.monitors);
+  line("monitor_units", r.monitor_units);
   char tail[96];
   std::snprintf(tail, sizeof tail, "seconds %.3f\nresiduals_per_second %.0f\n", r.seconds,
                 r.seconds > 0 ? static_cast<double>(r.residuals) / r.seconds : 0.0);

@@ -23,6 +23,7 @@
 
 #include "postgres/connection.hpp"
 #include "postgres/listener.hpp"
+#include "postgres/monitor_tables.hpp"
 #include "postgres/residual_partitions.hpp"
 #include "postgres/session_summaries.hpp"
 #include "retention.hpp"
@@ -129,6 +130,8 @@ const std::vector<Migration>& migrations() {
       {2, "per-session summaries and tags", postgres::session_summary_migration()},
       // Retention drops a day of windows as one partition (residual_partitions.hpp).
       {3, "residuals partitioned by session day", postgres::residual_partition_migration()},
+      // The coverage monitor's records and the units it took (postgres/monitor_tables.hpp).
+      {4, "coverage monitor", postgres::monitor_migration()},
   };
   return kMigrations;
 }
@@ -533,6 +536,30 @@ class PostgresStore final : public ResidualStore {
       tx.commit();
       return previous;
     });
+  }
+
+  std::optional<MonitorRecord> load_monitor(const std::string& fingerprint,
+                                            const std::string& alias, std::uint64_t version,
+                                            bool with_units) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    return postgres::load_monitor(*c, fingerprint, alias, version, with_units);
+  }
+
+  bool save_monitor(const MonitorRecord& record,
+                    std::span<const MonitorUnit> new_units) override {
+    return with_retry([&](Connection& c) {
+      Transaction tx(c);
+      if (!postgres::save_monitor(c, record, new_units, clock_())) return false;
+      tx.commit();
+      return true;
+    });
+  }
+
+  std::vector<std::pair<std::string, std::uint64_t>> alias_targets(
+      const std::string& alias) override {
+    Lease c(*this);
+    return postgres::alias_targets(*c, alias);
   }
 
   std::optional<std::uint64_t> get_alias(const std::string& fingerprint,

@@ -14,6 +14,7 @@
 #include "clearcert/error.hpp"
 #include "health.hpp"
 #include "metrics.hpp"
+#include "monitor.hpp"
 #include "retention.hpp"
 #include "service.hpp"
 
@@ -50,6 +51,8 @@ struct CalibrationServer::Impl {
   std::once_flag shutdown_once;
   std::unique_ptr<HealthMonitor> health;
   std::unique_ptr<RetentionTask> retention;
+  std::unique_ptr<CoverageMonitor> monitor;
+  std::unique_ptr<MonitorTask> monitor_task;
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
@@ -58,7 +61,8 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   store.wait_for_database = true;  // a replica starts NOT_SERVING and waits for its database
   impl_->store = open_store(config.database.string(), store);
   impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
-                                                        config.max_batch_records, impl_->metrics);
+                                                        config.max_batch_records, impl_->metrics,
+                                                        config.monitor);
   // Before gRPC listens: a bad metrics address fails the start with nothing served.
   if (!config.metrics_listen.empty()) impl_->metrics.serve(config.metrics_listen);
   grpc::EnableDefaultHealthCheckService(true);
@@ -88,6 +92,18 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
     impl_->retention = std::make_unique<RetentionTask>(*impl_->store, config.retention_days,
                                                        std::chrono::hours(1));
   }
+  if (!config.monitor.aliases.empty()) {
+    impl_->monitor = std::make_unique<CoverageMonitor>(
+        *impl_->store, config.monitor, CoverageMonitor::Clock{},
+        [m = &impl_->metrics](const std::string& fingerprint, const std::string& alias,
+                              const MonitorView& view) {
+          m->monitor_updated(report_of(fingerprint, alias, view));
+        },
+        [service = impl_->service.get()] { service->store_changed(); });
+    impl_->monitor_task = std::make_unique<MonitorTask>(
+        *impl_->monitor, std::chrono::milliseconds(static_cast<std::int64_t>(
+                             config.monitor.interval_seconds * 1000)));
+  }
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
@@ -100,6 +116,7 @@ int CalibrationServer::metrics_port() const { return impl_->metrics.port(); }
 
 void CalibrationServer::shutdown() {
   std::call_once(impl_->shutdown_once, [this] {
+    impl_->monitor_task.reset();
     impl_->retention.reset();
     impl_->health.reset();
     impl_->server->GetHealthCheckService()->Shutdown();

@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
+#include <thread>
 
 #include "calibration.hpp"
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "freeze.hpp"
+#include "monitor.hpp"
 #include "validation.hpp"
 #include "wire.hpp"
 
@@ -34,6 +36,8 @@ grpc::Status run_mapped(const char* rpc, F&& body) {
     return {grpc::StatusCode::NOT_FOUND, e.what()};
   } catch (const Failure& f) {
     return {f.code, f.message};
+  } catch (const NothingToFreeze& e) {
+    return {grpc::StatusCode::FAILED_PRECONDITION, e.what()};
   } catch (const StoreUnavailable& e) {
     spdlog::warn("{}: {}", rpc, e.what());
     return {grpc::StatusCode::UNAVAILABLE, std::string("store: ") + e.what()};
@@ -44,13 +48,6 @@ grpc::Status run_mapped(const char* rpc, F&& body) {
     spdlog::error("{}: {}", rpc, e.what());
     return {grpc::StatusCode::INTERNAL, e.what()};
   }
-}
-
-// CPU time of the calling thread: what a freeze costs, whatever else the machine runs.
-double thread_cpu_ms() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
 }
 
 std::int64_t now_unix_ms() {
@@ -72,20 +69,6 @@ SessionSelection selection_of(const v1::SessionSelection& in, bool has, const st
   }
   validate_selection(*s, field);
   return *s;
-}
-
-// With an explicit list, every listed session must have stored windows.
-void require_listed_sessions_present(const SessionSelection& selection,
-                                     const std::vector<std::string>& sessions,
-                                     const std::string& field) {
-  const auto* list = std::get_if<SessionList>(&selection);
-  if (!list) return;
-  for (std::size_t i = 0; i < list->sessions.size(); ++i) {
-    require(std::binary_search(sessions.begin(), sessions.end(), list->sessions[i]),
-            field + ".sessions[" + std::to_string(i) + "]",
-            "no residuals stored for session \"" + list->sessions[i] +
-                "\" with this fingerprint and statistic");
-  }
 }
 
 VersionInfo require_version(VersionCache& versions, const std::string& fingerprint,
@@ -112,12 +95,13 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
 
 CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
                                        std::size_t max_batch_records,
-                                       CalibrationMetrics& metrics)
+                                       CalibrationMetrics& metrics, MonitorConfig monitor)
     : store_(store),
       authorizer_(std::move(authorizer)),
       max_batch_records_(max_batch_records),
       versions_(store),
-      metrics_(metrics) {}
+      metrics_(metrics),
+      monitor_(std::move(monitor)) {}
 
 template <typename F>
 grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
@@ -158,38 +142,18 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
   return serve(*context, Role::kOperator, "FreezeVersion", [&] {
     validate_fingerprint(request->fingerprint(), "fingerprint");
     const std::string statistic = canonical_statistic(request->statistic(), "statistic");
-    const std::vector<double> etas(request->etas().begin(), request->etas().end());
+    std::vector<double> etas(request->etas().begin(), request->etas().end());
     validate_etas(etas, "etas");
-    const SessionSelection selection =
+    SessionSelection selection =
         selection_of(request->selection(), request->has_selection(), "selection", true);
     require(request->note().size() <= 4096, "note", "must be at most 4096 bytes");
 
-    const double t0 = thread_cpu_ms();
-    // One summary per session, kept on ingest: the cost is in sessions, not windows.
-    SessionSummaries sessions =
-        store_.list_session_summaries(request->fingerprint(), statistic, selection);
-    require_listed_sessions_present(selection, sessions.sessions, "selection");
-    const double t1 = thread_cpu_ms();
-    if (sessions.sessions.empty()) {
-      throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
-                    "no residuals stored for fingerprint " + request->fingerprint() +
-                        ", statistic " + statistic + " and selection " + describe(selection)};
-    }
-    VersionInfo v = compute_version(std::move(sessions), etas);
-    const double t2 = thread_cpu_ms();
-    v.fingerprint = request->fingerprint();
-    v.statistic = statistic;
-    v.created_at_unix_ms = now_unix_ms();
-    v.note = request->note();
-    v.selection = describe(selection);
-    v.version = store_.create_version(v);
+    VersionInfo v = freeze_version(
+        store_,
+        {request->fingerprint(), statistic, std::move(etas), std::move(selection), request->note()},
+        now_unix_ms(), "selection");
     metrics_.version_frozen();
-    const double t3 = thread_cpu_ms();
     notifier_.notify();
-    spdlog::info(
-        "FreezeVersion: fingerprint {} version {} ({}, n = {}, {}); CPU: read {:.0f} ms, "
-        "computed {:.0f} ms, stored {:.0f} ms",
-        v.fingerprint, v.version, v.statistic, v.n, v.selection, t1 - t0, t2 - t1, t3 - t2);
     v.sessions.clear();
     wire::to_proto(v, response->mutable_version());
   });
@@ -376,6 +340,70 @@ grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
     wire::to_proto(m.coverage, response->mutable_coverage());
     wire::to_proto(m.certificate_rate, response->mutable_certificate_rate());
     wire::to_proto(m.false_certification, response->mutable_false_certification());
+  });
+}
+
+MonitorReport CalibrationService::monitor_report(const v1::GetMonitorRequest& request) {
+  validate_fingerprint(request.fingerprint(), "fingerprint");
+  validate_alias(request.alias(), "alias", /*allow_latest=*/false);
+  if (std::find(monitor_.aliases.begin(), monitor_.aliases.end(), request.alias()) ==
+      monitor_.aliases.end()) {
+    throw Failure{grpc::StatusCode::FAILED_PRECONDITION,
+                  "alias \"" + request.alias() +
+                      "\" is not monitored by this server (configuration monitor.aliases)"};
+  }
+  const std::optional<MonitorView> view =
+      read_monitor(store_, request.fingerprint(), request.alias());
+  if (!view) {
+    throw NotFound("no monitor record for alias \"" + request.alias() + "\" of fingerprint " +
+                   request.fingerprint() + " (the alias is unset, or the monitor's first pass " +
+                   "on its version has not run yet)");
+  }
+  return report_of(request.fingerprint(), request.alias(), *view);
+}
+
+grpc::Status CalibrationService::GetMonitor(grpc::ServerContext* context,
+                                            const v1::GetMonitorRequest* request,
+                                            v1::MonitorReport* response) {
+  return serve(*context, Role::kOperator, "GetMonitor",
+               [&] { wire::to_proto(monitor_report(*request), response); });
+}
+
+grpc::Status CalibrationService::WatchMonitor(grpc::ServerContext* context,
+                                              const v1::GetMonitorRequest* request,
+                                              grpc::ServerWriter<v1::MonitorReport>* writer) {
+  return serve(*context, Role::kOperator, "WatchMonitor", [&] {
+    // Passes may run on any replica and notify no one: the record is read again at the pace
+    // of the passes (at most once a second), and sent when its version or revision moved.
+    const auto period = std::chrono::milliseconds(
+        std::clamp<std::int64_t>(static_cast<std::int64_t>(monitor_.interval_seconds * 1000), 50,
+                                 1000));
+    constexpr std::chrono::milliseconds kCancelCheck{50};
+    std::optional<std::pair<std::uint64_t, std::uint64_t>> sent;
+    bool first = true;
+    while (!context->IsCancelled() && !notifier_.stopped()) {
+      std::optional<MonitorReport> report;
+      try {
+        report = monitor_report(*request);
+      } catch (const NotFound&) {
+        // Not followed yet: the stream waits for the first pass.
+      } catch (const StoreUnavailable& e) {
+        if (first) throw;
+        spdlog::warn("WatchMonitor: {} (the stream waits for it)", e.what());
+      }
+      first = false;
+      if (report && sent != std::pair{report->version, report->revision}) {
+        v1::MonitorReport message;
+        wire::to_proto(*report, &message);
+        if (!writer->Write(message)) return;
+        sent = std::pair{report->version, report->revision};
+      }
+      const auto until = std::chrono::steady_clock::now() + period;
+      while (std::chrono::steady_clock::now() < until && !context->IsCancelled() &&
+             !notifier_.stopped()) {
+        std::this_thread::sleep_for(kCancelCheck);
+      }
+    }
   });
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "auth.hpp"
+#include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
 #include "metrics.hpp"
@@ -18,7 +19,7 @@ class CalibrationService final : public v1::Calibration::Service {
  public:
   // `metrics` outlives the service.
   CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records,
-                     CalibrationMetrics& metrics);
+                     CalibrationMetrics& metrics, MonitorConfig monitor = {});
 
   // Ends every WatchCalibration stream (OK), for a clean shutdown.
   void stop_watches() { notifier_.stop(); }
@@ -43,9 +44,16 @@ class CalibrationService final : public v1::Calibration::Service {
   grpc::Status EvaluateVersion(grpc::ServerContext* context,
                                const v1::EvaluateVersionRequest* request,
                                v1::EvaluateVersionResponse* response) override;
+  grpc::Status GetMonitor(grpc::ServerContext* context, const v1::GetMonitorRequest* request,
+                          v1::MonitorReport* response) override;
+  grpc::Status WatchMonitor(grpc::ServerContext* context, const v1::GetMonitorRequest* request,
+                            grpc::ServerWriter<v1::MonitorReport>* writer) override;
 
  private:
   // Authorizes `role`, then runs `body`, mapping its exceptions to a status; times the call.
+  // The monitor report of a validated request (NOT_FOUND while there is none yet).
+  MonitorReport monitor_report(const v1::GetMonitorRequest& request);
+
   template <typename F>
   grpc::Status serve(const grpc::ServerContext& context, Role role, const char* rpc, F&& body);
 
@@ -55,6 +63,7 @@ class CalibrationService final : public v1::Calibration::Service {
   VersionCache versions_;
   ChangeNotifier notifier_;
   CalibrationMetrics& metrics_;
+  MonitorConfig monitor_;
 };
 
 }  // namespace clearcert::calibration

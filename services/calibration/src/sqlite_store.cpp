@@ -17,6 +17,7 @@
 #include "retention.hpp"
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
+#include "sqlite/monitor_tables.hpp"
 #include "sqlite/session_summaries.hpp"
 
 namespace clearcert::calibration {
@@ -171,6 +172,8 @@ const std::vector<Migration>& migrations() {
             (SELECT MIN(received_at_unix_ms) / 86400000 FROM residual_windows w
              WHERE w.partition_id = sessions.partition_id AND w.session_id = sessions.id), 0))sql",
         R"sql(CREATE INDEX sessions_live_by_day ON sessions (first_day) WHERE retired = 0)sql"}},
+      // The coverage monitor's records and the units it took (sqlite/monitor_tables.hpp).
+      {5, "coverage monitor", sqlite::monitor_migration()},
   };
   return kMigrations;
 }
@@ -474,6 +477,30 @@ class SqliteStore final : public ResidualStore {
     std::vector<std::pair<std::string, std::uint64_t>> out;
     while (s->step()) out.emplace_back(s->text(0), static_cast<std::uint64_t>(s->int64(1)));
     return out;
+  }
+
+  std::optional<MonitorRecord> load_monitor(const std::string& fingerprint,
+                                            const std::string& alias, std::uint64_t version,
+                                            bool with_units) override {
+    Lease c(*this);
+    Transaction tx(*c, Transaction::Kind::kRead);
+    return sqlite::load_monitor(*c, fingerprint, alias, version, with_units);
+  }
+
+  bool save_monitor(const MonitorRecord& record,
+                    std::span<const MonitorUnit> new_units) override {
+    std::lock_guard lock(write_mutex_);
+    Transaction tx(writer_, Transaction::Kind::kWrite);
+    if (!sqlite::save_monitor(writer_, record, new_units, clock_())) return false;
+    tx.commit();
+    return true;
+  }
+
+  std::vector<std::pair<std::string, std::uint64_t>> alias_targets(
+      const std::string& alias) override {
+    Lease c(*this);
+    Transaction tx(*c, Transaction::Kind::kRead);
+    return sqlite::alias_targets(*c, alias);
   }
 
   // Each batch of sessions is one transaction, so appends (which wait for the writer) are

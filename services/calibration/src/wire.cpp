@@ -117,4 +117,60 @@ Proportion from_proto(const v1::Proportion& in) {
   return {in.successes(), in.trials(), in.value(), in.lower(), in.upper()};
 }
 
+void to_proto(const MonitorReport& in, v1::MonitorReport* out) {
+  out->set_fingerprint(in.fingerprint);
+  out->set_alias(in.alias);
+  out->set_version(in.version);
+  out->set_statistic(in.statistic);
+  out->set_calibration_units(in.calibration_units);
+  out->set_units(in.units);
+  out->set_windows(in.windows);
+  out->set_rho(in.rho);
+  for (const MonitorEtaReport& e : in.etas) {
+    v1::MonitorEta* m = out->add_etas();
+    m->set_eta(e.eta);
+    m->set_q_hat(e.q_hat);
+    to_proto(e.coverage, m->mutable_coverage());
+    to_proto(e.certificate_rate, m->mutable_certificate_rate());
+    to_proto(e.false_certification, m->mutable_false_certification());
+  }
+  out->set_martingale(in.martingale);
+  out->set_max_martingale(in.max_martingale);
+  out->set_delta(in.delta);
+  out->set_alarm(in.alarm);
+  out->set_alarm_unit(in.alarm_unit);
+  out->set_alarm_session(in.alarm_session);
+  out->set_alarm_at_unix_ms(in.alarm_at_unix_ms);
+  out->set_canary_version(in.canary_version);
+  out->set_updated_at_unix_ms(in.updated_at_unix_ms);
+  out->set_revision(in.revision);
+}
+
+MonitorReport from_proto(const v1::MonitorReport& in) {
+  MonitorReport out;
+  out.fingerprint = in.fingerprint();
+  out.alias = in.alias();
+  out.version = in.version();
+  out.statistic = in.statistic();
+  out.calibration_units = in.calibration_units();
+  out.units = in.units();
+  out.windows = in.windows();
+  out.rho = in.rho();
+  for (const v1::MonitorEta& m : in.etas()) {
+    out.etas.push_back({m.eta(), m.q_hat(), from_proto(m.coverage()),
+                        from_proto(m.certificate_rate()), from_proto(m.false_certification())});
+  }
+  out.martingale = in.martingale();
+  out.max_martingale = in.max_martingale();
+  out.delta = in.delta();
+  out.alarm = in.alarm();
+  out.alarm_unit = in.alarm_unit();
+  out.alarm_session = in.alarm_session();
+  out.alarm_at_unix_ms = in.alarm_at_unix_ms();
+  out.canary_version = in.canary_version();
+  out.updated_at_unix_ms = in.updated_at_unix_ms();
+  out.revision = in.revision();
+  return out;
+}
+
 }  // namespace clearcert::calibration::wire

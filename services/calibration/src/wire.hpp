@@ -22,4 +22,7 @@ VersionInfo from_proto(const v1::CalibrationVersion& in);
 void to_proto(const Proportion& in, v1::Proportion* out);
 Proportion from_proto(const v1::Proportion& in);
 
+void to_proto(const MonitorReport& in, v1::MonitorReport* out);
+MonitorReport from_proto(const v1::MonitorReport& in);
+
 }  // namespace clearcert::calibration::wire

@@ -72,7 +72,7 @@ struct ConnectOptions {
   std::size_t max_message_bytes = 64u << 20;   // send and receive
 };
 
-// A running WatchCalibration stream. cancel() ends it (also the destructor); the end callback
+// A running WatchCalibration or WatchMonitor stream. cancel() ends it (also the destructor); the end callback
 // then sees kCancelled.
 class Watch {
  public:
@@ -107,6 +107,14 @@ class Client {
   std::unique_ptr<Watch> watch_calibration(
       const std::string& fingerprint, const std::string& alias,
       std::function<void(const VersionInfo&)> on_version,
+      std::function<void(StatusCode, const std::string&)> on_end = {});
+
+  // The coverage monitor of an alias (operator): its report now, and a stream of every change
+  // (on_report from a background thread, on_end once).
+  MonitorReport get_monitor(const std::string& fingerprint, const std::string& alias);
+  std::unique_ptr<Watch> watch_monitor(
+      const std::string& fingerprint, const std::string& alias,
+      std::function<void(const MonitorReport&)> on_report,
       std::function<void(StatusCode, const std::string&)> on_end = {});
 
  private:

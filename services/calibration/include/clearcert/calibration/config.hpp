@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -16,6 +17,19 @@ struct TokenEntry {
   std::string name;  // who holds it, for logs
   Role role = Role::kVehicle;
   std::string sha256;
+};
+
+// The coverage monitor and its drift alarm (docs/calibration-service.md, "Coverage monitor").
+struct MonitorConfig {
+  std::vector<std::string> aliases;  // followed on every fingerprint; empty: no monitor
+  double delta = 0.01;       // alarm when the test martingale reaches 1/δ; δ ∈ (0, 1)
+  double jump_rate = 0.01;   // the Simple Jumper's J ∈ (0, 1)
+  double rho = 0;            // certification margin ρ ≥ 0 of the certificate-rate counts
+  double quiet_seconds = 60;    // a session is a unit once no window came for this long
+  double interval_seconds = 5;  // between passes
+  // On an alarm, freeze a candidate version from the latest this-many monitored sessions and
+  // point alias `canary` at it; 0: never.
+  std::uint64_t canary_sessions = 0;
 };
 
 struct ServerConfig {
@@ -36,6 +50,7 @@ struct ServerConfig {
   std::string log_level = "info";
   // HOST:PORT of the Prometheus /metrics endpoint (port 0: ephemeral); empty: no endpoint.
   std::string metrics_listen;
+  MonitorConfig monitor;
 };
 
 // Throws clearcert::InvalidArgument naming the key (e.g. "tokens[2].sha256").

@@ -36,6 +36,8 @@ struct MigrationReport {
   std::uint64_t version_counters = 0;
   std::uint64_t aliases = 0;
   std::uint64_t alias_history = 0;
+  std::uint64_t monitors = 0;
+  std::uint64_t monitor_units = 0;
   double seconds = 0;  // wall time of the whole copy
 };
 

@@ -88,6 +88,25 @@ struct RetireResult {
   std::uint64_t windows = 0;   // raw windows deleted
 };
 
+// The coverage monitor's durable record of one (fingerprint, alias, version) it follows
+// (docs/calibration-service.md, "Coverage monitor"). The store keeps it opaque: `calibration`
+// and `state` are the monitor's encodings; `units` are the sessions it has taken, in order.
+struct MonitorUnit {
+  std::string session;
+  double unit_score = 0;
+};
+
+struct MonitorRecord {
+  std::string fingerprint;
+  std::string alias;
+  std::uint64_t version = 0;
+  std::uint64_t revision = 0;  // 0: not stored yet; every save stores revision + 1
+  std::string calibration;     // stored with revision 1 and never changed
+  std::string state;
+  std::int64_t updated_at_unix_ms = 0;
+  std::vector<MonitorUnit> units;  // only when loaded with units
+};
+
 class ResidualStore {
  public:
   virtual ~ResidualStore() = default;
@@ -142,6 +161,20 @@ class ResidualStore {
     (void)first_kept_day;
     throw StoreError("this store does not implement retention");
   }
+
+  // The coverage monitor's record of (fingerprint, alias, version), with its units when asked.
+  virtual std::optional<MonitorRecord> load_monitor(const std::string& fingerprint,
+                                                    const std::string& alias,
+                                                    std::uint64_t version, bool with_units) = 0;
+  // Compare-and-set, so that replicas sharing a database never apply a pass twice: stores
+  // `record` (its `units` ignored) with `new_units` appended as revision record.revision + 1
+  // if the stored revision is still record.revision (none stored for 0), and returns true;
+  // returns false, changing nothing, when another writer saved first.
+  virtual bool save_monitor(const MonitorRecord& record,
+                            std::span<const MonitorUnit> new_units) = 0;
+  // Every (fingerprint, version) the alias points to now, by fingerprint.
+  virtual std::vector<std::pair<std::string, std::uint64_t>> alias_targets(
+      const std::string& alias) = 0;
 
   // For back ends that several processes share: calls `on_change` (from a thread of the
   // store's, so it must be quick) whenever another process may have created a version or moved

@@ -124,4 +124,35 @@ struct HeldOutMetrics {
   Proportion false_certification;
 };
 
+// GetMonitor's answer (docs/calibration-service.md, "Coverage monitor").
+struct MonitorEtaReport {
+  double eta = 0;
+  double q_hat = 0;
+  Proportion coverage;
+  Proportion certificate_rate;
+  Proportion false_certification;
+};
+
+struct MonitorReport {
+  std::string fingerprint;
+  std::string alias;
+  std::uint64_t version = 0;
+  std::string statistic;
+  std::uint64_t calibration_units = 0;
+  std::uint64_t units = 0;
+  std::uint64_t windows = 0;
+  double rho = 0;
+  std::vector<MonitorEtaReport> etas;
+  double martingale = 1;
+  double max_martingale = 1;
+  double delta = 0;
+  bool alarm = false;
+  std::uint64_t alarm_unit = 0;
+  std::string alarm_session;
+  std::int64_t alarm_at_unix_ms = 0;
+  std::uint64_t canary_version = 0;
+  std::int64_t updated_at_unix_ms = 0;
+  std::uint64_t revision = 0;
+};
+
 }  // namespace clearcert::calibration

@@ -1,0 +1,347 @@
+#include "monitor.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "calibration.hpp"
+#include "freeze.hpp"
+
+namespace clearcert::calibration {
+namespace {
+
+std::int64_t system_unix_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+bool contains(const std::vector<std::string>& sorted, const std::string& s) {
+  return std::binary_search(sorted.begin(), sorted.end(), s);
+}
+
+std::string source_of(const std::string& fingerprint, const std::string& alias,
+                      std::uint64_t version) {
+  return "monitor of " + fingerprint + " alias " + alias + " version " + std::to_string(version);
+}
+
+// A new record's state: the version's quantiles and the configured test, nothing taken yet.
+MonitorState start_state(const VersionInfo& v, std::size_t calibration_units,
+                         const MonitorConfig& config) {
+  MonitorState s;
+  s.statistic = v.statistic;
+  s.frozen_at_unix_ms = v.created_at_unix_ms;
+  s.calibration_units = calibration_units;
+  s.delta = config.delta;
+  s.jump_rate = config.jump_rate;
+  s.rho = config.rho;
+  for (const Quantile& q : v.quantiles) s.etas.push_back({q.eta, q.q_hat, 0, 0, 0});
+  s.capital.shares.fill(1.0 / static_cast<double>(s.capital.shares.size()));
+  return s;
+}
+
+}  // namespace
+
+std::optional<MonitorView> read_monitor(ResidualStore& store, const std::string& fingerprint,
+                                        const std::string& alias) {
+  const std::optional<std::uint64_t> version = store.get_alias(fingerprint, alias);
+  if (!version) return std::nullopt;
+  const std::optional<MonitorRecord> r =
+      store.load_monitor(fingerprint, alias, *version, /*with_units=*/false);
+  if (!r) return std::nullopt;
+  return MonitorView{*version, r->revision, r->updated_at_unix_ms,
+                     decode_monitor_state(r->state, source_of(fingerprint, alias, *version))};
+}
+
+MonitorReport report_of(const std::string& fingerprint, const std::string& alias,
+                        const MonitorView& view) {
+  const MonitorState& s = view.state;
+  MonitorReport r;
+  r.fingerprint = fingerprint;
+  r.alias = alias;
+  r.version = view.version;
+  r.statistic = s.statistic;
+  r.calibration_units = s.calibration_units;
+  r.units = s.units;
+  r.windows = s.windows;
+  r.rho = s.rho;
+  for (const MonitorEtaCounts& e : s.etas) {
+    r.etas.push_back({e.eta, e.q_hat, wilson_proportion(e.covered_units, s.units),
+                      wilson_proportion(e.certified_windows, s.windows),
+                      wilson_proportion(e.falsely_certified_units, s.units)});
+  }
+  r.martingale = std::exp(s.capital.log_value);
+  r.max_martingale = std::exp(s.max_log_value);
+  r.delta = s.delta;
+  r.alarm = s.alarm;
+  r.alarm_unit = s.alarm_unit;
+  r.alarm_session = s.alarm_session;
+  r.alarm_at_unix_ms = s.alarm_at_unix_ms;
+  r.canary_version = s.canary_version;
+  r.updated_at_unix_ms = view.updated_at_unix_ms;
+  r.revision = view.revision;
+  return r;
+}
+
+double tie_breaker(const std::string& fingerprint, const std::string& alias, std::uint64_t version,
+                   const std::string& session) {
+  // FNV-1a over the unit's identity, then SplitMix64's finalizer to spread it.
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  auto mix = [&](std::string_view bytes) {
+    for (const unsigned char c : bytes) h = (h ^ c) * 0x100000001b3ull;
+    h = (h ^ 0xff) * 0x100000001b3ull;  // a separator no UTF-8 text contains
+  };
+  mix(fingerprint);
+  mix(alias);
+  mix(std::to_string(version));
+  mix(session);
+  h ^= h >> 30;
+  h *= 0xbf58476d1ce4e5b9ull;
+  h ^= h >> 27;
+  h *= 0x94d049bb133111ebull;
+  h ^= h >> 31;
+  // 53 bits, offset by half a step: strictly inside (0, 1).
+  return (static_cast<double>(h >> 11) + 0.5) * 0x1p-53;
+}
+
+CoverageMonitor::CoverageMonitor(ResidualStore& store, MonitorConfig config, Clock clock,
+                                 OnUpdate on_update, OnCanary on_canary)
+    : store_(store),
+      config_(std::move(config)),
+      clock_(clock ? std::move(clock) : system_unix_ms),
+      on_update_(std::move(on_update)),
+      on_canary_(std::move(on_canary)) {}
+
+std::size_t CoverageMonitor::run_pass() {
+  std::size_t taken = 0;
+  for (const std::string& alias : config_.aliases) {
+    for (const auto& [fingerprint, version] : store_.alias_targets(alias)) {
+      taken += follow(fingerprint, alias, version);
+      const Follower& f = followers_[{fingerprint, alias}];
+      if (on_update_ && f.martingale) {
+        on_update_(fingerprint, alias,
+                   MonitorView{f.version, f.record.revision, f.record.updated_at_unix_ms, f.state});
+      }
+    }
+  }
+  return taken;
+}
+
+bool CoverageMonitor::load(Follower& f, const std::string& fingerprint, const std::string& alias,
+                           std::uint64_t version) {
+  f = Follower{};
+  f.version = version;
+  const std::optional<VersionInfo> v = store_.get_version(fingerprint, version);
+  if (!v) return false;
+  f.calibration_sessions = store_.version_sessions(fingerprint, version);
+  std::sort(f.calibration_sessions.begin(), f.calibration_sessions.end());
+  const std::string source = source_of(fingerprint, alias, version);
+  std::optional<MonitorRecord> record = store_.load_monitor(fingerprint, alias, version, true);
+  if (!record) {
+    // The calibration scores as the version's sessions score now; kept in the record, so a
+    // window that arrives later for one of them does not change the test's reference.
+    const SessionSummaries calibration = store_.list_session_summaries(
+        fingerprint, v->statistic, SessionList{f.calibration_sessions});
+    std::vector<double> scores;
+    scores.reserve(calibration.summaries.size());
+    for (const SessionSummary& s : calibration.summaries) scores.push_back(s.unit_score);
+    MonitorRecord fresh;
+    fresh.fingerprint = fingerprint;
+    fresh.alias = alias;
+    fresh.version = version;
+    fresh.calibration = encode_scores(scores);
+    fresh.state = encode_monitor_state(start_state(*v, scores.size(), config_));
+    store_.save_monitor(fresh, {});  // false: another replica started it first; read theirs
+    record = store_.load_monitor(fingerprint, alias, version, true);
+    if (!record) return false;
+    spdlog::info(
+        "coverage monitor: following fingerprint {} alias {} version {} ({} "
+        "calibration units)",
+        fingerprint, alias, version, scores.size());
+  }
+  f.state = decode_monitor_state(record->state, source);
+  f.martingale.emplace(decode_scores(record->calibration, source), f.state.jump_rate);
+  std::vector<double> added;
+  added.reserve(record->units.size());
+  for (const MonitorUnit& u : record->units) {
+    added.push_back(u.unit_score);
+    f.taken.push_back(u.session);
+  }
+  f.martingale->restore(added, f.state.capital);
+  std::sort(f.taken.begin(), f.taken.end());
+  const std::size_t keep = std::min<std::size_t>(record->units.size(), config_.canary_sessions);
+  f.recent.assign(record->units.end() - static_cast<std::ptrdiff_t>(keep), record->units.end());
+  record->units.clear();
+  f.record = std::move(*record);
+  return true;
+}
+
+std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::string& alias,
+                                    std::uint64_t version) {
+  Follower& f = followers_[{fingerprint, alias}];
+  if (!f.martingale || f.version != version) {
+    if (!load(f, fingerprint, alias, version)) return 0;
+  }
+  const std::int64_t now = clock_();
+  // Sessions whose every window has a plan time after the freeze (plan times are Unix
+  // seconds on vehicles).
+  const SessionSummaries candidates =
+      store_.list_session_summaries(fingerprint, f.state.statistic,
+                                    TimeRange{static_cast<double>(f.state.frozen_at_unix_ms) / 1000,
+                                              std::numeric_limits<double>::infinity()});
+  const auto quiet_ms = static_cast<std::int64_t>(config_.quiet_seconds * 1000);
+  std::vector<std::pair<std::int64_t, std::size_t>> settled;  // (quiet since, candidate)
+  for (std::size_t i = 0; i < candidates.sessions.size(); ++i) {
+    const std::string& session = candidates.sessions[i];
+    if (contains(f.taken, session) || contains(f.calibration_sessions, session)) continue;
+    const std::uint64_t windows = candidates.summaries[i].windows;
+    auto [it, inserted] = f.pending.try_emplace(session, windows, now);
+    if (!inserted && it->second.first != windows) it->second = {windows, now};
+    if (now - it->second.second >= quiet_ms) settled.emplace_back(it->second.second, i);
+  }
+  if (settled.empty()) return 0;
+  std::sort(settled.begin(), settled.end());
+
+  SessionList listed;
+  for (const auto& [since, i] : settled) listed.sessions.push_back(candidates.sessions[i]);
+  const WindowSet windows = store_.list_windows(fingerprint, f.state.statistic, listed);
+  // windows.sessions is ascending and each unit's windows are contiguous: count them per unit.
+  std::vector<std::size_t> window_count(windows.sessions.size(), 0);
+  for (const StoredWindow& w : windows.windows) ++window_count[w.unit];
+
+  MonitorState next = f.state;
+  ConformalTestMartingale martingale = *f.martingale;
+  std::vector<MonitorUnit> units;
+  bool newly_alarmed = false;
+  const double log_threshold = std::log(alarm_threshold(next.delta));
+  for (const auto& [since, i] : settled) {
+    const std::string& session = candidates.sessions[i];
+    const auto at = std::lower_bound(windows.sessions.begin(), windows.sessions.end(), session);
+    if (at == windows.sessions.end() || *at != session) continue;  // retired: no windows
+    const double score = candidates.summaries[i].unit_score;
+    martingale.update(score, tie_breaker(fingerprint, alias, version, session));
+    ++next.units;
+    next.windows += window_count[static_cast<std::size_t>(at - windows.sessions.begin())];
+    next.max_log_value = std::max(next.max_log_value, martingale.log_value());
+    if (!next.alarm && martingale.log_value() >= log_threshold) {
+      next.alarm = true;
+      next.alarm_unit = next.units;
+      next.alarm_session = session;
+      next.alarm_at_unix_ms = now;
+      newly_alarmed = true;
+    }
+    units.push_back({session, score});
+  }
+  // Every count is a sum over units, so one evaluation of the pass's windows adds them all.
+  for (MonitorEtaCounts& e : next.etas) {
+    const HeldOutMetrics m = evaluate_held_out(windows.windows, e.q_hat, next.rho);
+    e.covered_units += m.coverage.successes;
+    e.certified_windows += m.certificate_rate.successes;
+    e.falsely_certified_units += m.false_certification.successes;
+  }
+  if (units.empty()) return 0;
+  next.capital = martingale.capital();
+
+  MonitorRecord saved = f.record;
+  saved.state = encode_monitor_state(next);
+  if (!store_.save_monitor(saved, units)) {
+    f.martingale.reset();  // another replica took these units: read its record next pass
+    return 0;
+  }
+  saved.revision += 1;
+  saved.updated_at_unix_ms = now;
+  f.record = std::move(saved);
+  f.state = std::move(next);
+  *f.martingale = std::move(martingale);
+  const std::size_t had = f.taken.size();
+  for (const MonitorUnit& u : units) {
+    f.taken.push_back(u.session);
+    f.pending.erase(u.session);
+    f.recent.push_back(u);
+  }
+  std::sort(f.taken.begin() + static_cast<std::ptrdiff_t>(had), f.taken.end());
+  std::inplace_merge(f.taken.begin(), f.taken.begin() + static_cast<std::ptrdiff_t>(had),
+                     f.taken.end());
+  if (f.recent.size() > config_.canary_sessions) {
+    f.recent.erase(f.recent.begin(),
+                   f.recent.end() - static_cast<std::ptrdiff_t>(config_.canary_sessions));
+  }
+  if (newly_alarmed) {
+    spdlog::warn(
+        "coverage alarm: fingerprint {} alias {} version {}: the test martingale reached {:.3g} "
+        ">= 1/delta = {:.3g} after {} sessions (session {}); the certificate may no longer "
+        "cover what the fleet drives",
+        fingerprint, alias, version, std::exp(f.state.max_log_value), 1 / f.state.delta,
+        f.state.alarm_unit, f.state.alarm_session);
+    if (config_.canary_sessions > 0) freeze_canary(f, fingerprint, alias);
+  }
+  return units.size();
+}
+
+void CoverageMonitor::freeze_canary(Follower& f, const std::string& fingerprint,
+                                    const std::string& alias) {
+  FreezeRequest request;
+  request.fingerprint = fingerprint;
+  request.statistic = f.state.statistic;
+  for (const MonitorEtaCounts& e : f.state.etas) request.etas.push_back(e.eta);
+  SessionList recent;
+  for (const MonitorUnit& u : f.recent) recent.sessions.push_back(u.session);
+  request.selection = std::move(recent);
+  request.note = "candidate after the coverage alarm on " + alias + " (version " +
+                 std::to_string(f.version) + "): its latest " + std::to_string(f.recent.size()) +
+                 " monitored sessions";
+  try {
+    const VersionInfo v = freeze_version(store_, request, clock_(), "monitor.canary_sessions");
+    store_.set_alias(fingerprint, "canary", v.version);
+    MonitorState next = f.state;
+    next.canary_version = v.version;
+    MonitorRecord saved = f.record;
+    saved.state = encode_monitor_state(next);
+    if (store_.save_monitor(saved, {})) {
+      saved.revision += 1;
+      f.record = std::move(saved);
+      f.state = std::move(next);
+    } else {
+      f.martingale.reset();
+    }
+    spdlog::warn(
+        "coverage alarm: froze candidate version {} of fingerprint {} from {} sessions "
+        "and pointed alias canary at it ({} is unchanged)",
+        v.version, fingerprint, f.recent.size(), alias);
+    if (on_canary_) on_canary_();
+  } catch (const std::exception& e) {
+    spdlog::error("coverage alarm: could not freeze a candidate version of fingerprint {}: {}",
+                  fingerprint, e.what());
+  }
+}
+
+MonitorTask::MonitorTask(CoverageMonitor& monitor, std::chrono::milliseconds interval)
+    : monitor_(monitor), interval_(interval), thread_([this] { run(); }) {}
+
+MonitorTask::~MonitorTask() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void MonitorTask::run() {
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    lock.unlock();
+    try {
+      monitor_.run_pass();
+    } catch (const std::exception& e) {
+      spdlog::warn("coverage monitor pass failed (tried again in {} ms): {}", interval_.count(),
+                   e.what());
+    }
+    lock.lock();
+    cv_.wait_for(lock, interval_, [this] { return stopping_; });
+  }
+}
+
+}  // namespace clearcert::calibration
