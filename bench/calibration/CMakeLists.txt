@@ -20,3 +20,13 @@ target_include_directories(fleet_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calib
 target_compile_options(fleet_bench PRIVATE ${CLEARCERT_WARNINGS})
 target_link_libraries(fleet_bench PRIVATE clearcert_calibration_service clearcert_calibration_client
                       PostgreSQL::PostgreSQL spdlog::spdlog CLI11::CLI11)
+
+# The coverage monitor: the martingale, a pass over 10^4 sessions, ingest with it on and off.
+add_executable(monitor_bench monitor_bench.cpp bench_support.cpp
+               ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
+target_compile_options(monitor_bench PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(monitor_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
+target_link_libraries(monitor_bench PRIVATE clearcert_calibration_service
+                      clearcert_calibration_client PostgreSQL::PostgreSQL spdlog::spdlog
+                      CLI11::CLI11)
