@@ -49,9 +49,9 @@ groups:
         annotations:
           summary: "evaluator {{ $labels.instance }} is not ready (a pipeline has no usable calibration)"
       - alert: ClearcertSpoolBackingUp
-        # Unshipped residuals growing for 30 min, or shipments failing.
+        # A residual waiting for more than 30 min, or shipments failing.
         expr: |
-          (clearcert_spool_unshipped > 1000 and delta(clearcert_spool_unshipped[30m]) > 0)
+          clearcert_spool_oldest_unshipped_age_seconds > 1800
             or rate(clearcert_shipping_errors_total[10m]) > 0
         for: 30m
         labels: {severity: warning}

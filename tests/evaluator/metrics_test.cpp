@@ -82,6 +82,7 @@ TEST(EvaluatorMetrics, ReadinessAndCountersFollowCalibrationAndQueries) {
   EXPECT_FALSE(service.ready());
   EXPECT_EQ(value(port, version_series), 0);
   EXPECT_EQ(value(port, "clearcert_queries_total"), 0);
+  EXPECT_EQ(value(port, "clearcert_spool_oldest_unshipped_age_seconds"), 0);  // nothing waits
 
   Planner planner(testing::test_dds_settings());
   ASSERT_TRUE(planner.wait_matched());

@@ -1,5 +1,7 @@
 // The evaluator's pure parts: config, message boundary, calibration state, pending windows, spool.
 #include <gtest/gtest.h>
+
+#include <chrono>
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -396,6 +398,13 @@ TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {
     EXPECT_EQ(spool.append(std::span(rows, 1)), 0u);
   }
   ResidualSpool spool(path);  // reopened: still there
+  const auto spooled_at = spool.oldest_unshipped_spooled_at();
+  ASSERT_TRUE(spooled_at);
+  const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  EXPECT_LE(*spooled_at, now_ms);
+  EXPECT_GT(*spooled_at, now_ms - 60'000);
   auto unshipped = spool.unshipped(10);
   ASSERT_EQ(unshipped.size(), 2u);
   EXPECT_EQ(unshipped[0].session, "a");
@@ -411,6 +420,9 @@ TEST(EvaluatorSpool, DurableIdempotentAndOrdered) {
   spool.prune_shipped(0);
   EXPECT_EQ(spool.shipped_count(), 0u);
   EXPECT_EQ(spool.unshipped_count(), 1u);
+  const std::int64_t second = spool.unshipped(10).front().id;
+  spool.mark_shipped(std::span(&second, 1));
+  EXPECT_FALSE(spool.oldest_unshipped_spooled_at()) << "nothing waits";
 }
 
 // A spool written before the planner identity was on the wire has no planner column: it is
@@ -442,6 +454,7 @@ TEST(EvaluatorSpool, AnOlderSpoolGainsThePlannerColumnAndKeepsItsRows) {
   ASSERT_EQ(unshipped.size(), 2u);
   EXPECT_EQ(unshipped[0].session, "old");
   EXPECT_EQ(unshipped[0].planner, "");
+  EXPECT_FALSE(spool.oldest_unshipped_spooled_at()) << "the old row's time is unknown";
   EXPECT_EQ(unshipped[1].planner, "planner");
 }
 

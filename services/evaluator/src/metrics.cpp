@@ -154,6 +154,11 @@ class EvaluatorMetrics::Collector : public prometheus::Collectable {
       add("clearcert_spool_unshipped", "Residuals in the spool not shipped yet", MetricType::Gauge,
           static_cast<double>(*s.spool_unshipped));
     }
+    if (s.spool_oldest_unshipped_age_seconds) {
+      add("clearcert_spool_oldest_unshipped_age_seconds",
+          "Time since the oldest residual still waiting in the spool was spooled (0: none waits)",
+          MetricType::Gauge, *s.spool_oldest_unshipped_age_seconds);
+    }
     counter("clearcert_dds_query_deadline_misses_total",
             "Query deadline misses reported by DDS (a planner stopped querying)",
             m_.deadline_misses_.load(kRelaxed));

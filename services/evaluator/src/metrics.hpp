@@ -40,6 +40,8 @@ struct MetricsSnapshot {
   std::uint64_t residuals_spooled = 0, residuals_shipped = 0, ship_failures = 0;
   std::uint64_t pending_expired = 0, pending_evicted = 0;
   std::optional<std::uint64_t> spool_unshipped;  // nullopt: the spool could not be read
+  // now − when the oldest unshipped residual was spooled; 0 when none waits.
+  std::optional<double> spool_oldest_unshipped_age_seconds;
 };
 
 class EvaluatorMetrics {

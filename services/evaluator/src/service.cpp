@@ -2,7 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -421,6 +423,12 @@ MetricsSnapshot EvaluatorService::Impl::snapshot() {
   m.pending_evicted = s.pending_evicted;
   try {
     m.spool_unshipped = spool.unshipped_count();
+    const std::optional<std::int64_t> oldest = spool.oldest_unshipped_spooled_at();
+    const std::int64_t now = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count();
+    m.spool_oldest_unshipped_age_seconds =
+        oldest ? std::max<double>(0, static_cast<double>(now - *oldest) / 1000) : 0.0;
   } catch (const std::exception& e) {
     spdlog::warn("metrics: cannot count the spool: {}", e.what());
   }

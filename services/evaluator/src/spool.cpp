@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <memory>
 #include <stdexcept>
 
@@ -81,6 +82,11 @@ ResidualSpool::ResidualSpool(const std::filesystem::path& path) {
   if (!has_column("residuals", "planner")) {
     exec("ALTER TABLE residuals ADD COLUMN planner TEXT NOT NULL DEFAULT ''");
   }
+  // When each row was spooled (for the age of the oldest unshipped one); rows of older spools
+  // have 0, "unknown".
+  if (!has_column("residuals", "spooled_at_unix_ms")) {
+    exec("ALTER TABLE residuals ADD COLUMN spooled_at_unix_ms INTEGER NOT NULL DEFAULT 0");
+  }
 }
 
 bool ResidualSpool::has_column(const char* table, const char* column) {
@@ -110,8 +116,12 @@ std::size_t ResidualSpool::append(std::span<const ResidualRow> rows) {
   Statement s = prepare(db_,
                         "INSERT OR IGNORE INTO residuals (fingerprint, statistic, vehicle, session,"
                         " window_id, site, selected, plan_time, plan_time_margin,"
-                        " realized_certified_margin, realized_distance, residual, planner)"
-                        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
+                        " realized_certified_margin, realized_distance, residual, planner,"
+                        " spooled_at_unix_ms)"
+                        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+  const std::int64_t now = std::chrono::duration_cast<std::chrono::milliseconds>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
   std::size_t added = 0;
   for (const ResidualRow& r : rows) {
     sqlite3_reset(s.get());
@@ -128,6 +138,7 @@ std::size_t ResidualSpool::append(std::span<const ResidualRow> rows) {
     sqlite3_bind_double(s.get(), 11, r.realized_distance);
     sqlite3_bind_double(s.get(), 12, r.residual);
     bind_text(s.get(), 13, r.planner);
+    sqlite3_bind_int64(s.get(), 14, now);
     if (sqlite3_step(s.get()) != SQLITE_DONE) fail(db_, "append");
     added += static_cast<std::size_t>(sqlite3_changes(db_));
   }
@@ -203,6 +214,19 @@ std::size_t ResidualSpool::count(const char* sql) {
 std::size_t ResidualSpool::unshipped_count() {
   return count("SELECT COUNT(*) FROM residuals WHERE shipped = 0");
 }
+std::optional<std::int64_t> ResidualSpool::oldest_unshipped_spooled_at() {
+  std::lock_guard lock(mutex_);
+  // The index (shipped, id) finds the first unshipped row without a scan.
+  Statement s = prepare(
+      db_, "SELECT spooled_at_unix_ms FROM residuals WHERE shipped = 0 ORDER BY id LIMIT 1");
+  const int rc = sqlite3_step(s.get());
+  if (rc == SQLITE_DONE) return std::nullopt;
+  if (rc != SQLITE_ROW) fail(db_, "oldest_unshipped_spooled_at");
+  const std::int64_t at = sqlite3_column_int64(s.get(), 0);
+  if (at == 0) return std::nullopt;
+  return at;
+}
+
 std::size_t ResidualSpool::shipped_count() {
   return count("SELECT COUNT(*) FROM residuals WHERE shipped = 1");
 }

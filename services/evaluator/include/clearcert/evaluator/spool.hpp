@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -58,6 +59,9 @@ class ResidualSpool {
   void prune_shipped(std::size_t keep);
 
   std::size_t unshipped_count();
+  // When the oldest unshipped row was spooled (Unix ms, the system clock); nullopt when none
+  // is waiting or it was spooled by a version that did not record it.
+  std::optional<std::int64_t> oldest_unshipped_spooled_at();
   std::size_t shipped_count();
   std::size_t rejected_count();
 
