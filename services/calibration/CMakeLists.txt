@@ -33,6 +33,7 @@ add_library(clearcert_calibration_service
   src/monitor.cpp
   src/monitor_state.cpp
   src/open_store.cpp
+  src/periodic_task.cpp
   src/postgres/connection.cpp
   src/postgres/copy_in.cpp
   src/postgres/listener.cpp

@@ -290,6 +290,16 @@ TEST_P(MonitorTest, AMovedAliasIsFollowedAfresh) {
   EXPECT_EQ(store_->load_monitor(kFp, "production", 1, false).has_value(), true);
 }
 
+// The statistics the metrics export (docs/calibration-service.md, "Metrics").
+TEST_P(MonitorTest, StoreStatsCountVersionsAndBytes) {
+  EXPECT_TRUE(store_->stats().versions.empty());
+  freeze_production(*store_);
+  const StoreStats stats = store_->stats();
+  EXPECT_EQ(stats.versions, (std::vector<std::pair<std::string, std::uint64_t>>{{kFp, 1}}));
+  ASSERT_TRUE(stats.bytes);
+  EXPECT_GT(*stats.bytes, 4096u);
+}
+
 INSTANTIATE_TEST_SUITE_P(BackEnds, MonitorTest, ::testing::Values("sqlite", "postgres"),
                          [](const auto& info) { return info.param; });
 
@@ -421,6 +431,13 @@ TEST(MonitorService, ReportsStreamsAndExportsTheAlarm) {
   EXPECT_EQ(clearcert::testing::sample(metrics, "clearcert_coverage_alarm" + labels), 1.0)
       << metrics;
   EXPECT_EQ(clearcert::testing::sample(metrics, "clearcert_monitor_units" + labels), 60.0);
+  // The store's statistics, read at start and every 15 s: version 1 at least, a file not empty.
+  EXPECT_GE(clearcert::testing::sample(
+                metrics, "clearcert_calibration_versions{fingerprint=\"" + std::string(kFp) + "\"}")
+                .value_or(0),
+            1.0);
+  EXPECT_GT(clearcert::testing::sample(metrics, "clearcert_calibration_database_bytes").value_or(0),
+            4096.0);
 #ifdef CLEARCERT_CLI_BINARY
   const std::string out = (dir.path() / "monitor.txt").string();
   const std::string command =

@@ -69,6 +69,16 @@ CalibrationMetrics::CalibrationMetrics()
                                .Help("Duration of the last store health probe (every 500 ms)")
                                .Register(*registry_)
                                .Add({})),
+      versions_(prometheus::BuildGauge()
+                    .Name("clearcert_calibration_versions")
+                    .Help("Calibration versions of each fingerprint (the highest version number)")
+                    .Register(*registry_)),
+      database_bytes_(prometheus::BuildGauge()
+                          .Name("clearcert_calibration_database_bytes")
+                          .Help("Size of the store on disk (SQLite: file and WAL; PostgreSQL: "
+                                "pg_database_size)")
+                          .Register(*registry_)
+                          .Add({})),
       coverage_alarm_(prometheus::BuildGauge()
                           .Name("clearcert_coverage_alarm")
                           .Help("1 once the coverage monitor's test martingale reached 1/delta "
@@ -131,6 +141,13 @@ void CalibrationMetrics::rpc_done(const char* method, int grpc_code,
     }
   }
   h->Observe(seconds(elapsed));
+}
+
+void CalibrationMetrics::store_stats(const StoreStats& stats) {
+  for (const auto& [fingerprint, versions] : stats.versions) {
+    versions_.Add({{"fingerprint", fingerprint}}).Set(static_cast<double>(versions));
+  }
+  if (stats.bytes) database_bytes_.Set(static_cast<double>(*stats.bytes));
 }
 
 void CalibrationMetrics::monitor_updated(const MonitorReport& r) {

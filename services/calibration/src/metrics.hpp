@@ -18,6 +18,7 @@
 #include <mutex>
 #include <string>
 
+#include "clearcert/calibration/store.hpp"
 #include "clearcert/calibration/types.hpp"
 
 namespace clearcert::calibration {
@@ -41,6 +42,7 @@ class CalibrationMetrics {
   void version_frozen() { versions_frozen_.Increment(); }
   void alias_set() { aliases_set_.Increment(); }
   void store_probed(bool available, std::chrono::steady_clock::duration elapsed);
+  void store_stats(const StoreStats& stats);
   // The coverage monitor's state of one (fingerprint, alias), after a pass.
   void monitor_updated(const MonitorReport& report);
 
@@ -72,6 +74,8 @@ class CalibrationMetrics {
   prometheus::Gauge& watch_streams_;
   prometheus::Gauge& store_up_;
   prometheus::Gauge& store_probe_seconds_;
+  prometheus::Family<prometheus::Gauge>& versions_;
+  prometheus::Gauge& database_bytes_;
   prometheus::Family<prometheus::Gauge>& coverage_alarm_;
   prometheus::Family<prometheus::Gauge>& monitor_martingale_;
   prometheus::Family<prometheus::Gauge>& monitor_units_;

@@ -317,31 +317,4 @@ void CoverageMonitor::freeze_canary(Follower& f, const std::string& fingerprint,
   }
 }
 
-MonitorTask::MonitorTask(CoverageMonitor& monitor, std::chrono::milliseconds interval)
-    : monitor_(monitor), interval_(interval), thread_([this] { run(); }) {}
-
-MonitorTask::~MonitorTask() {
-  {
-    std::lock_guard lock(mutex_);
-    stopping_ = true;
-  }
-  cv_.notify_all();
-  thread_.join();
-}
-
-void MonitorTask::run() {
-  std::unique_lock lock(mutex_);
-  while (!stopping_) {
-    lock.unlock();
-    try {
-      monitor_.run_pass();
-    } catch (const std::exception& e) {
-      spdlog::warn("coverage monitor pass failed (tried again in {} ms): {}", interval_.count(),
-                   e.what());
-    }
-    lock.lock();
-    cv_.wait_for(lock, interval_, [this] { return stopping_; });
-  }
-}
-
 }  // namespace clearcert::calibration

@@ -14,14 +14,11 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
@@ -96,26 +93,6 @@ class CoverageMonitor {
   OnUpdate on_update_;
   OnCanary on_canary_;
   std::map<std::pair<std::string, std::string>, Follower> followers_;
-};
-
-// Runs CoverageMonitor::run_pass every `interval` on a thread of its own until destroyed; a
-// failed pass is logged and tried again.
-class MonitorTask {
- public:
-  MonitorTask(CoverageMonitor& monitor, std::chrono::milliseconds interval);
-  ~MonitorTask();
-  MonitorTask(const MonitorTask&) = delete;
-  MonitorTask& operator=(const MonitorTask&) = delete;
-
- private:
-  void run();
-
-  CoverageMonitor& monitor_;
-  std::chrono::milliseconds interval_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool stopping_ = false;
-  std::thread thread_;  // last: starts once the rest is set
 };
 
 }  // namespace clearcert::calibration

@@ -562,6 +562,21 @@ class PostgresStore final : public ResidualStore {
     return postgres::alias_targets(*c, alias);
   }
 
+  StoreStats stats() override {
+    Lease c(*this);
+    StoreStats out;
+    const Result v = c->exec(
+        "SELECT fingerprint, last_version FROM version_counters WHERE last_version > 0 "
+        "ORDER BY 1");
+    for (int i = 0; i < v.rows(); ++i) {
+      out.versions.emplace_back(std::string(v.text(i, 0)),
+                                static_cast<std::uint64_t>(v.int64(i, 1)));
+    }
+    const Result size = c->exec("SELECT pg_database_size(current_database())");
+    out.bytes = static_cast<std::uint64_t>(size.int64(0, 0));
+    return out;
+  }
+
   std::optional<std::uint64_t> get_alias(const std::string& fingerprint,
                                          const std::string& alias) override {
     Lease c(*this);

@@ -18,39 +18,17 @@ std::int64_t first_kept_day(std::int64_t today, int retention_days) {
 
 RetentionTask::RetentionTask(ResidualStore& store, int retention_days,
                              std::chrono::milliseconds period)
-    : store_(store), retention_days_(retention_days), period_(period), thread_([this] { run(); }) {}
-
-RetentionTask::~RetentionTask() {
-  {
-    std::lock_guard lock(mutex_);
-    stopping_ = true;
-  }
-  cv_.notify_all();
-  thread_.join();
-}
-
-void RetentionTask::run() {
-  std::unique_lock lock(mutex_);
-  while (!stopping_) {
-    lock.unlock();
-    const std::int64_t now = std::chrono::duration_cast<std::chrono::milliseconds>(
-                                 std::chrono::system_clock::now().time_since_epoch())
-                                 .count();
-    const std::int64_t kept = first_kept_day(utc_day(now), retention_days_);
-    try {
-      const RetireResult r = store_.retire_windows_before(kept);
-      if (r.sessions > 0) {
-        spdlog::info(
-            "retention: retired {} sessions first stored before day {}, {} windows deleted",
-            r.sessions, kept, r.windows);
-      }
-    } catch (const std::exception& e) {
-      spdlog::warn("retention pass failed (tried again in {} s): {}",
-                   std::chrono::duration_cast<std::chrono::seconds>(period_).count(), e.what());
-    }
-    lock.lock();
-    cv_.wait_for(lock, period_, [this] { return stopping_; });
-  }
-}
+    : task_("retention", period, [&store, retention_days] {
+        const std::int64_t now = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                     std::chrono::system_clock::now().time_since_epoch())
+                                     .count();
+        const std::int64_t kept = first_kept_day(utc_day(now), retention_days);
+        const RetireResult r = store.retire_windows_before(kept);
+        if (r.sessions > 0) {
+          spdlog::info(
+              "retention: retired {} sessions first stored before day {}, {} windows deleted",
+              r.sessions, kept, r.windows);
+        }
+      }) {}
 
 }  // namespace clearcert::calibration

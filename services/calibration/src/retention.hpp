@@ -4,12 +4,10 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
-#include <mutex>
-#include <thread>
 
 #include "clearcert/calibration/store.hpp"
+#include "periodic_task.hpp"
 
 namespace clearcert::calibration {
 
@@ -25,20 +23,9 @@ std::int64_t first_kept_day(std::int64_t today, int retention_days);
 class RetentionTask {
  public:
   RetentionTask(ResidualStore& store, int retention_days, std::chrono::milliseconds period);
-  ~RetentionTask();
-  RetentionTask(const RetentionTask&) = delete;
-  RetentionTask& operator=(const RetentionTask&) = delete;
 
  private:
-  void run();
-
-  ResidualStore& store_;
-  int retention_days_;
-  std::chrono::milliseconds period_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool stopping_ = false;
-  std::thread thread_;  // last: starts once the rest is set
+  PeriodicTask task_;
 };
 
 }  // namespace clearcert::calibration

@@ -15,6 +15,7 @@
 #include "health.hpp"
 #include "metrics.hpp"
 #include "monitor.hpp"
+#include "periodic_task.hpp"
 #include "retention.hpp"
 #include "service.hpp"
 
@@ -52,7 +53,8 @@ struct CalibrationServer::Impl {
   std::unique_ptr<HealthMonitor> health;
   std::unique_ptr<RetentionTask> retention;
   std::unique_ptr<CoverageMonitor> monitor;
-  std::unique_ptr<MonitorTask> monitor_task;
+  std::unique_ptr<PeriodicTask> monitor_task;
+  std::unique_ptr<PeriodicTask> stats_task;
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
@@ -100,10 +102,16 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
           m->monitor_updated(report_of(fingerprint, alias, view));
         },
         [service = impl_->service.get()] { service->store_changed(); });
-    impl_->monitor_task = std::make_unique<MonitorTask>(
-        *impl_->monitor, std::chrono::milliseconds(static_cast<std::int64_t>(
-                             config.monitor.interval_seconds * 1000)));
+    impl_->monitor_task = std::make_unique<PeriodicTask>(
+        "coverage monitor",
+        std::chrono::milliseconds(
+            static_cast<std::int64_t>(config.monitor.interval_seconds * 1000)),
+        [m = impl_->monitor.get()] { m->run_pass(); });
   }
+  // Versions per fingerprint and the database's size, for the metrics.
+  impl_->stats_task = std::make_unique<PeriodicTask>(
+      "store statistics", std::chrono::seconds(15),
+      [store = impl_->store.get(), m = &impl_->metrics] { m->store_stats(store->stats()); });
   spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
 }
@@ -116,6 +124,7 @@ int CalibrationServer::metrics_port() const { return impl_->metrics.port(); }
 
 void CalibrationServer::shutdown() {
   std::call_once(impl_->shutdown_once, [this] {
+    impl_->stats_task.reset();
     impl_->monitor_task.reset();
     impl_->retention.reset();
     impl_->health.reset();

@@ -503,6 +503,27 @@ class SqliteStore final : public ResidualStore {
     return sqlite::alias_targets(*c, alias);
   }
 
+  StoreStats stats() override {
+    StoreStats out;
+    {
+      Lease c(*this);
+      Transaction tx(*c, Transaction::Kind::kRead);
+      Use s(c->prepare(
+          "SELECT fingerprint, MAX(version) FROM versions GROUP BY fingerprint ORDER BY 1"));
+      while (s->step()) {
+        out.versions.emplace_back(s->text(0), static_cast<std::uint64_t>(s->int64(1)));
+      }
+    }
+    std::uint64_t bytes = 0;
+    for (const char* suffix : {"", "-wal"}) {
+      std::error_code ec;
+      const auto size = std::filesystem::file_size(path_.string() + suffix, ec);
+      if (!ec) bytes += size;
+    }
+    out.bytes = bytes;
+    return out;
+  }
+
   // Each batch of sessions is one transaction, so appends (which wait for the writer) are
   // held up for one batch at a time, not for the whole pass.
   RetireResult retire_windows_before(std::int64_t first_kept_day) override {

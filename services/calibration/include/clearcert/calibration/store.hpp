@@ -107,6 +107,12 @@ struct MonitorRecord {
   std::vector<MonitorUnit> units;  // only when loaded with units
 };
 
+// What the metrics show of a store.
+struct StoreStats {
+  std::vector<std::pair<std::string, std::uint64_t>> versions;  // per fingerprint, ascending
+  std::optional<std::uint64_t> bytes;  // its size on disk; nullopt where unknown
+};
+
 class ResidualStore {
  public:
   virtual ~ResidualStore() = default;
@@ -175,6 +181,10 @@ class ResidualStore {
   // Every (fingerprint, version) the alias points to now, by fingerprint.
   virtual std::vector<std::pair<std::string, std::uint64_t>> alias_targets(
       const std::string& alias) = 0;
+
+  // Versions per fingerprint and the size on disk (SQLite: the file and its WAL; PostgreSQL:
+  // pg_database_size). The default knows nothing.
+  virtual StoreStats stats() { return {}; }
 
   // For back ends that several processes share: calls `on_change` (from a thread of the
   // store's, so it must be quick) whenever another process may have created a version or moved
