@@ -9,7 +9,7 @@ packages=(
   libsqlite3-dev sqlite3 libpq-dev postgresql-15 libeigen3-dev libbox2d-dev libboost-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev prometheus-cpp-dev
-  sumo sumo-tools python3 libexpat1-dev
+  sumo sumo-tools python3 libexpat1-dev libtinyxml2-dev
   clang libclang-rt-14-dev
 )
 

@@ -1,6 +1,6 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
-  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp loader_test.cpp scenario_test.cpp
+  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp lane_map_test.cpp loader_test.cpp scenario_test.cpp
           sessions_test.cpp study_test.cpp test_data.cpp vehicle_model_test.cpp
   LIBS clearcert_replay ZLIB::ZLIB WORLD)
 
