@@ -6,6 +6,7 @@
 #include <string>
 
 #include "clearcert/replay/config.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "clearcert/replay/progress.hpp"
 #include "clearcert/replay/report.hpp"
 #include "clearcert/replay/sessions.hpp"
@@ -21,6 +22,7 @@ struct ReplayOptions {
   std::string out = "replay-out";
   std::string config;
   std::string sessions = "fixed";
+  std::string maps;
   std::uint64_t seed = 1;
   std::size_t threads = 2;
   std::size_t samples = 0;
@@ -29,6 +31,7 @@ struct ReplayOptions {
   bool quiet = false;
   bool every_second = false;
   bool skip_bad_tracks = false;
+  bool no_maps = false;
 };
 
 void run(const ReplayOptions& o, CLI::App& cmd) {
@@ -46,7 +49,14 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   }
   if (o.every_second) config.scenario.sessions.every_second = true;
   if (o.skip_bad_tracks) config.skip_bad_tracks = true;
+  // Maps found → the map-aware planner; --no-maps → the map-less one; --maps DIR → maps there
+  // for every site.
+  config.scenario.maps.mode = o.no_maps           ? replay::MapMode::kOff
+                              : !o.maps.empty() ? replay::MapMode::kOn
+                                                : replay::MapMode::kAuto;
+  config.scenario.maps.dir = o.maps;
   replay::validate(config);
+  config = replay::resolve_maps(config, o.data);
 
   const auto start = std::chrono::steady_clock::now();
   replay::StudyResult result;
@@ -70,7 +80,7 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   }
   if (!o.quiet) {
     std::cerr << "replay: " << result.sessions_eligible << " eligible of " << result.sessions_total
-              << " sessions";
+              << " sessions, maps " << replay::map_mode_name(result.maps);
     std::cerr << "; wrote " << o.out << "/{results.json,report.md,residuals.csv,coverage.svg} in "
               << seconds << " s\n";
   }
@@ -122,6 +132,15 @@ void add_replay_command(CLI::App& app) {
   cmd->add_flag("--skip-bad-tracks", options->skip_bad_tracks,
                 "Drop malformed tracks (and report how many) instead of stopping at the first "
                 "bad row");
+  auto* maps = cmd->add_option("--maps", options->maps,
+                  "Directory of the sites' Lanelet2 maps <SITE>.osm (default: <data>/maps/ or the "
+                  "dataset's maps/ beside recorded_trackfiles/); with maps the planner follows "
+                  "lanelet routes at the speed limit")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_flag("--no-maps", options->no_maps,
+                "The map-less planner (the ego's logged path and fastest logged speed) even "
+                "where maps are found")
+      ->excludes(maps);
   cmd->add_flag("--quiet", options->quiet, "No progress bar or summary on stderr");
   cmd->callback([options, cmd] { run(*options, *cmd); });
 }

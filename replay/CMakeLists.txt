@@ -13,8 +13,10 @@ add_library(clearcert_replay
   src/config.cpp
   src/data_source.cpp
   src/lane_map.cpp
+  src/lane_route.cpp
   src/lanelet2_reader.cpp
   src/map_lookup.cpp
+  src/map_pipeline.cpp
   src/mission_route.cpp
   src/native.cpp
   src/predictor.cpp

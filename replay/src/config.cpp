@@ -213,6 +213,11 @@ PlannerConfig planner_config(const ReplayConfig& c) {
       << ";delta=" << format::shortest(p.idm_exponent)
       << ";max_decel=" << format::shortest(p.max_deceleration)
       << ";leader_margin=" << format::shortest(p.leader_lateral_margin);
+  if (s.maps.mode == MapMode::kOn) {
+    gen << ";route=lanelet_goal/v1:lane_change_cost=" << format::shortest(s.maps.lane_change_cost)
+        << ",lane_change_length=" << format::shortest(s.maps.lane_change_length)
+        << ",length=" << format::shortest(s.maps.route_length) << ";target=speed_limit";
+  }
   out.proposal_generator = gen.str();
   std::ostringstream pred;
   pred << "constant_velocity+maneuver_modes/v2:cv=" << format::shortest(pr.w_constant_velocity)
@@ -234,6 +239,9 @@ PlannerConfig planner_config(const ReplayConfig& c) {
   out.native_selector = "pdm_style/v1";
   if (s.native.at_fault_only) out.native_selector += "+at_fault_collisions";
   if (s.native.progress_along_route) out.native_selector += "+route_progress";
+  require(s.maps.mode != MapMode::kAuto, "scenario.maps.mode",
+          "must be resolved to on or off (resolve_maps) before the fingerprint");
+  if (s.maps.mode == MapMode::kOn) out.native_selector += "+drivable_area";
   std::ostringstream elig;
   elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
        << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed);

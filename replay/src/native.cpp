@@ -81,8 +81,22 @@ bool passes_at_fault_gate(std::span<const Pose> poses, const Box& box, const Age
 
 }  // namespace
 
+bool in_drivable_area(std::span<const Pose> poses, const Box& box, const LaneMap& map) {
+  const double hl = 0.5 * box.length, hw = 0.5 * box.width;
+  for (const Pose& p : poses) {
+    const Eigen::Vector2d c(p.x, p.y), f(std::cos(p.yaw), std::sin(p.yaw)), l(-f.y(), f.x());
+    for (const double a : {hl, -hl}) {
+      for (const double b : {hw, -hw}) {
+        if (!map.drivable(c + a * f + b * l)) return false;
+      }
+    }
+  }
+  return true;
+}
+
 NativeSelection native_select(const EgoCandidates& candidates, const AgentFutures& nominal,
-                              double dt, const NativeConfig& c, const ReferencePath* route) {
+                              double dt, const NativeConfig& c, const ReferencePath* route,
+                              const LaneMap* map) {
   const std::size_t C = candidates.count, K = candidates.steps, J = nominal.agents;
   require(!c.progress_along_route || route != nullptr, "route",
           "is required for progress along the route");
@@ -95,6 +109,7 @@ NativeSelection native_select(const EgoCandidates& candidates, const AgentFuture
     const auto poses = candidates.poses.subspan(i * K, K);
     gate[i] = c.at_fault_only ? passes_at_fault_gate(poses, candidates.box, nominal, dt)
                               : passes_gate(poses, candidates.box, nominal);
+    if (map && gate[i]) gate[i] = in_drivable_area(poses, candidates.box, *map);
     const auto f = candidate_features(poses, dt);
     progress[i] = f.progress;
     if (c.progress_along_route) {

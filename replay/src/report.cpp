@@ -7,10 +7,20 @@
 #include <sstream>
 
 #include "clearcert/error.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "format.hpp"
 #include "report_common.hpp"
 
 namespace clearcert::replay {
+namespace {
+
+// The planner identity of the pipeline that ran (the map mode as run_study resolved it).
+std::string ran_planner_fingerprint(const StudyResult& r, ReplayConfig config) {
+  config.scenario.maps.mode = r.maps;
+  return planner_fingerprint(planner_config(config));
+}
+
+}  // namespace
 
 std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   ordered_json j;
@@ -34,10 +44,13 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   protocol["alpha"] = config.margin.alpha;
   protocol["selector"] = selector_name(config.selector.kind);
   protocol["gate"] = config.selector.gate;
+  // The planner that ran: "off" = the map-less pipeline, "on" = the map-aware one.
+  protocol["maps"] = map_mode_name(r.maps);
+  if (r.maps == MapMode::kOn) protocol["routes"] = r.route_sources;
   j["protocol"] = protocol;
   ordered_json fp = ordered_json::object();
   for (std::size_t i = 0; i < r.statistics.size(); ++i) fp[r.statistics[i]] = r.fingerprints[i];
-  j["planner_fingerprint"] = planner_fingerprint(planner_config(config));
+  j["planner_fingerprint"] = ran_planner_fingerprint(r, config);
   j["fingerprints"] = fp;
   j["sessions"] = {{"calibration", r.split.calibration.size()}, {"test", r.split.test.size()}};
   j["results"] = table_json(r.table);
@@ -113,8 +126,7 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << "Split (seed " << config.seed << "): " << r.split.calibration.size() << " calibration and "
     << r.split.test.size()
     << " test sessions, session-disjoint. ρ = " << format::shortest(config.rho)
-    << ". Planner identity `" << planner_fingerprint(planner_config(config))
-    << "`; pipeline fingerprints:";
+    << ". Planner identity `" << ran_planner_fingerprint(r, config) << "`; pipeline fingerprints:";
   for (std::size_t i = 0; i < r.statistics.size(); ++i) {
     o << " " << r.statistics[i] << " `" << r.fingerprints[i] << "`";
   }

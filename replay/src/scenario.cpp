@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "clearcert/error.hpp"
+#include "clearcert/replay/map_lookup.hpp"
 #include "clearcert/replay/native.hpp"
 #include "clearcert/replay/predictor.hpp"
 #include "clearcert/replay/proposals.hpp"
@@ -55,7 +57,8 @@ double distance(const Pose& a, const Pose& b) { return std::hypot(a.x - b.x, a.y
 }  // namespace
 
 QueryScenario plan_query(const Recording& rec, const PlanState& state, const ReferencePath& path,
-                         double target_speed, const ScenarioConfig& config, std::uint64_t seed) {
+                         double target_speed, const ScenarioConfig& config, std::uint64_t seed,
+                         const LaneMap* map) {
   const ProposalConfig& pc = config.proposals;
   const std::int64_t p = state.frame;
   const std::int64_t H = history_frames(rec, config);
@@ -110,7 +113,8 @@ QueryScenario plan_query(const Recording& rec, const PlanState& state, const Ref
   q.candidates = generate_proposals(path, state.ego, target_speed, nominal, pc);
   q.candidate_count = q.candidates.size() / K;
   const EgoCandidates cands{q.candidate_count, K, q.candidates, q.ego_box};
-  NativeSelection native = native_select(cands, nominal, pc.step_seconds, config.native, &path);
+  NativeSelection native =
+      native_select(cands, nominal, pc.step_seconds, config.native, &path, map);
   q.native_index = native.index;
   q.native_scores = std::move(native.scores);
   return q;
@@ -142,12 +146,37 @@ OutcomeScenario logged_outcome(const Recording& rec, std::int64_t ego_id, std::i
 
 namespace {
 
+// The map-aware query: the lanelet route to the goal (the ego track's last row) at the speed
+// limit; of the ego's future only that row is read.
+QueryScenario map_query(const Recording& rec, const Track& ego, const TrackState& now,
+                        const LaneMap& map, const ScenarioConfig& config, std::uint64_t seed) {
+  const LaneRoute route = lane_route(map, now.pose, ego.states.back().pose, config.maps);
+  const ReferencePath path(route.centre, route.final_heading);
+  const PlanState state{now.frame, ego.id, {now.pose, speed_of(now), ego.box, route.lateral, 0.0}};
+  const double target = std::max(config.proposals.min_target_speed, route.speed_limit);
+  QueryScenario q = plan_query(rec, state, path, target, config, seed, &map);
+  q.route_source = route.source;
+  return q;
+}
+
 Window build_window(const Recording& rec, const Session& session, std::uint32_t slot,
-                    const EgoChoice& choice, const ScenarioConfig& config) {
+                    const EgoChoice& choice, const ScenarioConfig& config, const LaneMap* map) {
   const std::int64_t p = choice.plan_frame;
   const Track& ego = rec.tracks[choice.track_index];
   const std::size_t i0 = first_at_or_after(ego, p);
   const TrackState& now = ego.states[i0];
+  if (config.maps.mode == MapMode::kOn) {
+    require(map != nullptr, "maps", "no map for site " + rec.site);
+    Window w;
+    w.query = map_query(rec, ego, now, *map, config, slot_seed(session, slot));
+    w.query.session = session.id;
+    w.query.site = session.site;
+    w.query.window = slot;
+    w.outcome = logged_outcome(rec, ego.id, p, config.proposals.steps);
+    w.outcome.session = session.id;
+    w.outcome.window = slot;
+    return w;
+  }
 
   // The reference route: the ego's own logged path (its future is its route, not a leak).
   std::vector<Pose> route;
@@ -241,7 +270,7 @@ std::optional<EgoChoice> choose_ego(const Recording& rec, const Session& session
 }
 
 std::vector<Window> build_session_windows(const Recording& recording, const Session& session,
-                                          const ScenarioConfig& config) {
+                                          const ScenarioConfig& config, const LaneMap* map) {
   std::vector<Window> out;
   const auto frames = slot_frames(session, recording, config.sessions);
   // With a window every second the session follows one ego for as long as it stays eligible
@@ -257,7 +286,7 @@ std::vector<Window> build_session_windows(const Recording& recording, const Sess
     }
     if (!choice) continue;
     ego = choice->track_index;
-    out.push_back(build_window(recording, session, w, *choice, config));
+    out.push_back(build_window(recording, session, w, *choice, config, map));
     if (!config.sessions.every_second) break;
   }
   return out;
@@ -265,11 +294,13 @@ std::vector<Window> build_session_windows(const Recording& recording, const Sess
 
 void for_each_window(const std::filesystem::path& data_dir, const ScenarioConfig& config,
                      const LoadOptions& load, const RecordingVisitor& visit) {
+  SiteMaps maps(config.maps.dir);
   for (const auto& file : find_track_files(data_dir)) {
     const Recording rec = load_recording(file, load);
+    const auto map = config.maps.mode == MapMode::kOn ? maps.get(file, rec.site) : nullptr;
     std::vector<Window> windows;
     for (const Session& s : split_recording(rec, config.sessions)) {
-      auto ws = build_session_windows(rec, s, config);
+      auto ws = build_session_windows(rec, s, config, map.get());
       for (auto& w : ws) windows.push_back(std::move(w));
     }
     visit(rec, windows);

@@ -15,6 +15,8 @@
 #include "clearcert/error.hpp"
 #include "clearcert/evaluation.hpp"
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/map_lookup.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "clearcert/replay/rng.hpp"
 #include "format.hpp"
 
@@ -356,15 +358,19 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
   }
 }
 
-StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig& config,
+StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig& requested,
                       const ProgressFn& progress, StageTimes* times) {
-  validate(config);
+  validate(requested);
+  const ReplayConfig config = resolve_maps(requested, data_dir);
+  const bool map_aware = config.scenario.maps.mode == MapMode::kOn;
+  SiteMaps maps(config.scenario.maps.dir);
   const auto files = find_track_files(data_dir);
   const DataSource data = describe_data(data_dir);
   const auto fingerprints = fingerprints_of(config);
   struct PerFile {
     std::vector<ResidualRow> rows;
     std::size_t sessions = 0, skipped_tracks = 0, skipped_rows = 0;
+    std::map<std::string, std::size_t> routes;
     StageTimes times;
   };
   std::vector<PerFile> per_file(files.size());
@@ -386,11 +392,13 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
         out.skipped_rows = rec.skipped_rows;
         const auto sessions = split_recording(rec, config.scenario.sessions);
         out.sessions = sessions.size();
+        const auto map = map_aware ? maps.get(files[i], rec.site) : nullptr;
         for (const Session& s : sessions) {
           t0 = Clock::now();
-          const auto windows = build_session_windows(rec, s, config.scenario);
+          const auto windows = build_session_windows(rec, s, config.scenario, map.get());
           out.times.scenario += seconds_since(t0);
           for (const auto& w : windows) {
+            if (map_aware) ++out.routes[route_source_name(w.query.route_source)];
             auto rows = evaluate(w, config, fingerprints, &out.times);
             for (auto& r : rows) out.rows.push_back(std::move(r));
           }
@@ -418,11 +426,13 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
 
   StudyResult result;
   result.data = data;
+  result.maps = config.scenario.maps.mode;
   result.recordings = files.size();
   for (auto& f : per_file) {
     result.sessions_total += f.sessions;
     result.skipped_tracks += f.skipped_tracks;
     result.skipped_rows += f.skipped_rows;
+    for (const auto& [source, n] : f.routes) result.route_sources[source] += n;
     for (auto& r : f.rows) result.rows.push_back(std::move(r));
     if (times) {
       times->load += f.times.load;

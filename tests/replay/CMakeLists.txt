@@ -1,7 +1,7 @@
 find_package(ZLIB REQUIRED)
 clearcert_add_test(NAME replay_tests
-  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp lane_map_test.cpp loader_test.cpp scenario_test.cpp
-          sessions_test.cpp study_test.cpp test_data.cpp vehicle_model_test.cpp
+  SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp lane_map_test.cpp loader_test.cpp map_pipeline_test.cpp scenario_test.cpp
+          sessions_test.cpp study_test.cpp test_data.cpp test_map.cpp vehicle_model_test.cpp
   LIBS clearcert_replay ZLIB::ZLIB WORLD)
 
 # The real `clearcert replay` binary on one site of the SUMO test world (2 recordings): it

@@ -71,8 +71,21 @@ struct PredictorConfig {
   double max_speed = 25.0;               // m/s cap on sampled speeds
 };
 
+// The map-aware planner (docs/replay.md, "Maps"): kOff is the map-less pipeline (the ego's logged
+// path and fastest logged speed), kOn the lanelet route to the goal at the speed limit with the
+// drivable-area gate, kAuto chooses kOn when every site has a map (resolve_maps, map_pipeline.hpp).
+enum class MapMode { kOff, kOn, kAuto };
+struct MapConfig {
+  MapMode mode = MapMode::kOff;
+  std::filesystem::path dir;         // --maps DIR; empty: beside the data (map_lookup.hpp)
+  double lane_change_cost = 10.0;    // m, route search
+  double lane_change_length = 10.0;  // m along the target lane over which the route moves over
+  double route_length = 150.0;       // m of centre line ahead of the ego (at least)
+};
+
 struct ScenarioConfig {
   SessionConfig sessions{};
+  MapConfig maps{};
   EligibilityConfig eligibility{};
   ProposalConfig proposals{};
   PredictorConfig predictor{};

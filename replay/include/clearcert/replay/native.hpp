@@ -1,7 +1,7 @@
 // A PDM-style native selector, the reference for the disagreement table. PDM-Closed scores a
 // proposal as (multiplicative gates) × (weighted average of progress, time-to-collision and
-// comfort); here the gates are one collision gate on the nominal prediction (no map, so no
-// drivable-area gate; optionally counting at-fault collisions only, see NativeConfig):
+// comfort); here the gates are a collision gate on the nominal prediction (optionally counting
+// at-fault collisions only, see NativeConfig) and, with a map, the drivable-area gate:
 //   score = [d*(τ, Ô_0) ≥ 0] · (w_p · progress/max progress + w_ttc · ttc_ok + w_c · comfortable)
 //           / (w_p + w_ttc + w_c)
 // ttc_ok: projecting ego and agents at their current velocities by each ttc horizon from
@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "clearcert/replay/lane_map.hpp"
 #include "clearcert/replay/route.hpp"
 #include "clearcert/trajectory.hpp"
 
@@ -31,9 +32,9 @@ struct NativeConfig {
   // keeps the plain gate (its fingerprints predate the rule).
   bool at_fault_only = false;
   // Progress as PDM-Closed measures it, along the route: the station a candidate reaches on the
-  // reference path, ties (scores within 1e-6) to the candidate ending closest to the centre line. The
-  // plain progress is path length, which a lateral offset lengthens: in closed loop, where every
-  // replanning starts off the centre line, it rewards weaving from one offset to the other.
+  // reference path, ties (scores within 1e-6) to the candidate ending closest to the centre line.
+  // The plain progress is path length, which a lateral offset lengthens: in closed loop, where
+  // every replanning starts off the centre line, it rewards weaving from one offset to the other.
   bool progress_along_route = false;
 };
 
@@ -43,9 +44,14 @@ struct NativeSelection {
 };
 
 // `nominal` must have F = 1 (the nominal prediction). `route` is the reference path the
-// candidates follow; it is read only with progress_along_route (and required then).
+// candidates follow; it is read only with progress_along_route (and required then). With a
+// `map`, PDM's drivable-area gate multiplies the collision gate: a candidate scores 0 unless
+// the four corners of the ego's box lie in the map's drivable area at every step.
 NativeSelection native_select(const EgoCandidates& candidates, const AgentFutures& nominal,
                               double step_seconds, const NativeConfig& config = {},
-                              const ReferencePath* route = nullptr);
+                              const ReferencePath* route = nullptr, const LaneMap* map = nullptr);
+
+// The drivable-area gate alone: every corner of `box` at every pose lies in the map's lanelets.
+bool in_drivable_area(std::span<const Pose> poses, const Box& box, const LaneMap& map);
 
 }  // namespace clearcert::replay

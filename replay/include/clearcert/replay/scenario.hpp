@@ -26,6 +26,8 @@
 #include "clearcert/evaluation.hpp"
 #include "clearcert/geometry.hpp"
 #include "clearcert/replay/config.hpp"
+#include "clearcert/replay/lane_map.hpp"
+#include "clearcert/replay/lane_route.hpp"
 #include "clearcert/replay/proposals.hpp"
 #include "clearcert/replay/route.hpp"
 #include "clearcert/replay/sessions.hpp"
@@ -56,6 +58,7 @@ struct QueryScenario {
   std::vector<std::uint8_t> predicted_valid;  // [j][k]
   std::optional<std::size_t> native_index;    // the PDM-style native selector (native.hpp)
   std::vector<double> native_scores;          // one per candidate
+  RouteSource route_source = RouteSource::kLoggedPath;  // map-aware: how the route was found
 
   PlanningProblem problem() const;
 };
@@ -87,9 +90,11 @@ struct PlanState {
   std::int64_t ego_id = 0;  // the logged track the ego replaces (never an agent of its own query)
   EgoStart ego{};
 };
+// With a `map` the native selector also applies the drivable-area gate.
 QueryScenario plan_query(const Recording& recording, const PlanState& state,
                          const ReferencePath& path, double target_speed,
-                         const ScenarioConfig& config, std::uint64_t seed);
+                         const ScenarioConfig& config, std::uint64_t seed,
+                         const LaneMap* map = nullptr);
 
 // Every logged agent but `ego_id` present at some frame of [frame, frame + steps), with its
 // poses and validity: what realized clearance is measured against.
@@ -111,8 +116,12 @@ std::optional<EgoChoice> choose_ego(const Recording& recording, const Session& s
 // The windows of one session (one, or every eligible slot with `every_second`), fully built:
 // proposals, prediction, native selection and outcome. With `every_second` the ego of the
 // previous window is kept while it stays eligible; choose_ego picks the next one otherwise.
+// With config.maps.mode kOn the route is lane_route() on `map` (required then) to the goal,
+// the ego track's last row, and the target speed is the speed limit; the ego's rows between
+// t = 0 and its last row are never read, beyond whether they exist (eligibility).
 std::vector<Window> build_session_windows(const Recording& recording, const Session& session,
-                                          const ScenarioConfig& config);
+                                          const ScenarioConfig& config,
+                                          const LaneMap* map = nullptr);
 
 // Every window of a data directory, recording by recording in path order, session by session.
 // `visit` is called once per recording with the recording (skipped_tracks included) and its

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -149,6 +150,8 @@ struct StudyResult {
   std::size_t windows = 0;
   std::size_t skipped_tracks = 0;
   std::size_t skipped_rows = 0;
+  MapMode maps = MapMode::kOff;                      // the planner that ran (resolved)
+  std::map<std::string, std::size_t> route_sources;  // windows per RouteSource (maps on)
   Split split;
   std::vector<TableRow> table;
   std::vector<SiteTable> sites;
@@ -169,7 +172,8 @@ struct StageTimes {
 
 // Runs the study on every track file under data_dir with config.threads workers (recordings
 // in parallel; results are gathered in path order, so the output does not depend on the
-// thread count). `progress(done, total)` is called after each recording.
+// thread count). `progress(done, total)` is called after each recording. The map mode is
+// resolved first (resolve_maps): pass the same resolved config to write_outputs.
 using ProgressFn = std::function<void(std::size_t done, std::size_t total)>;
 StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig& config,
                       const ProgressFn& progress = {}, StageTimes* times = nullptr);

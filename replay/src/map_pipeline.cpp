@@ -1,0 +1,52 @@
+#include "clearcert/replay/map_pipeline.hpp"
+
+#include <map>
+#include <string>
+
+#include "clearcert/error.hpp"
+#include "clearcert/replay/map_lookup.hpp"
+#include "clearcert/replay/tracks.hpp"
+
+namespace clearcert::replay {
+
+ReplayConfig resolve_maps(ReplayConfig config, const std::filesystem::path& data_dir) {
+  MapConfig& maps = config.scenario.maps;
+  if (maps.mode == MapMode::kOff) return config;
+  std::map<std::string, bool> found;  // site → has a map
+  for (const auto& file : find_track_files(data_dir)) {
+    const std::string site = file.parent_path().filename().string();
+    if (!found.count(site)) found[site] = find_site_map(file, site, maps.dir).has_value();
+  }
+  std::string missing;
+  std::size_t with_map = 0;
+  for (const auto& [site, has] : found) {
+    if (has) {
+      ++with_map;
+    } else {
+      missing.append(missing.empty() ? "" : ", ").append(site);
+    }
+  }
+  if (maps.mode == MapMode::kAuto && with_map == 0) {
+    maps.mode = MapMode::kOff;
+    return config;
+  }
+  require(missing.empty(), "maps",
+          "no map for site(s) " + missing + " (" + std::to_string(with_map) + " of " +
+              std::to_string(found.size()) + " sites have one): give --maps DIR or --no-maps");
+  maps.mode = MapMode::kOn;
+  return config;
+}
+
+const char* map_mode_name(MapMode mode) {
+  switch (mode) {
+    case MapMode::kOff:
+      return "off";
+    case MapMode::kOn:
+      return "on";
+    case MapMode::kAuto:
+      return "auto";
+  }
+  return "?";
+}
+
+}  // namespace clearcert::replay
