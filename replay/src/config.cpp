@@ -232,6 +232,7 @@ PlannerConfig planner_config(const ReplayConfig& c) {
        << ";v_max=" << format::shortest(pr.max_speed)
        << ";history=" << format::shortest(s.sessions.history_seconds)
        << ";seed=fnv1a(session)+slot";
+  if (s.maps.mode == MapMode::kOn) pred << ";turn=lane_following/v1:settle=2";
   out.predictor = pred.str();
   out.sample_count = pr.samples;
   // The closed loop's rules are written only when on, so the open-loop fingerprints stay those

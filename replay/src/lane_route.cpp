@@ -49,7 +49,31 @@ void append(const Lanelet& l, double from, std::vector<Pose>& out) {
                  heading_between(l.centre.col(n - 2), l.centre.col(n - 1))});
 }
 
+// The centre-line point at `station` of `l`.
+Eigen::Vector2d point_at_station(const Lanelet& l, double station) {
+  const auto& s = l.centre_station;
+  for (std::size_t i = 0; i + 1 < s.size(); ++i) {
+    if (station <= s[i + 1]) {
+      const double len = s[i + 1] - s[i];
+      const double t = len > 0 ? std::max(0.0, station - s[i]) / len : 0.0;
+      const auto a = static_cast<Eigen::Index>(i);
+      return l.centre.col(a) + t * (l.centre.col(a + 1) - l.centre.col(a));
+    }
+  }
+  return l.centre.col(l.centre.cols() - 1);
+}
+
 }  // namespace
+
+std::vector<Pose> chain_centre_line(const LaneMap& map, std::span<const std::size_t> chain,
+                                    double station) {
+  const Lanelet& first = map.lanelet(chain.front());
+  const Eigen::Vector2d foot = point_at_station(first, station);
+  std::vector<Pose> out{{foot.x(), foot.y(), 0.0}};
+  append(first, station, out);
+  for (std::size_t i = 1; i < chain.size(); ++i) append(map.lanelet(chain[i]), 0.0, out);
+  return out;
+}
 
 const char* route_source_name(RouteSource source) {
   switch (source) {
@@ -95,21 +119,7 @@ LaneRoute lane_route(const LaneMap& map, const Pose& ego, const Pose& goal,
     }
   }
   // The centre line from the ego's foot point on.
-  const Lanelet& first = map.lanelet(start->lanelet);
-  const Eigen::Vector2d foot = [&] {
-    // The point at the ego's station on the first centre line.
-    const auto& s = first.centre_station;
-    for (std::size_t i = 0; i + 1 < s.size(); ++i) {
-      if (start->station <= s[i + 1]) {
-        const double len = s[i + 1] - s[i];
-        const double t = len > 0 ? (start->station - s[i]) / len : 0.0;
-        const auto a = static_cast<Eigen::Index>(i);
-        return Eigen::Vector2d(first.centre.col(a) +
-                               t * (first.centre.col(a + 1) - first.centre.col(a)));
-      }
-    }
-    return Eigen::Vector2d(first.centre.col(first.centre.cols() - 1));
-  }();
+  const Eigen::Vector2d foot = point_at_station(map.lanelet(start->lanelet), start->station);
   out.centre.push_back({foot.x(), foot.y(), start->heading});
   // Each lanelet from where the path enters it: the ego's station on the first, 0 after a
   // successor step, a lane-change length beyond the last point after a neighbour step (whose

@@ -100,7 +100,7 @@ QueryScenario plan_query(const Recording& rec, const PlanState& state, const Ref
     q.agent_boxes.push_back(t.box);
   }
   q.futures = 1 + config.predictor.samples;
-  q.predicted = predict(history, config.predictor, K, pc.step_seconds, seed);
+  q.predicted = predict(history, config.predictor, K, pc.step_seconds, seed, map);
   q.predicted_valid.assign(history.size() * K, 1);
 
   const std::size_t J = history.size();

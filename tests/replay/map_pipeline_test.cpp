@@ -15,6 +15,7 @@
 #include "clearcert/replay/lane_route.hpp"
 #include "clearcert/replay/lanelet2_reader.hpp"
 #include "clearcert/replay/native.hpp"
+#include "clearcert/replay/predictor.hpp"
 #include "clearcert/replay/scenario.hpp"
 #include "clearcert/replay/sessions.hpp"
 #include "clearcert/replay/study.hpp"
@@ -94,6 +95,43 @@ TEST_F(MapRoute, DrivableAreaGateChecksEveryCornerOfEveryPose) {
   along.push_back({40, 0.5, 0});                            // the right corners at y = −0.4
   EXPECT_FALSE(in_drivable_area(along, {4.5, 1.8}, map_));
   EXPECT_TRUE(in_drivable_area(std::vector<Pose>{{40, 3.5, 0}}, {4.5, 1.8}, map_));  // on the line
+}
+
+// The predictor's lane-following mode: an agent near the end of A1 follows A2 or turns into T,
+// each sample along a centre line; without the map the same mode turns off the road.
+TEST_F(MapRoute, PredictedAgentsFollowSuccessorLanelets) {
+  std::vector<TrackState> states;
+  for (int i = 0; i <= 10; ++i) {
+    states.push_back({i, 0.1 * i, {41.0 + 0.3 * i, 1.5, 0.0}, 3.0, 0.0});
+  }
+  const AgentHistory agent{7, {4.5, 1.8}, states};
+  PredictorConfig config;
+  config.w_constant_velocity = config.w_history_trend = config.w_brake = 0;
+  config.w_turn = 1;
+  const std::size_t K = 41;
+  const auto on = predict(std::span(&agent, 1), config, K, 0.1, 42, &map_);
+  const auto off = predict(std::span(&agent, 1), config, K, 0.1, 42);
+  std::size_t straight = 0, turned = 0, off_road_without_map = 0;
+  for (std::size_t f = 1; f <= config.samples; ++f) {
+    const Pose& end = on[f * K + K - 1];
+    EXPECT_TRUE(map_.drivable({end.x, end.y})) << f << ": " << end.x << ", " << end.y;
+    if (std::abs(end.y - 1.75) < 1e-6) ++straight;  // still on A's centre line
+    if (end.x > 50 && end.y < 1.7) ++turned;        // on T's
+
+    // The offset at t = 0 (−0.25 m) has settled after 2 s: on a centre line.
+    const Pose& mid = on[f * K + 25];
+    const auto m = map_.match(mid);
+    ASSERT_TRUE(m);
+    EXPECT_LT(std::abs(m->lateral), 1e-6);
+    const Pose& free = off[f * K + K - 1];
+    off_road_without_map += !map_.drivable({free.x, free.y});
+  }
+  EXPECT_EQ(straight + turned, config.samples);
+  EXPECT_GT(straight, 10u);
+  EXPECT_GT(turned, 10u);
+  EXPECT_GT(off_road_without_map, 0u);
+  EXPECT_EQ(on[0].x, off[0].x);  // the nominal is constant velocity either way
+  EXPECT_EQ(on[K - 1].x, off[K - 1].x);
 }
 
 // One synthetic recording on the hand-made map: a car in lane A (centre y = 1.75) at 3 m/s and a

@@ -13,6 +13,7 @@
 // lane_change_length metres.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "clearcert/geometry.hpp"
@@ -35,5 +36,10 @@ struct LaneRoute {
 
 LaneRoute lane_route(const LaneMap& map, const Pose& ego, const Pose& goal,
                      const MapConfig& config);
+
+// The centre line along a successor chain (non-empty) from `station` on its first lanelet: the
+// point there, then every centre point beyond it (headings of the segments that follow them).
+std::vector<Pose> chain_centre_line(const LaneMap& map, std::span<const std::size_t> chain,
+                                    double station);
 
 }  // namespace clearcert::replay

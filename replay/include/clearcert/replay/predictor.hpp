@@ -16,6 +16,7 @@
 
 #include "clearcert/geometry.hpp"
 #include "clearcert/replay/config.hpp"
+#include "clearcert/replay/lane_map.hpp"
 #include "clearcert/replay/tracks.hpp"
 
 namespace clearcert::replay {
@@ -28,7 +29,14 @@ struct AgentHistory {
 };
 
 // poses[(f · J + j) · steps + k] for f ∈ [0, 1 + samples), every (j, k) valid.
+//
+// With a `map` the turn mode becomes lane following for an agent that map.match() places in a
+// lanelet: it draws a successor chain (uniformly at each fork, so a path's weight is the product
+// of 1/branching) long enough for the horizon, and drives along its centre line — speed from the
+// same acceleration process, its lateral offset at t = 0 settling to 0 over 2 s (smoothstep),
+// heading that of the centre line. An agent in no lanelet keeps the turn mode.
 std::vector<Pose> predict(std::span<const AgentHistory> agents, const PredictorConfig& config,
-                          std::size_t steps, double step_seconds, std::uint64_t window_seed);
+                          std::size_t steps, double step_seconds, std::uint64_t window_seed,
+                          const LaneMap* map = nullptr);
 
 }  // namespace clearcert::replay
