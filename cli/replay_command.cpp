@@ -36,6 +36,8 @@ struct ReplayOptions {
 
 void run(const ReplayOptions& o, CLI::App& cmd) {
   replay::ReplayConfig config;
+  // Maps found → the map-aware planner, unless the config file or a flag says otherwise.
+  config.scenario.maps.mode = replay::MapMode::kAuto;
   if (!o.config.empty()) config = replay::load_config(o.config, config);
   // Command-line options override the config file only where given.
   if (cmd.count("--seed")) config.seed = o.seed;
@@ -49,12 +51,12 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   }
   if (o.every_second) config.scenario.sessions.every_second = true;
   if (o.skip_bad_tracks) config.skip_bad_tracks = true;
-  // Maps found → the map-aware planner; --no-maps → the map-less one; --maps DIR → maps there
-  // for every site.
-  config.scenario.maps.mode = o.no_maps           ? replay::MapMode::kOff
-                              : !o.maps.empty() ? replay::MapMode::kOn
-                                                : replay::MapMode::kAuto;
-  config.scenario.maps.dir = o.maps;
+  // --no-maps → the map-less planner; --maps DIR → maps there for every site.
+  if (o.no_maps) config.scenario.maps.mode = replay::MapMode::kOff;
+  if (!o.maps.empty()) {
+    config.scenario.maps.mode = replay::MapMode::kOn;
+    config.scenario.maps.dir = o.maps;
+  }
   replay::validate(config);
   config = replay::resolve_maps(config, o.data);
 

@@ -9,6 +9,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "config_reader.hpp"
 #include "format.hpp"
 
@@ -38,6 +39,12 @@ void validate(const ReplayConfig& c) {
             "sessions.session_seconds", "must exceed history + horizon");
   }
   require(s.eligibility.radius > 0, "eligibility.radius", "must be positive");
+  require(s.maps.lane_change_cost >= 0 && std::isfinite(s.maps.lane_change_cost),
+          "maps.lane_change_cost", "must be finite and non-negative");
+  require(s.maps.lane_change_length >= 0 && std::isfinite(s.maps.lane_change_length),
+          "maps.lane_change_length", "must be finite and non-negative");
+  require(s.maps.route_length > 0 && std::isfinite(s.maps.route_length), "maps.route_length",
+          "must be positive and finite");
   require(s.eligibility.min_ego_speed >= 0, "eligibility.min_ego_speed", "must be non-negative");
   const auto& p = s.proposals;
   require(!p.lateral_offsets.empty(), "proposals.lateral_offsets", "must not be empty");
@@ -143,6 +150,19 @@ ReplayConfig read_replay_config(const nlohmann::json& j, const ReplayConfig& bas
                                   .field("steps", p.steps)
                                   .field("step_seconds", p.step_seconds)
                                   .done();
+                            })
+                    .object("maps",
+                            [&](Reader x) {
+                              std::string mode = map_mode_name(s.maps.mode);
+                              x.field("mode", mode)
+                                  .field("lane_change_cost", s.maps.lane_change_cost)
+                                  .field("lane_change_length", s.maps.lane_change_length)
+                                  .field("route_length", s.maps.route_length)
+                                  .done();
+                              const auto parsed = parse_map_mode(mode);
+                              require(parsed.has_value(), x.key("mode"),
+                                      "must be \"on\", \"off\" or \"auto\", got \"" + mode + "\"");
+                              s.maps.mode = *parsed;
                             })
                     .object("predictor",
                             [&](Reader x) {

@@ -49,4 +49,11 @@ const char* map_mode_name(MapMode mode) {
   return "?";
 }
 
+std::optional<MapMode> parse_map_mode(std::string_view name) {
+  for (const MapMode m : {MapMode::kOff, MapMode::kOn, MapMode::kAuto}) {
+    if (name == map_mode_name(m)) return m;
+  }
+  return std::nullopt;
+}
+
 }  // namespace clearcert::replay

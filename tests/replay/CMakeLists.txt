@@ -9,7 +9,7 @@ clearcert_add_test(NAME replay_tests
 # directory.
 if(TARGET clearcert)
   # `--sessions` through the binary, on track files the test writes itself.
-  clearcert_add_test(NAME replay_cli_test SOURCES sessions_cli_test.cpp test_data.cpp
+  clearcert_add_test(NAME replay_cli_test SOURCES sessions_cli_test.cpp test_data.cpp test_map.cpp
     LIBS clearcert_replay ZLIB::ZLIB)
   target_compile_definitions(replay_cli_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")

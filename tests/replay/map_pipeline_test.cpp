@@ -234,6 +234,29 @@ TEST(MapPipeline, AStudyRunsTheMapAwarePipelineWhereEverySiteHasAMap) {
   EXPECT_EQ(result.route_sources.at("goal"), result.windows);
 }
 
+TEST(MapPipeline, ConfigFileSettings) {
+  TempDir dir;
+  const auto good =
+      dir.write("good.json", R"({"scenario": {"maps": {"mode": "on", "lane_change_cost": 5}}})");
+  const ReplayConfig c = load_config(good, ReplayConfig{});
+  EXPECT_EQ(c.scenario.maps.mode, MapMode::kOn);
+  EXPECT_EQ(c.scenario.maps.lane_change_cost, 5.0);
+  const auto bad = dir.write("bad.json", R"({"scenario": {"maps": {"mode": "sometimes"}}})");
+  try {
+    load_config(bad, ReplayConfig{});
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.scenario.maps.mode");
+  }
+  const auto negative = dir.write("neg.json", R"({"scenario": {"maps": {"route_length": -1}}})");
+  EXPECT_THROW(load_config(negative, ReplayConfig{}), InvalidArgument);
+  // Another lane-change cost is another planner.
+  ReplayConfig five = c, ten = c;
+  ten.scenario.maps.lane_change_cost = 10;
+  EXPECT_NE(pipeline_fingerprint(five, five.statistics[0]),
+            pipeline_fingerprint(ten, ten.statistics[0]));
+}
+
 // Ego and other agents' rows after t = 0 rewritten — except the ego's last row, its mission
 // goal — leave every map-aware query bit-identical; the map-less pipeline, whose route and target
 // speed are the ego's logged future, does change.

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "test_data.hpp"
+#include "test_map.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -102,6 +103,35 @@ TEST(ReplayCli, BadSessionsValueIsNamed) {
                              "\"fixed\" or \"per-recording\", got \"short\""),
             std::string::npos)
       << file.output;
+}
+
+// Maps beside the data: the map-aware planner by default, the map-less one with --no-maps, and
+// --maps DIR without the site's map is an error naming the site.
+TEST(ReplayCli, MapsFoundByDefaultNoMapsAndAMissingMap) {
+  TempDir dir;
+  for (int i = 0; i < 4; ++i) {
+    dir.write("data/S/vehicle_tracks_00" + std::to_string(i) + ".csv",
+              testing::lane_vehicles_csv(310, {1.75, -3.0}, 2.0 + i, {"car", "pedestrian"}));
+  }
+  dir.write("data/maps/S.osm", testing::TestMap().xml());
+  const std::string data = "--data " + (dir.path() / "data").string() + " --splits 2 --quiet";
+  const CliRun on = run(data + " --out " + (dir.path() / "on").string());
+  ASSERT_EQ(on.status, 0) << on.output;
+  EXPECT_NE(read(dir.path() / "on" / "results.json").find(R"("maps": "on")"), std::string::npos);
+  const CliRun off = run(data + " --out " + (dir.path() / "off").string() + " --no-maps");
+  ASSERT_EQ(off.status, 0) << off.output;
+  EXPECT_NE(read(dir.path() / "off" / "results.json").find(R"("maps": "off")"),
+            std::string::npos);
+  const CliRun missing = run(data + " --out " + (dir.path() / "x").string() + " --maps " +
+                             (dir.path() / "data" / "S").string());
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_NE(missing.output.find("clearcert: invalid argument: maps: no map for site(s) S"),
+            std::string::npos)
+      << missing.output;
+  const CliRun both = run(data + " --out " + (dir.path() / "y").string() + " --no-maps --maps " +
+                          (dir.path() / "data" / "maps").string());
+  EXPECT_NE(both.status, 0);
+  EXPECT_NE(both.output.find("excludes"), std::string::npos) << both.output;
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
+#include <string_view>
 
 #include "clearcert/replay/config.hpp"
 
@@ -14,5 +16,6 @@ namespace clearcert::replay {
 ReplayConfig resolve_maps(ReplayConfig config, const std::filesystem::path& data_dir);
 
 const char* map_mode_name(MapMode mode);  // "off", "on", "auto"
+std::optional<MapMode> parse_map_mode(std::string_view name);
 
 }  // namespace clearcert::replay
