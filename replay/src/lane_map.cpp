@@ -150,6 +150,7 @@ void LaneMap::build_index() {
   if (all.isEmpty()) return;
   grid_origin_ = all.min();
   const Eigen::Vector2d size = all.max() - all.min();
+  cell_ = std::max(5.0, size.maxCoeff() / 512.0);
   grid_columns_ = static_cast<Eigen::Index>(size.x() / cell_) + 1;
   grid_rows_ = static_cast<Eigen::Index>(size.y() / cell_) + 1;
   grid_.assign(static_cast<std::size_t>(grid_columns_ * grid_rows_), {});
@@ -167,11 +168,14 @@ void LaneMap::build_index() {
   }
 }
 
-std::vector<std::size_t> LaneMap::cell_lanelets(const Eigen::Vector2d& p) const {
+std::span<const std::size_t> LaneMap::cell_lanelets(const Eigen::Vector2d& p) const {
   const Eigen::Vector2d q = (p - grid_origin_) / cell_;
-  if (!(q.x() >= 0 && q.y() >= 0)) return {};
+  // Also false for NaN, and checked before the cast (a far point would overflow it).
+  if (!(q.x() >= 0 && q.y() >= 0 && q.x() < static_cast<double>(grid_columns_) &&
+        q.y() < static_cast<double>(grid_rows_))) {
+    return {};
+  }
   const auto c = static_cast<Eigen::Index>(q.x()), r = static_cast<Eigen::Index>(q.y());
-  if (c >= grid_columns_ || r >= grid_rows_) return {};
   return grid_[static_cast<std::size_t>(r * grid_columns_ + c)];
 }
 

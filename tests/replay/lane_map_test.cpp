@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -121,6 +122,8 @@ TEST_F(HandMadeMap, DrivableAreaAndMatching) {
   EXPECT_FALSE(map_.drivable({25, -0.5}));
   EXPECT_FALSE(map_.drivable({-1, 1.75}));
   EXPECT_FALSE(map_.drivable({40, -5}));
+  EXPECT_FALSE(map_.drivable({1e300, 1.75}));  // far outside the grid
+  EXPECT_FALSE(map_.drivable({std::nan(""), 1.75}));
 
   const auto m = map_.match({25, 4, 0.1});
   ASSERT_TRUE(m);
@@ -268,8 +271,13 @@ TEST(RecordedMaps, LoggedVehiclesLieInsideLanelets) {
     sites[file.parent_path().filename().string()].push_back(file);
   }
   ASSERT_FALSE(sites.empty());
+  // Three recordings per site keep the test at ≈ 1 s (≈ 4 s under ASan);
+  // CLEARCERT_MAP_CHECK_ALL=1 checks all 97 (docs/replay.md quotes that run).
+  const char* all = std::getenv("CLEARCERT_MAP_CHECK_ALL");
+  const bool every_recording = all && std::string(all) == "1";
   for (auto& [site, files] : sites) {
     const LaneMap map = read_lanelet2_map(maps / (site + ".osm"));
+    if (!every_recording && files.size() > 3) files.resize(3);
     std::size_t rows = 0, inside = 0;
     for (const auto& file : files) {
       const Recording recording = load_recording(file);

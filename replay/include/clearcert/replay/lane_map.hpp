@@ -91,10 +91,11 @@ class LaneMap {
 
  private:
   void build_index();
-  std::vector<std::size_t> cell_lanelets(const Eigen::Vector2d& p) const;
+  std::span<const std::size_t> cell_lanelets(const Eigen::Vector2d& p) const;
 
   std::vector<Lanelet> lanelets_;
-  // A uniform grid over the map's bounds: each cell lists the lanelets whose bounds touch it.
+  // A uniform grid over the map's bounds (cells of 5 m, coarser for maps wider than 2.5 km so
+  // that it stays ≤ 512 × 512): each cell lists the lanelets whose bounds touch it.
   Eigen::Vector2d grid_origin_ = Eigen::Vector2d::Zero();
   double cell_ = 5.0;
   Eigen::Index grid_columns_ = 0, grid_rows_ = 0;
