@@ -28,6 +28,7 @@ add_library(clearcert_replay
   src/scenario.cpp
   src/sessions.cpp
   src/study.cpp
+  src/sumo_net_reader.cpp
   src/svg.cpp
   src/tracks.cpp
   src/transverse_mercator.cpp

@@ -18,6 +18,7 @@
 
 #include "clearcert/replay/lanelet2_reader.hpp"
 #include "clearcert/replay/map_lookup.hpp"
+#include "clearcert/replay/sumo_net_reader.hpp"
 #include "clearcert/replay/tracks.hpp"
 #include "clearcert/replay/transverse_mercator.hpp"
 #include "test_data.hpp"
@@ -321,6 +322,87 @@ TEST(RecordedMaps, MatchedLaneletsRunWithTheTraffic) {
     }
     EXPECT_GE(static_cast<double>(agree), 0.9 * static_cast<double>(moving)) << site;
   }
+}
+
+// The SUMO world's networks fill the same LaneMap: its vehicles drive inside its lanes, the
+// lanes are connected, and the multi-lane edges have neighbours.
+TEST(SumoNets, SimulatedVehiclesLieInsideTheNetworksLanes) {
+  const auto world = testing::sumo_world_dir();
+  if (!std::filesystem::exists(world / "world.json")) {
+    FAIL() << "no SUMO world at " << world << ": run the tests with ctest (its fixture makes it)";
+  }
+  std::map<std::string, std::filesystem::path> first;
+  for (const auto& file : find_track_files(world)) {
+    first.emplace(file.parent_path().filename().string(), file);
+  }
+  ASSERT_EQ(first.size(), 3u);
+  std::size_t neighbours = 0;
+  for (const auto& [site, file] : first) {
+    const auto map_file = find_site_map(file, site);
+    ASSERT_TRUE(map_file) << site;
+    EXPECT_EQ(map_file->filename().string(), site + ".net.xml");
+    const LaneMap map = read_sumo_net(*map_file);
+    std::size_t linked = 0;
+    for (const Lanelet& l : map.lanelets()) {
+      linked += !l.successors.empty() || !l.predecessors.empty();
+      neighbours += l.left_neighbour.has_value();
+      EXPECT_GT(l.speed_limit, 0);
+    }
+    EXPECT_EQ(linked, map.lanelets().size()) << site;  // no lane is an island
+    const Recording recording = load_recording(file);
+    std::size_t rows = 0, inside = 0;
+    for (const Track& track : recording.tracks) {
+      for (const TrackState& s : track.states) {
+        ++rows;
+        inside += map.drivable({s.pose.x, s.pose.y}) ? 1 : 0;
+      }
+    }
+    const double share = static_cast<double>(inside) / static_cast<double>(rows);
+    std::cout << site << ": " << map.lanelets().size() << " lanes, " << inside << " of " << rows
+              << " rows inside (" << 100 * share << " %)\n";
+    EXPECT_GE(share, 0.95) << site;
+  }
+  EXPECT_GT(neighbours, 0u);  // the highway's three lanes
+}
+
+TEST(SumoNets, MalformedNetworksNameFileElementAndReason) {
+  const std::string head = "<?xml version=\"1.0\"?>\n<net>\n  <edge id=\"E\">\n";
+  const std::string tail = "  </edge>\n</net>\n";
+  auto expect_error = [&](const std::string& lanes, const std::string& element,
+                          const std::string& reason) {
+    try {
+      parse_sumo_net(head + lanes + tail, "bad.net.xml");
+      ADD_FAILURE() << "no error for " << element;
+    } catch (const MapFileError& e) {
+      EXPECT_EQ(e.element(), element);
+      EXPECT_NE(e.reason().find(reason), std::string::npos) << e.what();
+    }
+  };
+  expect_error(R"(    <lane id="E_0" index="0" speed="13.9" shape="0,0"/>
+)", "lane E_0",
+               "at least 2 distinct points");
+  expect_error(R"(    <lane id="E_0" index="0" speed="fast" shape="0,0 10,0"/>
+)", "lane E_0",
+               "speed must be a positive number");
+  expect_error(R"(    <lane id="E_0" index="0" speed="13.9" shape="0,0 ten,0"/>
+)", "lane E_0",
+               "shape point 'ten,0' is not x,y");
+  expect_error(R"(    <lane id="E_0" index="0" speed="13.9" width="-1" shape="0,0 10,0"/>
+)",
+               "lane E_0", "width must be a positive number");
+  expect_error("", "document", "holds no lane for cars");
+  // A straight two-lane edge: lane 1 is lane 0's left neighbour, 3.2 m wide by default.
+  const LaneMap two = parse_sumo_net(
+      head +
+          R"(    <lane id="E_0" index="0" speed="13.9" shape="0,0 50,0"/>
+    <lane id="E_1" index="1" speed="13.9" shape="0,3.2 50,3.2"/>
+)" + tail,
+      "two.net.xml");
+  ASSERT_EQ(two.lanelets().size(), 2u);
+  EXPECT_EQ(two.lanelet(0).left_neighbour, 1u);
+  EXPECT_TRUE(two.drivable({25, 4.7}));
+  EXPECT_FALSE(two.drivable({25, 4.9}));
+  EXPECT_NEAR(two.lanelet(0).speed_limit, 13.9, 1e-12);
 }
 
 TEST(RecordedMaps, EveryMapParsesWellUnderASecond) {

@@ -1,6 +1,7 @@
 // Where a recording's site map is, and the maps of a study loaded once each.
 //
-// A track file `<dir>/<SITE>/<file>` finds `<SITE>.osm` in, first match wins:
+// A track file `<dir>/<SITE>/<file>` finds `<SITE>.osm` (Lanelet2), else `<SITE>.net.xml` (a
+// SUMO network, as `clearcert simulate` writes it), in — first match wins:
 // 1. `maps_dir` when one is given (`--maps DIR`), and nowhere else;
 // 2. `<dir>/maps/` — the folder beside the site folders (../shared/data/interaction/maps);
 // 3. `<dir>/../maps/` — the dataset's own layout, `recorded_trackfiles/<SITE>/` next to `maps/`.
