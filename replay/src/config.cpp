@@ -9,6 +9,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "config_reader.hpp"
 #include "format.hpp"
 
@@ -38,6 +39,12 @@ void validate(const ReplayConfig& c) {
             "sessions.session_seconds", "must exceed history + horizon");
   }
   require(s.eligibility.radius > 0, "eligibility.radius", "must be positive");
+  require(s.maps.lane_change_cost >= 0 && std::isfinite(s.maps.lane_change_cost),
+          "maps.lane_change_cost", "must be finite and non-negative");
+  require(s.maps.lane_change_length >= 0 && std::isfinite(s.maps.lane_change_length),
+          "maps.lane_change_length", "must be finite and non-negative");
+  require(s.maps.route_length > 0 && std::isfinite(s.maps.route_length), "maps.route_length",
+          "must be positive and finite");
   require(s.eligibility.min_ego_speed >= 0, "eligibility.min_ego_speed", "must be non-negative");
   const auto& p = s.proposals;
   require(!p.lateral_offsets.empty(), "proposals.lateral_offsets", "must not be empty");
@@ -144,6 +151,19 @@ ReplayConfig read_replay_config(const nlohmann::json& j, const ReplayConfig& bas
                                   .field("step_seconds", p.step_seconds)
                                   .done();
                             })
+                    .object("maps",
+                            [&](Reader x) {
+                              std::string mode = map_mode_name(s.maps.mode);
+                              x.field("mode", mode)
+                                  .field("lane_change_cost", s.maps.lane_change_cost)
+                                  .field("lane_change_length", s.maps.lane_change_length)
+                                  .field("route_length", s.maps.route_length)
+                                  .done();
+                              const auto parsed = parse_map_mode(mode);
+                              require(parsed.has_value(), x.key("mode"),
+                                      "must be \"on\", \"off\" or \"auto\", got \"" + mode + "\"");
+                              s.maps.mode = *parsed;
+                            })
                     .object("predictor",
                             [&](Reader x) {
                               auto& p = s.predictor;
@@ -213,6 +233,11 @@ PlannerConfig planner_config(const ReplayConfig& c) {
       << ";delta=" << format::shortest(p.idm_exponent)
       << ";max_decel=" << format::shortest(p.max_deceleration)
       << ";leader_margin=" << format::shortest(p.leader_lateral_margin);
+  if (s.maps.mode == MapMode::kOn) {
+    gen << ";route=lanelet_goal/v1:lane_change_cost=" << format::shortest(s.maps.lane_change_cost)
+        << ",lane_change_length=" << format::shortest(s.maps.lane_change_length)
+        << ",length=" << format::shortest(s.maps.route_length) << ";target=speed_limit";
+  }
   out.proposal_generator = gen.str();
   std::ostringstream pred;
   pred << "constant_velocity+maneuver_modes/v2:cv=" << format::shortest(pr.w_constant_velocity)
@@ -227,6 +252,7 @@ PlannerConfig planner_config(const ReplayConfig& c) {
        << ";v_max=" << format::shortest(pr.max_speed)
        << ";history=" << format::shortest(s.sessions.history_seconds)
        << ";seed=fnv1a(session)+slot";
+  if (s.maps.mode == MapMode::kOn) pred << ";turn=lane_following/v1:settle=2";
   out.predictor = pred.str();
   out.sample_count = pr.samples;
   // The closed loop's rules are written only when on, so the open-loop fingerprints stay those
@@ -234,6 +260,9 @@ PlannerConfig planner_config(const ReplayConfig& c) {
   out.native_selector = "pdm_style/v1";
   if (s.native.at_fault_only) out.native_selector += "+at_fault_collisions";
   if (s.native.progress_along_route) out.native_selector += "+route_progress";
+  require(s.maps.mode != MapMode::kAuto, "scenario.maps.mode",
+          "must be resolved to on or off (resolve_maps) before the fingerprint");
+  if (s.maps.mode == MapMode::kOn) out.native_selector += "+drivable_area";
   std::ostringstream elig;
   elig << "logged_vehicle_ego/v1:radius=" << format::shortest(s.eligibility.radius)
        << ";min_ego_speed=" << format::shortest(s.eligibility.min_ego_speed);
