@@ -7,6 +7,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <mutex>
 #include <sstream>
@@ -211,6 +212,33 @@ void alias(const CalibOptions& o) {
             << (previous ? std::to_string(*previous) : "unset") << ")\n";
 }
 
+// What a stream's callbacks share with the command waiting on it. The end callback runs once,
+// on the stream's thread; the item callback takes `m` too.
+struct StreamEnd {
+  std::mutex m;
+  std::condition_variable cv;
+  bool ended = false;
+  cal::StatusCode code = cal::StatusCode::kOk;
+  std::string message;
+
+  std::function<void(cal::StatusCode, const std::string&)> callback() {
+    return [this](cal::StatusCode c, const std::string& why) {
+      std::lock_guard lock(m);
+      ended = true;
+      code = c;
+      message = why;
+      cv.notify_all();
+    };
+  }
+  // Waits until the stream has ended or `done()` (read under `m`) holds; true if it ended.
+  template <typename Done>
+  bool wait(Done done) {
+    std::unique_lock lock(m);
+    cv.wait(lock, [&] { return ended || done(); });
+    return ended;
+  }
+};
+
 // One stream at a time; when the replica serving it goes away (the stream ends OK on a clean
 // shutdown, UNAVAILABLE on a crash, CANCELLED when it was starting on a replica shutting
 // down) a new one starts, which round_robin sends to a live replica.
@@ -219,59 +247,46 @@ void alias(const CalibOptions& o) {
 // a second, with a growing pause between them, so a fleet that is down is reported.
 void watch(const CalibOptions& o) {
   constexpr int kRetries = 5;
-  std::mutex m;
-  std::condition_variable cv;
   int seen = 0;
   std::uint64_t last = 0;  // the version printed last; versions start at 1
   cal::Client client = o.connection.connect();
   for (int failures = 0;;) {
-    bool ended = false, delivered = false;
-    cal::StatusCode end_code = cal::StatusCode::kOk;
-    std::string end_message;
+    StreamEnd end;
+    bool delivered = false;
     const auto started = std::chrono::steady_clock::now();
     auto stream = client.watch_calibration(
         o.fingerprint, o.alias,
         [&](const cal::VersionInfo& v) {
-          std::lock_guard lock(m);
+          std::lock_guard lock(end.m);
           delivered = true;
           if (v.version == last || (o.count > 0 && seen >= o.count)) return;
           print_version(v);
           std::cout.flush();
           last = v.version;
           ++seen;
-          cv.notify_all();
+          end.cv.notify_all();
         },
-        [&](cal::StatusCode code, const std::string& message) {
-          std::lock_guard lock(m);
-          ended = true;
-          end_code = code;
-          end_message = message;
-          cv.notify_all();
-        });
-    std::unique_lock lock(m);
-    cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
-    if (!ended) {
-      lock.unlock();
+        end.callback());
+    if (!end.wait([&] { return o.count > 0 && seen >= o.count; })) {
       stream->cancel();
       stream->wait();
       return;
     }
-    lock.unlock();
     stream->wait();  // its callbacks are done before the next stream's locals exist
     // We cancel only once --count is reached (returned above): a CANCELLED here is a replica
     // that shut down while the stream was starting.
-    const bool replica_gone = end_code == cal::StatusCode::kOk ||
-                              end_code == cal::StatusCode::kUnavailable ||
-                              end_code == cal::StatusCode::kCancelled;
+    const bool replica_gone = end.code == cal::StatusCode::kOk ||
+                              end.code == cal::StatusCode::kUnavailable ||
+                              end.code == cal::StatusCode::kCancelled;
     if (delivered || std::chrono::steady_clock::now() - started > std::chrono::seconds(1)) {
       failures = 0;
     }
     if (!replica_gone || ++failures > kRetries) {
-      if (end_code == cal::StatusCode::kOk) return;
-      throw cal::RpcError(end_code, end_message);
+      if (end.code == cal::StatusCode::kOk) return;
+      throw cal::RpcError(end.code, end.message);
     }
-    std::cerr << "calib watch: stream ended (" << cal::status_code_name(end_code)
-              << (end_message.empty() ? "" : ": " + end_message) << "); reconnecting\n";
+    std::cerr << "calib watch: stream ended (" << cal::status_code_name(end.code)
+              << (end.message.empty() ? "" : ": " + end.message) << "); reconnecting\n";
     std::this_thread::sleep_for(std::chrono::milliseconds(100) * (1 << failures));
   }
 }
@@ -314,38 +329,24 @@ void monitor(const CalibOptions& o) {
     print_monitor(r);
     alarm = r.alarm;
   } else {
-    std::mutex m;
-    std::condition_variable cv;
+    StreamEnd end;
     int seen = 0;
-    bool ended = false;
-    cal::StatusCode end_code = cal::StatusCode::kOk;
-    std::string end_message;
     auto stream = client.watch_monitor(
         o.fingerprint, o.alias,
         [&](const cal::MonitorReport& r) {
-          std::lock_guard lock(m);
+          std::lock_guard lock(end.m);
           if (o.count > 0 && seen >= o.count) return;
           print_monitor(r);
           std::cout.flush();
           alarm = alarm || r.alarm;
           ++seen;
-          cv.notify_all();
+          end.cv.notify_all();
         },
-        [&](cal::StatusCode code, const std::string& message) {
-          std::lock_guard lock(m);
-          ended = true;
-          end_code = code;
-          end_message = message;
-          cv.notify_all();
-        });
-    std::unique_lock lock(m);
-    cv.wait(lock, [&] { return ended || (o.count > 0 && seen >= o.count); });
-    lock.unlock();
+        end.callback());
+    const bool ended = end.wait([&] { return o.count > 0 && seen >= o.count; });
     stream->cancel();
     stream->wait();
-    if (ended && end_code != cal::StatusCode::kOk && !(o.count > 0 && seen >= o.count)) {
-      throw cal::RpcError(end_code, end_message);
-    }
+    if (ended && end.code != cal::StatusCode::kOk) throw cal::RpcError(end.code, end.message);
   }
   if (alarm && o.fail_on_alarm) throw CLI::RuntimeError(3);
 }

@@ -449,6 +449,16 @@ TEST(MonitorService, ReportsStreamsAndExportsTheAlarm) {
   EXPECT_EQ(WEXITSTATUS(status), 3) << testing::read_file(out);
   EXPECT_NE(testing::read_file(out).find("ALARM: raised after session"), std::string::npos)
       << testing::read_file(out);
+  // --watch prints the report now and ends after --count reports.
+  const std::string watched = (dir.path() / "watch.txt").string();
+  const std::string watch_command = std::string(CLEARCERT_CLI_BINARY) +
+                                    " calib --insecure --address 127.0.0.1:" +
+                                    std::to_string(server.port()) + " --token " +
+                                    testing::kOperatorToken + " monitor --fingerprint " + kFp +
+                                    " --alias production --watch --count 1 > " + watched;
+  EXPECT_EQ(WEXITSTATUS(std::system(watch_command.c_str())), 0);
+  EXPECT_NE(testing::read_file(watched).find("sessions 60  windows 1200"), std::string::npos)
+      << testing::read_file(watched);
 #endif
 }
 
