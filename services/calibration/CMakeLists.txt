@@ -33,6 +33,7 @@ add_library(clearcert_calibration_service
   src/postgres/copy_in.cpp
   src/postgres/listener.cpp
   src/postgres/residual_partitions.cpp
+  src/postgres/residual_windows.cpp
   src/postgres_store.cpp
   src/retention.cpp
   src/server.cpp

@@ -415,7 +415,7 @@ TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
     migrate_sqlite_to_postgres(db, target.uri(), {});
     FAIL() << "invalid UTF-8 was copied";
   } catch (const StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("COPY residuals"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("COPY migrated_residuals"), std::string::npos) << e.what();
   }
   EXPECT_EQ(pg_everything(target.uri()), before);
   EXPECT_TRUE(pg_rows(target.uri(), "SELECT 1 FROM versions").empty());

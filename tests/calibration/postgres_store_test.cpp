@@ -329,8 +329,8 @@ TEST(PostgresStore, ConcurrentFreezesGetConsecutiveNumbers) {
     threads.emplace_back([&, t] {
       ResidualStore& store = t % 2 ? *a : *b;
       for (int i = 0; i < 5; ++i) {
-        numbers[t].push_back(
-            store.create_version(version_of(fp, "nominal", {"t" + std::to_string(t)})));
+        numbers[t].push_back(store.create_version(
+            version_of(fp, "nominal", {std::string("t").append(std::to_string(t))})));
       }
     });
   }
@@ -398,6 +398,87 @@ TEST(PostgresStore, ConcurrentMigrationsApplyEachOnce) {
               std::to_string(postgres_schema_version()));
     EXPECT_EQ(sql.text("SELECT max(version) FROM schema_migrations"),
               std::to_string(postgres_schema_version()));
+  }
+  admin.text("DROP DATABASE " + database);
+}
+
+// Migration 4 on a database of schema 3 with data in it (taken back from this schema:
+// windows by name in day partitions): every row keeps its values, shown by name through the
+// view as the table showed them, every read answers as before, and ingest goes on with the
+// same first-write-wins (a re-sent window is a duplicate, a new one is stored once).
+TEST(PostgresStore, MigrationToIntegerKeysKeepsEveryRowAndRead) {
+  REQUIRE_POSTGRES();
+  const std::string database = "clearcert_upgrade_" + std::to_string(std::random_device{}());
+  Sql admin(test_uri());
+  admin.text("CREATE DATABASE " + database);
+  const std::string uri = with_database(test_uri(), database);
+  const std::string fp = fresh("upgrade");
+  const std::vector<ResidualRecord> records = records_for(fp, 11);
+  // Row text prints doubles exactly (shortest round trip, PostgreSQL >= 12).
+  const std::string kRows =
+      "SELECT string_agg(r::text, E'\\n' ORDER BY fingerprint, statistic, session, "
+      "window_index) FROM residuals r";
+  const std::string kSummaries =
+      "SELECT string_agg(s::text, E'\\n' ORDER BY fingerprint, statistic, session) FROM "
+      "(SELECT fingerprint, statistic, session, windows, unit_score, coverage_slack, "
+      "first_plan_time, last_plan_time, first_day, retired FROM session_summaries) s";
+  const std::string kTags =
+      "SELECT string_agg(t::text, E'\\n' ORDER BY t::text) FROM session_tags t";
+  std::string rows, summaries, tags;
+  WindowSet windows;
+  SessionSummaries read;
+  {
+    auto store = open_postgres_store(uri);
+    const std::span<const ResidualRecord> all(records);
+    ASSERT_EQ(store->append_residuals(all.first(all.size() / 2)).stored, all.size() / 2);
+    ASSERT_EQ(store->append_residuals(all).stored, all.size() - all.size() / 2);
+    Sql sql(uri);
+    rows = sql.text(kRows);
+    summaries = sql.text(kSummaries);
+    tags = sql.text(kTags);
+    windows = store->list_windows(fp, "nominal", AllSessions{});
+    read = store->list_session_summaries(fp, "nominal", AllSessions{});
+  }
+  {
+    Sql sql(uri);
+    for (const std::string& statement : testing::postgres_schema_3_from_4()) sql.text(statement);
+    ASSERT_EQ(sql.text("SELECT max(version) FROM schema_migrations"), "3");
+    ASSERT_EQ(sql.text("SELECT relkind FROM pg_class WHERE relname = 'residuals'"), "p");
+    ASSERT_EQ(sql.text(kRows), rows);
+  }
+  {
+    auto store = open_postgres_store(uri);
+    Sql sql(uri);
+    EXPECT_EQ(sql.text("SELECT max(version) FROM schema_migrations"), "4");
+    EXPECT_EQ(sql.text("SELECT relkind FROM pg_class WHERE relname = 'residuals'"), "v");
+    EXPECT_EQ(sql.text(kRows), rows);
+    EXPECT_EQ(sql.text(kSummaries), summaries);
+    EXPECT_EQ(sql.text(kTags), tags);
+    const WindowSet after = store->list_windows(fp, "nominal", AllSessions{});
+    EXPECT_EQ(after.sessions, windows.sessions);
+    ASSERT_EQ(after.windows.size(), windows.windows.size());
+    for (std::size_t i = 0; i < after.windows.size(); ++i) {
+      EXPECT_EQ(after.windows[i].unit, windows.windows[i].unit);
+      EXPECT_EQ(after.windows[i].window, windows.windows[i].window);
+      EXPECT_EQ(after.windows[i].plan_time_margin, windows.windows[i].plan_time_margin);
+      EXPECT_EQ(after.windows[i].realized_distance, windows.windows[i].realized_distance);
+    }
+    EXPECT_EQ(store->list_session_summaries(fp, "nominal", AllSessions{}).sessions, read.sessions);
+
+    EXPECT_EQ(store->append_residuals(records).duplicates, records.size());
+    std::vector<ResidualRecord> more = records;
+    for (ResidualRecord& r : more) r.window += 1;  // window 7w + 1: new keys of the same sessions
+    EXPECT_EQ(store->append_residuals(more).stored, more.size());
+    const SessionSummaries expected =
+        summarize_windows(store->list_windows(fp, "cvar0.30", AllSessions{}));
+    const SessionSummaries got = store->list_session_summaries(fp, "cvar0.30", AllSessions{});
+    EXPECT_EQ(got.sessions, expected.sessions);
+    ASSERT_EQ(got.summaries.size(), expected.summaries.size());
+    for (std::size_t i = 0; i < got.summaries.size(); ++i) {
+      EXPECT_EQ(got.summaries[i].windows, expected.summaries[i].windows);
+      EXPECT_EQ(got.summaries[i].unit_score, expected.summaries[i].unit_score);
+      EXPECT_EQ(got.summaries[i].coverage_slack, expected.summaries[i].coverage_slack);
+    }
   }
   admin.text("DROP DATABASE " + database);
 }

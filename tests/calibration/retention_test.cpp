@@ -301,7 +301,7 @@ class PostgresRetention : public ::testing::Test {
     postgres::Connection c(uri_, "");
     const postgres::Result r = c.run(
         "SELECT p.relname::text FROM pg_inherits i JOIN pg_class p ON p.oid = i.inhrelid "
-        "WHERE i.inhparent = 'residuals'::regclass ORDER BY 1");
+        "WHERE i.inhparent = 'residual_windows'::regclass ORDER BY 1");
     std::vector<std::string> out;
     for (int i = 0; i < r.rows(); ++i) out.emplace_back(r.text(i, 0));
     return out;
@@ -320,16 +320,17 @@ TEST_F(PostgresRetention, PartitionsFollowSessionDaysAndRetireWhole) {
   late[0].window = 99;
   ASSERT_EQ(store->append_residuals(late).stored, 1u);
   ASSERT_EQ(store->append_residuals(windows_of("new", 2, 4, 2)).stored, 8u);
-  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_100", "residuals_101"}));
-  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_100"), 13);
-  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_101"), 8);
+  EXPECT_EQ(partitions(),
+            (std::vector<std::string>{"residual_windows_100", "residual_windows_101"}));
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residual_windows_100"), 13);
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residual_windows_101"), 8);
   const SessionSummaries before = store->list_session_summaries(kFp, kStat, AllSessions{});
   ASSERT_EQ(before.sessions.size(), 5u);
 
   const RetireResult r = store->retire_windows_before(101);
   EXPECT_EQ(r.sessions, 3u);
   EXPECT_EQ(r.windows, 13u);
-  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_101"}));
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residual_windows_101"}));
   EXPECT_EQ(store->retire_windows_before(101).sessions, 0u);
   EXPECT_EQ(store->list_windows(kFp, kStat, AllSessions{}).sessions,
             (std::vector<std::string>{"new0000", "new0001"}));
@@ -348,7 +349,8 @@ TEST_F(PostgresRetention, PartitionsFollowSessionDaysAndRetireWhole) {
   const SubmitResult resent = store->append_residuals(again);
   EXPECT_EQ(resent.stored, 0u);
   EXPECT_EQ(resent.duplicates, 13u);
-  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_101", "residuals_102"}));
+  EXPECT_EQ(partitions(),
+            (std::vector<std::string>{"residual_windows_101", "residual_windows_102"}));
   EXPECT_EQ(store->list_session_summaries(kFp, kStat, AllSessions{}).summaries[0].windows,
             before.summaries[0].windows);
 }
@@ -397,6 +399,7 @@ TEST_F(PostgresRetention, MigrationPartitionsExistingWindows) {
   }
   {  // Back to schema 2, as a database written before partitions existed.
     postgres::Connection c(uri_, "");
+    for (const std::string& sql : testing::postgres_schema_3_from_4()) c.run(sql);
     for (const char* sql :
          {"CREATE TABLE residuals_flat (LIKE residuals)",
           "ALTER TABLE residuals_flat DROP COLUMN day",
@@ -412,8 +415,8 @@ TEST_F(PostgresRetention, MigrationPartitionsExistingWindows) {
     }
   }
   auto store = open(&now);
-  EXPECT_EQ(partitions(), (std::vector<std::string>{"residuals_5", "residuals_6"}));
-  EXPECT_EQ(sql_int("SELECT count(*) FROM residuals_5"), 6);
+  EXPECT_EQ(partitions(), (std::vector<std::string>{"residual_windows_5", "residual_windows_6"}));
+  EXPECT_EQ(sql_int("SELECT count(*) FROM residual_windows_5"), 6);
   EXPECT_EQ(sql_int("SELECT count(*) FROM session_summaries WHERE first_day = 6"), 1);
   EXPECT_EQ(store->retire_windows_before(6).windows, 6u);
   EXPECT_EQ(store->list_windows(kFp, kStat, AllSessions{}).windows.size(), 3u);

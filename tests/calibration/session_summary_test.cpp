@@ -91,34 +91,37 @@ BackendFactory postgres_backend() {
             static int next = 0;
             auto db = std::make_shared<testing::ScratchDatabase>(
                 shared_postgres_server(), "summaries_" + std::to_string(next++));
-            return Backend{
-                [db] { return open_postgres_store(db->uri()); },
-                [db](const std::string& sql) {
-                  PGconn* c = PQconnectdb(db->uri().c_str());
-                  PGresult* r = PQexec(c, sql.c_str());
-                  const ExecStatusType status = PQresultStatus(r);
-                  if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
-                    ADD_FAILURE() << sql << ": " << PQresultErrorMessage(r);
-                  }
-                  PQclear(r);
-                  PQfinish(c);
-                },
-                // Migration 3 (day partitions) first: the schema version is the
-                // highest applied.
-                {"CREATE TABLE residuals_flat (LIKE residuals)",
-                 "ALTER TABLE residuals_flat DROP COLUMN day",
-                 "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
-                 "window_index, vehicle, plan_time_margin, realized_certified_margin, "
-                 "realized_distance, plan_time, site, city, received_at_unix_ms "
-                 "FROM residuals",
-                 "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
-                 "ALTER TABLE residuals ADD PRIMARY KEY "
-                 "(fingerprint, statistic, session, window_index)",
-                 "DROP FUNCTION clearcert_residual_partition",
-                 "DELETE FROM schema_migrations WHERE version = 3", "DROP TABLE session_summaries",
-                 "DROP TABLE session_tags", "DROP FUNCTION clearcert_ieee_minus",
-                 "DELETE FROM schema_migrations WHERE version = 2"},
-                db};
+            // Migrations 4 (integer keys) and 3 (day partitions) first: the schema version
+            // is the highest applied.
+            std::vector<std::string> downgrade = testing::postgres_schema_3_from_4();
+            for (const char* sql :
+                 {"CREATE TABLE residuals_flat (LIKE residuals)",
+                  "ALTER TABLE residuals_flat DROP COLUMN day",
+                  "INSERT INTO residuals_flat SELECT fingerprint, statistic, session, "
+                  "window_index, vehicle, plan_time_margin, realized_certified_margin, "
+                  "realized_distance, plan_time, site, city, received_at_unix_ms "
+                  "FROM residuals",
+                  "DROP TABLE residuals", "ALTER TABLE residuals_flat RENAME TO residuals",
+                  "ALTER TABLE residuals ADD PRIMARY KEY "
+                  "(fingerprint, statistic, session, window_index)",
+                  "DROP FUNCTION clearcert_residual_partition",
+                  "DELETE FROM schema_migrations WHERE version = 3", "DROP TABLE session_summaries",
+                  "DROP TABLE session_tags", "DROP FUNCTION clearcert_ieee_minus",
+                  "DELETE FROM schema_migrations WHERE version = 2"}) {
+              downgrade.emplace_back(sql);
+            }
+            return Backend{[db] { return open_postgres_store(db->uri()); },
+                           [db](const std::string& sql) {
+                             PGconn* c = PQconnectdb(db->uri().c_str());
+                             PGresult* r = PQexec(c, sql.c_str());
+                             const ExecStatusType status = PQresultStatus(r);
+                             if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
+                               ADD_FAILURE() << sql << ": " << PQresultErrorMessage(r);
+                             }
+                             PQclear(r);
+                             PQfinish(c);
+                           },
+                           std::move(downgrade), db};
           }};
 }
 
@@ -270,6 +273,7 @@ TEST_P(SessionSummaryTest, SummariesEqualARecomputationFromTheWindows) {
   for (ResidualRecord& r : rejected) r.window += 1000;  // all new keys
   rejected[50].session = "a-brand-new-session";
   ResidualRecord poison = rejected[150];
+  poison.window += 100000;  // a key of its own: a duplicate's values need not reach the store
   poison.plan_time_margin = std::numeric_limits<double>::quiet_NaN();
   poison.vehicle = std::string("bad\0vehicle", 11);
   rejected.insert(rejected.begin() + 180, poison);

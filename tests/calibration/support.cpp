@@ -136,4 +136,40 @@ std::string sql_text(const std::filesystem::path& db, const std::string& sql) {
   return v;
 }
 
+const std::vector<std::string>& postgres_schema_3_from_4() {
+  static const std::vector<std::string> kStatements = {
+      R"sql(CREATE TABLE residuals_v3 (
+            fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL, window_index BIGINT NOT NULL,
+            vehicle TEXT NOT NULL, plan_time_margin DOUBLE PRECISION NOT NULL,
+            realized_certified_margin DOUBLE PRECISION NOT NULL,
+            realized_distance DOUBLE PRECISION NOT NULL, plan_time DOUBLE PRECISION NOT NULL,
+            site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
+            received_at_unix_ms BIGINT NOT NULL, day BIGINT NOT NULL,
+            PRIMARY KEY (fingerprint, statistic, session, window_index, day))
+            PARTITION BY RANGE (day))sql",
+      R"sql(DO $$ DECLARE d bigint; BEGIN
+              FOR d IN SELECT DISTINCT day FROM residual_windows LOOP
+                EXECUTE format('CREATE TABLE %I PARTITION OF residuals_v3 '
+                               'FOR VALUES FROM (%s) TO (%s)', 'residuals_' || d, d, d + 1);
+              END LOOP;
+            END $$)sql",
+      "INSERT INTO residuals_v3 SELECT * FROM residuals",
+      "DROP VIEW residuals",
+      "DROP TABLE residual_windows",
+      "ALTER TABLE residuals_v3 RENAME TO residuals",
+      "ALTER INDEX residuals_v3_pkey RENAME TO residuals_pkey",
+      "ALTER TABLE session_summaries DROP COLUMN id",
+      R"sql(CREATE OR REPLACE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
+            LANGUAGE plpgsql AS $$
+            BEGIN
+              PERFORM pg_advisory_xact_lock(1668047713, 2);
+              EXECUTE format('CREATE TABLE IF NOT EXISTS %I PARTITION OF residuals '
+                             'FOR VALUES FROM (%s) TO (%s)', 'residuals_' || d, d, d + 1);
+            END $$)sql",
+      "DELETE FROM schema_migrations WHERE version = 4",
+  };
+  return kStatements;
+}
+
 }  // namespace clearcert::calibration::testing

@@ -46,6 +46,11 @@ std::string read_file(const std::filesystem::path& path);
 std::int64_t sql_int(const std::filesystem::path& db, const std::string& sql);
 std::string sql_text(const std::filesystem::path& db, const std::string& sql);
 
+// Statements that take a PostgreSQL store of schema 4 back to schema 3 as migration 3 left it
+// (windows by name in the table `residuals`, partitioned by day into residuals_<day>), so that
+// a test can run the upgrade on a database of the previous schema with data in it.
+const std::vector<std::string>& postgres_schema_3_from_4();
+
 // A running in-process server with its own database.
 struct TestServer {
   TempDir dir;

@@ -2,9 +2,9 @@
 // (docs/calibration-service.md, "Schema (SQLite, migration 2)"): residuals by partition and
 // session ids, which are mapped back to their names; alias history in rowid order, which the
 // target's identity ids then follow. The target is written with COPY FROM STDIN (binary), one
-// COPY per table, all in one transaction, rather than through the store's ingest statement:
-// that one stamps received_at with the time of the insert, and COPY is about 4x faster
-// (docs/benchmarks.md).
+// COPY per table, all in one transaction, rather than through the store's ingest: that one
+// stamps received_at with the time of the insert. Residuals go by name into a temporary table,
+// and from there under their sessions' ids (derived_fills).
 #include "clearcert/calibration/migrate_store.hpp"
 
 #include <algorithm>
@@ -22,7 +22,6 @@
 #include "postgres/connection.hpp"
 #include "postgres/copy_in.hpp"
 #include "postgres/residual_partitions.hpp"
-#include "postgres/session_summaries.hpp"
 #include "session_codec.hpp"
 #include "sqlite/connection.hpp"
 
@@ -40,23 +39,39 @@ constexpr std::string_view kFlag = "--migrate-from";
 // new schema migration, the copy refuses to run until this file copies or fills what that
 // migration adds and this number follows it: a copy that left empty a table the store
 // maintains would be wrong, and silently so.
-constexpr int kCopiedPostgresSchema = 3;
+constexpr int kCopiedPostgresSchema = 4;
 
-// Tables the PostgreSQL store derives from residuals on ingest. Each statement runs after the
-// base tables are copied, in the same transaction, with $1 = the copied fingerprints (text[]);
-// none of those had any row in the target before, so a statement fills their part from scratch
-// (INSERT INTO t SELECT ... FROM residuals WHERE fingerprint = ANY ($1) GROUP BY ...).
+// The residuals are copied by name into a temporary table first, since their target rows are
+// keyed by session ids that do not exist yet (migration 4). Then, in the same transaction:
+// every copied session's summary row (ids handed out in name order) with its day, from its
+// windows; its tags; its windows under its id. The copied fingerprints had no row in the target
+// before (check_target), so each statement fills their part from scratch.
 const std::vector<std::string>& derived_fills() {
-  static const std::vector<std::string> kFills = [] {
-    std::vector<std::string> all = postgres::session_summary_fill(/*only_listed_fingerprints=*/true);
-    // Migration 3: a summary holds its session's day (the day its windows were copied with).
-    all.emplace_back(
-        "UPDATE session_summaries a SET first_day = d.day FROM (SELECT fingerprint, statistic, "
-        "session, MIN(day) AS day FROM residuals WHERE fingerprint = ANY ($1::text[]) "
-        "GROUP BY fingerprint, statistic, session) d WHERE a.fingerprint = d.fingerprint "
-        "AND a.statistic = d.statistic AND a.session = d.session");
-    return all;
-  }();
+  static const std::vector<std::string> kFills = {
+      R"sql(INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score,
+              coverage_slack, first_plan_time, last_plan_time, first_day)
+            SELECT fingerprint, statistic, session, COUNT(*),
+                   MAX(clearcert_ieee_minus(plan_time_margin, realized_certified_margin)),
+                   MIN(clearcert_ieee_minus(realized_distance, plan_time_margin)),
+                   MIN(plan_time), MAX(plan_time), MIN(day)
+            FROM migrated_residuals GROUP BY fingerprint, statistic, session
+            ORDER BY fingerprint, statistic, session)sql",
+      R"sql(INSERT INTO session_tags
+            SELECT DISTINCT fingerprint, statistic, 'site', site, session
+            FROM migrated_residuals)sql",
+      R"sql(INSERT INTO session_tags
+            SELECT DISTINCT fingerprint, statistic, 'city', city, session
+            FROM migrated_residuals)sql",
+      R"sql(INSERT INTO residual_windows (session_id, window_index, day, plan_time_margin,
+              realized_certified_margin, realized_distance, plan_time, received_at_unix_ms,
+              vehicle, site, city)
+            SELECT s.id, r.window_index, r.day, r.plan_time_margin, r.realized_certified_margin,
+                   r.realized_distance, r.plan_time, r.received_at_unix_ms, r.vehicle, r.site,
+                   r.city
+            FROM migrated_residuals r JOIN session_summaries s ON s.fingerprint = r.fingerprint
+              AND s.statistic = r.statistic AND s.session = r.session
+            ORDER BY s.id, r.window_index)sql",
+  };
   return kFills;
 }
 
@@ -250,7 +265,15 @@ void copy_residuals(sqlite::Connection& s, postgres::Connection& c, MigrationRep
     Use days(s.prepare("SELECT DISTINCT first_day FROM sessions ORDER BY 1"));
     while (days->step()) postgres::ensure_partition(c, days->int64(0));
   }
-  CopyIn copy(c, "residuals",
+  c.run(R"sql(CREATE TEMPORARY TABLE migrated_residuals (
+           fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+           session TEXT COLLATE "C" NOT NULL, window_index BIGINT NOT NULL, vehicle TEXT NOT NULL,
+           plan_time_margin DOUBLE PRECISION NOT NULL,
+           realized_certified_margin DOUBLE PRECISION NOT NULL,
+           realized_distance DOUBLE PRECISION NOT NULL, plan_time DOUBLE PRECISION NOT NULL,
+           site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
+           received_at_unix_ms BIGINT NOT NULL, day BIGINT NOT NULL) ON COMMIT DROP)sql");
+  CopyIn copy(c, "migrated_residuals",
               "fingerprint, statistic, session, window_index, vehicle, plan_time_margin, "
               "realized_certified_margin, realized_distance, plan_time, site, city, "
               "received_at_unix_ms, day");
@@ -306,9 +329,7 @@ MigrationReport migrate_sqlite_to_postgres(const std::filesystem::path& sqlite,
     copy_versions(*source, target, report);
     copy_aliases(*source, target, report);
     copy_residuals(*source, target, report);
-    for (const std::string& fill : derived_fills()) {
-      target.run(fill, Params().array(postgres::kTextArray, text_array(fingerprints)));
-    }
+    for (const std::string& fill : derived_fills()) target.run(fill);
     tx.commit();
   } catch (const StoreError& e) {
     std::string message(kFlag);

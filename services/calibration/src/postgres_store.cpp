@@ -24,6 +24,7 @@
 #include "postgres/connection.hpp"
 #include "postgres/listener.hpp"
 #include "postgres/residual_partitions.hpp"
+#include "postgres/residual_windows.hpp"
 #include "postgres/session_summaries.hpp"
 #include "retention.hpp"
 #include "session_codec.hpp"
@@ -129,6 +130,8 @@ const std::vector<Migration>& migrations() {
       {2, "per-session summaries and tags", postgres::session_summary_migration()},
       // Retention drops a day of windows as one partition (residual_partitions.hpp).
       {3, "residuals partitioned by session day", postgres::residual_partition_migration()},
+      // Integer keys: windows by session id, each batch one COPY (residual_windows.hpp).
+      {4, "residual windows keyed by session id", postgres::residual_window_migration()},
   };
   return kMigrations;
 }
@@ -242,21 +245,6 @@ class PostgresStore final : public ResidualStore {
 
   SubmitResult append_residuals(std::span<const ResidualRecord> records) override {
     if (records.empty()) return {};
-    // One statement for the whole batch, the columns as arrays. Rows go in key order (ties in
-    // batch order, so the first of a key repeated in the batch wins): concurrent batches then
-    // wait on each other's keys in one global order and cannot deadlock.
-    static const std::string kInsert =
-        "INSERT INTO residuals (fingerprint, statistic, session, window_index, vehicle, "
-        "plan_time_margin, realized_certified_margin, realized_distance, plan_time, site, city, "
-        "received_at_unix_ms, day) "
-        "SELECT f, s, se, w, v, m, h, d, t, si, c, $12, day FROM unnest($1::text[], $2::text[], "
-        "$3::text[], $4::int8[], $5::text[], $6::float8[], $7::float8[], $8::float8[], "
-        "$9::float8[], $10::text[], $11::text[], $13::int8[]) WITH ORDINALITY "
-        "AS u(f, s, se, w, v, m, h, d, t, si, c, day, ord) "
-        "ORDER BY f COLLATE \"C\", s COLLATE \"C\", se COLLATE \"C\", w, ord "
-        "ON CONFLICT DO NOTHING" +
-        std::string(postgres::kInsertedKeys);
-    const std::size_t n = records.size();
     const std::int64_t now = clock_();
     const std::int64_t today = utc_day(now);
     if (partition_day_.load(std::memory_order_acquire) != today) {
@@ -271,15 +259,9 @@ class PostgresStore final : public ResidualStore {
     }
     return with_retry([&](Connection& c) {
       Transaction tx(c);
-      // Rows of retired sessions (day -1) are left out: they count as duplicates.
-      const std::vector<std::int64_t> day = postgres::session_days(c, records, today);
-      std::size_t kept = 0;
-      for (const std::int64_t d : day) kept += d >= 0 ? 1 : 0;
-      const Result inserted = c.exec(kInsert, insert_params(records, day, kept, now));
-      postgres::add_session_summaries(c, records, inserted);
-      const auto stored = static_cast<std::uint64_t>(inserted.rows());
+      const SubmitResult r = postgres::append_windows(c, records, today, now);
       tx.commit();
-      return SubmitResult{stored, n - stored};
+      return r;
     });
   }
 
@@ -290,49 +272,6 @@ class PostgresStore final : public ResidualStore {
       tx.commit();
       return r;
     });
-  }
-
-  // The columns of the kept records (day[i] >= 0) as arrays, in the INSERT's parameter order.
-  static Params insert_params(std::span<const ResidualRecord> records,
-                              const std::vector<std::int64_t>& day, std::size_t n,
-                              std::int64_t now) {
-    auto texts = [&](std::string ResidualRecord::*field) {
-      ArrayParam a(postgres::kText, n);
-      for (std::size_t i = 0; i < records.size(); ++i) {
-        if (day[i] >= 0) a.add(std::string_view(records[i].*field));
-      }
-      return a;
-    };
-    auto reals = [&](double ResidualRecord::*field) {
-      ArrayParam a(postgres::kFloat8, n);
-      for (std::size_t i = 0; i < records.size(); ++i) {
-        if (day[i] >= 0) a.add(as_sqlite_reads(records[i].*field));
-      }
-      return a;
-    };
-    ArrayParam windows(postgres::kInt8, n);
-    ArrayParam days(postgres::kInt8, n);
-    for (std::size_t i = 0; i < records.size(); ++i) {
-      if (day[i] < 0) continue;
-      windows.add(std::int64_t{records[i].window});
-      days.add(day[i]);
-    }
-    using R = ResidualRecord;
-    Params p;
-    p.array(postgres::kTextArray, texts(&R::fingerprint))
-        .array(postgres::kTextArray, texts(&R::statistic))
-        .array(postgres::kTextArray, texts(&R::session))
-        .array(postgres::kInt8Array, std::move(windows))
-        .array(postgres::kTextArray, texts(&R::vehicle))
-        .array(postgres::kFloat8Array, reals(&R::plan_time_margin))
-        .array(postgres::kFloat8Array, reals(&R::realized_certified_margin))
-        .array(postgres::kFloat8Array, reals(&R::realized_distance))
-        .array(postgres::kFloat8Array, reals(&R::plan_time))
-        .array(postgres::kTextArray, texts(&R::site))
-        .array(postgres::kTextArray, texts(&R::city))
-        .int64(now)
-        .array(postgres::kInt8Array, std::move(days));
-    return p;
   }
 
   WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,

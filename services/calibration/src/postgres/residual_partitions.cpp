@@ -1,8 +1,6 @@
 #include "postgres/residual_partitions.hpp"
 
-#include <map>
 #include <string>
-#include <tuple>
 
 namespace clearcert::calibration::postgres {
 
@@ -68,57 +66,6 @@ void ensure_partition(Connection& c, std::int64_t day) {
   c.exec("SELECT clearcert_residual_partition($1)", Params().int64(day));
 }
 
-std::vector<std::int64_t> session_days(Connection& c, std::span<const ResidualRecord> records,
-                                       std::int64_t today) {
-  using SessionKey = std::tuple<std::string_view, std::string_view, std::string_view>;
-  std::map<SessionKey, std::int64_t> day;  // byte order: the "C" collation, rows in key order
-  for (const ResidualRecord& r : records)
-    day.emplace(SessionKey{r.fingerprint, r.statistic, r.session}, 0);
-  const std::size_t n = day.size();
-  auto keys = [&] {
-    ArrayParam f(kText, n), s(kText, n), se(kText, n);
-    for (const auto& [key, unused] : day) {
-      f.add(std::get<0>(key));
-      s.add(std::get<1>(key));
-      se.add(std::get<2>(key));
-    }
-    Params p;
-    p.array(kTextArray, std::move(f))
-        .array(kTextArray, std::move(s))
-        .array(kTextArray, std::move(se));
-    return p;
-  };
-  // The placeholder's min and max start at their identities, so the upsert of the windows
-  // leaves exactly the windows' values.
-  c.exec(
-      "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
-      "coverage_slack, first_plan_time, last_plan_time, first_day) "
-      "SELECT f, s, se, 0, '-Infinity', 'Infinity', 'Infinity', '-Infinity', $4 "
-      "FROM unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
-      "ON CONFLICT (fingerprint, statistic, session) DO NOTHING",
-      keys().int64(today));
-  const Result r = c.exec(
-      "SELECT a.fingerprint, a.statistic, a.session, a.first_day, a.retired::int4 "
-      "FROM session_summaries a JOIN unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
-      "ON a.fingerprint = u.f AND a.statistic = u.s AND a.session = u.se "
-      "ORDER BY a.fingerprint, a.statistic, a.session FOR NO KEY UPDATE OF a",
-      keys());
-  for (int i = 0; i < r.rows(); ++i) {
-    const auto at = day.find(SessionKey{r.text(i, 0), r.text(i, 1), r.text(i, 2)});
-    if (at == day.end()) throw StoreError(c.name() + ": a session day for a session not asked for");
-    at->second = r.int64(i, 4) != 0 ? -1 : r.int64(i, 3);
-  }
-  if (static_cast<std::size_t>(r.rows()) != n) {
-    throw StoreError(c.name() + ": a session of the batch has no summary row");
-  }
-  std::vector<std::int64_t> out;
-  out.reserve(records.size());
-  for (const ResidualRecord& r2 : records) {
-    out.push_back(day.at(SessionKey{r2.fingerprint, r2.statistic, r2.session}));
-  }
-  return out;
-}
-
 RetireResult retire_days_before(Connection& c, std::int64_t first_kept_day) {
   RetireResult out;
   // The summaries' window counts are the windows stored: no count over the partitions.
@@ -131,12 +78,12 @@ RetireResult retire_days_before(Connection& c, std::int64_t first_kept_day) {
     out.windows += static_cast<std::uint64_t>(retired.int64(i, 0));
   const Result partitions = c.exec(
       "SELECT p.relname FROM pg_inherits i JOIN pg_class p ON p.oid = i.inhrelid "
-      "WHERE i.inhparent = 'residuals'::regclass ORDER BY 1");
+      "WHERE i.inhparent = 'residual_windows'::regclass ORDER BY 1");
   for (int i = 0; i < partitions.rows(); ++i) {
     const std::string name(partitions.text(i, 0));
-    constexpr std::string_view kPrefix = "residuals_";
+    constexpr std::string_view kPrefix = "residual_windows_";
     if (name.rfind(kPrefix, 0) != 0) continue;
-    // Only the partitions clearcert_residual_partition makes: residuals_<day>.
+    // Only the partitions clearcert_residual_partition makes: residual_windows_<day>.
     const std::string digits = name.substr(kPrefix.size());
     if (digits.empty() || digits.find_first_not_of("-0123456789") != std::string::npos) continue;
     const std::int64_t day = std::stoll(digits);

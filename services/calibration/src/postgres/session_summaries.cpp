@@ -1,12 +1,6 @@
 #include "postgres/session_summaries.hpp"
 
-#include <algorithm>
-#include <map>
-#include <set>
-#include <tuple>
 #include <variant>
-
-#include "session_summary.hpp"
 
 namespace clearcert::calibration::postgres {
 
@@ -79,102 +73,13 @@ const std::vector<std::string>& session_summary_fill(bool only_listed_fingerprin
   return only_listed_fingerprints ? kListed : kAll;
 }
 
-
-namespace {
-
-using SessionKey = std::tuple<std::string_view, std::string_view, std::string_view>;
-
-}  // namespace
-
-void add_session_summaries(Connection& c, std::span<const ResidualRecord> records,
-                           const Result& inserted) {
-  if (inserted.rows() == 0) return;
-  // The first record of each key in batch order is the one the INSERT stored.
-  using WindowKey = std::tuple<std::string_view, std::string_view, std::string_view, std::int64_t>;
-  std::map<WindowKey, std::size_t> first;
-  for (std::size_t i = 0; i < records.size(); ++i) {
-    const ResidualRecord& r = records[i];
-    first.emplace(WindowKey{r.fingerprint, r.statistic, r.session, r.window}, i);
-  }
-  // std::map orders string_views by bytes: the "C" collation, so rows go in key order.
-  std::map<SessionKey, SessionAccumulator> sessions;
-  std::set<std::tuple<std::string_view, std::string_view, std::string_view, std::string_view,
-                      std::string_view>>
-      tags;  // (fingerprint, statistic, key, value, session)
-  for (int row = 0; row < inserted.rows(); ++row) {
-    const auto at = first.find(WindowKey{inserted.text(row, 0), inserted.text(row, 1),
-                                         inserted.text(row, 2), inserted.int64(row, 3)});
-    if (at == first.end()) {
-      throw StoreError(c.name() + ": the insert returned a window that is not in the batch");
-    }
-    const ResidualRecord& r = records[at->second];
-    sessions[SessionKey{r.fingerprint, r.statistic, r.session}].add(
-        r.plan_time_margin, r.realized_certified_margin, r.realized_distance, r.plan_time);
-    tags.emplace(r.fingerprint, r.statistic, "city", r.city, r.session);
-    tags.emplace(r.fingerprint, r.statistic, "site", r.site, r.session);
-  }
-
-  const std::size_t n = sessions.size();
-  ArrayParam fingerprints(kText, n), statistics(kText, n), names(kText, n), windows(kInt8, n),
-      scores(kFloat8, n), slacks(kFloat8, n), firsts(kFloat8, n), lasts(kFloat8, n);
-  for (const auto& [key, a] : sessions) {
-    fingerprints.add(std::get<0>(key));
-    statistics.add(std::get<1>(key));
-    names.add(std::get<2>(key));
-    windows.add(static_cast<std::int64_t>(a.windows));
-    scores.add(a.unit_score);
-    slacks.add(a.coverage_slack);
-    firsts.add(a.first_plan_time);
-    lasts.add(a.last_plan_time);
-  }
-  c.exec(
-      "INSERT INTO session_summaries AS a (fingerprint, statistic, session, windows, unit_score, "
-      "coverage_slack, first_plan_time, last_plan_time) "
-      "SELECT * FROM unnest($1::text[], $2::text[], $3::text[], $4::int8[], $5::float8[], "
-      "$6::float8[], $7::float8[], $8::float8[]) "
-      "ON CONFLICT (fingerprint, statistic, session) DO UPDATE SET "
-      "windows = a.windows + excluded.windows, "
-      "unit_score = GREATEST(a.unit_score, excluded.unit_score), "
-      "coverage_slack = LEAST(a.coverage_slack, excluded.coverage_slack), "
-      "first_plan_time = LEAST(a.first_plan_time, excluded.first_plan_time), "
-      "last_plan_time = GREATEST(a.last_plan_time, excluded.last_plan_time)",
-      Params()
-          .array(kTextArray, std::move(fingerprints))
-          .array(kTextArray, std::move(statistics))
-          .array(kTextArray, std::move(names))
-          .array(kInt8Array, std::move(windows))
-          .array(kFloat8Array, std::move(scores))
-          .array(kFloat8Array, std::move(slacks))
-          .array(kFloat8Array, std::move(firsts))
-          .array(kFloat8Array, std::move(lasts)));
-
-  const std::size_t m = tags.size();
-  ArrayParam tf(kText, m), ts(kText, m), tk(kText, m), tv(kText, m), tn(kText, m);
-  for (const auto& [f, s, k, v, session] : tags) {
-    tf.add(f);
-    ts.add(s);
-    tk.add(k);
-    tv.add(v);
-    tn.add(session);
-  }
-  c.exec(
-      "INSERT INTO session_tags (fingerprint, statistic, tag_key, value, session) "
-      "SELECT * FROM unnest($1::text[], $2::text[], $3::text[], $4::text[], $5::text[]) "
-      "ON CONFLICT DO NOTHING",
-      Params()
-          .array(kTextArray, std::move(tf))
-          .array(kTextArray, std::move(ts))
-          .array(kTextArray, std::move(tk))
-          .array(kTextArray, std::move(tv))
-          .array(kTextArray, std::move(tn)));
-}
-
 SessionSummaries read_session_summaries(Connection& c, const std::string& fingerprint,
                                         const std::string& statistic,
                                         const SessionSelection& selection) {
   std::string sql =
       "SELECT session, windows, unit_score, coverage_slack FROM session_summaries s "
-      "WHERE fingerprint = $1 AND statistic = $2 AND windows > 0 ";  // > 0: see session_days
+      "WHERE fingerprint = $1 AND statistic = $2 AND windows > 0 ";  // > 0: rows of schema 3 made
+                                                                     // before their windows
   Params p;
   p.text(fingerprint).text(statistic);
   if (const auto* list = std::get_if<SessionList>(&selection)) {

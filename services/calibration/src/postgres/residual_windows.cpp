@@ -1,0 +1,363 @@
+#include "postgres/residual_windows.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <string>
+#include <tuple>
+
+#include "clearcert/error.hpp"
+#include "postgres/copy_in.hpp"
+#include "session_summary.hpp"
+
+namespace clearcert::calibration::postgres {
+
+const std::vector<std::string_view>& residual_window_migration() {
+  static const std::vector<std::string_view> kStatements = {
+      // Ids in the heap's order for the rows there are, then in arrival order.
+      R"sql(ALTER TABLE session_summaries ADD COLUMN id BIGINT GENERATED ALWAYS AS IDENTITY)sql",
+      R"sql(ALTER TABLE session_summaries ADD CONSTRAINT session_summaries_id UNIQUE (id))sql",
+      // Fixed-width columns first, so that no row carries alignment padding.
+      R"sql(CREATE TABLE residual_windows (
+            session_id BIGINT NOT NULL,  -- session_summaries.id
+            window_index BIGINT NOT NULL,
+            day BIGINT NOT NULL,         -- session_summaries.first_day of the session
+            plan_time_margin DOUBLE PRECISION NOT NULL,
+            realized_certified_margin DOUBLE PRECISION NOT NULL,
+            realized_distance DOUBLE PRECISION NOT NULL,
+            plan_time DOUBLE PRECISION NOT NULL,
+            received_at_unix_ms BIGINT NOT NULL,
+            vehicle TEXT NOT NULL,
+            site TEXT COLLATE "C" NOT NULL,
+            city TEXT COLLATE "C" NOT NULL,
+            PRIMARY KEY (session_id, window_index, day))
+            PARTITION BY RANGE (day))sql",
+      // Same lock, now making partitions of residual_windows.
+      R"sql(CREATE OR REPLACE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
+            LANGUAGE plpgsql AS $$
+            BEGIN
+              PERFORM pg_advisory_xact_lock(1668047713, 2);
+              EXECUTE format('CREATE TABLE IF NOT EXISTS %I PARTITION OF residual_windows '
+                             'FOR VALUES FROM (%s) TO (%s)', 'residual_windows_' || d, d, d + 1);
+            END $$)sql",
+      R"sql(SELECT clearcert_residual_partition(d)
+            FROM (SELECT DISTINCT day FROM residuals) AS u(d))sql",
+      R"sql(INSERT INTO residual_windows
+            SELECT s.id, r.window_index, r.day, r.plan_time_margin, r.realized_certified_margin,
+                   r.realized_distance, r.plan_time, r.received_at_unix_ms, r.vehicle, r.site,
+                   r.city
+            FROM residuals r
+            JOIN session_summaries s ON s.fingerprint = r.fingerprint
+              AND s.statistic = r.statistic AND s.session = r.session
+            ORDER BY s.id, r.window_index)sql",
+      // As in migration 3: a window without a summary stops the migration, rolled back.
+      R"sql(DO $$ BEGIN
+              IF (SELECT count(*) FROM residuals) <> (SELECT count(*) FROM residual_windows) THEN
+                RAISE EXCEPTION 'migration 4: residual windows without a session summary';
+              END IF;
+            END $$)sql",
+      R"sql(DROP TABLE residuals)sql",
+      // The rows with their names, in the columns of the table before (operators' SQL).
+      R"sql(CREATE VIEW residuals AS
+            SELECT s.fingerprint, s.statistic, s.session, w.window_index, w.vehicle,
+                   w.plan_time_margin, w.realized_certified_margin, w.realized_distance,
+                   w.plan_time, w.site, w.city, w.received_at_unix_ms, w.day
+            FROM residual_windows w JOIN session_summaries s ON s.id = w.session_id)sql",
+  };
+  return kStatements;
+}
+
+namespace {
+
+// What the store reads back for a value: −0.0 as 0.0, as SQLite does (postgres_store.cpp).
+double as_read(double value) { return value == 0 ? 0.0 : value; }
+
+// Byte order (std::string compares as unsigned char): the "C" collation of the keys.
+int compare_session(const ResidualRecord& a, const ResidualRecord& b) {
+  if (const int k = a.fingerprint.compare(b.fingerprint)) return k;
+  if (const int k = a.statistic.compare(b.statistic)) return k;
+  return a.session.compare(b.session);
+}
+
+// One session of the batch: its records are order[begin, end), by window.
+struct Run {
+  std::size_t begin = 0;
+  std::size_t end = 0;
+  std::int64_t id = 0;
+  std::int64_t day = 0;
+  bool known = false;    // its row was made (1.) or read (2.)
+  bool existed = false;  // read (2.): stored before this batch
+  bool retired = false;
+  SessionAccumulator stored;  // what the windows to store add to its summary
+};
+
+const std::string kCreate =
+    "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
+    "coverage_slack, first_plan_time, last_plan_time, first_day) "
+    "SELECT f, s, se, n, score, slack, t0, t1, $9 FROM unnest($1::text[], $2::text[], "
+    "$3::text[], $4::int8[], $5::float8[], $6::float8[], $7::float8[], $8::float8[]) "
+    "AS u(f, s, se, n, score, slack, t0, t1) "
+    "ON CONFLICT (fingerprint, statistic, session) DO NOTHING "
+    "RETURNING fingerprint, statistic, session, id";
+
+const std::string kLock =
+    "SELECT a.fingerprint, a.statistic, a.session, a.id, a.first_day, a.retired::int4 "
+    "FROM session_summaries a JOIN unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
+    "ON a.fingerprint = u.f AND a.statistic = u.s AND a.session = u.se "
+    "ORDER BY a.fingerprint, a.statistic, a.session FOR NO KEY UPDATE OF a";
+
+const std::string kStoredAlready =
+    "SELECT w.session_id, w.window_index FROM unnest($1::int8[], $2::int8[], $3::int8[]) "
+    "AS u(id, w, d) JOIN residual_windows w ON w.session_id = u.id AND w.window_index = u.w "
+    "AND w.day = u.d";
+
+const std::string kAddToSessions =
+    "WITH tags AS (INSERT INTO session_tags (fingerprint, statistic, tag_key, value, session) "
+    "SELECT * FROM unnest($1::text[], $2::text[], $3::text[], $4::text[], $5::text[]) "
+    "ON CONFLICT DO NOTHING) "
+    "UPDATE session_summaries a SET windows = a.windows + u.n, "
+    "unit_score = GREATEST(a.unit_score, u.score), "
+    "coverage_slack = LEAST(a.coverage_slack, u.slack), "
+    "first_plan_time = LEAST(a.first_plan_time, u.t0), "
+    "last_plan_time = GREATEST(a.last_plan_time, u.t1) "
+    "FROM unnest($6::int8[], $7::int8[], $8::float8[], $9::float8[], $10::float8[], "
+    "$11::float8[]) AS u(id, n, score, slack, t0, t1) WHERE a.id = u.id";
+
+constexpr std::string_view kColumns =
+    "session_id, window_index, day, plan_time_margin, realized_certified_margin, "
+    "realized_distance, plan_time, received_at_unix_ms, vehicle, site, city";
+
+}  // namespace
+
+SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> records,
+                            std::int64_t today, std::int64_t now) {
+  const std::size_t n = records.size();
+  // Records by key; equal keys stay in batch order, so the first of them is the one kept.
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const int k = compare_session(records[a], records[b]);
+    return k != 0 ? k < 0 : records[a].window < records[b].window;
+  });
+  std::vector<char> keep(n, 0);  // by record: to be stored
+  std::vector<Run> runs;
+  for (std::size_t i = 0; i < n; ++i) {
+    const ResidualRecord& r = records[order[i]];
+    if (i == 0 || compare_session(r, records[order[i - 1]]) != 0) {
+      runs.emplace_back();
+      runs.back().begin = i;
+      keep[order[i]] = 1;
+    } else {
+      keep[order[i]] = r.window != records[order[i - 1]].window ? 1 : 0;
+    }
+    runs.back().end = i + 1;
+  }
+  auto accumulate = [&](Run& run) {
+    run.stored = {};
+    try {
+      for (std::size_t i = run.begin; i < run.end; ++i) {
+        const ResidualRecord& r = records[order[i]];
+        if (keep[order[i]]) {
+          run.stored.add(r.plan_time_margin, r.realized_certified_margin, r.realized_distance,
+                         r.plan_time);
+        }
+      }
+    } catch (const InvalidArgument& e) {  // a value the service's validation refuses (NaN)
+      throw StoreError(c.name() + ": " + e.what());
+    }
+  };
+  for (Run& run : runs) accumulate(run);
+  auto first = [&](const Run& run) -> const ResidualRecord& { return records[order[run.begin]]; };
+  auto run_of = [&](std::string_view f, std::string_view s, std::string_view se) -> Run& {
+    const auto at = std::lower_bound(runs.begin(), runs.end(), std::tie(f, s, se),
+                                     [&](const Run& run, const auto& key) {
+                                       const ResidualRecord& r = first(run);
+                                       return std::tie(r.fingerprint, r.statistic, r.session) < key;
+                                     });
+    if (at == runs.end() || first(*at).fingerprint != f || first(*at).statistic != s ||
+        first(*at).session != se) {
+      throw StoreError(c.name() + ": a session row for a session not in the batch");
+    }
+    return *at;
+  };
+  auto keys = [&](bool only_unknown) {
+    std::size_t m = 0;
+    for (const Run& run : runs) m += !only_unknown || !run.known ? 1 : 0;
+    ArrayParam f(kText, m), s(kText, m), se(kText, m);
+    for (const Run& run : runs) {
+      if (only_unknown && run.known) continue;
+      f.add(std::string_view(first(run).fingerprint));
+      s.add(std::string_view(first(run).statistic));
+      se.add(std::string_view(first(run).session));
+    }
+    Params p;
+    p.array(kTextArray, std::move(f))
+        .array(kTextArray, std::move(s))
+        .array(kTextArray, std::move(se));
+    return p;
+  };
+
+  // 1. New sessions, with the summary of all their windows (rows in key order).
+  {
+    const std::size_t m = runs.size();
+    ArrayParam windows(kInt8, m), scores(kFloat8, m), slacks(kFloat8, m), firsts(kFloat8, m),
+        lasts(kFloat8, m);
+    for (const Run& run : runs) {
+      windows.add(static_cast<std::int64_t>(run.stored.windows));
+      scores.add(run.stored.unit_score);
+      slacks.add(run.stored.coverage_slack);
+      firsts.add(run.stored.first_plan_time);
+      lasts.add(run.stored.last_plan_time);
+    }
+    Params p = keys(false);
+    p.array(kInt8Array, std::move(windows))
+        .array(kFloat8Array, std::move(scores))
+        .array(kFloat8Array, std::move(slacks))
+        .array(kFloat8Array, std::move(firsts))
+        .array(kFloat8Array, std::move(lasts))
+        .int64(today);
+    const Result made = c.exec(kCreate, p);
+    for (int i = 0; i < made.rows(); ++i) {
+      Run& run = run_of(made.text(i, 0), made.text(i, 1), made.text(i, 2));
+      run.known = true;
+      run.id = made.int64(i, 3);
+      run.day = today;
+    }
+  }
+
+  // 2. and 3. The sessions stored before: locked, and their windows already stored found.
+  std::vector<std::size_t> existing;  // indexes into runs, by id
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (!runs[i].known) existing.push_back(i);
+  }
+  if (!existing.empty()) {
+    const Result locked = c.exec(kLock, keys(true));
+    if (static_cast<std::size_t>(locked.rows()) != existing.size()) {
+      throw StoreError(c.name() + ": a session of the batch has no summary row");
+    }
+    std::size_t probes = 0;
+    for (int i = 0; i < locked.rows(); ++i) {
+      Run& run = run_of(locked.text(i, 0), locked.text(i, 1), locked.text(i, 2));
+      run.known = true;
+      run.existed = true;
+      run.id = locked.int64(i, 3);
+      run.day = locked.int64(i, 4);
+      run.retired = locked.int64(i, 5) != 0;
+      for (std::size_t j = run.begin; j < run.end; ++j) {
+        // A retired session's windows are gone on purpose: nothing sent now is new.
+        if (run.retired) keep[order[j]] = 0;
+        probes += keep[order[j]];
+      }
+    }
+    std::sort(existing.begin(), existing.end(),
+              [&](std::size_t a, std::size_t b) { return runs[a].id < runs[b].id; });
+    if (probes > 0) {
+      ArrayParam ids(kInt8, probes), windows(kInt8, probes), days(kInt8, probes);
+      for (const std::size_t e : existing) {
+        const Run& run = runs[e];
+        for (std::size_t j = run.begin; j < run.end; ++j) {
+          if (!keep[order[j]]) continue;
+          ids.add(run.id);
+          windows.add(std::int64_t{records[order[j]].window});
+          days.add(run.day);
+        }
+      }
+      const Result found = c.exec(kStoredAlready, Params()
+                                                      .array(kInt8Array, std::move(ids))
+                                                      .array(kInt8Array, std::move(windows))
+                                                      .array(kInt8Array, std::move(days)));
+      for (int i = 0; i < found.rows(); ++i) {
+        const std::int64_t id = found.int64(i, 0);
+        const auto e =
+            std::lower_bound(existing.begin(), existing.end(), id,
+                             [&](std::size_t x, std::int64_t v) { return runs[x].id < v; });
+        if (e == existing.end() || runs[*e].id != id) {
+          throw StoreError(c.name() + ": a stored window of a session not in the batch");
+        }
+        const Run& run = runs[*e];
+        const auto w = static_cast<std::uint32_t>(found.int64(i, 1));
+        // The kept record of a window is the first of its window in the run.
+        const auto at = std::lower_bound(
+            order.begin() + static_cast<std::ptrdiff_t>(run.begin),
+            order.begin() + static_cast<std::ptrdiff_t>(run.end), w,
+            [&](std::uint32_t x, std::uint32_t v) { return records[x].window < v; });
+        if (at != order.begin() + static_cast<std::ptrdiff_t>(run.end)) keep[*at] = 0;
+      }
+    }
+    for (const std::size_t e : existing) accumulate(runs[e]);
+  }
+
+  // 4. The windows to store, in key order.
+  std::uint64_t stored = 0;
+  for (const char k : keep) stored += k ? 1 : 0;
+  if (stored == 0) return {0, n};
+  {
+    CopyIn copy(c, "residual_windows", kColumns);
+    for (const Run& run : runs) {
+      for (std::size_t j = run.begin; j < run.end; ++j) {
+        if (!keep[order[j]]) continue;
+        const ResidualRecord& r = records[order[j]];
+        copy.row(11).int64(run.id).int64(std::int64_t{r.window}).int64(run.day);
+        copy.float8(as_read(r.plan_time_margin))
+            .float8(as_read(r.realized_certified_margin))
+            .float8(as_read(r.realized_distance))
+            .float8(as_read(r.plan_time));
+        copy.int64(now).text(r.vehicle).text(r.site).text(r.city);
+      }
+    }
+    if (copy.finish() != stored) throw StoreError(c.name() + ": COPY stored a different count");
+  }
+
+  // 5. Tags of every session that stored a window; summaries of the sessions stored before.
+  using Tag = std::tuple<std::string_view, std::string_view, std::string_view, std::string_view,
+                         std::string_view>;  // the key order of session_tags
+  std::vector<Tag> tags;
+  std::size_t updated = 0;
+  for (const Run& run : runs) {
+    if (run.stored.windows == 0) continue;
+    updated += run.existed ? 1 : 0;
+    for (std::size_t j = run.begin; j < run.end; ++j) {
+      if (!keep[order[j]]) continue;
+      const ResidualRecord& r = records[order[j]];
+      tags.emplace_back(r.fingerprint, r.statistic, "city", r.city, r.session);
+      tags.emplace_back(r.fingerprint, r.statistic, "site", r.site, r.session);
+    }
+  }
+  std::sort(tags.begin(), tags.end());
+  tags.erase(std::unique(tags.begin(), tags.end()), tags.end());
+  ArrayParam tf(kText, tags.size()), ts(kText, tags.size()), tk(kText, tags.size()),
+      tv(kText, tags.size()), tn(kText, tags.size());
+  for (const auto& [f, s, k, v, session] : tags) {
+    tf.add(f);
+    ts.add(s);
+    tk.add(k);
+    tv.add(v);
+    tn.add(session);
+  }
+  ArrayParam ids(kInt8, updated), windows(kInt8, updated), scores(kFloat8, updated),
+      slacks(kFloat8, updated), firsts(kFloat8, updated), lasts(kFloat8, updated);
+  for (const std::size_t e : existing) {  // by id: the rows' lock order does not matter, held
+    const Run& run = runs[e];
+    if (run.stored.windows == 0) continue;
+    ids.add(run.id);
+    windows.add(static_cast<std::int64_t>(run.stored.windows));
+    scores.add(run.stored.unit_score);
+    slacks.add(run.stored.coverage_slack);
+    firsts.add(run.stored.first_plan_time);
+    lasts.add(run.stored.last_plan_time);
+  }
+  c.exec(kAddToSessions, Params()
+                             .array(kTextArray, std::move(tf))
+                             .array(kTextArray, std::move(ts))
+                             .array(kTextArray, std::move(tk))
+                             .array(kTextArray, std::move(tv))
+                             .array(kTextArray, std::move(tn))
+                             .array(kInt8Array, std::move(ids))
+                             .array(kInt8Array, std::move(windows))
+                             .array(kFloat8Array, std::move(scores))
+                             .array(kFloat8Array, std::move(slacks))
+                             .array(kFloat8Array, std::move(firsts))
+                             .array(kFloat8Array, std::move(lasts)));
+  return {stored, n - stored};
+}
+
+}  // namespace clearcert::calibration::postgres

@@ -1,0 +1,40 @@
+// The PostgreSQL store's raw windows keyed by integers (migration 4), and the batch ingest over
+// them. A session's summary row (session_summaries) carries its integer id, its day and its
+// retirement; `residual_windows` is keyed by (session_id, window_index, day), partitioned by
+// day, and the view `residuals` shows the rows with their names, as before the migration.
+//
+// One batch, in the caller's transaction, at most five statements whatever its size:
+//   1. the batch's sessions that are new get their summary row, final values included, with
+//      today's day (INSERT ... ON CONFLICT DO NOTHING RETURNING id): a new session's windows
+//      are all stored, so its summary is known before they go in;
+//   2. the others are read with their rows locked in key order (FOR NO KEY UPDATE);
+//   3. of their windows, those already stored are looked up by key (first write wins);
+//   4. the windows to store go in by one COPY (binary), with no ON CONFLICT: every session of
+//      the batch is held by this transaction from 1./2. to the commit (a new row blocks a
+//      concurrent insert of the same key until the commit; the lock blocks other batches and
+//      retirement), so no other transaction can add a window of these sessions meanwhile;
+//   5. the existing sessions' summaries take the new windows, and every session its new tags.
+// Steps 2 and 3 run only when some session is not new, 5 only when a window was stored.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "clearcert/calibration/store.hpp"
+#include "clearcert/calibration/types.hpp"
+#include "postgres/connection.hpp"
+
+namespace clearcert::calibration::postgres {
+
+// Migration 4: session ids on session_summaries, residual_windows keyed by them (the rows of
+// `residuals` moved over, partition by partition), the `residuals` view.
+const std::vector<std::string_view>& residual_window_migration();
+
+// Stores `records` (rows received at `now`; new sessions belong to `today`, whose partition
+// must exist) and upkeeps the summaries and tags, inside the caller's transaction.
+SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> records,
+                            std::int64_t today, std::int64_t now);
+
+}  // namespace clearcert::calibration::postgres
