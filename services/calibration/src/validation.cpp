@@ -28,6 +28,15 @@ void validate_id(const std::string& value, const std::string& field) {
   require(is_id(value), field, "must be at most 128 printable ASCII characters without spaces");
 }
 
+// Every check of validate_record but the statistic's, without naming a field: the common case
+// costs no string (a field name per check was 9 strings and about 6 allocations per record).
+bool plainly_valid(const ResidualRecord& r) {
+  return is_id(r.fingerprint) && is_id(r.vehicle) && is_id(r.session) &&
+         std::isfinite(r.plan_time_margin) && std::isfinite(r.realized_certified_margin) &&
+         std::isfinite(r.realized_distance) && std::isfinite(r.plan_time) && is_tag(r.site) &&
+         is_tag(r.city);
+}
+
 }  // namespace
 
 void validate_fingerprint(const std::string& fingerprint, const std::string& field) {
@@ -43,6 +52,13 @@ std::string canonical_statistic(const std::string& name, const std::string& fiel
 }
 
 void validate_record(ResidualRecord& r, std::size_t index, StatisticNames& names) {
+  if (plainly_valid(r)) {
+    if (const auto known = names.find(r.statistic); known != names.end()) {
+      if (r.statistic != known->second) r.statistic = known->second;
+      return;
+    }
+  }
+  // Something to refuse, or a statistic seen first: the checks again, with field names.
   const std::string at = "records[" + std::to_string(index) + "].";
   validate_fingerprint(r.fingerprint, at + "fingerprint");
   auto known = names.find(r.statistic);

@@ -78,8 +78,8 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
                                         const SessionSelection& selection) {
   std::string sql =
       "SELECT session, windows, unit_score, coverage_slack FROM session_summaries s "
-      "WHERE fingerprint = $1 AND statistic = $2 AND windows > 0 ";  // > 0: rows of schema 3 made
-                                                                     // before their windows
+      "WHERE fingerprint = $1 AND statistic = $2 AND windows > 0 ";
+  // windows > 0: schema 3 made a new session's row before its windows, in the same transaction.
   Params p;
   p.text(fingerprint).text(statistic);
   if (const auto* list = std::get_if<SessionList>(&selection)) {
