@@ -3,9 +3,11 @@
 //   1. GetCalibration latency through one replica: p50 / p99 / max over sequential calls;
 //   2. ingest with durable acknowledgements (synchronous_commit on, fsync on): the same rows
 //      through 2 in-process replicas serving one database, 4 clients (2 per replica) sending
-//      1 000-row batches — side by side with a raw COPY of the same rows into a plain table of
-//      the same columns on the same server, 4 connections, one 1 000-row COPY per transaction —
-//      and the bytes on disk per residual;
+//      1 000-row batches — side by side with raw COPYs of the same rows on the same server, 4
+//      connections, one 1 000-row COPY per transaction: into a table of the text-keyed columns
+//      and primary key the store had up to schema 3, and into a table of the store's columns
+//      since schema 4 (integer session ids, which that client hands out itself) — and the
+//      bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
 #include <libpq-fe.h>
 #include <spdlog/spdlog.h>
@@ -51,9 +53,18 @@ Connection connect(const std::string& uri) {
   return c;
 }
 
-// One record as a line of COPY's text format (no value here needs escaping).
-void append_copy_line(std::string& out, const cal::ResidualRecord& r) {
+// One record as a line of COPY's text format (no value here needs escaping): the text-keyed
+// columns, or (session_id >= 0) the integer-keyed ones.
+void append_copy_line(std::string& out, const cal::ResidualRecord& r, long long session_id) {
   char numbers[160];
+  if (session_id >= 0) {
+    std::snprintf(numbers, sizeof numbers, "%lld\t%u\t0\t%.17g\t%.17g\t%.17g\t%.17g\t0\t",
+                  session_id, r.window, r.plan_time_margin, r.realized_certified_margin,
+                  r.realized_distance, r.plan_time);
+    out.append(numbers).append(r.vehicle).append("\t").append(r.site).append("\t");
+    out.append(r.city).append("\n");
+    return;
+  }
   std::snprintf(numbers, sizeof numbers, "\t%u\t%s\t%.17g\t%.17g\t%.17g\t%.17g\t", r.window,
                 r.vehicle.c_str(), r.plan_time_margin, r.realized_certified_margin,
                 r.realized_distance, r.plan_time);
@@ -61,13 +72,27 @@ void append_copy_line(std::string& out, const cal::ResidualRecord& r) {
   out.append(numbers).append(r.site).append("\t").append(r.city).append("\t0\n");
 }
 
-// PostgreSQL alone: COPY into a table of the store's residual columns and primary key,
-// 4 connections, one 1 000-row COPY per transaction, synchronous_commit on.
+enum class Shape { kTextKeys, kIntegerKeys };
+
+// PostgreSQL alone: COPY into a table of the store's residual columns and primary key (those
+// of schema 3, or of schema 4 with one day partition), 4 connections, one 1 000-row COPY per
+// transaction, synchronous_commit on.
 double raw_copy_rows_per_second(const std::string& uri,
-                                const std::vector<cal::ResidualRecord>& records, int writers) {
+                                const std::vector<cal::ResidualRecord>& records, int writers,
+                                Shape shape) {
+  // The rows come grouped by session: a session's id is the count of sessions before it.
+  std::vector<long long> session_ids(records.size(), -1);
+  if (shape == Shape::kIntegerKeys) {
+    long long id = 0;
+    for (std::size_t i = 0; i < records.size(); ++i) {
+      if (i > 0 && records[i].session != records[i - 1].session) ++id;
+      session_ids[i] = id;
+    }
+  }
   {
     Connection c = connect(uri);
-    exec(c.get(), R"sql(CREATE TABLE raw_residuals (
+    if (shape == Shape::kTextKeys) {
+      exec(c.get(), R"sql(CREATE TABLE raw_residuals (
            fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
            session TEXT COLLATE "C" NOT NULL, window_index BIGINT NOT NULL,
            vehicle TEXT NOT NULL, plan_time_margin DOUBLE PRECISION NOT NULL,
@@ -76,6 +101,18 @@ double raw_copy_rows_per_second(const std::string& uri,
            site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
            received_at_unix_ms BIGINT NOT NULL,
            PRIMARY KEY (fingerprint, statistic, session, window_index)))sql");
+    } else {
+      exec(c.get(), R"sql(CREATE TABLE raw_residuals (
+           session_id BIGINT NOT NULL, window_index BIGINT NOT NULL, day BIGINT NOT NULL,
+           plan_time_margin DOUBLE PRECISION NOT NULL,
+           realized_certified_margin DOUBLE PRECISION NOT NULL,
+           realized_distance DOUBLE PRECISION NOT NULL, plan_time DOUBLE PRECISION NOT NULL,
+           received_at_unix_ms BIGINT NOT NULL, vehicle TEXT NOT NULL,
+           site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
+           PRIMARY KEY (session_id, window_index, day)) PARTITION BY RANGE (day))sql");
+      exec(c.get(),
+           "CREATE TABLE raw_residuals_0 PARTITION OF raw_residuals FOR VALUES FROM (0) TO (1)");
+    }
   }
   std::atomic<std::size_t> next{0};
   std::vector<std::thread> threads;
@@ -88,7 +125,7 @@ double raw_copy_rows_per_second(const std::string& uri,
       for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
         buffer.clear();
         for (std::size_t j = i; j < std::min(records.size(), i + 1000); ++j)
-          append_copy_line(buffer, records[j]);
+          append_copy_line(buffer, records[j], session_ids[j]);
         exec(c.get(), "BEGIN");
         std::unique_ptr<PGresult, decltype(&PQclear)> r(
             PQexec(c.get(), "COPY raw_residuals FROM STDIN"), &PQclear);
@@ -164,19 +201,23 @@ int main(int argc, char** argv) {
   const auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
   const double n = static_cast<double>(records.size());
   const double cpu0 = cpu_seconds();
-  const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, 4);
+  const double raw =
+      raw_copy_rows_per_second(server.create_database("raw"), records, 4, Shape::kTextKeys);
+  const double raw_ids =
+      raw_copy_rows_per_second(server.create_database("raw_ids"), records, 4, Shape::kIntegerKeys);
   const double cpu1 = cpu_seconds();
   const std::string service_uri = server.create_database("service");
   const double service = service_rows_per_second(service_uri, records, 4);
   const double cpu2 = cpu_seconds();
   std::printf(
       "ingest CPU in this process (clients and replicas; the PostgreSQL backends are not "
-      "counted): raw COPY %.2f us/row | service %.2f us/row\n",
-      (cpu1 - cpu0) / n * 1e6, (cpu2 - cpu1) / n * 1e6);
+      "counted): raw COPY %.2f us/row (both) | service %.2f us/row\n",
+      (cpu1 - cpu0) / (2 * n) * 1e6, (cpu2 - cpu1) / n * 1e6);
   std::printf(
-      "ingest, durable acks, 1000-row batches: raw COPY (4 connections) %.0f rows/s | service (2 "
-      "replicas, 4 clients) %.0f rows/s | service/raw %.2f\n",
-      raw, service, service / raw);
+      "ingest, durable acks, 1000-row batches: raw COPY (4 connections), text keys %.0f rows/s, "
+      "integer keys %.0f rows/s | service (2 replicas, 4 clients) %.0f rows/s | service/raw "
+      "%.2f (text keys), %.2f (integer keys)\n",
+      raw, raw_ids, service, service / raw, service / raw_ids);
   {
     // On-disk cost: the whole database (tables, indexes, TOAST, summaries) after the ingest, less
     // an empty store's, per residual; after a CHECKPOINT so that nothing waits in the WAL only.

@@ -159,6 +159,17 @@ const std::vector<std::string>& postgres_schema_3_from_4() {
       "DROP TABLE residual_windows",
       "ALTER TABLE residuals_v3 RENAME TO residuals",
       "ALTER INDEX residuals_v3_pkey RENAME TO residuals_pkey",
+      R"sql(CREATE TABLE session_tags_v3 (
+            fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+            tag_key TEXT COLLATE "C" NOT NULL, value TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL,
+            PRIMARY KEY (fingerprint, statistic, tag_key, value, session)))sql",
+      R"sql(INSERT INTO session_tags_v3
+            SELECT s.fingerprint, s.statistic, t.tag_key, t.value, s.session
+            FROM session_tags t JOIN session_summaries s ON s.id = t.session_id)sql",
+      "DROP TABLE session_tags",
+      "ALTER TABLE session_tags_v3 RENAME TO session_tags",
+      "ALTER INDEX session_tags_v3_pkey RENAME TO session_tags_pkey",
       "ALTER TABLE session_summaries DROP COLUMN id",
       R"sql(CREATE OR REPLACE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
             LANGUAGE plpgsql AS $$

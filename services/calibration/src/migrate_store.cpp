@@ -57,11 +57,13 @@ const std::vector<std::string>& derived_fills() {
             FROM migrated_residuals GROUP BY fingerprint, statistic, session
             ORDER BY fingerprint, statistic, session)sql",
       R"sql(INSERT INTO session_tags
-            SELECT DISTINCT fingerprint, statistic, 'site', site, session
-            FROM migrated_residuals)sql",
+            SELECT DISTINCT 'site', r.site, s.id FROM migrated_residuals r
+            JOIN session_summaries s ON s.fingerprint = r.fingerprint
+              AND s.statistic = r.statistic AND s.session = r.session)sql",
       R"sql(INSERT INTO session_tags
-            SELECT DISTINCT fingerprint, statistic, 'city', city, session
-            FROM migrated_residuals)sql",
+            SELECT DISTINCT 'city', r.city, s.id FROM migrated_residuals r
+            JOIN session_summaries s ON s.fingerprint = r.fingerprint
+              AND s.statistic = r.statistic AND s.session = r.session)sql",
       R"sql(INSERT INTO residual_windows (session_id, window_index, day, plan_time_margin,
               realized_certified_margin, realized_distance, plan_time, received_at_unix_ms,
               vehicle, site, city)

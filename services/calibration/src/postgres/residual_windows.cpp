@@ -56,6 +56,20 @@ const std::vector<std::string_view>& residual_window_migration() {
               END IF;
             END $$)sql",
       R"sql(DROP TABLE residuals)sql",
+      // Tags by session id: a new session's tags go in at the right end of their (key, value).
+      R"sql(CREATE TABLE session_tags_by_id (
+            tag_key TEXT COLLATE "C" NOT NULL,
+            value TEXT COLLATE "C" NOT NULL,
+            session_id BIGINT NOT NULL,  -- session_summaries.id
+            PRIMARY KEY (tag_key, value, session_id)))sql",
+      R"sql(INSERT INTO session_tags_by_id
+            SELECT t.tag_key, t.value, s.id FROM session_tags t
+            JOIN session_summaries s ON s.fingerprint = t.fingerprint
+              AND s.statistic = t.statistic AND s.session = t.session
+            ORDER BY 1, 2, 3)sql",
+      R"sql(DROP TABLE session_tags)sql",
+      R"sql(ALTER TABLE session_tags_by_id RENAME TO session_tags)sql",
+      R"sql(ALTER INDEX session_tags_by_id_pkey RENAME TO session_tags_pkey)sql",
       // The rows with their names, in the columns of the table before (operators' SQL).
       R"sql(CREATE VIEW residuals AS
             SELECT s.fingerprint, s.statistic, s.session, w.window_index, w.vehicle,
@@ -111,16 +125,15 @@ const std::string kStoredAlready =
     "AND w.day = u.d";
 
 const std::string kAddToSessions =
-    "WITH tags AS (INSERT INTO session_tags (fingerprint, statistic, tag_key, value, session) "
-    "SELECT * FROM unnest($1::text[], $2::text[], $3::text[], $4::text[], $5::text[]) "
-    "ON CONFLICT DO NOTHING) "
+    "WITH tags AS (INSERT INTO session_tags (tag_key, value, session_id) "
+    "SELECT * FROM unnest($1::text[], $2::text[], $3::int8[]) ON CONFLICT DO NOTHING) "
     "UPDATE session_summaries a SET windows = a.windows + u.n, "
     "unit_score = GREATEST(a.unit_score, u.score), "
     "coverage_slack = LEAST(a.coverage_slack, u.slack), "
     "first_plan_time = LEAST(a.first_plan_time, u.t0), "
     "last_plan_time = GREATEST(a.last_plan_time, u.t1) "
-    "FROM unnest($6::int8[], $7::int8[], $8::float8[], $9::float8[], $10::float8[], "
-    "$11::float8[]) AS u(id, n, score, slack, t0, t1) WHERE a.id = u.id";
+    "FROM unnest($4::int8[], $5::int8[], $6::float8[], $7::float8[], $8::float8[], "
+    "$9::float8[]) AS u(id, n, score, slack, t0, t1) WHERE a.id = u.id";
 
 constexpr std::string_view kColumns =
     "session_id, window_index, day, plan_time_margin, realized_certified_margin, "
@@ -308,8 +321,7 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   }
 
   // 5. Tags of every session that stored a window; summaries of the sessions stored before.
-  using Tag = std::tuple<std::string_view, std::string_view, std::string_view, std::string_view,
-                         std::string_view>;  // the key order of session_tags
+  using Tag = std::tuple<std::string_view, std::string_view, std::int64_t>;  // key order
   std::vector<Tag> tags;
   std::size_t updated = 0;
   for (const Run& run : runs) {
@@ -318,20 +330,17 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     for (std::size_t j = run.begin; j < run.end; ++j) {
       if (!keep[order[j]]) continue;
       const ResidualRecord& r = records[order[j]];
-      tags.emplace_back(r.fingerprint, r.statistic, "city", r.city, r.session);
-      tags.emplace_back(r.fingerprint, r.statistic, "site", r.site, r.session);
+      tags.emplace_back("city", r.city, run.id);
+      tags.emplace_back("site", r.site, run.id);
     }
   }
   std::sort(tags.begin(), tags.end());
   tags.erase(std::unique(tags.begin(), tags.end()), tags.end());
-  ArrayParam tf(kText, tags.size()), ts(kText, tags.size()), tk(kText, tags.size()),
-      tv(kText, tags.size()), tn(kText, tags.size());
-  for (const auto& [f, s, k, v, session] : tags) {
-    tf.add(f);
-    ts.add(s);
+  ArrayParam tk(kText, tags.size()), tv(kText, tags.size()), tn(kInt8, tags.size());
+  for (const auto& [k, v, id] : tags) {
     tk.add(k);
     tv.add(v);
-    tn.add(session);
+    tn.add(id);
   }
   ArrayParam ids(kInt8, updated), windows(kInt8, updated), scores(kFloat8, updated),
       slacks(kFloat8, updated), firsts(kFloat8, updated), lasts(kFloat8, updated);
@@ -346,11 +355,9 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     lasts.add(run.stored.last_plan_time);
   }
   c.exec(kAddToSessions, Params()
-                             .array(kTextArray, std::move(tf))
-                             .array(kTextArray, std::move(ts))
                              .array(kTextArray, std::move(tk))
                              .array(kTextArray, std::move(tv))
-                             .array(kTextArray, std::move(tn))
+                             .array(kInt8Array, std::move(tn))
                              .array(kInt8Array, std::move(ids))
                              .array(kInt8Array, std::move(windows))
                              .array(kFloat8Array, std::move(scores))

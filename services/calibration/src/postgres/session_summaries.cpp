@@ -89,8 +89,8 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
     p.array(kTextArray, std::move(listed));
   } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
     sql.append(
-        "AND EXISTS (SELECT 1 FROM session_tags t WHERE t.fingerprint = $1 "
-        "AND t.statistic = $2 AND t.tag_key = $3 AND t.value = $4 AND t.session = s.session) ");
+        "AND EXISTS (SELECT 1 FROM session_tags t WHERE t.tag_key = $3 AND t.value = $4 "
+        "AND t.session_id = s.id) ");
     p.text(tag->key).text(tag->value);
   } else if (const auto* range = std::get_if<TimeRange>(&selection)) {
     sql.append("AND first_plan_time >= $3 AND last_plan_time < $4 ");
