@@ -9,6 +9,8 @@
 //      since schema 4 (integer session ids, which that client hands out itself) — and the
 //      bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
+// --spread-sessions sends the ingest window by window, so that most batches add windows to
+// sessions stored before (the store then looks up which of them it holds already).
 #include <libpq-fe.h>
 #include <spdlog/spdlog.h>
 
@@ -18,7 +20,9 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <string_view>
 #include <thread>
+#include <unordered_map>
 
 #include "bench_support.hpp"
 #include "clearcert/calibration/client.hpp"
@@ -80,13 +84,13 @@ enum class Shape { kTextKeys, kIntegerKeys };
 double raw_copy_rows_per_second(const std::string& uri,
                                 const std::vector<cal::ResidualRecord>& records, int writers,
                                 Shape shape) {
-  // The rows come grouped by session: a session's id is the count of sessions before it.
+  // A session's id: the count of sessions that came before it, as the store hands them out.
   std::vector<long long> session_ids(records.size(), -1);
   if (shape == Shape::kIntegerKeys) {
-    long long id = 0;
+    std::unordered_map<std::string_view, long long> ids;
     for (std::size_t i = 0; i < records.size(); ++i) {
-      if (i > 0 && records[i].session != records[i - 1].session) ++id;
-      session_ids[i] = id;
+      session_ids[i] =
+          ids.emplace(records[i].session, static_cast<long long>(ids.size())).first->second;
     }
   }
   {
@@ -177,6 +181,10 @@ int main(int argc, char** argv) {
   app.add_option("--ingest", ingest, "residuals for the ingest comparison")->capture_default_str();
   app.add_option("--units", units, "stored units for FreezeVersion")->capture_default_str();
   app.add_option("--gets", gets, "GetCalibration calls")->capture_default_str();
+  bool spread = false;
+  app.add_flag("--spread-sessions", spread,
+               "ingest window by window (each batch: one window of 1 000 sessions, each session "
+               "in 10 batches) rather than session by session");
   CLI11_PARSE(app, argc, argv);
   if (const auto why = cal::testing::PostgresServer::unavailable()) {
     std::fprintf(stderr, "fleet_bench: no PostgreSQL server can run here: %s\n", why->c_str());
@@ -198,7 +206,13 @@ int main(int argc, char** argv) {
   }
 
   // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
-  const auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
+  auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
+  if (spread) {  // a session's windows in 10 batches: 9 of them find it stored before
+    std::stable_sort(records.begin(), records.end(),
+                     [](const cal::ResidualRecord& a, const cal::ResidualRecord& b) {
+                       return a.window < b.window;
+                     });
+  }
   const double n = static_cast<double>(records.size());
   const double cpu0 = cpu_seconds();
   const double raw =

@@ -303,6 +303,12 @@ void expect_same_rows(const std::filesystem::path& db, const std::string& uri) {
   const Rows rows = sqlite_rows(db, residuals);
   EXPECT_EQ(rows.size(), 3 * records_for("x", 0).size());
   EXPECT_EQ(pg_rows(uri, residuals), rows);
+  // What ingest relies on to look up only windows it may hold: each session's highest window.
+  EXPECT_EQ(
+      pg_rows(uri,
+              "SELECT count(*) FROM session_summaries s WHERE last_window <> "
+              "(SELECT max(window_index) FROM residual_windows w WHERE w.session_id = s.id)")[0][0],
+      "0");
   for (const std::string& sql :
        {"SELECT fingerprint, version, statistic, units, windows, created_at_unix_ms, note, "
         "selection FROM versions" +

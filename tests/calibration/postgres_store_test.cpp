@@ -456,6 +456,10 @@ TEST(PostgresStore, MigrationToIntegerKeysKeepsEveryRowAndRead) {
     EXPECT_EQ(sql.text(kRows), rows);
     EXPECT_EQ(sql.text(kSummaries), summaries);
     EXPECT_EQ(sql.text(kTags), tags);
+    EXPECT_EQ(
+        sql.text("SELECT count(*) FROM session_summaries s WHERE last_window <> "
+                 "(SELECT max(window_index) FROM residual_windows w WHERE w.session_id = s.id)"),
+        "0");
     const WindowSet after = store->list_windows(fp, "nominal", AllSessions{});
     EXPECT_EQ(after.sessions, windows.sessions);
     ASSERT_EQ(after.windows.size(), windows.windows.size());
@@ -471,6 +475,11 @@ TEST(PostgresStore, MigrationToIntegerKeysKeepsEveryRowAndRead) {
     std::vector<ResidualRecord> more = records;
     for (ResidualRecord& r : more) r.window += 1;  // window 7w + 1: new keys of the same sessions
     EXPECT_EQ(store->append_residuals(more).stored, more.size());
+    // Below the highest window stored, a session's new and re-sent windows: only the new count.
+    std::vector<ResidualRecord> gaps = records;
+    for (ResidualRecord& r : gaps) r.window += 2;
+    gaps.insert(gaps.end(), records.begin(), records.end());
+    EXPECT_EQ(store->append_residuals(gaps).stored, records.size());
     const SessionSummaries expected =
         summarize_windows(store->list_windows(fp, "cvar0.30", AllSessions{}));
     const SessionSummaries got = store->list_session_summaries(fp, "cvar0.30", AllSessions{});

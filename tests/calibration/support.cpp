@@ -170,7 +170,7 @@ const std::vector<std::string>& postgres_schema_3_from_4() {
       "DROP TABLE session_tags",
       "ALTER TABLE session_tags_v3 RENAME TO session_tags",
       "ALTER INDEX session_tags_v3_pkey RENAME TO session_tags_pkey",
-      "ALTER TABLE session_summaries DROP COLUMN id",
+      "ALTER TABLE session_summaries DROP COLUMN id, DROP COLUMN last_window",
       R"sql(CREATE OR REPLACE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
             LANGUAGE plpgsql AS $$
             BEGIN

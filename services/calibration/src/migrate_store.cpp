@@ -49,11 +49,11 @@ constexpr int kCopiedPostgresSchema = 4;
 const std::vector<std::string>& derived_fills() {
   static const std::vector<std::string> kFills = {
       R"sql(INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score,
-              coverage_slack, first_plan_time, last_plan_time, first_day)
+              coverage_slack, first_plan_time, last_plan_time, last_window, first_day)
             SELECT fingerprint, statistic, session, COUNT(*),
                    MAX(clearcert_ieee_minus(plan_time_margin, realized_certified_margin)),
                    MIN(clearcert_ieee_minus(realized_distance, plan_time_margin)),
-                   MIN(plan_time), MAX(plan_time), MIN(day)
+                   MIN(plan_time), MAX(plan_time), MAX(window_index), MIN(day)
             FROM migrated_residuals GROUP BY fingerprint, statistic, session
             ORDER BY fingerprint, statistic, session)sql",
       R"sql(INSERT INTO session_tags

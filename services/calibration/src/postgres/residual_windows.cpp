@@ -16,6 +16,8 @@ const std::vector<std::string_view>& residual_window_migration() {
       // Ids in the heap's order for the rows there are, then in arrival order.
       R"sql(ALTER TABLE session_summaries ADD COLUMN id BIGINT GENERATED ALWAYS AS IDENTITY)sql",
       R"sql(ALTER TABLE session_summaries ADD CONSTRAINT session_summaries_id UNIQUE (id))sql",
+      // The highest window stored: a batch looks up only its windows at or below it.
+      R"sql(ALTER TABLE session_summaries ADD COLUMN last_window BIGINT NOT NULL DEFAULT -1)sql",
       // Fixed-width columns first, so that no row carries alignment padding.
       R"sql(CREATE TABLE residual_windows (
             session_id BIGINT NOT NULL,  -- session_summaries.id
@@ -55,6 +57,10 @@ const std::vector<std::string_view>& residual_window_migration() {
                 RAISE EXCEPTION 'migration 4: residual windows without a session summary';
               END IF;
             END $$)sql",
+      R"sql(UPDATE session_summaries s SET last_window = m.w
+            FROM (SELECT session_id, MAX(window_index) AS w FROM residual_windows
+                  GROUP BY session_id) m
+            WHERE s.id = m.session_id)sql",
       R"sql(DROP TABLE residuals)sql",
       // Tags by session id: a new session's tags go in at the right end of their (key, value).
       R"sql(CREATE TABLE session_tags_by_id (
@@ -101,28 +107,33 @@ struct Run {
   bool known = false;    // its row was made (1.) or read (2.)
   bool existed = false;  // read (2.): stored before this batch
   bool retired = false;
-  SessionAccumulator stored;  // what the windows to store add to its summary
+  std::int64_t last_window = -1;  // the highest window stored before the batch (2.)
+  SessionAccumulator stored;      // what the windows to store add to its summary
 };
 
 const std::string kCreate =
     "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
-    "coverage_slack, first_plan_time, last_plan_time, first_day) "
-    "SELECT f, s, se, n, score, slack, t0, t1, $9 FROM unnest($1::text[], $2::text[], "
-    "$3::text[], $4::int8[], $5::float8[], $6::float8[], $7::float8[], $8::float8[]) "
-    "AS u(f, s, se, n, score, slack, t0, t1) "
+    "coverage_slack, first_plan_time, last_plan_time, last_window, first_day) "
+    "SELECT f, s, se, n, score, slack, t0, t1, w, $10 FROM unnest($1::text[], $2::text[], "
+    "$3::text[], $4::int8[], $5::float8[], $6::float8[], $7::float8[], $8::float8[], "
+    "$9::int8[]) AS u(f, s, se, n, score, slack, t0, t1, w) "
     "ON CONFLICT (fingerprint, statistic, session) DO NOTHING "
     "RETURNING fingerprint, statistic, session, id";
 
 const std::string kLock =
-    "SELECT a.fingerprint, a.statistic, a.session, a.id, a.first_day, a.retired::int4 "
+    "SELECT a.fingerprint, a.statistic, a.session, a.id, a.first_day, a.retired::int4, "
+    "a.last_window "
     "FROM session_summaries a JOIN unnest($1::text[], $2::text[], $3::text[]) AS u(f, s, se) "
     "ON a.fingerprint = u.f AND a.statistic = u.s AND a.session = u.se "
     "ORDER BY a.fingerprint, a.statistic, a.session FOR NO KEY UPDATE OF a";
 
+// A probe of the primary key per window, whatever the planner estimates for the arrays (a
+// LATERAL subquery with LIMIT is not flattened into a join that could scan a partition), and
+// only the window's day partition (run-time pruning on u.d).
 const std::string kStoredAlready =
-    "SELECT w.session_id, w.window_index FROM unnest($1::int8[], $2::int8[], $3::int8[]) "
-    "AS u(id, w, d) JOIN residual_windows w ON w.session_id = u.id AND w.window_index = u.w "
-    "AND w.day = u.d";
+    "SELECT u.id, u.w FROM unnest($1::int8[], $2::int8[], $3::int8[]) AS u(id, w, d) "
+    "CROSS JOIN LATERAL (SELECT 1 FROM residual_windows r WHERE r.session_id = u.id "
+    "AND r.window_index = u.w AND r.day = u.d LIMIT 1) AS stored";
 
 const std::string kAddToSessions =
     "WITH tags AS (INSERT INTO session_tags (tag_key, value, session_id) "
@@ -131,9 +142,10 @@ const std::string kAddToSessions =
     "unit_score = GREATEST(a.unit_score, u.score), "
     "coverage_slack = LEAST(a.coverage_slack, u.slack), "
     "first_plan_time = LEAST(a.first_plan_time, u.t0), "
-    "last_plan_time = GREATEST(a.last_plan_time, u.t1) "
+    "last_plan_time = GREATEST(a.last_plan_time, u.t1), "
+    "last_window = GREATEST(a.last_window, u.w) "
     "FROM unnest($4::int8[], $5::int8[], $6::float8[], $7::float8[], $8::float8[], "
-    "$9::float8[]) AS u(id, n, score, slack, t0, t1) WHERE a.id = u.id";
+    "$9::float8[], $10::int8[]) AS u(id, n, score, slack, t0, t1, w) WHERE a.id = u.id";
 
 constexpr std::string_view kColumns =
     "session_id, window_index, day, plan_time_margin, realized_certified_margin, "
@@ -213,8 +225,9 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   {
     const std::size_t m = runs.size();
     ArrayParam windows(kInt8, m), scores(kFloat8, m), slacks(kFloat8, m), firsts(kFloat8, m),
-        lasts(kFloat8, m);
+        lasts(kFloat8, m), highest(kInt8, m);
     for (const Run& run : runs) {
+      highest.add(std::int64_t{records[order[run.end - 1]].window});
       windows.add(static_cast<std::int64_t>(run.stored.windows));
       scores.add(run.stored.unit_score);
       slacks.add(run.stored.coverage_slack);
@@ -227,6 +240,7 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
         .array(kFloat8Array, std::move(slacks))
         .array(kFloat8Array, std::move(firsts))
         .array(kFloat8Array, std::move(lasts))
+        .array(kInt8Array, std::move(highest))
         .int64(today);
     const Result made = c.exec(kCreate, p);
     for (int i = 0; i < made.rows(); ++i) {
@@ -255,10 +269,11 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
       run.id = locked.int64(i, 3);
       run.day = locked.int64(i, 4);
       run.retired = locked.int64(i, 5) != 0;
+      run.last_window = locked.int64(i, 6);
       for (std::size_t j = run.begin; j < run.end; ++j) {
         // A retired session's windows are gone on purpose: nothing sent now is new.
         if (run.retired) keep[order[j]] = 0;
-        probes += keep[order[j]];
+        probes += keep[order[j]] && records[order[j]].window <= run.last_window ? 1 : 0;
       }
     }
     std::sort(existing.begin(), existing.end(),
@@ -268,7 +283,7 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
       for (const std::size_t e : existing) {
         const Run& run = runs[e];
         for (std::size_t j = run.begin; j < run.end; ++j) {
-          if (!keep[order[j]]) continue;
+          if (!keep[order[j]] || records[order[j]].window > run.last_window) continue;
           ids.add(run.id);
           windows.add(std::int64_t{records[order[j]].window});
           days.add(run.day);
@@ -343,10 +358,13 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     tn.add(id);
   }
   ArrayParam ids(kInt8, updated), windows(kInt8, updated), scores(kFloat8, updated),
-      slacks(kFloat8, updated), firsts(kFloat8, updated), lasts(kFloat8, updated);
+      slacks(kFloat8, updated), firsts(kFloat8, updated), lasts(kFloat8, updated),
+      highest(kInt8, updated);
   for (const std::size_t e : existing) {  // by id: the rows' lock order does not matter, held
     const Run& run = runs[e];
     if (run.stored.windows == 0) continue;
+    // The batch's highest window is stored now, or was (then GREATEST keeps last_window).
+    highest.add(std::int64_t{records[order[run.end - 1]].window});
     ids.add(run.id);
     windows.add(static_cast<std::int64_t>(run.stored.windows));
     scores.add(run.stored.unit_score);
@@ -363,7 +381,8 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
                              .array(kFloat8Array, std::move(scores))
                              .array(kFloat8Array, std::move(slacks))
                              .array(kFloat8Array, std::move(firsts))
-                             .array(kFloat8Array, std::move(lasts)));
+                             .array(kFloat8Array, std::move(lasts))
+                             .array(kInt8Array, std::move(highest)));
   return {stored, n - stored};
 }
 

@@ -8,7 +8,9 @@
 //      today's day (INSERT ... ON CONFLICT DO NOTHING RETURNING id): a new session's windows
 //      are all stored, so its summary is known before they go in;
 //   2. the others are read with their rows locked in key order (FOR NO KEY UPDATE);
-//   3. of their windows, those already stored are looked up by key (first write wins);
+//   3. of their windows at or below the highest one stored (session_summaries.last_window),
+//      those already stored are looked up by key (first write wins); windows mostly arrive
+//      in order, so a batch usually has none to look up;
 //   4. the windows to store go in by one COPY (binary), with no ON CONFLICT: every session of
 //      the batch is held by this transaction from 1./2. to the commit (a new row blocks a
 //      concurrent insert of the same key until the commit; the lock blocks other batches and
