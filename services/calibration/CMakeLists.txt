@@ -39,6 +39,7 @@ add_library(clearcert_calibration_service
   src/postgres/listener.cpp
   src/postgres/monitor_tables.cpp
   src/postgres/residual_partitions.cpp
+  src/postgres/residual_windows.cpp
   src/postgres_store.cpp
   src/retention.cpp
   src/server.cpp

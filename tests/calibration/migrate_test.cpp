@@ -326,6 +326,12 @@ void expect_same_rows(const std::filesystem::path& db, const std::string& uri) {
   const Rows rows = sqlite_rows(db, residuals);
   EXPECT_EQ(rows.size(), 3 * records_for("x", 0).size());
   EXPECT_EQ(pg_rows(uri, residuals), rows);
+  // What ingest relies on to look up only windows it may hold: each session's highest window.
+  EXPECT_EQ(
+      pg_rows(uri,
+              "SELECT count(*) FROM session_summaries s WHERE last_window <> "
+              "(SELECT max(window_index) FROM residual_windows w WHERE w.session_id = s.id)")[0][0],
+      "0");
   for (const std::string& sql :
        {"SELECT fingerprint, version, statistic, units, windows, created_at_unix_ms, note, "
         "selection FROM versions" +
@@ -438,7 +444,7 @@ TEST(MigrateStore, AFailureMidwayLeavesTheTargetAsItWas) {
     migrate_sqlite_to_postgres(db, target.uri(), {});
     FAIL() << "invalid UTF-8 was copied";
   } catch (const StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("COPY residuals"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("COPY migrated_residuals"), std::string::npos) << e.what();
   }
   EXPECT_EQ(pg_everything(target.uri()), before);
   EXPECT_TRUE(pg_rows(target.uri(), "SELECT 1 FROM versions").empty());

@@ -145,4 +145,56 @@ std::string sql_text(const std::filesystem::path& db, const std::string& sql) {
   return v;
 }
 
+const std::vector<std::string>& postgres_schema_3() {
+  static const std::vector<std::string> kStatements = {
+      // Migration 5 (the coverage monitor's tables).
+      "DROP TABLE monitors",
+      "DROP TABLE monitor_units",
+      "DELETE FROM schema_migrations WHERE version = 5",
+      // Migration 4 (integer keys).
+      R"sql(CREATE TABLE residuals_v3 (
+            fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL, window_index BIGINT NOT NULL,
+            vehicle TEXT NOT NULL, plan_time_margin DOUBLE PRECISION NOT NULL,
+            realized_certified_margin DOUBLE PRECISION NOT NULL,
+            realized_distance DOUBLE PRECISION NOT NULL, plan_time DOUBLE PRECISION NOT NULL,
+            site TEXT COLLATE "C" NOT NULL, city TEXT COLLATE "C" NOT NULL,
+            received_at_unix_ms BIGINT NOT NULL, day BIGINT NOT NULL,
+            PRIMARY KEY (fingerprint, statistic, session, window_index, day))
+            PARTITION BY RANGE (day))sql",
+      R"sql(DO $$ DECLARE d bigint; BEGIN
+              FOR d IN SELECT DISTINCT day FROM residual_windows LOOP
+                EXECUTE format('CREATE TABLE %I PARTITION OF residuals_v3 '
+                               'FOR VALUES FROM (%s) TO (%s)', 'residuals_' || d, d, d + 1);
+              END LOOP;
+            END $$)sql",
+      "INSERT INTO residuals_v3 SELECT * FROM residuals",
+      "DROP VIEW residuals",
+      "DROP TABLE residual_windows",
+      "ALTER TABLE residuals_v3 RENAME TO residuals",
+      "ALTER INDEX residuals_v3_pkey RENAME TO residuals_pkey",
+      R"sql(CREATE TABLE session_tags_v3 (
+            fingerprint TEXT COLLATE "C" NOT NULL, statistic TEXT COLLATE "C" NOT NULL,
+            tag_key TEXT COLLATE "C" NOT NULL, value TEXT COLLATE "C" NOT NULL,
+            session TEXT COLLATE "C" NOT NULL,
+            PRIMARY KEY (fingerprint, statistic, tag_key, value, session)))sql",
+      R"sql(INSERT INTO session_tags_v3
+            SELECT s.fingerprint, s.statistic, t.tag_key, t.value, s.session
+            FROM session_tags t JOIN session_summaries s ON s.id = t.session_id)sql",
+      "DROP TABLE session_tags",
+      "ALTER TABLE session_tags_v3 RENAME TO session_tags",
+      "ALTER INDEX session_tags_v3_pkey RENAME TO session_tags_pkey",
+      "ALTER TABLE session_summaries DROP COLUMN id, DROP COLUMN last_window",
+      R"sql(CREATE OR REPLACE FUNCTION clearcert_residual_partition(d bigint) RETURNS void
+            LANGUAGE plpgsql AS $$
+            BEGIN
+              PERFORM pg_advisory_xact_lock(1668047713, 2);
+              EXECUTE format('CREATE TABLE IF NOT EXISTS %I PARTITION OF residuals '
+                             'FOR VALUES FROM (%s) TO (%s)', 'residuals_' || d, d, d + 1);
+            END $$)sql",
+      "DELETE FROM schema_migrations WHERE version = 4",
+  };
+  return kStatements;
+}
+
 }  // namespace clearcert::calibration::testing

@@ -1,5 +1,5 @@
 // The PostgreSQL store's coverage-monitor records (store.hpp, MonitorRecord): the tables
-// (migration 4) and their reads and compare-and-set writes, inside the caller's transaction.
+// (migration 5) and their reads and compare-and-set writes, inside the caller's transaction.
 // Two replicas saving the same revision: the second UPDATE waits for the first's row lock,
 // re-reads the row (READ COMMITTED) and matches nothing, so exactly one pass is applied.
 #pragma once
