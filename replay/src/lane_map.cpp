@@ -270,7 +270,10 @@ std::optional<std::vector<std::size_t>> LaneMap::route(std::size_t from, std::si
   cost[from] = 0;
   queue.push({0.0, from});
   while (!queue.empty()) {
-    const auto [c, i] = queue.top();
+    // Named copies, not structured bindings: the lambda below captures them (clang 14 refuses
+    // to capture a structured binding).
+    const double c = queue.top().first;
+    const std::size_t i = queue.top().second;
     queue.pop();
     if (c > cost[i]) continue;
     if (i == to) break;
