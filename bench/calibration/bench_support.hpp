@@ -25,6 +25,16 @@ double seconds_since(Clock::time_point t);
 std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
                                          std::size_t windows, const std::string& fingerprint);
 
+// The ingest workload: `rows` residuals in sessions of `windows_per_session` windows, in the
+// order clients send them. With 10 windows per session (the default; a recorded replay's
+// sessions) batches are session by session, each batch holding 100 whole new sessions. With
+// more windows per session than a batch holds (a vehicle at 10 Hz: thousands of windows per
+// session and pipeline), each session's windows go out in ascending 1 000-window batches, the
+// sessions' batches interleaved as concurrent vehicles' shippers send them: a session's first
+// batch makes it, the later ones add to it.
+std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
+                                           const std::string& fingerprint);
+
 // A plaintext server on 127.0.0.1:0 over `database` (a SQLite path or a postgresql:// URI), one
 // operator token, 64 MiB messages and 10 000-record batches; and a client of it with that token.
 ServerConfig server_config(const std::string& database);

@@ -248,6 +248,12 @@ int main(int argc, char** argv) {
   app.add_flag("--freeze-comparison-only", comparison_only, "run only (4.)");
   bool skip_postgres = false;
   app.add_flag("--skip-postgres", skip_postgres, "run (4.) on SQLite only");
+  std::size_t windows_per_session = 10;
+  app.add_option("--windows-per-session", windows_per_session,
+                 "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
+                 "vehicle ships them, each session in ascending 1 000-window batches")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);
@@ -261,7 +267,10 @@ int main(int argc, char** argv) {
 
   if (!comparison_only) {
     // 1. Ingest: SQLite alone, then the service, the same rows.
-    const auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
+    const auto records =
+        cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99");
+    std::printf("ingest: %zu residuals, %zu windows per session\n", records.size(),
+                windows_per_session);
     const double cpu0 = cpu_seconds();
     const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
     const double cpu1 = cpu_seconds();

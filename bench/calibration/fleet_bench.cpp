@@ -9,6 +9,7 @@
 //      since schema 4 (integer session ids, which that client hands out itself) — and the
 //      bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
+// --windows-per-session sets the sessions' length (bench_support.hpp, ingest_records).
 // --spread-sessions sends the ingest window by window, so that most batches add windows to
 // sessions stored before (the store then looks up which of them it holds already).
 #include <libpq-fe.h>
@@ -185,7 +186,17 @@ int main(int argc, char** argv) {
   app.add_flag("--spread-sessions", spread,
                "ingest window by window (each batch: one window of 1 000 sessions, each session "
                "in 10 batches) rather than session by session");
+  std::size_t windows_per_session = 10;
+  app.add_option("--windows-per-session", windows_per_session,
+                 "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
+                 "vehicle ships them, each session in ascending 1 000-window batches")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
+  if (spread && windows_per_session != 10) {
+    std::fprintf(stderr, "fleet_bench: --spread-sessions takes sessions of 10 windows\n");
+    return 2;
+  }
   if (const auto why = cal::testing::PostgresServer::unavailable()) {
     std::fprintf(stderr, "fleet_bench: no PostgreSQL server can run here: %s\n", why->c_str());
     return 1;
@@ -206,7 +217,9 @@ int main(int argc, char** argv) {
   }
 
   // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
-  auto records = make_records(0, ingest / 10, 10, "a7f3dab546d09f99");
+  auto records = cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99");
+  std::printf("ingest: %zu residuals, %zu windows per session\n", records.size(),
+              windows_per_session);
   if (spread) {  // a session's windows in 10 batches: 9 of them find it stored before
     std::stable_sort(records.begin(), records.end(),
                      [](const cal::ResidualRecord& a, const cal::ResidualRecord& b) {

@@ -2,6 +2,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 #include <thread>
@@ -70,8 +71,8 @@ class StreamWatch final : public Watch {
       grpc::ClientContext*, const Request&);
 
   // The stream keeps the stub alive, so it may outlive the Client.
-  StreamWatch(std::shared_ptr<v1::Calibration::Stub> stub, const ConnectOptions& options,
-              Open open, Request request, std::function<void(const Value&)> on_value,
+  StreamWatch(std::shared_ptr<v1::Calibration::Stub> stub, const ConnectOptions& options, Open open,
+              Request request, std::function<void(const Value&)> on_value,
               std::function<void(StatusCode, const std::string&)> on_end) {
     prepare(context_, options, /*unary=*/false);
     thread_ = std::thread([this, stub = std::move(stub), open, request = std::move(request),
@@ -131,11 +132,18 @@ Client Client::connect(const ConnectOptions& options) {
 }
 
 SubmitResult Client::submit_residuals(std::span<const ResidualRecord> records) {
-  v1::SubmitResidualsRequest request;
-  request.mutable_records()->Reserve(static_cast<int>(records.size()));
-  for (const ResidualRecord& r : records) wire::to_proto(r, request.add_records());
+  // The request on an arena: its records and their string objects take one allocation per
+  // block rather than one each (docs/benchmarks.md, "Sessions as vehicles ship them"). A
+  // record with its six strings takes about 300 bytes of it.
+  google::protobuf::ArenaOptions options;
+  options.start_block_size = 320 * records.size() + 1024;
+  options.max_block_size = std::max<std::size_t>(options.start_block_size, 1u << 20);
+  google::protobuf::Arena arena(options);
+  auto* request = google::protobuf::Arena::CreateMessage<v1::SubmitResidualsRequest>(&arena);
+  request->mutable_records()->Reserve(static_cast<int>(records.size()));
+  for (const ResidualRecord& r : records) wire::to_proto(r, request->add_records());
   v1::SubmitResidualsResponse response;
-  impl_->call(&v1::Calibration::Stub::SubmitResiduals, request, &response);
+  impl_->call(&v1::Calibration::Stub::SubmitResiduals, *request, &response);
   return {response.stored(), response.duplicates()};
 }
 
@@ -240,9 +248,8 @@ std::unique_ptr<Watch> Client::watch_monitor(
   request.set_fingerprint(fingerprint);
   request.set_alias(alias);
   using Stream = StreamWatch<v1::GetMonitorRequest, v1::MonitorReport, MonitorReport>;
-  return std::make_unique<Stream>(impl_->stub, impl_->options,
-                                  &v1::Calibration::Stub::WatchMonitor, std::move(request),
-                                  std::move(on_report), std::move(on_end));
+  return std::make_unique<Stream>(impl_->stub, impl_->options, &v1::Calibration::Stub::WatchMonitor,
+                                  std::move(request), std::move(on_report), std::move(on_end));
 }
 
 }  // namespace clearcert::calibration

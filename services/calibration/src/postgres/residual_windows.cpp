@@ -159,10 +159,14 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   // Records by key; equal keys stay in batch order, so the first of them is the one kept.
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
-  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+  const auto by_key = [&](std::uint32_t a, std::uint32_t b) {
     const int k = compare_session(records[a], records[b]);
     return k != 0 ? k < 0 : records[a].window < records[b].window;
-  });
+  };
+  // A shipper sends a session's windows in order: then the batch is sorted already.
+  if (!std::is_sorted(order.begin(), order.end(), by_key)) {
+    std::stable_sort(order.begin(), order.end(), by_key);
+  }
   std::vector<char> keep(n, 0);  // by record: to be stored
   std::vector<Run> runs;
   for (std::size_t i = 0; i < n; ++i) {
@@ -342,11 +346,14 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   for (const Run& run : runs) {
     if (run.stored.windows == 0) continue;
     updated += run.existed ? 1 : 0;
+    const ResidualRecord* last = nullptr;  // a session's windows mostly share their tags
     for (std::size_t j = run.begin; j < run.end; ++j) {
       if (!keep[order[j]]) continue;
       const ResidualRecord& r = records[order[j]];
+      if (last != nullptr && r.city == last->city && r.site == last->site) continue;
       tags.emplace_back("city", r.city, run.id);
       tags.emplace_back("site", r.site, run.id);
+      last = &r;
     }
   }
   std::sort(tags.begin(), tags.end());
