@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
 
@@ -52,6 +53,14 @@ std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows
     }
   }
   return out;
+}
+
+void add_windows_per_session_option(CLI::App& app, std::size_t& windows_per_session) {
+  app.add_option("--windows-per-session", windows_per_session,
+                 "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
+                 "vehicle ships them, each session in ascending 1 000-window batches")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
 }
 
 ServerConfig server_config(const std::string& database) {

@@ -12,6 +12,10 @@
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/types.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace clearcert::calibration::bench {
 
 using Clock = std::chrono::steady_clock;
@@ -34,6 +38,8 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
 // batch makes it, the later ones add to it.
 std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
                                            const std::string& fingerprint);
+// Registers --windows-per-session (the sessions' length for ingest_records) on `app`.
+void add_windows_per_session_option(CLI::App& app, std::size_t& windows_per_session);
 
 // A plaintext server on 127.0.0.1:0 over `database` (a SQLite path or a postgresql:// URI), one
 // operator token, 64 MiB messages and 10 000-record batches; and a client of it with that token.

@@ -249,11 +249,7 @@ int main(int argc, char** argv) {
   bool skip_postgres = false;
   app.add_flag("--skip-postgres", skip_postgres, "run (4.) on SQLite only");
   std::size_t windows_per_session = 10;
-  app.add_option("--windows-per-session", windows_per_session,
-                 "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
-                 "vehicle ships them, each session in ascending 1 000-window batches")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  cal::bench::add_windows_per_session_option(app, windows_per_session);
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);

@@ -187,11 +187,7 @@ int main(int argc, char** argv) {
                "ingest window by window (each batch: one window of 1 000 sessions, each session "
                "in 10 batches) rather than session by session");
   std::size_t windows_per_session = 10;
-  app.add_option("--windows-per-session", windows_per_session,
-                 "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
-                 "vehicle ships them, each session in ascending 1 000-window batches")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  cal::bench::add_windows_per_session_option(app, windows_per_session);
   CLI11_PARSE(app, argc, argv);
   if (spread && windows_per_session != 10) {
     std::fprintf(stderr, "fleet_bench: --spread-sessions takes sessions of 10 windows\n");
