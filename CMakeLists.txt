@@ -60,8 +60,10 @@ if(CLEARCERT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# The benchmarks are configured but not part of `all`: the tests (and CI) never run them.
+# `cmake --build --preset release --target benchmarks` builds every one, or name one target.
 if(CLEARCERT_BUILD_BENCHMARKS)
-  add_subdirectory(bench)
+  add_subdirectory(bench EXCLUDE_FROM_ALL)
 endif()
 if(CLEARCERT_FUZZ)
   enable_testing()
