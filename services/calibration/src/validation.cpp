@@ -23,18 +23,29 @@ bool is_tag(std::string_view s) {
          std::all_of(s.begin(), s.end(), [](char c) { return c >= ' ' && c < 127; });
 }
 
-void validate_id(const std::string& value, const std::string& field) {
-  require(!value.empty(), field, "must not be empty");
-  require(is_id(value), field, "must be at most 128 printable ASCII characters without spaces");
+constexpr std::string_view kIdReason =
+    "must be at most 128 printable ASCII characters without spaces";
+constexpr std::string_view kTagReason = "must be at most 128 printable ASCII characters";
+
+// One check of a record's field: the field's name is made into a string only when it fails, so
+// a valid record costs no allocation (naming every field was about 6 allocations a record).
+struct FieldCheck {
+  bool ok;
+  std::string_view field;
+  std::string_view reason;
+};
+
+FieldCheck id_check(const std::string& value, std::string_view field) {
+  return {is_id(value), field, value.empty() ? "must not be empty" : kIdReason};
 }
 
-// Every check of validate_record but the statistic's, without naming a field: the common case
-// costs no string (a field name per check was 9 strings and about 6 allocations per record).
-bool plainly_valid(const ResidualRecord& r) {
-  return is_id(r.fingerprint) && is_id(r.vehicle) && is_id(r.session) &&
-         std::isfinite(r.plan_time_margin) && std::isfinite(r.realized_certified_margin) &&
-         std::isfinite(r.realized_distance) && std::isfinite(r.plan_time) && is_tag(r.site) &&
-         is_tag(r.city);
+FieldCheck finite_check(double value, std::string_view field) {
+  return {std::isfinite(value), field, "must be finite"};
+}
+
+void validate_id(const std::string& value, const std::string& field) {
+  const FieldCheck c = id_check(value, field);
+  require(c.ok, field, c.reason);
 }
 
 }  // namespace
@@ -52,28 +63,28 @@ std::string canonical_statistic(const std::string& name, const std::string& fiel
 }
 
 void validate_record(ResidualRecord& r, std::size_t index, StatisticNames& names) {
-  if (plainly_valid(r)) {
-    if (const auto known = names.find(r.statistic); known != names.end()) {
-      if (r.statistic != known->second) r.statistic = known->second;
-      return;
-    }
-  }
-  // Something to refuse, or a statistic seen first: the checks again, with field names.
-  const std::string at = "records[" + std::to_string(index) + "].";
-  validate_fingerprint(r.fingerprint, at + "fingerprint");
+  const auto field_name = [&](std::string_view field) {
+    return "records[" + std::to_string(index) + "]." + std::string(field);
+  };
+  const auto check = [&](const FieldCheck& c) {
+    if (!c.ok) throw InvalidArgument(field_name(c.field), std::string(c.reason));
+  };
+  check(id_check(r.fingerprint, "fingerprint"));
   auto known = names.find(r.statistic);
-  if (known == names.end()) {
-    known = names.emplace(r.statistic, canonical_statistic(r.statistic, at + "statistic")).first;
+  if (known == names.end()) {  // a batch has one or a few statistics: each is parsed once
+    known =
+        names.emplace(r.statistic, canonical_statistic(r.statistic, field_name("statistic"))).first;
   }
-  r.statistic = known->second;
-  validate_id(r.vehicle, at + "vehicle");
-  validate_id(r.session, at + "session");
-  require_finite(r.plan_time_margin, at + "plan_time_margin");
-  require_finite(r.realized_certified_margin, at + "realized_certified_margin");
-  require_finite(r.realized_distance, at + "realized_distance");
-  require_finite(r.plan_time, at + "plan_time");
-  require(is_tag(r.site), at + "site", "must be at most 128 printable ASCII characters");
-  require(is_tag(r.city), at + "city", "must be at most 128 printable ASCII characters");
+  if (r.statistic != known->second) r.statistic = known->second;
+  for (const FieldCheck& c :
+       {id_check(r.vehicle, "vehicle"), id_check(r.session, "session"),
+        finite_check(r.plan_time_margin, "plan_time_margin"),
+        finite_check(r.realized_certified_margin, "realized_certified_margin"),
+        finite_check(r.realized_distance, "realized_distance"),
+        finite_check(r.plan_time, "plan_time"), FieldCheck{is_tag(r.site), "site", kTagReason},
+        FieldCheck{is_tag(r.city), "city", kTagReason}}) {
+    check(c);
+  }
 }
 
 void validate_etas(std::span<const double> etas, const std::string& field) {
