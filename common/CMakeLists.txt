@@ -16,7 +16,7 @@ add_library(clearcert::core ALIAS clearcert_core)
 set_target_properties(clearcert_core PROPERTIES EXPORT_NAME core OUTPUT_NAME clearcert_core
                                                 POSITION_INDEPENDENT_CODE ON)
 target_compile_features(clearcert_core PUBLIC cxx_std_20)
-target_compile_options(clearcert_core PRIVATE ${CLEARCERT_WARNINGS})
+target_compile_options(clearcert_core PRIVATE ${CLEARCERT_WARNINGS} ${CLEARCERT_CORE_OPTIMIZATION})
 target_include_directories(clearcert_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
