@@ -1,5 +1,7 @@
 #include "postgres/session_summaries.hpp"
 
+#include <algorithm>
+#include <utility>
 #include <variant>
 
 namespace clearcert::calibration::postgres {
@@ -96,13 +98,19 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
     sql.append("AND first_plan_time >= $3 AND last_plan_time < $4 ");
     p.float8(range->start).float8(range->end);
   }
-  sql.append("ORDER BY session");
+  // Sorted here, not by the server: at 10^6 rows PostgreSQL's sort spills to disk (the names
+  // share a long prefix), and sorting views of the result costs less (docs/benchmarks.md,
+  // "FreezeVersion's sort"). The names are copied in their final order, so that what reads
+  // them next (the version's session set) reads memory in order.
   const Result r = c.exec(sql, p);
+  std::vector<std::pair<std::string_view, int>> by_name(static_cast<std::size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) by_name[static_cast<std::size_t>(i)] = {r.text(i, 0), i};
+  std::sort(by_name.begin(), by_name.end());  // byte order: the "C" collation of the key
   SessionSummaries out;
-  out.sessions.reserve(static_cast<std::size_t>(r.rows()));
-  out.summaries.reserve(static_cast<std::size_t>(r.rows()));
-  for (int i = 0; i < r.rows(); ++i) {
-    out.sessions.emplace_back(r.text(i, 0));
+  out.sessions.reserve(by_name.size());
+  out.summaries.reserve(by_name.size());
+  for (const auto& [name, i] : by_name) {
+    out.sessions.emplace_back(name);
     out.summaries.push_back(
         {static_cast<std::uint64_t>(r.int64(i, 1)), r.float8(i, 2), r.float8(i, 3)});
   }
