@@ -423,9 +423,9 @@ TEST(PostgresStore, MigrationToIntegerKeysKeepsEveryRowAndRead) {
       "(SELECT fingerprint, statistic, session, windows, unit_score, coverage_slack, "
       "first_plan_time, last_plan_time, first_day, retired FROM session_summaries) s";
   const std::string kTags =
-      "SELECT string_agg(x, E'\\n' ORDER BY x) FROM (SELECT format('%s %s %s %s %s', "
-      "s.fingerprint, s.statistic, t.tag_key, t.value, s.session) AS x FROM session_tags t "
-      "JOIN session_summaries s ON s.id = t.session_id) u";
+      "SELECT string_agg(format('%s %s %s %s %s', fingerprint, statistic, session, sites, "
+      "cities), E'\\n' ORDER BY fingerprint, statistic, session) "
+      "FROM session_summaries";
   std::string rows, summaries, tags;
   WindowSet windows;
   SessionSummaries read;

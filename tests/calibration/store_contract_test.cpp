@@ -224,6 +224,34 @@ TEST_P(StoreContract, AppendCountsStoredAndDuplicates) {
                  expected_windows(all, kFp, "nominal"));
 }
 
+// Tags are any printable ASCII: quotes, backslashes, commas and braces select their sessions
+// as any other tag does, in the batch that makes a session and in a later one that adds a tag.
+TEST_P(StoreContract, TagsWithQuotesAndBackslashesSelectTheirSessions) {
+  std::vector<ResidualRecord> first = {rec("s1", 0), rec("s1", 1), rec("s2", 0)};
+  first[0].site = R"(a "quoted", {braced} site)";
+  first[1].site = R"(back\slash\)";
+  first[2].city = "";
+  ASSERT_EQ(store_->append_residuals(first).stored, 3u);
+  std::vector<ResidualRecord> later = {rec("s1", 2), rec("s2", 1)};
+  later[0].city = R"(NULL)";
+  later[1].site = R"(")";
+  ASSERT_EQ(store_->append_residuals(later).stored, 2u);
+
+  const auto sessions_tagged = [&](const std::string& key, const std::string& value) {
+    return store_->list_session_summaries(kFp, "nominal", TagSelection{key, value}).sessions;
+  };
+  using Names = std::vector<std::string>;
+  EXPECT_EQ(sessions_tagged("site", R"(a "quoted", {braced} site)"), Names{"s1"});
+  EXPECT_EQ(sessions_tagged("site", R"(back\slash\)"), Names{"s1"});
+  EXPECT_EQ(sessions_tagged("site", R"(")"), Names{"s2"});
+  EXPECT_EQ(sessions_tagged("site", first[2].site), (Names{"s1", "s2"}));  // s1's third window
+  EXPECT_EQ(sessions_tagged("city", ""), Names{"s2"});
+  EXPECT_EQ(sessions_tagged("city", "NULL"), Names{"s1"});
+  EXPECT_EQ(sessions_tagged("city", first[0].city), (Names{"s1", "s2"}));
+  EXPECT_TRUE(sessions_tagged("site", R"(a "quoted")").empty());
+  EXPECT_TRUE(sessions_tagged("site", R"(back\slash)").empty());
+}
+
 TEST_P(StoreContract, FirstWriteWinsOnAResentKey) {
   const std::vector<ResidualRecord> original = {rec("s1", 0), rec("s1", 1)};
   ASSERT_EQ(store_->append_residuals(original).stored, 2u);

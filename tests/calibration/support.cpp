@@ -147,6 +147,15 @@ std::string sql_text(const std::filesystem::path& db, const std::string& sql) {
 
 const std::vector<std::string>& postgres_schema_3() {
   static const std::vector<std::string> kStatements = {
+      // Migration 6 (tags on the summary row) back to the tag table of migration 4.
+      R"sql(CREATE TABLE session_tags (
+            tag_key TEXT COLLATE "C" NOT NULL, value TEXT COLLATE "C" NOT NULL,
+            session_id BIGINT NOT NULL, PRIMARY KEY (tag_key, value, session_id)))sql",
+      R"sql(INSERT INTO session_tags
+            SELECT 'site', v, id FROM session_summaries, unnest(sites) AS v
+            UNION ALL SELECT 'city', v, id FROM session_summaries, unnest(cities) AS v)sql",
+      "ALTER TABLE session_summaries DROP COLUMN sites, DROP COLUMN cities",
+      "DELETE FROM schema_migrations WHERE version = 6",
       // Migration 5 (the coverage monitor's tables).
       "DROP TABLE monitors",
       "DROP TABLE monitor_units",

@@ -46,7 +46,7 @@ std::string read_file(const std::filesystem::path& path);
 std::int64_t sql_int(const std::filesystem::path& db, const std::string& sql);
 std::string sql_text(const std::filesystem::path& db, const std::string& sql);
 
-// Statements that take a PostgreSQL store of this build's schema (5) back to schema 3 as
+// Statements that take a PostgreSQL store of this build's schema (6) back to schema 3 as
 // migration 3 left it (windows by name in the table `residuals`, partitioned by day into
 // residuals_<day>), so that a test can run the upgrades on a database of that schema with
 // data in it.

@@ -39,31 +39,26 @@ constexpr std::string_view kFlag = "--migrate-from";
 // new schema migration, the copy refuses to run until this file copies or fills what that
 // migration adds and this number follows it: a copy that left empty a table the store
 // maintains would be wrong, and silently so.
-constexpr int kCopiedPostgresSchema = 5;
+constexpr int kCopiedPostgresSchema = 6;
 
 // The residuals are copied by name into a temporary table first, since their target rows are
 // keyed by session ids that do not exist yet (migration 4). Then, in the same transaction:
-// every copied session's summary row (ids handed out in name order) with its day, from its
-// windows; its tags; its windows under its id. The copied fingerprints had no row in the target
+// every copied session's summary row (ids handed out in name order) with its day and tags, from
+// its windows; its windows under its id. The copied fingerprints had no row in the target
 // before (check_target), so each statement fills their part from scratch.
 const std::vector<std::string>& derived_fills() {
   static const std::vector<std::string> kFills = {
       R"sql(INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score,
-              coverage_slack, first_plan_time, last_plan_time, last_window, first_day)
+              coverage_slack, first_plan_time, last_plan_time, last_window, first_day, sites,
+              cities)
             SELECT fingerprint, statistic, session, COUNT(*),
                    MAX(clearcert_ieee_minus(plan_time_margin, realized_certified_margin)),
                    MIN(clearcert_ieee_minus(realized_distance, plan_time_margin)),
-                   MIN(plan_time), MAX(plan_time), MAX(window_index), MIN(day)
+                   MIN(plan_time), MAX(plan_time), MAX(window_index), MIN(day),
+                   array_agg(DISTINCT site ORDER BY site),
+                   array_agg(DISTINCT city ORDER BY city)
             FROM migrated_residuals GROUP BY fingerprint, statistic, session
             ORDER BY fingerprint, statistic, session)sql",
-      R"sql(INSERT INTO session_tags
-            SELECT DISTINCT 'site', r.site, s.id FROM migrated_residuals r
-            JOIN session_summaries s ON s.fingerprint = r.fingerprint
-              AND s.statistic = r.statistic AND s.session = r.session)sql",
-      R"sql(INSERT INTO session_tags
-            SELECT DISTINCT 'city', r.city, s.id FROM migrated_residuals r
-            JOIN session_summaries s ON s.fingerprint = r.fingerprint
-              AND s.statistic = r.statistic AND s.session = r.session)sql",
       R"sql(INSERT INTO residual_windows (session_id, window_index, day, plan_time_margin,
               realized_certified_margin, realized_distance, plan_time, received_at_unix_ms,
               vehicle, site, city)

@@ -135,6 +135,8 @@ const std::vector<Migration>& migrations() {
       {4, "residual windows keyed by session id", postgres::residual_window_migration()},
       // The coverage monitor's records and the units it took (postgres/monitor_tables.hpp).
       {5, "coverage monitor", postgres::monitor_migration()},
+      // A session's tags on its summary row: a new session is one row (session_summaries.hpp).
+      {6, "session tags on the summary row", postgres::session_tag_array_migration()},
   };
   return kMigrations;
 }

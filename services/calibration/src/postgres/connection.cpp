@@ -94,6 +94,21 @@ ArrayParam& ArrayParam::add(std::string_view text) {
   return *this;
 }
 
+std::string array_literal(std::span<const std::string_view> values) {
+  std::string out = "{";
+  for (const std::string_view v : values) {
+    if (out.size() > 1) out += ',';
+    out += '"';
+    for (const char ch : v) {
+      if (ch == '"' || ch == '\\') out += '\\';
+      out += ch;
+    }
+    out += '"';
+  }
+  out += '}';
+  return out;
+}
+
 ArrayParam& ArrayParam::add(std::int64_t value) {
   put_be(bytes_, 8, 4);
   put_be(bytes_, static_cast<std::uint64_t>(value), 8);

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -57,6 +58,11 @@ class ArrayParam {
  private:
   std::string bytes_;
 };
+
+// `values` in the text form of a PostgreSQL array, every element quoted ({"a","b \"c\""}):
+// one array per row of an unnest, cast with ::text[] in the statement, where a binary array
+// parameter cannot help (PostgreSQL has no arrays of arrays of different lengths).
+std::string array_literal(std::span<const std::string_view> values);
 
 // The parameters of one statement, $1, $2 ... in the order they are added; values are
 // copied, so temporaries are fine.

@@ -104,19 +104,21 @@ struct Run {
   std::size_t end = 0;
   std::int64_t id = 0;
   std::int64_t day = 0;
-  bool known = false;    // its row was made (1.) or read (2.)
-  bool existed = false;  // read (2.): stored before this batch
+  bool known = false;  // its row was made (1.) or read (2.)
   bool retired = false;
-  std::int64_t last_window = -1;  // the highest window stored before the batch (2.)
-  SessionAccumulator stored;      // what the windows to store add to its summary
+  std::int64_t last_window = -1;                // the highest window stored before the batch (2.)
+  SessionAccumulator stored;                    // what the windows to store add to its summary
+  std::vector<std::string_view> sites, cities;  // their distinct tags, sorted
 };
 
+// $11 and $12 hold each session's tags as an array literal (connection.hpp, array_literal).
 const std::string kCreate =
     "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
-    "coverage_slack, first_plan_time, last_plan_time, last_window, first_day) "
-    "SELECT f, s, se, n, score, slack, t0, t1, w, $10 FROM unnest($1::text[], $2::text[], "
-    "$3::text[], $4::int8[], $5::float8[], $6::float8[], $7::float8[], $8::float8[], "
-    "$9::int8[]) AS u(f, s, se, n, score, slack, t0, t1, w) "
+    "coverage_slack, first_plan_time, last_plan_time, last_window, first_day, sites, cities) "
+    "SELECT f, s, se, n, score, slack, t0, t1, w, $10, si::text[], ci::text[] "
+    "FROM unnest($1::text[], $2::text[], $3::text[], $4::int8[], $5::float8[], $6::float8[], "
+    "$7::float8[], $8::float8[], $9::int8[], $11::text[], $12::text[]) "
+    "AS u(f, s, se, n, score, slack, t0, t1, w, si, ci) "
     "ON CONFLICT (fingerprint, statistic, session) DO NOTHING "
     "RETURNING fingerprint, statistic, session, id";
 
@@ -135,17 +137,21 @@ const std::string kStoredAlready =
     "CROSS JOIN LATERAL (SELECT 1 FROM residual_windows r WHERE r.session_id = u.id "
     "AND r.window_index = u.w AND r.day = u.d LIMIT 1) AS stored";
 
+// A session's tags change only when a window brings one it did not have (rarely).
 const std::string kAddToSessions =
-    "WITH tags AS (INSERT INTO session_tags (tag_key, value, session_id) "
-    "SELECT * FROM unnest($1::text[], $2::text[], $3::int8[]) ON CONFLICT DO NOTHING) "
     "UPDATE session_summaries a SET windows = a.windows + u.n, "
     "unit_score = GREATEST(a.unit_score, u.score), "
     "coverage_slack = LEAST(a.coverage_slack, u.slack), "
     "first_plan_time = LEAST(a.first_plan_time, u.t0), "
     "last_plan_time = GREATEST(a.last_plan_time, u.t1), "
-    "last_window = GREATEST(a.last_window, u.w) "
-    "FROM unnest($4::int8[], $5::int8[], $6::float8[], $7::float8[], $8::float8[], "
-    "$9::float8[], $10::int8[]) AS u(id, n, score, slack, t0, t1, w) WHERE a.id = u.id";
+    "last_window = GREATEST(a.last_window, u.w), "
+    "sites = CASE WHEN u.si::text[] <@ a.sites THEN a.sites ELSE ARRAY(SELECT DISTINCT x "
+    "FROM unnest(a.sites || (u.si::text[] COLLATE \"C\")) AS x ORDER BY x) END, "
+    "cities = CASE WHEN u.ci::text[] <@ a.cities THEN a.cities ELSE ARRAY(SELECT DISTINCT x "
+    "FROM unnest(a.cities || (u.ci::text[] COLLATE \"C\")) AS x ORDER BY x) END "
+    "FROM unnest($1::int8[], $2::int8[], $3::float8[], $4::float8[], $5::float8[], "
+    "$6::float8[], $7::int8[], $8::text[], $9::text[]) "
+    "AS u(id, n, score, slack, t0, t1, w, si, ci) WHERE a.id = u.id";
 
 constexpr std::string_view kColumns =
     "session_id, window_index, day, plan_time_margin, realized_certified_margin, "
@@ -182,16 +188,25 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   }
   auto accumulate = [&](Run& run) {
     run.stored = {};
+    run.sites.clear();
+    run.cities.clear();
     try {
+      const ResidualRecord* last = nullptr;  // a session's windows mostly share their tags
       for (std::size_t i = run.begin; i < run.end; ++i) {
+        if (!keep[order[i]]) continue;
         const ResidualRecord& r = records[order[i]];
-        if (keep[order[i]]) {
-          run.stored.add(r.plan_time_margin, r.realized_certified_margin, r.realized_distance,
-                         r.plan_time);
-        }
+        run.stored.add(r.plan_time_margin, r.realized_certified_margin, r.realized_distance,
+                       r.plan_time);
+        if (last == nullptr || r.site != last->site) run.sites.emplace_back(r.site);
+        if (last == nullptr || r.city != last->city) run.cities.emplace_back(r.city);
+        last = &r;
       }
     } catch (const InvalidArgument& e) {  // a value the service's validation refuses (NaN)
       throw StoreError(c.name() + ": " + e.what());
+    }
+    for (auto* tags : {&run.sites, &run.cities}) {
+      std::sort(tags->begin(), tags->end());  // byte order: the columns' "C" collation
+      tags->erase(std::unique(tags->begin(), tags->end()), tags->end());
     }
   };
   for (Run& run : runs) accumulate(run);
@@ -229,8 +244,10 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
   {
     const std::size_t m = runs.size();
     ArrayParam windows(kInt8, m), scores(kFloat8, m), slacks(kFloat8, m), firsts(kFloat8, m),
-        lasts(kFloat8, m), highest(kInt8, m);
+        lasts(kFloat8, m), highest(kInt8, m), sites(kText, m), cities(kText, m);
     for (const Run& run : runs) {
+      sites.add(array_literal(run.sites));
+      cities.add(array_literal(run.cities));
       highest.add(std::int64_t{records[order[run.end - 1]].window});
       windows.add(static_cast<std::int64_t>(run.stored.windows));
       scores.add(run.stored.unit_score);
@@ -245,7 +262,9 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
         .array(kFloat8Array, std::move(firsts))
         .array(kFloat8Array, std::move(lasts))
         .array(kInt8Array, std::move(highest))
-        .int64(today);
+        .int64(today)
+        .array(kTextArray, std::move(sites))
+        .array(kTextArray, std::move(cities));
     const Result made = c.exec(kCreate, p);
     for (int i = 0; i < made.rows(); ++i) {
       Run& run = run_of(made.text(i, 0), made.text(i, 1), made.text(i, 2));
@@ -269,7 +288,6 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     for (int i = 0; i < locked.rows(); ++i) {
       Run& run = run_of(locked.text(i, 0), locked.text(i, 1), locked.text(i, 2));
       run.known = true;
-      run.existed = true;
       run.id = locked.int64(i, 3);
       run.day = locked.int64(i, 4);
       run.retired = locked.int64(i, 5) != 0;
@@ -339,34 +357,13 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     if (copy.finish() != stored) throw StoreError(c.name() + ": COPY stored a different count");
   }
 
-  // 5. Tags of every session that stored a window; summaries of the sessions stored before.
-  using Tag = std::tuple<std::string_view, std::string_view, std::int64_t>;  // key order
-  std::vector<Tag> tags;
+  // 5. The summaries and tags of the sessions stored before.
   std::size_t updated = 0;
-  for (const Run& run : runs) {
-    if (run.stored.windows == 0) continue;
-    updated += run.existed ? 1 : 0;
-    const ResidualRecord* last = nullptr;  // a session's windows mostly share their tags
-    for (std::size_t j = run.begin; j < run.end; ++j) {
-      if (!keep[order[j]]) continue;
-      const ResidualRecord& r = records[order[j]];
-      if (last != nullptr && r.city == last->city && r.site == last->site) continue;
-      tags.emplace_back("city", r.city, run.id);
-      tags.emplace_back("site", r.site, run.id);
-      last = &r;
-    }
-  }
-  std::sort(tags.begin(), tags.end());
-  tags.erase(std::unique(tags.begin(), tags.end()), tags.end());
-  ArrayParam tk(kText, tags.size()), tv(kText, tags.size()), tn(kInt8, tags.size());
-  for (const auto& [k, v, id] : tags) {
-    tk.add(k);
-    tv.add(v);
-    tn.add(id);
-  }
+  for (const std::size_t e : existing) updated += runs[e].stored.windows > 0 ? 1 : 0;
+  if (updated == 0) return {stored, n - stored};
   ArrayParam ids(kInt8, updated), windows(kInt8, updated), scores(kFloat8, updated),
       slacks(kFloat8, updated), firsts(kFloat8, updated), lasts(kFloat8, updated),
-      highest(kInt8, updated);
+      highest(kInt8, updated), sites(kText, updated), cities(kText, updated);
   for (const std::size_t e : existing) {  // by id: the rows' lock order does not matter, held
     const Run& run = runs[e];
     if (run.stored.windows == 0) continue;
@@ -378,18 +375,19 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     slacks.add(run.stored.coverage_slack);
     firsts.add(run.stored.first_plan_time);
     lasts.add(run.stored.last_plan_time);
+    sites.add(array_literal(run.sites));
+    cities.add(array_literal(run.cities));
   }
   c.exec(kAddToSessions, Params()
-                             .array(kTextArray, std::move(tk))
-                             .array(kTextArray, std::move(tv))
-                             .array(kInt8Array, std::move(tn))
                              .array(kInt8Array, std::move(ids))
                              .array(kInt8Array, std::move(windows))
                              .array(kFloat8Array, std::move(scores))
                              .array(kFloat8Array, std::move(slacks))
                              .array(kFloat8Array, std::move(firsts))
                              .array(kFloat8Array, std::move(lasts))
-                             .array(kInt8Array, std::move(highest)));
+                             .array(kInt8Array, std::move(highest))
+                             .array(kTextArray, std::move(sites))
+                             .array(kTextArray, std::move(cities)));
   return {stored, n - stored};
 }
 

@@ -4,9 +4,9 @@
 // day, and the view `residuals` shows the rows with their names, as before the migration.
 //
 // One batch, in the caller's transaction, at most five statements whatever its size:
-//   1. the batch's sessions that are new get their summary row, final values included, with
-//      today's day (INSERT ... ON CONFLICT DO NOTHING RETURNING id): a new session's windows
-//      are all stored, so its summary is known before they go in;
+//   1. the batch's sessions that are new get their summary row, final values and tags
+//      included (migration 6), with today's day (INSERT ... ON CONFLICT DO NOTHING RETURNING
+//      id): a new session's windows are all stored, so its summary is known before they go in;
 //   2. the others are read with their rows locked in key order (FOR NO KEY UPDATE);
 //   3. of their windows at or below the highest one stored (session_summaries.last_window),
 //      those already stored are looked up by key (first write wins); windows mostly arrive
@@ -15,8 +15,9 @@
 //      the batch is held by this transaction from 1./2. to the commit (a new row blocks a
 //      concurrent insert of the same key until the commit; the lock blocks other batches and
 //      retirement), so no other transaction can add a window of these sessions meanwhile;
-//   5. the existing sessions' summaries take the new windows, and every session its new tags.
-// Steps 2 and 3 run only when some session is not new, 5 only when a window was stored.
+//   5. the existing sessions' summaries take the new windows and any new tag.
+// Steps 2 and 3 run only when some session is not new, 5 only when a window of such a session
+// was stored.
 #pragma once
 
 #include <cstdint>

@@ -75,6 +75,23 @@ const std::vector<std::string>& session_summary_fill(bool only_listed_fingerprin
   return only_listed_fingerprints ? kListed : kAll;
 }
 
+const std::vector<std::string_view>& session_tag_array_migration() {
+  static const std::vector<std::string_view> kStatements = {
+      R"sql(ALTER TABLE session_summaries
+            ADD COLUMN sites TEXT[] COLLATE "C" NOT NULL DEFAULT '{}',
+            ADD COLUMN cities TEXT[] COLLATE "C" NOT NULL DEFAULT '{}')sql",
+      R"sql(UPDATE session_summaries s
+            SET sites = COALESCE(t.sites, '{}'), cities = COALESCE(t.cities, '{}')
+            FROM (SELECT session_id,
+                         array_agg(value ORDER BY value) FILTER (WHERE tag_key = 'site') AS sites,
+                         array_agg(value ORDER BY value) FILTER (WHERE tag_key = 'city') AS cities
+                  FROM session_tags GROUP BY session_id) t
+            WHERE s.id = t.session_id)sql",
+      R"sql(DROP TABLE session_tags)sql",
+  };
+  return kStatements;
+}
+
 SessionSummaries read_session_summaries(Connection& c, const std::string& fingerprint,
                                         const std::string& statistic,
                                         const SessionSelection& selection) {
@@ -90,10 +107,9 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
     sql.append("AND session = ANY ($3) ");
     p.array(kTextArray, std::move(listed));
   } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
-    sql.append(
-        "AND EXISTS (SELECT 1 FROM session_tags t WHERE t.tag_key = $3 AND t.value = $4 "
-        "AND t.session_id = s.id) ");
-    p.text(tag->key).text(tag->value);
+    // Column names cannot be bound; the key (site or city, validated) picks one of two.
+    sql.append(tag->key == "city" ? "AND $3 = ANY (cities) " : "AND $3 = ANY (sites) ");
+    p.text(tag->value);
   } else if (const auto* range = std::get_if<TimeRange>(&selection)) {
     sql.append("AND first_plan_time >= $3 AND last_plan_time < $4 ");
     p.float8(range->start).float8(range->end);

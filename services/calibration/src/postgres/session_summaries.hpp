@@ -1,5 +1,6 @@
 // The PostgreSQL store's per-session summaries (store.hpp, SessionSummary): the tables and
-// their back-fill (migration 2), and their reads. Their upkeep is part of the ingest
+// their back-fill (migration 2), the tags' move onto the summary row (migration 6), and their
+// reads. Their upkeep is part of the ingest
 // (residual_windows.hpp): only the windows a batch actually stores are added, so a re-sent
 // window changes nothing and a failed batch rolls its additions back with its rows.
 #pragma once
@@ -20,6 +21,10 @@ const std::vector<std::string_view>& session_summary_migration();
 // The fill part of it: over every fingerprint, or (only_listed_fingerprints) over those in the
 // statements' parameter $1 (text[]), for a copy that brings residuals in without append_residuals.
 const std::vector<std::string>& session_summary_fill(bool only_listed_fingerprints);
+
+// Migration 6: a session's tags move from session_tags onto its summary row, as the sorted
+// distinct arrays `sites` and `cities`, so that a new session is one row, not three.
+const std::vector<std::string_view>& session_tag_array_migration();
 
 // The summaries of the sessions `selection` keeps, in byte order of their names.
 SessionSummaries read_session_summaries(Connection& c, const std::string& fingerprint,
