@@ -1,8 +1,8 @@
 // The PostgreSQL store's per-session summaries (store.hpp, SessionSummary): the tables and
 // their back-fill (migration 2), the tags' move onto the summary row (migration 6), and their
-// reads. Their upkeep is part of the ingest
-// (residual_windows.hpp): only the windows a batch actually stores are added, so a re-sent
-// window changes nothing and a failed batch rolls its additions back with its rows.
+// reads. Their upkeep is part of the ingest (residual_windows.hpp): only the windows a batch
+// actually stores are added, so a re-sent window changes nothing and a failed batch rolls its
+// additions back with its rows.
 #pragma once
 
 #include <span>
