@@ -37,42 +37,19 @@ const std::vector<std::string_view>& session_summary_migration() {
               WHEN abs(a / 2 - b / 2) >= power(2::float8, 1023) THEN
                 CASE WHEN a > b THEN 'Infinity'::float8 ELSE '-Infinity'::float8 END
               ELSE 2 * (a / 2 - b / 2) END $$)sql",
-  };
-  static const std::vector<std::string_view> kWithFill = [] {
-    std::vector<std::string_view> all = kStatements;
-    for (const std::string& fill : session_summary_fill(false)) all.push_back(fill);
-    return all;
-  }();
-  return kWithFill;
-}
-
-const std::vector<std::string>& session_summary_fill(bool only_listed_fingerprints) {
-  // {filter} is empty for the migration's back-fill of every fingerprint, a WHERE clause on $1
-  // for --migrate-from, which fills only the fingerprints it copied.
-  static const std::vector<std::string_view> kFills = {
+      // The back-fill of every session stored before.
       R"sql(INSERT INTO session_summaries
             SELECT fingerprint, statistic, session, COUNT(*),
                    MAX(clearcert_ieee_minus(plan_time_margin, realized_certified_margin)),
                    MIN(clearcert_ieee_minus(realized_distance, plan_time_margin)),
                    MIN(plan_time), MAX(plan_time)
-            FROM residuals {filter} GROUP BY fingerprint, statistic, session)sql",
+            FROM residuals GROUP BY fingerprint, statistic, session)sql",
       R"sql(INSERT INTO session_tags
-            SELECT DISTINCT fingerprint, statistic, 'site', site, session FROM residuals {filter})sql",
+            SELECT DISTINCT fingerprint, statistic, 'site', site, session FROM residuals)sql",
       R"sql(INSERT INTO session_tags
-            SELECT DISTINCT fingerprint, statistic, 'city', city, session FROM residuals {filter})sql",
+            SELECT DISTINCT fingerprint, statistic, 'city', city, session FROM residuals)sql",
   };
-  auto expand = [](std::string_view filter) {
-    std::vector<std::string> out;
-    for (std::string_view fill : kFills) {
-      std::string sql(fill);
-      sql.replace(sql.find("{filter}"), 8, filter);
-      out.push_back(std::move(sql));
-    }
-    return out;
-  };
-  static const std::vector<std::string> kAll = expand("");
-  static const std::vector<std::string> kListed = expand("WHERE fingerprint = ANY ($1::text[])");
-  return only_listed_fingerprints ? kListed : kAll;
+  return kStatements;
 }
 
 const std::vector<std::string_view>& session_tag_array_migration() {

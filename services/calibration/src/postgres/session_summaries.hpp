@@ -18,9 +18,6 @@ namespace clearcert::calibration::postgres {
 
 // Creates session_summaries and session_tags and fills them from residuals.
 const std::vector<std::string_view>& session_summary_migration();
-// The fill part of it: over every fingerprint, or (only_listed_fingerprints) over those in the
-// statements' parameter $1 (text[]), for a copy that brings residuals in without append_residuals.
-const std::vector<std::string>& session_summary_fill(bool only_listed_fingerprints);
 
 // Migration 6: a session's tags move from session_tags onto its summary row, as the sorted
 // distinct arrays `sites` and `cities`, so that a new session is one row, not three.
