@@ -30,3 +30,12 @@ target_include_directories(monitor_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/cal
 target_link_libraries(monitor_bench PRIVATE clearcert_calibration_service
                       clearcert_calibration_client PostgreSQL::PostgreSQL spdlog::spdlog
                       CLI11::CLI11)
+
+# WatchCalibration with many open streams: idle cost and alias fan-out (SQLite or PostgreSQL).
+add_executable(watch_bench watch_bench.cpp bench_support.cpp
+               ${PROJECT_SOURCE_DIR}/tests/calibration/postgres_server.cpp)
+target_compile_options(watch_bench PRIVATE ${CLEARCERT_WARNINGS})
+target_include_directories(watch_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/calibration)
+target_link_libraries(watch_bench PRIVATE clearcert_calibration_service
+                      clearcert_calibration_client PostgreSQL::PostgreSQL spdlog::spdlog
+                      CLI11::CLI11)

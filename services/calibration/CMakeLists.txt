@@ -51,7 +51,8 @@ add_library(clearcert_calibration_service
   src/sqlite/monitor_tables.cpp
   src/sqlite/session_summaries.cpp
   src/sqlite_store.cpp
-  src/validation.cpp)
+  src/validation.cpp
+  src/watch_hub.cpp)
 target_compile_options(clearcert_calibration_service PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_calibration_service
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

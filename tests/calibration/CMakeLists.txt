@@ -16,6 +16,11 @@ set(_calib_libs calibration_test_support)
 
 clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp
                    LIBS ${_calib_libs})
+# Watch streams, one test on the real binary (its threads are counted).
+clearcert_add_test(NAME calibration_watch_test SOURCES watch_test.cpp LIBS ${_calib_libs})
+target_compile_definitions(calibration_watch_test PRIVATE
+  CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+add_dependencies(calibration_watch_test clearcert-calibration)
 clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp
                    LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp LIBS ${_calib_libs})

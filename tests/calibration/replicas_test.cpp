@@ -299,6 +299,14 @@ TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume
     std::printf("NOT_SERVING %lld ms after PostgreSQL stopped\n",
                 static_cast<long long>(down->count()));
     EXPECT_EQ(code_of([&] { op.freeze_version(freeze_all()); }), StatusCode::kUnavailable);
+    {
+      // A stream opened now ends UNAVAILABLE, so that its client tries another replica.
+      Seen refused_seen;
+      std::atomic<int> refused{-1};
+      auto r2 = watch(vehicle, "production", refused_seen, refused);
+      r2->wait();
+      EXPECT_EQ(refused.load(), static_cast<int>(StatusCode::kUnavailable));
+    }
     EXPECT_EQ(ended.load(), -1) << "the watch stream ended with the database";
 
     pg.start();

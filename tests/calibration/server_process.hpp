@@ -23,6 +23,7 @@ class ServerProcess {
   // Sends `signal`, reaps the process and returns its wait status.
   int stop(int signal);
   bool running() const { return pid_ > 0; }
+  pid_t pid() const { return pid_; }
 
  private:
   std::filesystem::path port_file_;

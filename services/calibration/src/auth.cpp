@@ -8,7 +8,7 @@ Authorizer::Authorizer(const std::vector<TokenEntry>& tokens) {
   for (const TokenEntry& t : tokens) by_hash_.emplace(t.sha256, t);
 }
 
-grpc::Status Authorizer::check(const grpc::ServerContext& context, Role role,
+grpc::Status Authorizer::check(const grpc::ServerContextBase& context, Role role,
                                const char* rpc) const {
   const auto& metadata = context.client_metadata();
   const auto it = metadata.find("authorization");

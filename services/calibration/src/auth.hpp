@@ -17,7 +17,7 @@ class Authorizer {
  public:
   explicit Authorizer(const std::vector<TokenEntry>& tokens);
   // OK, UNAUTHENTICATED or PERMISSION_DENIED for an RPC that needs `role`.
-  grpc::Status check(const grpc::ServerContext& context, Role role, const char* rpc) const;
+  grpc::Status check(const grpc::ServerContextBase& context, Role role, const char* rpc) const;
 
  private:
   std::unordered_map<std::string, TokenEntry> by_hash_;

@@ -46,22 +46,13 @@ class CalibrationMetrics {
   // The coverage monitor's state of one (fingerprint, alias), after a pass.
   void monitor_updated(const MonitorReport& report);
 
-  // Counts an open WatchCalibration stream for its lifetime.
-  class WatchScope {
-   public:
-    explicit WatchScope(prometheus::Gauge& g) : g_(g) { g_.Increment(); }
-    ~WatchScope() { g_.Decrement(); }
-    WatchScope(const WatchScope&) = delete;
-    WatchScope& operator=(const WatchScope&) = delete;
-
-   private:
-    prometheus::Gauge& g_;
-  };
-  WatchScope watch_stream() { return WatchScope(watch_streams_); }
+  // Open WatchCalibration streams: each accepted one, from its start until its end.
+  void watch_stream_opened() { watch_streams_.Increment(); }
+  void watch_stream_closed() { watch_streams_.Decrement(); }
 
  private:
   static constexpr std::size_t kMethods = 10;  // 9 RPCs and "other"
-  static constexpr std::size_t kCodes = 17;   // grpc::StatusCode 0..16
+  static constexpr std::size_t kCodes = 17;    // grpc::StatusCode 0..16
 
   std::shared_ptr<prometheus::Registry> registry_;
   prometheus::Family<prometheus::Histogram>& rpc_family_;

@@ -94,14 +94,25 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
 }  // namespace
 
 CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
-                                       std::size_t max_batch_records,
-                                       CalibrationMetrics& metrics, MonitorConfig monitor)
+                                       std::size_t max_batch_records, CalibrationMetrics& metrics,
+                                       MonitorConfig monitor)
     : store_(store),
       authorizer_(std::move(authorizer)),
       max_batch_records_(max_batch_records),
       versions_(store),
       metrics_(metrics),
-      monitor_(std::move(monitor)) {}
+      monitor_(std::move(monitor)),
+      watches_(
+          [this](const WatchHub::Key& key) -> std::optional<VersionInfo> {
+            if (key.alias == "latest") return store_.latest_version(key.fingerprint, std::nullopt);
+            const std::optional<std::uint64_t> target =
+                store_.get_alias(key.fingerprint, key.alias);
+            return target ? versions_.get(key.fingerprint, *target) : std::nullopt;
+          },
+          [](std::exception_ptr e) {
+            return run_mapped("WatchCalibration", [&] { std::rethrow_exception(e); });
+          },
+          metrics) {}
 
 template <typename F>
 grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
@@ -153,7 +164,7 @@ grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,
         {request->fingerprint(), statistic, std::move(etas), std::move(selection), request->note()},
         now_unix_ms(), "selection");
     metrics_.version_frozen();
-    notifier_.notify();
+    watches_.changed();
     v.sessions.clear();
     wire::to_proto(v, response->mutable_version());
   });
@@ -239,7 +250,7 @@ grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
     const std::optional<std::uint64_t> previous =
         store_.set_alias(request->fingerprint(), request->alias(), request->version());
     metrics_.alias_set();
-    notifier_.notify();
+    watches_.changed();
     spdlog::info("SetAlias: fingerprint {} alias {} -> version {} (was {})", request->fingerprint(),
                  request->alias(), request->version(),
                  previous ? std::to_string(*previous) : "unset");
@@ -247,55 +258,19 @@ grpc::Status CalibrationService::SetAlias(grpc::ServerContext* context,
   });
 }
 
-grpc::Status CalibrationService::WatchCalibration(
-    grpc::ServerContext* context, const v1::WatchCalibrationRequest* request,
-    grpc::ServerWriter<v1::CalibrationVersion>* writer) {
-  return serve(*context, Role::kVehicle, "WatchCalibration", [&] {
-    const std::string& fingerprint = request->fingerprint();
-    validate_fingerprint(fingerprint, "fingerprint");
-    validate_alias(request->alias(), "alias", /*allow_latest=*/true);
-    const bool latest = request->alias() == "latest";
-    const CalibrationMetrics::WatchScope open_stream = metrics_.watch_stream();
-    std::uint64_t sent = 0;  // versions start at 1
-    // Read the generation before resolving, so a change between the two is never missed.
-    std::uint64_t generation = notifier_.generation();
-    // The wait is bounded only to notice a cancelled stream; changes wake it at once.
-    constexpr std::chrono::milliseconds kCancelCheck{50};
-    // After a read found the database away: read again this often, as well as when the store
-    // reports it back (it fires the notifier on reconnecting).
-    constexpr std::chrono::milliseconds kUnavailableRetry{1000};
-    bool resolved = false, away = false;
-    while (!context->IsCancelled() && !notifier_.stopped()) {
-      std::optional<VersionInfo> current;
-      try {
-        if (latest) {
-          current = store_.latest_version(fingerprint, std::nullopt);
-        } else if (const auto target = store_.get_alias(fingerprint, request->alias())) {
-          current = versions_.get(fingerprint, *target);
-        }
-        resolved = true;
-        away = false;
-      } catch (const StoreUnavailable& e) {
-        if (!resolved) throw;  // a new stream: UNAVAILABLE, the client may try another replica
-        // An open stream outlives an outage of the database and resumes after it.
-        if (!away) spdlog::warn("WatchCalibration: {} (the stream waits for it)", e.what());
-        away = true;
-      }
-      if (current && current->version != sent) {
-        v1::CalibrationVersion message;
-        wire::to_proto(*current, &message);
-        if (!writer->Write(message)) return;  // the client went away
-        sent = current->version;
-      }
-      std::uint64_t next;
-      const auto retry_at = std::chrono::steady_clock::now() + kUnavailableRetry;
-      do {
-        next = notifier_.wait(generation, kCancelCheck);
-      } while (next == generation && !context->IsCancelled() && !notifier_.stopped() &&
-               !(away && std::chrono::steady_clock::now() >= retry_at));
-      generation = next;
-    }
-  });
+grpc::ServerWriteReactor<v1::CalibrationVersion>* CalibrationService::WatchCalibration(
+    grpc::CallbackServerContext* context, const v1::WatchCalibrationRequest* request) {
+  constexpr const char* kRpc = "WatchCalibration";
+  WatchHub::Key key;
+  grpc::Status s = authorizer_.check(*context, Role::kVehicle, kRpc);
+  if (s.ok()) {
+    s = run_mapped(kRpc, [&] {
+      validate_fingerprint(request->fingerprint(), "fingerprint");
+      validate_alias(request->alias(), "alias", /*allow_latest=*/true);
+      key = {request->fingerprint(), request->alias()};
+    });
+  }
+  return s.ok() ? watches_.open(std::move(key)) : watches_.refuse(s);
 }
 
 grpc::Status CalibrationService::EvaluateVersion(grpc::ServerContext* context,
@@ -375,13 +350,12 @@ grpc::Status CalibrationService::WatchMonitor(grpc::ServerContext* context,
   return serve(*context, Role::kOperator, "WatchMonitor", [&] {
     // Passes may run on any replica and notify no one: the record is read again at the pace
     // of the passes (at most once a second), and sent when its version or revision moved.
-    const auto period = std::chrono::milliseconds(
-        std::clamp<std::int64_t>(static_cast<std::int64_t>(monitor_.interval_seconds * 1000), 50,
-                                 1000));
+    const auto period = std::chrono::milliseconds(std::clamp<std::int64_t>(
+        static_cast<std::int64_t>(monitor_.interval_seconds * 1000), 50, 1000));
     constexpr std::chrono::milliseconds kCancelCheck{50};
     std::optional<std::pair<std::uint64_t, std::uint64_t>> sent;
     bool first = true;
-    while (!context->IsCancelled() && !notifier_.stopped()) {
+    while (!context->IsCancelled() && !watches_stopped_) {
       std::optional<MonitorReport> report;
       try {
         report = monitor_report(*request);
@@ -400,7 +374,7 @@ grpc::Status CalibrationService::WatchMonitor(grpc::ServerContext* context,
       }
       const auto until = std::chrono::steady_clock::now() + period;
       while (std::chrono::steady_clock::now() < until && !context->IsCancelled() &&
-             !notifier_.stopped()) {
+             !watches_stopped_) {
         std::this_thread::sleep_for(kCancelCheck);
       }
     }

@@ -5,26 +5,33 @@
 // replica), other back-end failures INTERNAL.
 #pragma once
 
+#include <atomic>
+
 #include "auth.hpp"
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
 #include "metrics.hpp"
-#include "notifier.hpp"
 #include "version_cache.hpp"
+#include "watch_hub.hpp"
 
 namespace clearcert::calibration {
 
-class CalibrationService final : public v1::Calibration::Service {
+// WatchCalibration runs on gRPC's callback API (watch_hub.hpp); every other RPC is synchronous.
+class CalibrationService final
+    : public v1::Calibration::WithCallbackMethod_WatchCalibration<v1::Calibration::Service> {
  public:
   // `metrics` outlives the service.
   CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records,
                      CalibrationMetrics& metrics, MonitorConfig monitor = {});
 
-  // Ends every WatchCalibration stream (OK), for a clean shutdown.
-  void stop_watches() { notifier_.stop(); }
-  // Wakes every watch stream to re-read the store: another process changed it (or may have).
-  void store_changed() { notifier_.notify(); }
+  // Ends every WatchCalibration and WatchMonitor stream (OK), for a clean shutdown.
+  void stop_watches() {
+    watches_stopped_ = true;
+    watches_.stop();
+  }
+  // Has the watch streams read the store again: another process changed it (or may have).
+  void store_changed() { watches_.changed(); }
 
   grpc::Status SubmitResiduals(grpc::ServerContext* context,
                                const v1::SubmitResidualsRequest* request,
@@ -38,9 +45,8 @@ class CalibrationService final : public v1::Calibration::Service {
                             v1::ListVersionsResponse* response) override;
   grpc::Status SetAlias(grpc::ServerContext* context, const v1::SetAliasRequest* request,
                         v1::SetAliasResponse* response) override;
-  grpc::Status WatchCalibration(grpc::ServerContext* context,
-                                const v1::WatchCalibrationRequest* request,
-                                grpc::ServerWriter<v1::CalibrationVersion>* writer) override;
+  grpc::ServerWriteReactor<v1::CalibrationVersion>* WatchCalibration(
+      grpc::CallbackServerContext* context, const v1::WatchCalibrationRequest* request) override;
   grpc::Status EvaluateVersion(grpc::ServerContext* context,
                                const v1::EvaluateVersionRequest* request,
                                v1::EvaluateVersionResponse* response) override;
@@ -61,9 +67,10 @@ class CalibrationService final : public v1::Calibration::Service {
   Authorizer authorizer_;
   std::size_t max_batch_records_;
   VersionCache versions_;
-  ChangeNotifier notifier_;
   CalibrationMetrics& metrics_;
   MonitorConfig monitor_;
+  std::atomic<bool> watches_stopped_{false};  // ends WatchMonitor's streams
+  WatchHub watches_;                          // last: its thread reads store_ and versions_
 };
 
 }  // namespace clearcert::calibration
