@@ -43,16 +43,15 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
 }
 
 std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
-                                           const std::string& fingerprint) {
-  constexpr std::size_t kBatch = 1000;
+                                           const std::string& fingerprint, std::size_t batch) {
   const std::size_t sessions = std::max<std::size_t>(1, rows / windows_per_session);
   std::vector<ResidualRecord> by_session =
       make_records(0, sessions, windows_per_session, fingerprint);
-  if (windows_per_session <= kBatch) return by_session;
+  if (windows_per_session <= batch) return by_session;
   std::vector<ResidualRecord> out;
   out.reserve(by_session.size());
-  for (std::size_t first = 0; first < windows_per_session; first += kBatch) {
-    const std::size_t last = std::min(windows_per_session, first + kBatch);
+  for (std::size_t first = 0; first < windows_per_session; first += batch) {
+    const std::size_t last = std::min(windows_per_session, first + batch);
     for (std::size_t s = 0; s < sessions; ++s) {
       for (std::size_t w = first; w < last; ++w)
         out.push_back(std::move(by_session[s * windows_per_session + w]));

@@ -37,9 +37,10 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
 // more windows per session than a batch holds (a vehicle at 10 Hz: thousands of windows per
 // session and pipeline), each session's windows go out in ascending 1 000-window batches, the
 // sessions' batches interleaved as concurrent vehicles' shippers send them: a session's first
-// batch makes it, the later ones add to it.
+// batch makes it, the later ones add to it. `batch` is the batch size of that interleaving.
 std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
-                                           const std::string& fingerprint);
+                                           const std::string& fingerprint,
+                                           std::size_t batch = 1000);
 // Registers --windows-per-session (the sessions' length for ingest_records) on `app`.
 void add_windows_per_session_option(CLI::App& app, std::size_t& windows_per_session);
 

@@ -9,7 +9,9 @@
 //      since schema 4 (integer session ids, which that client hands out itself) — and the
 //      bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
-// --windows-per-session sets the sessions' length (bench_support.hpp, ingest_records).
+// --windows-per-session sets the sessions' length (bench_support.hpp, ingest_records);
+// --batch-rows and --clients the batches' size and the number of clients (and of the raw
+// COPY's connections), for the small batches of many vehicles that each ship once a second.
 // --spread-sessions sends the ingest window by window, so that most batches add windows to
 // sessions stored before (the store then looks up which of them it holds already).
 // --raw-binary sends the integer-keyed raw COPY in the binary format, the store's own.
@@ -195,7 +197,7 @@ enum class Shape { kTextKeys, kIntegerKeys, kIntegerKeysBinary };
 // transaction, synchronous_commit on.
 double raw_copy_rows_per_second(const std::string& uri,
                                 const std::vector<cal::ResidualRecord>& records, int writers,
-                                Shape shape) {
+                                std::size_t batch, Shape shape) {
   // A session's id: the count of sessions that came before it, as the store hands them out.
   std::vector<long long> session_ids(records.size(), -1);
   if (shape != Shape::kTextKeys) {
@@ -239,10 +241,10 @@ double raw_copy_rows_per_second(const std::string& uri,
       exec(c.get(), "SET synchronous_commit = on");
       std::string buffer;
       const bool binary = shape == Shape::kIntegerKeysBinary;
-      for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
+      for (std::size_t i; (i = next.fetch_add(batch)) < records.size();) {
         buffer.clear();
         if (binary) buffer.append("PGCOPY\n\377\r\n\0\0\0\0\0\0\0\0\0", 19);
-        for (std::size_t j = i; j < std::min(records.size(), i + 1000); ++j) {
+        for (std::size_t j = i; j < std::min(records.size(), i + batch); ++j) {
           if (binary) {
             append_binary_row(buffer, records[j], session_ids[j]);
           } else {
@@ -276,7 +278,7 @@ cal::ServerConfig replica_config(const std::string& uri) { return cal::bench::se
 // `at_start` runs once the replicas are up (connected, the schema migrated), as the clock starts.
 double service_rows_per_second(const std::string& uri,
                                const std::vector<cal::ResidualRecord>& records, int clients,
-                               const std::function<void()>& at_start) {
+                               std::size_t batch, const std::function<void()>& at_start) {
   cal::CalibrationServer a(replica_config(uri));
   cal::CalibrationServer b(replica_config(uri));
   at_start();
@@ -286,9 +288,9 @@ double service_rows_per_second(const std::string& uri,
   for (int c = 0; c < clients; ++c) {
     threads.emplace_back([&, c] {
       cal::Client client = client_of(c % 2 == 0 ? a.port() : b.port());
-      for (std::size_t i; (i = next.fetch_add(1000)) < records.size();) {
+      for (std::size_t i; (i = next.fetch_add(batch)) < records.size();) {
         client.submit_residuals(
-            std::span(records.data() + i, std::min<std::size_t>(1000, records.size() - i)));
+            std::span(records.data() + i, std::min<std::size_t>(batch, records.size() - i)));
       }
     });
   }
@@ -348,6 +350,16 @@ int main(int argc, char** argv) {
   bool raw_binary = false;
   app.add_flag("--raw-binary", raw_binary,
                "the integer-keyed raw COPY in the binary format (the store's) instead of text");
+  std::size_t batch_rows = 1000;
+  app.add_option("--batch-rows", batch_rows,
+                 "residuals per batch (SubmitResiduals, and each raw COPY's transaction)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  int clients = 4;
+  app.add_option("--clients", clients,
+                 "ingest clients (half per replica), and the raw COPY's connections")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 80));
   bool per_statement = false;
   app.add_flag("--statement-stats", per_statement,
                "print each statement's server time per batch (pg_stat_statements)");
@@ -399,9 +411,10 @@ int main(int argc, char** argv) {
   }
 
   // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
-  auto records = cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99");
-  std::printf("ingest: %zu residuals, %zu windows per session\n", records.size(),
-              windows_per_session);
+  auto records =
+      cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99", batch_rows);
+  std::printf("ingest: %zu residuals, %zu windows per session, %zu-row batches, %d clients\n",
+              records.size(), windows_per_session, batch_rows, clients);
   if (spread) {  // a session's windows in 10 batches: 9 of them find it stored before
     std::stable_sort(records.begin(), records.end(),
                      [](const cal::ResidualRecord& a, const cal::ResidualRecord& b) {
@@ -411,27 +424,28 @@ int main(int argc, char** argv) {
   const double n = static_cast<double>(records.size());
   const double cpu0 = cpu_seconds();
   const double faults0 = cal::bench::minor_faults();
-  const double raw =
-      raw_copy_rows_per_second(server.create_database("raw"), records, 4, Shape::kTextKeys);
+  const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, clients,
+                                              batch_rows, Shape::kTextKeys);
   const std::string raw_ids_uri = server.create_database("raw_ids");
   const std::string service_uri = server.create_database("service");
   if (per_statement) reset_statement_stats(raw_ids_uri);
   const pid_t postmaster = server.postmaster_pid();
   const ServerUsage pg0 = server_usage(postmaster);
-  const double raw_ids = raw_copy_rows_per_second(
-      raw_ids_uri, records, 4, raw_binary ? Shape::kIntegerKeysBinary : Shape::kIntegerKeys);
+  const double raw_ids =
+      raw_copy_rows_per_second(raw_ids_uri, records, clients, batch_rows,
+                               raw_binary ? Shape::kIntegerKeysBinary : Shape::kIntegerKeys);
   const ServerUsage pg1 = server_usage_after(postmaster, pg0);
   const double cpu1 = cpu_seconds();
   const double faults1 = cal::bench::minor_faults();
-  const std::size_t batches = (records.size() + 999) / 1000;
+  const std::size_t batches = (records.size() + batch_rows - 1) / batch_rows;
   std::string stats;
   if (per_statement) {
     stats = statement_stats(raw_ids_uri, "raw COPY, integer keys", batches);
     reset_statement_stats(service_uri);  // counted from here: after the raw COPYs' statements
   }
   ServerUsage pg2;
-  const double service =
-      service_rows_per_second(service_uri, records, 4, [&] { pg2 = server_usage(postmaster); });
+  const double service = service_rows_per_second(service_uri, records, clients, batch_rows,
+                                                 [&] { pg2 = server_usage(postmaster); });
   const ServerUsage pg3 = server_usage_after(postmaster, pg2);
   const double cpu2 = cpu_seconds();
   const double faults2 = cal::bench::minor_faults();
@@ -449,10 +463,11 @@ int main(int argc, char** argv) {
       (pg1.cpu_seconds - pg0.cpu_seconds) / n * 1e6, (pg1.minor_faults - pg0.minor_faults) / n,
       (pg3.cpu_seconds - pg2.cpu_seconds) / n * 1e6, (pg3.minor_faults - pg2.minor_faults) / n);
   std::printf(
-      "ingest, durable acks, 1000-row batches: raw COPY (4 connections), text keys %.0f rows/s, "
-      "integer keys%s %.0f rows/s | service (2 replicas, 4 clients) %.0f rows/s | service/raw "
+      "ingest, durable acks, %zu-row batches: raw COPY (%d connections), text keys %.0f rows/s, "
+      "integer keys%s %.0f rows/s | service (2 replicas, %d clients) %.0f rows/s | service/raw "
       "%.2f (text keys), %.2f (integer keys)\n",
-      raw, raw_binary ? " (binary)" : "", raw_ids, service, service / raw, service / raw_ids);
+      batch_rows, clients, raw, raw_binary ? " (binary)" : "", raw_ids, clients, service,
+      service / raw, service / raw_ids);
   {
     // On-disk cost: the whole database (tables, indexes, TOAST, summaries) after the ingest, less
     // an empty store's, per residual; after a CHECKPOINT so that nothing waits in the WAL only.
