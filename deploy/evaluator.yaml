@@ -58,6 +58,7 @@ calibration:
 spool:
   path: /var/lib/clearcert/evaluator-spool.sqlite
   batch_size: 500
+  linger_seconds: 10        # a shipment waits up to this long for batch_size rows (0: at once)
   retry_seconds: 1
   keep_shipped: 100000
 

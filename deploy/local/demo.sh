@@ -86,11 +86,13 @@ for _ in $(seq 200); do [[ -s $work/port ]] && break; sleep 0.05; done
 port=$(cat "$work/port")
 echo "demo: calibration service on 127.0.0.1:$port (SQLite $work/calibration.sqlite)"
 
+# linger_seconds 0: each residual ships at once, since the replay's phases end by waiting for
+# every residual's acknowledgement (a vehicle lingers, docs/evaluator.md).
 cat >"$work/evaluator.yaml" <<YAML
 log_level: warn
 dds: {domain_id: $domain, qos_file: $root/deploy/qos/clearcert.xml}
 calibration: {address: "127.0.0.1:$port", insecure: true, token: "$vehicle_token", alias: production, eta: 0.10}
-spool: {path: $work/evaluator-spool.sqlite}
+spool: {path: $work/evaluator-spool.sqlite, linger_seconds: 0}
 YAML
 "$evaluator_bin" --config "$work/evaluator.yaml" >"$out/evaluator.log" 2>&1 &
 pids+=($!)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -369,6 +370,60 @@ TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
   EXPECT_EQ(s.residuals_spooled, 3u);
   EXPECT_EQ(s.residuals_shipped, 3u);
   EXPECT_EQ(s.unmatched_outcomes, 1u);  // the second copy found no pending window
+}
+
+// A vehicle's shipper lingers (spool.linger_seconds): rows wait for a full batch, which ships
+// at once when it fills, and a clean stop ships what still lingers.
+TEST(EvaluatorDds, ResidualsLingerForAFullBatchAndAStopShipsTheRest) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorConfig config = testing::test_config(dir.path, server.port());
+  config.spool.linger_seconds = 60;  // longer than any wait below
+  config.spool.batch_size = 9;       // three outcomes: each spools one row per pipeline
+  std::optional<EvaluatorService> service(std::in_place, config);
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  ResidualSpool spool(dir.path / "spool.sqlite");
+  auto outcome = [&](std::uint32_t w) {
+    const QueryData q =
+        synthetic_query(400 + w, small_size(), "vehicle-0", "linger#" + std::to_string(w), 0);
+    planner.publish(to_message(q));
+    planner.certificates(3 * (w + 1));
+    planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, w)));
+  };
+  auto spooled = [&](std::size_t n) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (spool.unshipped_count() + spool.shipped_count() < n &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return spool.unshipped_count() + spool.shipped_count() == n;
+  };
+
+  outcome(0);
+  outcome(1);
+  ASSERT_TRUE(spooled(6));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(spool.unshipped_count(), 6u) << "rows shipped before their batch filled";
+  EXPECT_TRUE(planner.residuals(1, std::chrono::milliseconds(0)).empty());
+
+  outcome(2);  // the batch is full: it ships now, well before the linger is over
+  EXPECT_EQ(planner.residuals(9, std::chrono::seconds(20)).size(), 9u);
+  EXPECT_EQ(spool.unshipped_count(), 0u);
+
+  outcome(3);
+  ASSERT_TRUE(spooled(12));
+  EXPECT_EQ(spool.unshipped_count(), 3u);
+  const std::vector<Pipeline> pipelines = service->pipelines_of(synthetic_planner(small_size()));
+  service.reset();  // a clean stop: the three lingering rows go before it returns
+  EXPECT_EQ(spool.unshipped_count(), 0u);
+  auto op = server.operator_client();
+  ASSERT_EQ(pipelines.size(), 3u);
+  for (const Pipeline& p : pipelines) {
+    const auto v =
+        op.freeze_version({p.fingerprint, p.statistic_name, {0.1}, calibration::AllSessions{}, ""});
+    EXPECT_EQ(v.windows, 4u) << p.statistic_name;
+  }
 }
 
 TEST(EvaluatorDds, ServiceDownThenBackDeliversEveryResidual) {

@@ -56,6 +56,8 @@ EvaluatorConfig test_config(const std::filesystem::path& dir, int calibration_po
   c.dds = test_dds_settings();
   c.spool.path = dir / "spool.sqlite";
   c.spool.retry_seconds = 0.2;
+  c.spool.linger_seconds =
+      0;  // each outcome's residuals ship at once (a test of the linger sets it)
   c.calibration.enabled = calibration_port > 0;
   c.calibration.address = "127.0.0.1:" + std::to_string(calibration_port);
   c.calibration.insecure = true;
@@ -197,7 +199,7 @@ std::filesystem::path write_evaluator_yaml(const std::filesystem::path& dir,
     << "\", reconnect_seconds: " << c.calibration.reconnect_seconds
     << ", stale_after_seconds: " << c.calibration.stale_after_seconds << "}\n"
     << "spool: {path: " << c.spool.path.string() << ", retry_seconds: " << c.spool.retry_seconds
-    << "}\n";
+    << ", linger_seconds: " << c.spool.linger_seconds << "}\n";
   if (!c.metrics_listen.empty()) y << "metrics_listen: \"" << c.metrics_listen << "\"\n";
   const auto path = dir / "evaluator.yaml";
   std::ofstream(path) << y.str();

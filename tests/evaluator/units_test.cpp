@@ -1,10 +1,9 @@
 // The evaluator's pure parts: config, message boundary, calibration state, pending windows, spool.
 #include <gtest/gtest.h>
-
-#include <chrono>
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -57,6 +56,7 @@ TEST(EvaluatorConfig, DeployedConfigLoadsAndGivesTheReplaysFingerprints) {
               replay::pipeline_fingerprint(replay_defaults, replay_defaults.statistics[i]));
   }
   EXPECT_EQ(pipelines[1].statistic_name, "cvar0.30");
+  EXPECT_EQ(c.spool.linger_seconds, 10.0);  // a vehicle's shipments: fuller batches
 }
 
 TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
@@ -95,6 +95,14 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
                         "limits: {max_planners: 1}\n"));
             }),
             "config.planners");
+  for (const char* linger : {"-1", ".nan", ".inf", "3601"}) {
+    EXPECT_EQ(field_of([&] {
+                load_config(write(std::string("spool: {linger_seconds: ") + linger + "}\n"));
+              }),
+              "config.spool.linger_seconds")
+        << linger;
+  }
+  EXPECT_EQ(load_config(write("spool: {linger_seconds: 0}\n")).spool.linger_seconds, 0.0);
   EXPECT_EQ(load_config(write("planners: [0123456789abcdef]\n")).planners,
             std::vector<std::string>{"0123456789abcdef"});
   // A different α is a different pipeline.

@@ -173,6 +173,7 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   Section spool = top.section("spool");
   spool.read_path("path", c.spool.path, base);
   spool.read("batch_size", c.spool.batch_size);
+  spool.read("linger_seconds", c.spool.linger_seconds);
   spool.read("retry_seconds", c.spool.retry_seconds);
   spool.read("keep_shipped", c.spool.keep_shipped);
   spool.finish();
@@ -243,6 +244,9 @@ void validate(const EvaluatorConfig& c) {
   }
   require(!c.spool.path.empty(), "config.spool.path", "must not be empty");
   require(c.spool.batch_size > 0, "config.spool.batch_size", "must be positive");
+  require(std::isfinite(c.spool.linger_seconds) && c.spool.linger_seconds >= 0 &&
+              c.spool.linger_seconds <= 3600,
+          "config.spool.linger_seconds", "must be in [0, 3600]");
   require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");
   require(c.pending.capacity > 0, "config.pending.capacity", "must be positive");
   require(c.pending.ttl_seconds > 0, "config.pending.ttl_seconds", "must be positive");

@@ -163,7 +163,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
           config.spool.batch_size,
           std::chrono::milliseconds(
               static_cast<long>(std::lround(config.spool.retry_seconds * 1000))),
-          config.spool.keep_shipped);
+          config.spool.keep_shipped,
+          std::chrono::milliseconds(
+              static_cast<long>(std::lround(config.spool.linger_seconds * 1000))));
     }
     if (!config.metrics_listen.empty()) {
       metrics.serve(config.metrics_listen, [this] { return snapshot(); });
@@ -379,7 +381,7 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
     // Durable before anything else: a crash from here on loses nothing.
     const std::size_t added = spool.append(rows);
-    if (shipper) shipper->notify();
+    if (shipper) shipper->notify(added);
     std::lock_guard lock(stats_mutex);
     ++counters.outcomes;
     counters.residuals_spooled += added;

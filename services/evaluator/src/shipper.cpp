@@ -6,7 +6,8 @@ namespace clearcert::evaluator {
 
 ResidualShipper::ResidualShipper(ResidualSpool& spool, Submit submit, IsInvalid invalid,
                                  Shipped on_shipped, std::size_t batch_size,
-                                 std::chrono::milliseconds retry, std::size_t keep_shipped)
+                                 std::chrono::milliseconds retry, std::size_t keep_shipped,
+                                 std::chrono::milliseconds linger)
     : spool_(spool),
       submit_(std::move(submit)),
       invalid_(std::move(invalid)),
@@ -14,6 +15,7 @@ ResidualShipper::ResidualShipper(ResidualSpool& spool, Submit submit, IsInvalid 
       batch_size_(batch_size),
       retry_(retry),
       keep_shipped_(keep_shipped),
+      linger_(linger),
       thread_([this] { run(); }) {}
 
 ResidualShipper::~ResidualShipper() {
@@ -25,10 +27,12 @@ ResidualShipper::~ResidualShipper() {
   thread_.join();
 }
 
-void ResidualShipper::notify() {
+void ResidualShipper::notify(std::size_t rows) {
   {
     std::lock_guard lock(mutex_);
+    if (!pending_) first_waiting_ = std::chrono::steady_clock::now();
     pending_ = true;
+    waiting_ += rows;
   }
   wake_.notify_all();
 }
@@ -72,6 +76,21 @@ bool ResidualShipper::ship(const std::vector<ResidualRow>& rows) {
   return true;
 }
 
+bool ResidualShipper::drain() {
+  try {
+    for (;;) {
+      const std::vector<ResidualRow> rows = spool_.unshipped(batch_size_);
+      if (rows.empty()) break;
+      if (!ship(rows)) return false;
+    }
+    spool_.prune_shipped(keep_shipped_);
+  } catch (const std::exception& e) {  // the spool itself failed: keep trying
+    spdlog::error("shipper: {}", e.what());
+    return false;
+  }
+  return true;
+}
+
 void ResidualShipper::run() {
   std::unique_lock lock(mutex_);
   while (!stop_) {
@@ -79,28 +98,25 @@ void ResidualShipper::run() {
       wake_.wait(lock, [this] { return stop_ || pending_; });
       continue;
     }
+    // Linger for a fuller batch; the destructor ships what lingers when it stops.
+    wake_.wait_until(lock, first_waiting_ + linger_,
+                     [this] { return stop_ || waiting_ >= batch_size_; });
+    if (stop_) break;
     pending_ = false;
+    waiting_ = 0;
     lock.unlock();
-    bool reachable = true;
-    try {
-      for (;;) {
-        const std::vector<ResidualRow> rows = spool_.unshipped(batch_size_);
-        if (rows.empty()) break;
-        if (!ship(rows)) {
-          reachable = false;
-          break;
-        }
-      }
-      spool_.prune_shipped(keep_shipped_);
-    } catch (const std::exception& e) {  // the spool itself failed: keep trying
-      reachable = false;
-      spdlog::error("shipper: {}", e.what());
-    }
+    const bool reachable = drain();
     lock.lock();
+    reachable_ = reachable;
     if (!reachable) {
-      pending_ = true;  // try again after the retry delay, or sooner when stopped
+      pending_ = true;      // try again after the retry delay, or sooner when stopped
+      first_waiting_ = {};  // and then at once
       wake_.wait_for(lock, retry_, [this] { return stop_; });
     }
+  }
+  if (pending_ && reachable_) {
+    lock.unlock();
+    drain();
   }
 }
 

@@ -70,7 +70,10 @@ struct CalibrationSettings {
 
 struct SpoolSettings {
   std::filesystem::path path = "evaluator-spool.sqlite";
-  std::size_t batch_size = 500;       // records per SubmitResiduals
+  std::size_t batch_size = 500;  // records per SubmitResiduals
+  // A shipment waits for batch_size rows at most this long after its first row (0: at once):
+  // fewer, fuller batches for the fleet's store (shipper.hpp).
+  double linger_seconds = 10.0;
   double retry_seconds = 1.0;         // after a failed shipment
   std::size_t keep_shipped = 100000;  // shipped rows kept for audit, oldest pruned
 };
