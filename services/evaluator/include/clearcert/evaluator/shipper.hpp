@@ -3,8 +3,8 @@
 // Rows that arrive linger: a shipment starts once `batch_size` rows wait, or `linger` after the
 // first of them was spooled (0: at once). A vehicle at 10 Hz spools about 30 rows a second, and
 // the calibration store's cost is per batch far more than per row (docs/benchmarks.md, "What a
-// vehicle's shipper sends"), so a fleet's database holds several times the vehicles with a
-// few seconds of linger. Rows left by an earlier run, or waiting for a retry, do not linger;
+// vehicle's shipper sends"): a fleet's database held about 10 times the vehicles with a 1 s
+// linger as with none, and 40 times with 10 s. Rows left by an earlier run, or waiting for a retry, do not linger;
 // nor do those waiting at the destructor, which ships them unless the service was unreachable.
 //
 // Loop: read up to `batch_size` unshipped rows (oldest first), submit them, mark them shipped
