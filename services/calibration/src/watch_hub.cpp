@@ -224,8 +224,11 @@ void WatchHub::run() {
         if (message) s->offer(message);
       }
     }
-    if (away && !retry_at) spdlog::warn("WatchCalibration: {} (the streams wait for it)", *away);
-    retry_at = away ? std::optional(Clock::now() + kUnavailableRetry) : std::nullopt;
+    // Only a pass over every stream knows whether some still wait (new streams alone do not).
+    if (all) {
+      if (away && !retry_at) spdlog::warn("WatchCalibration: {} (the streams wait for it)", *away);
+      retry_at = away ? std::optional(Clock::now() + kUnavailableRetry) : std::nullopt;
+    }
     lock.lock();
   }
   // Stopping: every stream ends OK; their OnDone releases them.
