@@ -30,7 +30,7 @@ class CalibrationService final
     watches_stopped_ = true;
     watches_.stop();
   }
-  // Has the watch streams read the store again: another process changed it (or may have).
+  // Makes the watch streams read the store again: another process changed it (or may have).
   void store_changed() { watches_.changed(); }
 
   grpc::Status SubmitResiduals(grpc::ServerContext* context,
