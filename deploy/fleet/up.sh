@@ -7,7 +7,8 @@
 #
 # --dir      where PostgreSQL's data, the replicas' configs, logs and the tokens live
 #            (default /tmp/clearcert-fleet; reused when it already holds a cluster)
-# --pg-port  PostgreSQL's loopback port (default 55432; 0: the first free one from 55432 up)
+# --pg-port  PostgreSQL's loopback port (default 55432; 0: the first free one from 25432 up,
+#            below the kernel's ephemeral ports, which any connection may take at any moment)
 # --ports    the replicas' gRPC ports (default 50061,50062; 0: an ephemeral port)
 # --check    bring the fleet up, push residuals through both replicas, freeze and move an alias
 #            through one while the other watches it, read it back through both, stop everything
@@ -53,16 +54,34 @@ if [[ ! -f $pgdata/PG_VERSION ]]; then
   as_pg "$pg_bin/initdb" -D "$pgdata" -A trust -U postgres --no-instructions >"$dir/initdb.log"
 fi
 ((EUID == 0)) && chown postgres: "$dir"
-if [[ $pg_port == 0 ]]; then
-  pg_port=55432
-  while (exec 3<>"/dev/tcp/127.0.0.1/$pg_port") 2>/dev/null; do pg_port=$((pg_port + 1)); done
-fi
 # glibc keeps 4 MiB at the top of each PostgreSQL process's heap instead of handing freed
 # memory back after every statement (docs/calibration-service.md, "Running a fleet store");
 # an operator's own GLIBC_TUNABLES wins.
 pg_malloc=${GLIBC_TUNABLES:-glibc.malloc.top_pad=4194304}
-as_pg env GLIBC_TUNABLES="$pg_malloc" "$pg_bin/pg_ctl" -D "$pgdata" -l "$dir/postgresql.log" -w start \
-  -o "-c listen_addresses=127.0.0.1 -c port=$pg_port -c unix_socket_directories=$dir" >/dev/null
+start_pg() {
+  rm -f "$dir/postgresql.log"
+  as_pg env GLIBC_TUNABLES="$pg_malloc" "$pg_bin/pg_ctl" -D "$pgdata" -l "$dir/postgresql.log" \
+    -w start -o "-c listen_addresses=127.0.0.1 -c port=$pg_port -c unix_socket_directories=$dir" \
+    >/dev/null
+}
+pg_failed() {
+  echo "fleet: PostgreSQL did not start on 127.0.0.1:$pg_port; its log ($dir/postgresql.log):" >&2
+  tail -n 20 "$dir/postgresql.log" >&2 || true
+  exit 1
+}
+if [[ $pg_port == 0 ]]; then
+  # A port found free may be bound by another process before PostgreSQL binds it: then the
+  # next one.
+  pg_port=25432
+  for attempt in 1 2 3 4 5 6 7 8; do
+    while (exec 3<>"/dev/tcp/127.0.0.1/$pg_port") 2>/dev/null; do pg_port=$((pg_port + 1)); done
+    start_pg && break
+    grep -q 'could not bind' "$dir/postgresql.log" 2>/dev/null && ((attempt < 8)) || pg_failed
+    pg_port=$((pg_port + 1))
+  done
+else
+  start_pg || pg_failed
+fi
 psql() { as_pg "$pg_bin/psql" -h 127.0.0.1 -p "$pg_port" -U postgres -qAtX "$@"; }
 if [[ -z $(psql -d postgres -c "SELECT 1 FROM pg_database WHERE datname = 'clearcert'") ]]; then
   psql -d postgres -c "CREATE DATABASE clearcert"
