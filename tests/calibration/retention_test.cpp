@@ -233,6 +233,7 @@ TEST(CalibrationRetention, MigrationDatesExistingSessions) {
     ASSERT_EQ(s.store->append_residuals(windows_of("s", 2, 3, 6)).stored, 6u);
   }
   // Back to schema 3, as a database written before retention existed.
+  for (const std::string& sql : testing::sqlite_schema_5()) exec_sql(db, sql);
   exec_sql(db,
            "DROP TABLE monitors; DROP TABLE monitor_units; "
            "DELETE FROM schema_migrations WHERE version = 5; DROP INDEX sessions_live_by_day; ALTER TABLE sessions DROP COLUMN first_day; "

@@ -63,6 +63,19 @@ BackendFactory sqlite_backend() {
           [] {
             auto dir = std::make_shared<testing::TempDir>();
             const auto path = dir->path() / "store.sqlite";
+            // Migrations 6 (tags on the summary row), 5 (monitor) and 4 (retention) first:
+            // the schema version is the highest applied.
+            std::vector<std::string> downgrade = testing::sqlite_schema_5();
+            for (const char* sql :
+                 {"DROP TABLE monitors", "DROP TABLE monitor_units",
+                  "DELETE FROM schema_migrations WHERE version = 5",
+                  "DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
+                  "ALTER TABLE sessions DROP COLUMN retired",
+                  "DELETE FROM schema_migrations WHERE version = 4", "DROP TABLE session_summaries",
+                  "DROP TABLE session_tags", "DELETE FROM schema_migrations WHERE version = 3",
+                  "PRAGMA user_version = 2"}) {
+              downgrade.emplace_back(sql);
+            }
             return Backend{
                 [path] { return open_sqlite_store(path); },
                 [path](const std::string& sql) {
@@ -75,16 +88,7 @@ BackendFactory sqlite_backend() {
                   sqlite3_free(error);
                   sqlite3_close(db);
                 },
-                // Migrations 5 (monitor) and 4 (retention) first: the schema version is the
-                // highest applied.
-                {"DROP TABLE monitors", "DROP TABLE monitor_units",
-                 "DELETE FROM schema_migrations WHERE version = 5",
-                 "DROP INDEX sessions_live_by_day", "ALTER TABLE sessions DROP COLUMN first_day",
-                 "ALTER TABLE sessions DROP COLUMN retired",
-                 "DELETE FROM schema_migrations WHERE version = 4", "DROP TABLE session_summaries",
-                 "DROP TABLE session_tags", "DELETE FROM schema_migrations WHERE version = 3",
-                 "PRAGMA user_version = 2"},
-                dir};
+                std::move(downgrade), dir};
           }};
 }
 

@@ -211,5 +211,118 @@ TEST(SqliteStore, MigratesADatabaseOfThePreviousRelease) {
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 145);
 }
 
+// Migration 6: the tags of a schema-5 database (session_tags rows) become the summary rows'
+// tag lists, the selections by tag keep the same sessions, and ingest merges new tags in.
+TEST(SqliteStore, MigrationSixPutsTheTagsOnTheSummaryRows) {
+  TempDir dir;
+  const auto db = dir.path() / "tags.sqlite";
+  const std::string odd = "a,\"b\"\\{c}";  // printable ASCII that needs no escape here
+  auto window = [](std::string session, std::uint32_t w, std::string site, std::string city) {
+    ResidualRecord r;
+    r.fingerprint = "aaaaaaaaaaaaaaaa";
+    r.statistic = "nominal";
+    r.vehicle = "vehicle-1";
+    r.session = std::move(session);
+    r.window = w;
+    r.plan_time_margin = 1.0 + w;
+    r.site = std::move(site);
+    r.city = std::move(city);
+    return r;
+  };
+  auto list = [&](const std::string& session, const std::string& column) {
+    return sql_text(db, "SELECT a." + column +
+                            " FROM session_summaries a JOIN sessions s ON s.id = a.session_id "
+                            "WHERE s.session = '" +
+                            session + "'");
+  };
+  const std::vector<TagSelection> tags = {{"site", odd},       {"site", ""},         {"site", "x"},
+                                          {"site", "a"},       {"city", "Berkeley"}, {"city", ""},
+                                          {"city", "Pasadena"}};
+  auto selected = [&](ResidualStore& store) {
+    std::vector<std::vector<std::string>> out;
+    for (const TagSelection& t : tags) {
+      out.push_back(store.list_session_summaries("aaaaaaaaaaaaaaaa", "nominal", t).sessions);
+    }
+    return out;
+  };
+  std::vector<std::vector<std::string>> before;
+  {
+    auto store = open_sqlite_store(db);
+    ASSERT_EQ(store
+                  ->append_residuals(
+                      std::vector{window("A", 0, odd, "Berkeley"), window("A", 1, "", "Berkeley"),
+                                  window("B", 0, "x", "Pasadena"), window("C", 0, "", "")})
+                  .stored,
+              4u);
+    // A later batch brings B a city it lacked, and re-sends A's window 0 with another site:
+    // a duplicate, whose tag is not the session's.
+    ASSERT_EQ(store
+                  ->append_residuals(
+                      std::vector{window("B", 1, "x", "Berkeley"), window("A", 0, "a", "Berkeley")})
+                  .stored,
+              1u);
+    EXPECT_EQ(list("A", "sites"), "\n" + odd + "\n");  // sorted: "" < "a,..."
+    EXPECT_EQ(list("A", "cities"), "Berkeley\n");
+    EXPECT_EQ(list("B", "cities"), "Berkeley\nPasadena\n");
+    EXPECT_EQ(list("C", "sites"), "\n");
+    before = selected(*store);
+    EXPECT_EQ(before[0], std::vector<std::string>{"A"});
+    EXPECT_EQ(before[1], (std::vector<std::string>{"A", "C"}));
+    EXPECT_EQ(before[3], std::vector<std::string>{});
+    EXPECT_EQ(before[4], (std::vector<std::string>{"A", "B"}));
+  }
+  sqlite3* handle = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
+  for (const std::string& sql : testing::sqlite_schema_5()) {
+    ASSERT_EQ(sqlite3_exec(handle, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sql << ": " << sqlite3_errmsg(handle);
+  }
+  sqlite3_close(handle);
+  ASSERT_EQ(sql_int(db, "SELECT count(*) FROM session_tags"), 8);  // A 3, B 3, C 2
+  {
+    auto store = open_sqlite_store(db);
+    EXPECT_EQ(sql_int(db, "PRAGMA user_version"), 6);
+    EXPECT_EQ(sql_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'session_tags'"), 0);
+    EXPECT_EQ(list("A", "sites"), "\n" + odd + "\n");
+    EXPECT_EQ(list("B", "cities"), "Berkeley\nPasadena\n");
+    EXPECT_EQ(list("C", "cities"), "\n");
+    EXPECT_EQ(selected(*store), before);
+    ASSERT_EQ(store->append_residuals(std::vector{window("C", 1, "a", "")}).stored, 1u);
+    EXPECT_EQ(list("C", "sites"), "\na\n");
+    EXPECT_EQ(
+        store->list_session_summaries("aaaaaaaaaaaaaaaa", "nominal", TagSelection{"site", "a"})
+            .sessions,
+        std::vector<std::string>{"C"});
+  }
+}
+
+// The tag lists end each value with a line feed, so the store refuses a tag that holds one (the
+// service's validation refuses it before: tags are printable ASCII), and the batch leaves no
+// trace.
+TEST(SqliteStore, ATagWithALineFeedIsRefusedAndNothingIsStored) {
+  TempDir dir;
+  const auto db = dir.path() / "lf.sqlite";
+  auto store = open_sqlite_store(db);
+  ResidualRecord good;
+  good.fingerprint = "aaaaaaaaaaaaaaaa";
+  good.statistic = "nominal";
+  good.vehicle = "vehicle-1";
+  good.session = "s";
+  good.site = "site";
+  ResidualRecord bad = good;
+  bad.window = 1;
+  bad.city = "Berkeley\nPasadena";
+  try {
+    store->append_residuals(std::vector{good, bad});
+    ADD_FAILURE() << "a city with a line feed was stored";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("city must not contain a line feed"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 0);
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM sessions"), 0);
+  EXPECT_EQ(sql_int(db, "SELECT count(*) FROM session_summaries"), 0);
+}
+
 }  // namespace
 }  // namespace clearcert::calibration

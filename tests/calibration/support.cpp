@@ -145,6 +145,31 @@ std::string sql_text(const std::filesystem::path& db, const std::string& sql) {
   return v;
 }
 
+const std::vector<std::string>& sqlite_schema_5() {
+  static const std::vector<std::string> kStatements = {
+      R"sql(CREATE TABLE session_tags (
+            partition_id INTEGER NOT NULL, tag_key TEXT NOT NULL, value TEXT NOT NULL,
+            session_id INTEGER NOT NULL,
+            PRIMARY KEY (partition_id, tag_key, value, session_id)) WITHOUT ROWID)sql",
+      // Each list split at its line feeds: (rest, value) peels one value per step.
+      R"sql(WITH RECURSIVE split (partition_id, session_id, tag_key, rest, value) AS (
+              SELECT partition_id, session_id, 'site', sites, NULL FROM session_summaries
+              UNION ALL
+              SELECT partition_id, session_id, 'city', cities, NULL FROM session_summaries
+              UNION ALL
+              SELECT partition_id, session_id, tag_key, substr(rest, instr(rest, char(10)) + 1),
+                     substr(rest, 1, instr(rest, char(10)) - 1)
+              FROM split WHERE rest <> '')
+            INSERT INTO session_tags
+            SELECT partition_id, tag_key, value, session_id FROM split WHERE value IS NOT NULL)sql",
+      "ALTER TABLE session_summaries DROP COLUMN sites",
+      "ALTER TABLE session_summaries DROP COLUMN cities",
+      "DELETE FROM schema_migrations WHERE version = 6",
+      "PRAGMA user_version = 5",
+  };
+  return kStatements;
+}
+
 const std::vector<std::string>& postgres_schema_3() {
   static const std::vector<std::string> kStatements = {
       // Migration 6 (tags on the summary row) back to the tag table of migration 4.

@@ -52,6 +52,10 @@ std::string sql_text(const std::filesystem::path& db, const std::string& sql);
 // data in it.
 const std::vector<std::string>& postgres_schema_3();
 
+// Statements that take a SQLite store of this build's schema (6) back to schema 5: the tag
+// lists on the summary rows become session_tags rows again.
+const std::vector<std::string>& sqlite_schema_5();
+
 // A running in-process server with its own database.
 struct TestServer {
   TempDir dir;

@@ -174,6 +174,9 @@ const std::vector<Migration>& migrations() {
         R"sql(CREATE INDEX sessions_live_by_day ON sessions (first_day) WHERE retired = 0)sql"}},
       // The coverage monitor's records and the units it took (sqlite/monitor_tables.hpp).
       {5, "coverage monitor", sqlite::monitor_migration()},
+      // A new session wrote its summary and two session_tags rows (its site and its city);
+      // the tags now go on the summary row (sqlite/session_summaries.hpp).
+      {6, "session tags on the summary row", sqlite::tags_on_summary_migration()},
   };
   return kMigrations;
 }
@@ -583,23 +586,33 @@ class SqliteStore final : public ResidualStore {
     return sqlite3_last_insert_rowid(writer_.handle());
   }
 
-  // A new session belongs to `day` (the batch's day of arrival) from now on.
+  // A new session belongs to `day` (the batch's day of arrival) from now on. `run` starts
+  // with the session's stored tag lists.
   struct SessionId {
     std::int64_t id = 0;
     bool retired = false;
   };
-  SessionId session_id(std::int64_t partition, std::string_view session, std::int64_t day) {
+  SessionId start_run(std::int64_t partition, std::string_view session, std::int64_t day,
+                      sqlite::SessionRun& run) {
     {
-      Use find(writer_.prepare(
-          "SELECT id, retired FROM sessions WHERE partition_id = ?1 AND session = ?2"));
+      Use find(
+          writer_.prepare("SELECT s.id, s.retired, a.sites, a.cities FROM sessions s "
+                          "LEFT JOIN session_summaries a ON a.partition_id = s.partition_id "
+                          "AND a.session_id = s.id WHERE s.partition_id = ?1 AND s.session = ?2"));
       find->bind(1, partition).bind_view(2, session);
-      if (find->step()) return {find->int64(0), find->int64(1) != 0};
+      if (find->step()) {
+        const SessionId found{find->int64(0), find->int64(1) != 0};
+        run.start(partition, found.id, find->text(2), find->text(3));  // NULL reads as ""
+        return found;
+      }
     }
     Use add(writer_.prepare(
         "INSERT INTO sessions (partition_id, session, first_day) VALUES (?1, ?2, ?3)"));
     add->bind(1, partition).bind_view(2, session).bind(3, day);
     add->run();
-    return {sqlite3_last_insert_rowid(writer_.handle()), false};
+    const SessionId made{sqlite3_last_insert_rowid(writer_.handle()), false};
+    run.start(partition, made.id, {}, {});
+    return made;
   }
 
   void insert_batch(PendingBatch& b, std::int64_t received) {
@@ -619,8 +632,7 @@ class SqliteStore final : public ResidualStore {
       if (!same_partition) partition = partition_id(r.fingerprint, r.statistic);
       if (!same_partition || r.session != run->session) {
         inserted.flush(writer_);
-        session = session_id(partition, r.session, utc_day(received));
-        inserted.start(partition, session.id);
+        session = start_run(partition, r.session, utc_day(received), inserted);
       }
       run = &r;
       if (session.retired) {  // its windows are gone on purpose: nothing sent now is new

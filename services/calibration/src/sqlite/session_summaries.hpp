@@ -20,11 +20,22 @@ namespace clearcert::calibration::sqlite {
 // Creates session_summaries and session_tags and fills them from residual_windows.
 const std::vector<std::string_view>& session_summary_migration();
 
+// Moves session_tags onto the summary row: columns `sites` and `cities`, each a tag list
+// (below), and drops the table. A new session then costs one row instead of three.
+const std::vector<std::string_view>& tags_on_summary_migration();
+
+// A tag list: the distinct values, each followed by '\n' ("" is no tag, "\n" the empty tag).
+// Tags are printable ASCII (validation.hpp), so '\n' never occurs in one; a selection matches
+// with instr('\n' || list, '\n' || value || '\n').
+std::string tag_list(std::vector<std::string_view> values);
+
 // The windows of one run of a batch (consecutive records of one session) that were actually
-// inserted; flush() adds them to the session's summary and tags.
+// inserted; flush() adds them to the session's summary row, whose tag lists were `sites` and
+// `cities` when the run started (empty for a session without a summary).
 class SessionRun {
  public:
-  void start(std::int64_t partition, std::int64_t session);
+  void start(std::int64_t partition, std::int64_t session, std::string_view sites,
+             std::string_view cities);
   void add(const ResidualRecord& r);
   void flush(Connection& writer);
 
@@ -32,7 +43,8 @@ class SessionRun {
   std::int64_t partition_ = 0;
   std::int64_t session_ = 0;
   SessionAccumulator windows_;
-  std::vector<std::pair<std::string_view, std::string_view>> tags_;  // (key, value), distinct
+  std::string stored_sites_, stored_cities_;      // tag lists
+  std::vector<std::string_view> sites_, cities_;  // the run's, distinct
 };
 
 // The summaries of the partition's sessions that `selection` keeps, in name order.
