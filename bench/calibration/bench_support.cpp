@@ -26,12 +26,17 @@ double seconds_since(Clock::time_point t) {
 }
 
 std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
-                                         std::size_t windows, const std::string& fingerprint) {
+                                         std::size_t windows, const std::string& fingerprint,
+                                         bool ascending_names) {
   std::vector<ResidualRecord> out;
   out.reserve(sessions * windows);
   for (std::size_t s = first_session; s < first_session + sessions; ++s) {
-    const std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
-                                ".csv.gz#" + std::to_string(s);
+    char number[16];
+    std::snprintf(number, sizeof number, "%07zu", s);
+    const std::string session =
+        ascending_names ? "DR_USA_Roundabout_FT/vehicle_tracks_0.csv.gz#" + std::string(number)
+                        : "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
+                              ".csv.gz#" + std::to_string(s);
     for (std::size_t w = 0; w < windows; ++w) {
       const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
       out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,
@@ -42,11 +47,12 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
   return out;
 }
 
-std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
+std::vector<ResidualRecord> ingest_records(std::size_t rows, const SessionShape& shape,
                                            const std::string& fingerprint, std::size_t batch) {
+  const std::size_t windows_per_session = shape.windows;
   const std::size_t sessions = std::max<std::size_t>(1, rows / windows_per_session);
   std::vector<ResidualRecord> by_session =
-      make_records(0, sessions, windows_per_session, fingerprint);
+      make_records(0, sessions, windows_per_session, fingerprint, shape.ascending_names);
   if (windows_per_session <= batch) return by_session;
   std::vector<ResidualRecord> out;
   out.reserve(by_session.size());
@@ -60,12 +66,16 @@ std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows
   return out;
 }
 
-void add_windows_per_session_option(CLI::App& app, std::size_t& windows_per_session) {
-  app.add_option("--windows-per-session", windows_per_session,
+void add_session_shape_options(CLI::App& app, SessionShape& shape) {
+  app.add_option("--windows-per-session", shape.windows,
                  "windows per ingested session: 10 as in a recorded replay; above 1 000 as a "
                  "vehicle ships them, each session in ascending 1 000-window batches")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_flag("--ascending-names", shape.ascending_names,
+               "ingested sessions named in ascending order (by default their names begin with "
+               "one of 100 track files, so each new session lands at its own place in the "
+               "stores' name index)");
 }
 
 ServerConfig server_config(const std::string& database) {

@@ -27,22 +27,31 @@ double minor_faults();
 double seconds_since(Clock::time_point t);
 
 // `sessions` sessions from `first_session` on, `windows` windows each: replay-style session
-// names, one fingerprint, statistic cvar0.30, deterministic values.
+// names, one fingerprint, statistic cvar0.30, deterministic values. The names begin with one of
+// 100 track files, so consecutive sessions are far apart in name order; `ascending_names` keeps
+// that length and makes them ascend with the session number instead.
 std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
-                                         std::size_t windows, const std::string& fingerprint);
+                                         std::size_t windows, const std::string& fingerprint,
+                                         bool ascending_names = false);
 
-// The ingest workload: `rows` residuals in sessions of `windows_per_session` windows, in the
-// order clients send them. With 10 windows per session (the default; a recorded replay's
-// sessions) batches are session by session, each batch holding 100 whole new sessions. With
-// more windows per session than a batch holds (a vehicle at 10 Hz: thousands of windows per
-// session and pipeline), each session's windows go out in ascending 1 000-window batches, the
-// sessions' batches interleaved as concurrent vehicles' shippers send them: a session's first
-// batch makes it, the later ones add to it. `batch` is the batch size of that interleaving.
-std::vector<ResidualRecord> ingest_records(std::size_t rows, std::size_t windows_per_session,
+// The sessions of the ingest workload.
+struct SessionShape {
+  std::size_t windows = 10;      // per session
+  bool ascending_names = false;  // make_records
+};
+
+// The ingest workload: `rows` residuals in sessions of `shape.windows` windows, in the order
+// clients send them. With 10 windows per session (the default; a recorded replay's sessions)
+// batches are session by session, each batch holding 100 whole new sessions. With more windows
+// per session than a batch holds (a vehicle at 10 Hz: thousands of windows per session and
+// pipeline), each session's windows go out in ascending 1 000-window batches, the sessions'
+// batches interleaved as concurrent vehicles' shippers send them: a session's first batch
+// makes it, the later ones add to it. `batch` is the batch size of that interleaving.
+std::vector<ResidualRecord> ingest_records(std::size_t rows, const SessionShape& shape,
                                            const std::string& fingerprint,
                                            std::size_t batch = 1000);
-// Registers --windows-per-session (the sessions' length for ingest_records) on `app`.
-void add_windows_per_session_option(CLI::App& app, std::size_t& windows_per_session);
+// Registers --windows-per-session and --ascending-names (the fields of `shape`) on `app`.
+void add_session_shape_options(CLI::App& app, SessionShape& shape);
 
 // A plaintext server on 127.0.0.1:0 over `database` (a SQLite path or a postgresql:// URI), one
 // operator token, 64 MiB messages and 10 000-record batches; and a client of it with that token.

@@ -248,8 +248,8 @@ int main(int argc, char** argv) {
   app.add_flag("--freeze-comparison-only", comparison_only, "run only (4.)");
   bool skip_postgres = false;
   app.add_flag("--skip-postgres", skip_postgres, "run (4.) on SQLite only");
-  std::size_t windows_per_session = 10;
-  cal::bench::add_windows_per_session_option(app, windows_per_session);
+  cal::bench::SessionShape session_shape;
+  cal::bench::add_session_shape_options(app, session_shape);
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);
@@ -264,9 +264,9 @@ int main(int argc, char** argv) {
   if (!comparison_only) {
     // 1. Ingest: SQLite alone, then the service, the same rows.
     const auto records =
-        cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99");
-    std::printf("ingest: %zu residuals, %zu windows per session\n", records.size(),
-                windows_per_session);
+        cal::bench::ingest_records(ingest, session_shape, "a7f3dab546d09f99");
+    std::printf("ingest: %zu residuals, %zu windows per session%s\n", records.size(),
+                session_shape.windows, session_shape.ascending_names ? " (ascending names)" : "");
     const double cpu0 = cpu_seconds();
     const double raw = raw_sqlite_rows_per_second(dir / "raw/calibration.db", records);
     const double cpu1 = cpu_seconds();

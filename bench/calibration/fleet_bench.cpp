@@ -9,7 +9,8 @@
 //      since schema 4 (integer session ids, which that client hands out itself) — and the
 //      bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
-// --windows-per-session sets the sessions' length (bench_support.hpp, ingest_records);
+// --windows-per-session sets the sessions' length and --ascending-names their names' order
+// (bench_support.hpp, ingest_records);
 // --batch-rows and --clients the batches' size and the number of clients (and of the raw
 // COPY's connections), for the small batches of many vehicles that each ship once a second.
 // --spread-sessions sends the ingest window by window, so that most batches add windows to
@@ -345,8 +346,8 @@ int main(int argc, char** argv) {
   app.add_flag("--spread-sessions", spread,
                "ingest window by window (each batch: one window of 1 000 sessions, each session "
                "in 10 batches) rather than session by session");
-  std::size_t windows_per_session = 10;
-  cal::bench::add_windows_per_session_option(app, windows_per_session);
+  cal::bench::SessionShape session_shape;
+  cal::bench::add_session_shape_options(app, session_shape);
   bool raw_binary = false;
   app.add_flag("--raw-binary", raw_binary,
                "the integer-keyed raw COPY in the binary format (the store's) instead of text");
@@ -371,7 +372,7 @@ int main(int argc, char** argv) {
   app.add_flag("--server-malloc-defaults", malloc_defaults,
                "run PostgreSQL with glibc's allocator defaults (no GLIBC_TUNABLES)");
   CLI11_PARSE(app, argc, argv);
-  if (spread && windows_per_session != 10) {
+  if (spread && session_shape.windows != 10) {
     std::fprintf(stderr, "fleet_bench: --spread-sessions takes sessions of 10 windows\n");
     return 2;
   }
@@ -412,9 +413,10 @@ int main(int argc, char** argv) {
 
   // 2. Ingest: raw COPY, then the service, the same rows, separate databases.
   auto records =
-      cal::bench::ingest_records(ingest, windows_per_session, "a7f3dab546d09f99", batch_rows);
-  std::printf("ingest: %zu residuals, %zu windows per session, %zu-row batches, %d clients\n",
-              records.size(), windows_per_session, batch_rows, clients);
+      cal::bench::ingest_records(ingest, session_shape, "a7f3dab546d09f99", batch_rows);
+  std::printf("ingest: %zu residuals, %zu windows per session%s, %zu-row batches, %d clients\n",
+              records.size(), session_shape.windows,
+              session_shape.ascending_names ? " (ascending names)" : "", batch_rows, clients);
   if (spread) {  // a session's windows in 10 batches: 9 of them find it stored before
     std::stable_sort(records.begin(), records.end(),
                      [](const cal::ResidualRecord& a, const cal::ResidualRecord& b) {
