@@ -31,12 +31,14 @@ std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t 
   std::vector<ResidualRecord> out;
   out.reserve(sessions * windows);
   for (std::size_t s = first_session; s < first_session + sessions; ++s) {
-    char number[16];
-    std::snprintf(number, sizeof number, "%07zu", s);
-    const std::string session =
-        ascending_names ? "DR_USA_Roundabout_FT/vehicle_tracks_0.csv.gz#" + std::string(number)
-                        : "DR_USA_Roundabout_FT/vehicle_tracks_" + std::to_string(s % 100) +
-                              ".csv.gz#" + std::to_string(s);
+    std::string session = "DR_USA_Roundabout_FT/vehicle_tracks_";
+    if (ascending_names) {
+      char number[16];
+      std::snprintf(number, sizeof number, "%07zu", s);
+      session.append("0.csv.gz#").append(number);
+    } else {
+      session.append(std::to_string(s % 100)).append(".csv.gz#").append(std::to_string(s));
+    }
     for (std::size_t w = 0; w < windows; ++w) {
       const double x = static_cast<double>((s * 7919 + w * 104729) % 10007) / 10007.0;
       out.push_back({fingerprint, "cvar0.30", "vehicle-" + std::to_string(s % 32), session,

@@ -29,7 +29,7 @@ double seconds_since(Clock::time_point t);
 // `sessions` sessions from `first_session` on, `windows` windows each: replay-style session
 // names, one fingerprint, statistic cvar0.30, deterministic values. The names begin with one of
 // 100 track files, so consecutive sessions are far apart in name order; `ascending_names` keeps
-// that length and makes them ascend with the session number instead.
+// about that length and makes them ascend with the session number instead.
 std::vector<ResidualRecord> make_records(std::size_t first_session, std::size_t sessions,
                                          std::size_t windows, const std::string& fingerprint,
                                          bool ascending_names = false);
