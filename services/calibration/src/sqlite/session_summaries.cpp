@@ -72,6 +72,9 @@ const std::vector<std::string_view>& tags_on_summary_migration() {
   return kStatements;
 }
 
+namespace {
+
+// The tag list (session_summaries.hpp) of `values`.
 std::string tag_list(std::vector<std::string_view> values) {
   std::sort(values.begin(), values.end());  // byte order, as PostgreSQL's arrays
   values.erase(std::unique(values.begin(), values.end()), values.end());
@@ -82,8 +85,6 @@ std::string tag_list(std::vector<std::string_view> values) {
   }
   return out;
 }
-
-namespace {
 
 // A tag list's values, viewing `list`.
 void append_tags(std::string_view list, std::vector<std::string_view>& out) {
@@ -100,10 +101,7 @@ std::string merged(const std::string& list, const std::vector<std::string_view>&
   append_tags(list, all);
   const std::size_t stored = all.size();
   for (std::string_view v : run) {
-    if (std::find(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(stored), v) ==
-        all.begin() + static_cast<std::ptrdiff_t>(stored)) {
-      all.push_back(v);
-    }
+    if (std::find(all.begin(), all.end(), v) == all.end()) all.push_back(v);
   }
   return all.size() == stored ? list : tag_list(std::move(all));
 }

@@ -24,10 +24,9 @@ const std::vector<std::string_view>& session_summary_migration();
 // (below), and drops the table. A new session then costs one row instead of three.
 const std::vector<std::string_view>& tags_on_summary_migration();
 
-// A tag list: the distinct values, each followed by '\n' ("" is no tag, "\n" the empty tag).
-// Tags are printable ASCII (validation.hpp), so '\n' never occurs in one; a selection matches
-// with instr('\n' || list, '\n' || value || '\n').
-std::string tag_list(std::vector<std::string_view> values);
+// A tag list (the columns `sites`, `cities`): the distinct values in byte order, each followed
+// by '\n' ("" is no tag, "\n" the empty tag). Tags are printable ASCII (validation.hpp), so
+// '\n' never occurs in one; a selection matches with instr('\n' || list, '\n' || value || '\n').
 
 // The windows of one run of a batch (consecutive records of one session) that were actually
 // inserted; flush() adds them to the session's summary row, whose tag lists were `sites` and
