@@ -18,7 +18,8 @@
 // --raw-binary sends the integer-keyed raw COPY in the binary format, the store's own.
 // The server runs with the allocator setting deploy/fleet/up.sh gives it (kServerMalloc;
 // docs/calibration-service.md, "Running a fleet store"); --server-malloc sets other glibc
-// tunables for it, --server-malloc-defaults runs it with glibc's defaults.
+// tunables for it, --server-malloc-defaults runs it with glibc's defaults; --server-setting adds
+// a postgresql.conf line (repeatable), such as 'shared_buffers = 2GB'.
 // Beside each ingest rate: the CPU time and minor page faults of the PostgreSQL server per row
 // (the postmaster, its live processes and the backends it reaped, from /proc).
 // --statement-stats loads pg_stat_statements and prints, for the integer-keyed raw COPY and for
@@ -371,6 +372,10 @@ int main(int argc, char** argv) {
   bool malloc_defaults = false;
   app.add_flag("--server-malloc-defaults", malloc_defaults,
                "run PostgreSQL with glibc's allocator defaults (no GLIBC_TUNABLES)");
+  std::vector<std::string> server_settings;
+  app.add_option("--server-setting", server_settings,
+                 "a postgresql.conf line for the server, such as 'shared_buffers = 2GB' "
+                 "(repeatable)");
   CLI11_PARSE(app, argc, argv);
   if (spread && session_shape.windows != 10) {
     std::fprintf(stderr, "fleet_bench: --spread-sessions takes sessions of 10 windows\n");
@@ -381,10 +386,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   spdlog::set_level(spdlog::level::warn);  // the in-process replicas log through spdlog
-  std::vector<std::string> settings;
+  std::vector<std::string> settings = server_settings;
   if (per_statement) {
-    settings = {"shared_preload_libraries = 'pg_stat_statements'",
-                "pg_stat_statements.track_planning = on"};
+    settings.insert(settings.end(), {"shared_preload_libraries = 'pg_stat_statements'",
+                                     "pg_stat_statements.track_planning = on"});
   }
   // The server's processes inherit this environment (tunables are read when a program starts,
   // so this process itself is unaffected).
