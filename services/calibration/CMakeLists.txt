@@ -47,6 +47,7 @@ add_library(clearcert_calibration_service
   src/session_codec.cpp
   src/session_summary.cpp
   src/postgres/session_summaries.cpp
+  src/sqlite/checkpointer.cpp
   src/sqlite/connection.cpp
   src/sqlite/monitor_tables.cpp
   src/sqlite/session_summaries.cpp

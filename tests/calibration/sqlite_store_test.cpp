@@ -1,13 +1,16 @@
 // The SQLite store on its own, on real database files: reading back in session-name order
-// whatever the arrival order, every kind of selection, and the migration of a database that
-// the previous release wrote.
+// whatever the arrival order, every kind of selection, the migration of a database that the
+// previous release wrote, and its WAL checkpoints.
 #include "clearcert/calibration/sqlite_store.hpp"
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <chrono>
+#include <filesystem>
 #include <map>
+#include <thread>
 #include <random>
 #include <tuple>
 
@@ -322,6 +325,60 @@ TEST(SqliteStore, ATagWithALineFeedIsRefusedAndNothingIsStored) {
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 0);
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM sessions"), 0);
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM session_summaries"), 0);
+}
+
+// The database file changes only when a checkpoint copies the WAL into it. With the writer's
+// inline checkpoint out of reach, the file grows only if the store's own thread checkpoints.
+TEST(SqliteStore, ItsThreadCheckpointsTheWalWhileTheWriterGoesOn) {
+  TempDir dir;
+  const auto db = dir.path() / "checkpoints.sqlite";
+  SqliteOptions options;
+  options.checkpoint_after_pages = 8;
+  options.checkpoint_inline_pages = 1'000'000;
+  auto store = open_sqlite_store(db, options);
+  const auto before = std::filesystem::file_size(db);
+  std::vector<ResidualRecord> all;
+  for (int batch = 0; batch < 20; ++batch) {
+    auto records = testing::make_records("cccccccccccccccc", "nominal", 20, 10, batch,
+                                         std::to_string(batch) + "-");
+    ASSERT_EQ(store->append_residuals(records).stored, records.size());
+    all.insert(all.end(), records.begin(), records.end());
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::filesystem::file_size(db) <= before && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT(std::filesystem::file_size(db), before) << "no checkpoint copied the WAL";
+  expect_equal(
+      store->list_windows("cccccccccccccccc", "nominal", AllSessions{}),
+      expected_windows(all, "cccccccccccccccc", "nominal", [](const auto&) { return true; }));
+}
+
+// Under a steady stream of commits the WAL starts over only after the writer's inline
+// checkpoint: the same batches grow a store's WAL without bound when neither checkpoint runs.
+TEST(SqliteStore, TheWritersInlineCheckpointKeepsTheWalBounded) {
+  TempDir dir;
+  auto wal_bytes_after_ingest = [&](const std::string& name, int inline_pages) {
+    const auto db = dir.path() / name;
+    SqliteOptions options;
+    options.checkpoint_after_pages = 1'000'000;  // the thread never runs
+    options.checkpoint_inline_pages = inline_pages;
+    auto store = open_sqlite_store(db, options);
+    for (int batch = 0; batch < 100; ++batch) {
+      const auto records = testing::make_records("dddddddddddddddd", "nominal", 20, 10, batch,
+                                                 std::to_string(batch) + "-");
+      EXPECT_EQ(store->append_residuals(records).stored, records.size());
+    }
+    const auto wal = std::filesystem::file_size(db.string() + "-wal");
+    // Everything acknowledged is there, whichever way the WAL went.
+    EXPECT_EQ(store->list_windows("dddddddddddddddd", "nominal", AllSessions{}).windows.size(),
+              100u * 20u * 10u);
+    return wal;
+  };
+  const auto bounded = wal_bytes_after_ingest("bounded.sqlite", 32);
+  const auto unbounded = wal_bytes_after_ingest("unbounded.sqlite", 1'000'000);
+  EXPECT_GT(unbounded, 4 * bounded) << "bounded " << bounded << " B, unbounded " << unbounded;
+  EXPECT_LT(bounded, 1u << 20);
 }
 
 }  // namespace

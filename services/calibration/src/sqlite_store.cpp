@@ -9,6 +9,7 @@
 #include <exception>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string_view>
@@ -16,6 +17,7 @@
 
 #include "retention.hpp"
 #include "session_codec.hpp"
+#include "sqlite/checkpointer.hpp"
 #include "sqlite/connection.hpp"
 #include "sqlite/monitor_tables.hpp"
 #include "sqlite/session_summaries.hpp"
@@ -254,6 +256,9 @@ class SqliteStore final : public ResidualStore {
         writer_(path_, busy_timeout_ms_) {
     configure(writer_);
     migrate(writer_);
+    checkpointer_ = std::make_unique<sqlite::Checkpointer>(
+        path_, writer_,
+        sqlite::CheckpointPolicy{options.checkpoint_after_pages, options.checkpoint_inline_pages});
   }
 
   // Group commit: concurrent batches that arrive while a commit is in flight are written by
@@ -878,6 +883,7 @@ class SqliteStore final : public ResidualStore {
   std::function<std::int64_t()> clock_;
   std::mutex write_mutex_;
   Connection writer_;
+  std::unique_ptr<sqlite::Checkpointer> checkpointer_;  // after writer_: removed before it
   std::mutex pool_mutex_;
   std::vector<std::unique_ptr<Connection>> pool_;
   std::mutex queue_mutex_;  // the group-commit queue

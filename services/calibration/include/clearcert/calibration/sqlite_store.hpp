@@ -19,6 +19,11 @@ struct SqliteOptions {
   // "Now" in Unix milliseconds for received_at and for the day a session is first stored on
   // (retention); empty: the system clock. Tests inject days this way instead of sleeping.
   std::function<std::int64_t()> clock_unix_ms = {};
+  // WAL checkpoints (src/sqlite/checkpointer.hpp): a thread of the store's copies the WAL into
+  // the database file each time commits have added this many pages ...
+  int checkpoint_after_pages = 1000;
+  // ... and a commit that leaves this many in the WAL checkpoints inline, so that it starts over.
+  int checkpoint_inline_pages = 10'000;
 };
 
 // Opens (creating it if needed) and migrates the database. Throws StoreError.
