@@ -10,8 +10,8 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
-#include <thread>
 #include <random>
+#include <thread>
 #include <tuple>
 
 #include "support.hpp"

@@ -1,7 +1,8 @@
 // The embedded SQLite implementation of ResidualStore: one database file in WAL mode with
 // synchronous=FULL (an acknowledged write is on disk), a busy timeout, prepared statements
 // only, a schema version and a migrations table. One writer connection serializes writes;
-// reads use a pool of their own connections and never block on writers.
+// reads use a pool of their own connections and never block on writers; a thread of the
+// store's checkpoints the WAL.
 #pragma once
 
 #include <chrono>
