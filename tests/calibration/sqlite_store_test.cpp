@@ -1,13 +1,17 @@
 // The SQLite store on its own, on real database files: reading back in session-name order
 // whatever the arrival order, every kind of selection, the migration of a database that the
-// previous release wrote, and its WAL checkpoints.
+// previous release wrote, its WAL checkpoints, and the writer's savepoints kept in memory.
 #include "clearcert/calibration/sqlite_store.hpp"
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/inotify.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <random>
@@ -379,6 +383,66 @@ TEST(SqliteStore, TheWritersInlineCheckpointKeepsTheWalBounded) {
   const auto unbounded = wal_bytes_after_ingest("unbounded.sqlite", 1'000'000);
   EXPECT_GT(unbounded, 4 * bounded) << "bounded " << bounded << " B, unbounded " << unbounded;
   EXPECT_LT(bounded, 1u << 20);
+}
+
+// SQLite's temporary files go to the directory it is given, and are unlinked as soon as they
+// are open: a watch on that directory sees each one made.
+class TemporaryFilesWatch {
+ public:
+  explicit TemporaryFilesWatch(const std::filesystem::path& dir)
+      : previous_(sqlite3_temp_directory), fd_(inotify_init1(IN_NONBLOCK | IN_CLOEXEC)) {
+    sqlite3_temp_directory = sqlite3_mprintf("%s", dir.c_str());
+    if (fd_ < 0 || inotify_add_watch(fd_, dir.c_str(), IN_CREATE) < 0) {
+      ADD_FAILURE() << "inotify: " << std::strerror(errno);
+    }
+  }
+  ~TemporaryFilesWatch() {
+    sqlite3_free(sqlite3_temp_directory);
+    sqlite3_temp_directory = previous_;
+    if (fd_ >= 0) close(fd_);
+  }
+  TemporaryFilesWatch(const TemporaryFilesWatch&) = delete;
+  TemporaryFilesWatch& operator=(const TemporaryFilesWatch&) = delete;
+
+  int files_made() {
+    int made = 0;
+    alignas(inotify_event) char buffer[4096];
+    for (ssize_t n; (n = read(fd_, buffer, sizeof buffer)) > 0;) {
+      for (char* p = buffer; p < buffer + n;) {
+        const auto* event = reinterpret_cast<const inotify_event*>(p);
+        made += (event->mask & IN_CREATE) != 0;
+        p += sizeof(inotify_event) + event->len;
+      }
+    }
+    return made;
+  }
+
+ private:
+  char* previous_;
+  int fd_;
+};
+
+// A batch's savepoint changes pages all over the session-name index when its sessions sort
+// between the stored ones. Their first images stay in the writer's memory: no temporary file
+// is made, where SQLite's default spills them to one past 64 KiB.
+TEST(SqliteStore, TheWritersSavepointsKeepTheirPagesInMemory) {
+  TempDir dir;
+  const auto temporary = dir.path() / "tmp";
+  std::filesystem::create_directory(temporary);
+  auto store = open_sqlite_store(dir.path() / "savepoints.sqlite");
+  TemporaryFilesWatch watch(temporary);
+  std::vector<ResidualRecord> all;
+  for (int batch = 0; batch < 20; ++batch) {
+    auto records = testing::make_records("eeeeeeeeeeeeeeee", "nominal", 300, 3, batch, "");
+    const std::string suffix = std::to_string(batch);
+    for (ResidualRecord& r : records) r.session.append("-").append(suffix);
+    ASSERT_EQ(store->append_residuals(records).stored, records.size());
+    all.insert(all.end(), records.begin(), records.end());
+  }
+  EXPECT_EQ(watch.files_made(), 0);
+  expect_equal(
+      store->list_windows("eeeeeeeeeeeeeeee", "nominal", AllSessions{}),
+      expected_windows(all, "eeeeeeeeeeeeeeee", "nominal", [](const auto&) { return true; }));
 }
 
 }  // namespace

@@ -256,6 +256,13 @@ class SqliteStore final : public ResidualStore {
         writer_(path_, busy_timeout_ms_) {
     configure(writer_);
     migrate(writer_);
+    // Each batch of a group runs in a savepoint, and SQLite keeps the first image of every
+    // page a savepoint changes in a sub-journal. Past 64 KiB that journal spills to a
+    // temporary file: two writes a page on the writer. In memory it holds what one batch
+    // changes (about 0.6 MB for 1 000 rows of new sessions) and is emptied at each RELEASE.
+    // It only undoes a savepoint: no crash recovery reads it. Set after the migrations, so
+    // that their sorts over whole tables may still spill to disk.
+    writer_.exec("PRAGMA temp_store=MEMORY");
     checkpointer_ = std::make_unique<sqlite::Checkpointer>(
         path_, writer_,
         sqlite::CheckpointPolicy{options.checkpoint_after_pages, options.checkpoint_inline_pages});
