@@ -422,15 +422,37 @@ class TemporaryFilesWatch {
   int fd_;
 };
 
+// One savepoint that changes 100 pages stored before it, on a connection with SQLite's defaults
+// (as the writer's before temp_store=MEMORY).
+void change_stored_pages_in_a_savepoint(const std::filesystem::path& db) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr),
+            SQLITE_OK);
+  const char* script =
+      "PRAGMA journal_mode=WAL;"
+      "CREATE TABLE pages (x BLOB);"
+      "WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n WHERE i < 100) "
+      "INSERT INTO pages SELECT zeroblob(3000) FROM n;"
+      "BEGIN; SAVEPOINT batch; UPDATE pages SET x = zeroblob(3001); RELEASE batch; COMMIT;";
+  char* error = nullptr;
+  EXPECT_EQ(sqlite3_exec(h, script, nullptr, nullptr, &error), SQLITE_OK) << error;
+  sqlite3_free(error);
+  sqlite3_close(h);
+}
+
 // A batch's savepoint changes pages all over the session-name index when its sessions sort
-// between the stored ones. Their first images stay in the writer's memory: no temporary file
-// is made, where SQLite's default spills them to one past 64 KiB.
+// between the stored ones. Their first images stay in the writer's memory, where SQLite's
+// default spills them to a temporary file past 64 KiB (the control, on the same watch).
 TEST(SqliteStore, TheWritersSavepointsKeepTheirPagesInMemory) {
   TempDir dir;
   const auto temporary = dir.path() / "tmp";
   std::filesystem::create_directory(temporary);
+  TemporaryFilesWatch watch(temporary);  // before any connection: SQLite's rule for the variable
+  change_stored_pages_in_a_savepoint(dir.path() / "control.sqlite");
+  EXPECT_GE(watch.files_made(), 1) << "the control's savepoint made no temporary file";
+
   auto store = open_sqlite_store(dir.path() / "savepoints.sqlite");
-  TemporaryFilesWatch watch(temporary);
+  watch.files_made();  // from here on: the ingest's
   std::vector<ResidualRecord> all;
   for (int batch = 0; batch < 20; ++batch) {
     auto records = testing::make_records("eeeeeeeeeeeeeeee", "nominal", 300, 3, batch, "");
@@ -443,6 +465,7 @@ TEST(SqliteStore, TheWritersSavepointsKeepTheirPagesInMemory) {
   expect_equal(
       store->list_windows("eeeeeeeeeeeeeeee", "nominal", AllSessions{}),
       expected_windows(all, "eeeeeeeeeeeeeeee", "nominal", [](const auto&) { return true; }));
+  store.reset();  // its connections close before the watch puts the variable back
 }
 
 }  // namespace
