@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -212,12 +213,9 @@ class Failover : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     if (PostgresServer::unavailable()) return;
-    postgres_ = new PostgresServer();
+    postgres_ = std::make_unique<PostgresServer>();
   }
-  static void TearDownTestSuite() {
-    delete postgres_;
-    postgres_ = nullptr;
-  }
+  static void TearDownTestSuite() { postgres_.reset(); }
   void SetUp() override {
     if (const auto why = PostgresServer::unavailable()) GTEST_SKIP() << *why;
   }
@@ -249,12 +247,10 @@ class Failover : public ::testing::Test {
     return c;
   }
 
-  static PostgresServer* postgres_;
+  static inline std::unique_ptr<PostgresServer> postgres_;
   TempDir dir_;
   std::string database_;
 };
-
-PostgresServer* Failover::postgres_ = nullptr;
 
 Client connect_list(const std::string& addresses, const std::string& token) {
   ConnectOptions o;
