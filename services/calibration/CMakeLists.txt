@@ -9,6 +9,7 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)  # Debian prometheus-cpp-dev: prometheus-cpp::pull
+find_package(Boost 1.74 REQUIRED)  # headers only: Boost.Asio's thread pool (ingest workers)
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
 add_library(clearcert_calibration_client src/address_list.cpp src/channel.cpp src/client.cpp
@@ -63,7 +64,7 @@ target_link_libraries(clearcert_calibration_service
   PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
           SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto
           nlohmann_json::nlohmann_json
-          prometheus-cpp::pull)
+          prometheus-cpp::pull Boost::headers)
 
 find_package(CLI11 REQUIRED)
 add_executable(clearcert-calibration src/main.cpp)

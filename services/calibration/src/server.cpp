@@ -132,6 +132,7 @@ void CalibrationServer::shutdown() {
     impl_->service->stop_watches();
     impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
     impl_->server->Wait();
+    impl_->service->drain();
     impl_->store.reset();
     spdlog::info("calibration service stopped");
   });

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <boost/asio/post.hpp>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -112,10 +113,12 @@ CalibrationService::CalibrationService(ResidualStore& store, Authorizer authoriz
           [](std::exception_ptr e) {
             return run_mapped("WatchCalibration", [&] { std::rethrow_exception(e); });
           },
-          metrics) {}
+          metrics) {
+  SetMessageAllocatorFor_SubmitResiduals(&submit_messages_);
+}
 
 template <typename F>
-grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role role,
+grpc::Status CalibrationService::serve(const grpc::ServerContextBase& context, Role role,
                                        const char* rpc, F&& body) {
   const auto start = std::chrono::steady_clock::now();
   grpc::Status s = authorizer_.check(context, role, rpc);
@@ -124,27 +127,32 @@ grpc::Status CalibrationService::serve(const grpc::ServerContext& context, Role 
   return s;
 }
 
-grpc::Status CalibrationService::SubmitResiduals(grpc::ServerContext* context,
-                                                 const v1::SubmitResidualsRequest* request,
-                                                 v1::SubmitResidualsResponse* response) {
-  return serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
-    const std::size_t n = static_cast<std::size_t>(request->records_size());
-    require(n > 0, "records", "must not be empty");
-    require(n <= max_batch_records_, "records",
-            "batch of " + std::to_string(n) + " records exceeds the limit of " +
-                std::to_string(max_batch_records_));
-    std::vector<ResidualRecord> records;
-    records.reserve(n);
-    StatisticNames statistics;  // a batch has one or a few statistics: parse each once
-    for (std::size_t i = 0; i < n; ++i) {
-      records.push_back(wire::from_proto(request->records(static_cast<int>(i))));
-      validate_record(records.back(), i, statistics);
-    }
-    const SubmitResult r = store_.append_residuals(records);
-    metrics_.residuals_submitted(r.stored, r.duplicates);
-    response->set_stored(r.stored);
-    response->set_duplicates(r.duplicates);
+grpc::ServerUnaryReactor* CalibrationService::SubmitResiduals(
+    grpc::CallbackServerContext* context, const v1::SubmitResidualsRequest* request,
+    v1::SubmitResidualsResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  // The context, request and response stay valid until Finish.
+  boost::asio::post(ingest_workers_, [=, this] {
+    reactor->Finish(serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
+      const std::size_t n = static_cast<std::size_t>(request->records_size());
+      require(n > 0, "records", "must not be empty");
+      require(n <= max_batch_records_, "records",
+              "batch of " + std::to_string(n) + " records exceeds the limit of " +
+                  std::to_string(max_batch_records_));
+      std::vector<ResidualRecord> records;
+      records.reserve(n);
+      StatisticNames statistics;  // a batch has one or a few statistics: parse each once
+      for (std::size_t i = 0; i < n; ++i) {
+        records.push_back(wire::from_proto(request->records(static_cast<int>(i))));
+        validate_record(records.back(), i, statistics);
+      }
+      const SubmitResult r = store_.append_residuals(records);
+      metrics_.residuals_submitted(r.stored, r.duplicates);
+      response->set_stored(r.stored);
+      response->set_duplicates(r.duplicates);
+    }));
   });
+  return reactor;
 }
 
 grpc::Status CalibrationService::FreezeVersion(grpc::ServerContext* context,

@@ -6,7 +6,9 @@
 #pragma once
 
 #include <atomic>
+#include <boost/asio/thread_pool.hpp>
 
+#include "arena_messages.hpp"
 #include "auth.hpp"
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/store.hpp"
@@ -17,9 +19,12 @@
 
 namespace clearcert::calibration {
 
-// WatchCalibration runs on gRPC's callback API (watch_hub.hpp); every other RPC is synchronous.
+// WatchCalibration runs on gRPC's callback API (watch_hub.hpp), and so does SubmitResiduals:
+// its batches are parsed on an arena (arena_messages.hpp) and stored by a pool of ingest
+// workers, as gRPC's callbacks must not block. Every other RPC is synchronous.
 class CalibrationService final
-    : public v1::Calibration::WithCallbackMethod_WatchCalibration<v1::Calibration::Service> {
+    : public v1::Calibration::WithCallbackMethod_SubmitResiduals<
+          v1::Calibration::WithCallbackMethod_WatchCalibration<v1::Calibration::Service>> {
  public:
   // `metrics` outlives the service.
   CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records,
@@ -30,12 +35,15 @@ class CalibrationService final
     watches_stopped_ = true;
     watches_.stop();
   }
+  // Waits for the batches being stored; after the server's Shutdown and Wait, before the
+  // store goes.
+  void drain() { ingest_workers_.join(); }
   // Makes the watch streams read the store again: another process changed it (or may have).
   void store_changed() { watches_.changed(); }
 
-  grpc::Status SubmitResiduals(grpc::ServerContext* context,
-                               const v1::SubmitResidualsRequest* request,
-                               v1::SubmitResidualsResponse* response) override;
+  grpc::ServerUnaryReactor* SubmitResiduals(grpc::CallbackServerContext* context,
+                                            const v1::SubmitResidualsRequest* request,
+                                            v1::SubmitResidualsResponse* response) override;
   grpc::Status FreezeVersion(grpc::ServerContext* context, const v1::FreezeVersionRequest* request,
                              v1::FreezeVersionResponse* response) override;
   grpc::Status GetCalibration(grpc::ServerContext* context,
@@ -61,7 +69,7 @@ class CalibrationService final
   MonitorReport monitor_report(const v1::GetMonitorRequest& request);
 
   template <typename F>
-  grpc::Status serve(const grpc::ServerContext& context, Role role, const char* rpc, F&& body);
+  grpc::Status serve(const grpc::ServerContextBase& context, Role role, const char* rpc, F&& body);
 
   ResidualStore& store_;
   Authorizer authorizer_;
@@ -69,6 +77,9 @@ class CalibrationService final
   VersionCache versions_;
   CalibrationMetrics& metrics_;
   MonitorConfig monitor_;
+  ArenaMessages<v1::SubmitResidualsRequest, v1::SubmitResidualsResponse> submit_messages_;
+  // The batches stored at once: enough for SQLite's group commits and the PostgreSQL pool.
+  boost::asio::thread_pool ingest_workers_{16};
   std::atomic<bool> watches_stopped_{false};  // ends WatchMonitor's streams
   WatchHub watches_;                          // last: its thread reads store_ and versions_
 };
