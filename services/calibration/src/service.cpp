@@ -128,13 +128,18 @@ grpc::Status CalibrationService::serve(const grpc::ServerContextBase& context, R
 }
 
 grpc::ServerUnaryReactor* CalibrationService::SubmitResiduals(
-    grpc::CallbackServerContext* context, const v1::SubmitResidualsRequest* request,
+    grpc::CallbackServerContext* context, const v1::SubmitResidualsRequest* /*request*/,
     v1::SubmitResidualsResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  // The context, request and response stay valid until Finish.
+  // The context, request and response stay valid until Finish. The request is the one
+  // submit_messages_ made, so it is ours to change: its strings move into the records.
+  v1::SubmitResidualsRequest* batch =
+      static_cast<grpc::MessageHolder<v1::SubmitResidualsRequest, v1::SubmitResidualsResponse>*>(
+          context->GetRpcAllocatorState())
+          ->request();
   boost::asio::post(ingest_workers_, [=, this] {
     reactor->Finish(serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
-      const std::size_t n = static_cast<std::size_t>(request->records_size());
+      const std::size_t n = static_cast<std::size_t>(batch->records_size());
       require(n > 0, "records", "must not be empty");
       require(n <= max_batch_records_, "records",
               "batch of " + std::to_string(n) + " records exceeds the limit of " +
@@ -143,7 +148,8 @@ grpc::ServerUnaryReactor* CalibrationService::SubmitResiduals(
       records.reserve(n);
       StatisticNames statistics;  // a batch has one or a few statistics: parse each once
       for (std::size_t i = 0; i < n; ++i) {
-        records.push_back(wire::from_proto(request->records(static_cast<int>(i))));
+        records.push_back(
+            wire::from_proto(std::move(*batch->mutable_records(static_cast<int>(i)))));
         validate_record(records.back(), i, statistics);
       }
       const SubmitResult r = store_.append_residuals(records);

@@ -30,6 +30,20 @@ ResidualRecord from_proto(const v1::ResidualRecord& in) {
           in.city()};
 }
 
+ResidualRecord from_proto(v1::ResidualRecord&& in) {
+  return {std::move(*in.mutable_fingerprint()),
+          std::move(*in.mutable_statistic()),
+          std::move(*in.mutable_vehicle()),
+          std::move(*in.mutable_session()),
+          in.window(),
+          in.plan_time_margin(),
+          in.realized_certified_margin(),
+          in.realized_distance(),
+          in.plan_time(),
+          std::move(*in.mutable_site()),
+          std::move(*in.mutable_city())};
+}
+
 namespace {
 struct SelectionToProto {
   v1::SessionSelection* out;

@@ -11,6 +11,8 @@ namespace clearcert::calibration::wire {
 
 void to_proto(const ResidualRecord& in, v1::ResidualRecord* out);
 ResidualRecord from_proto(const v1::ResidualRecord& in);
+// The same, moving the strings out of `in` (left empty) instead of copying them.
+ResidualRecord from_proto(v1::ResidualRecord&& in);
 
 void to_proto(const SessionSelection& in, v1::SessionSelection* out);
 // nullopt when no selection is set.
