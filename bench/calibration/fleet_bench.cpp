@@ -6,8 +6,8 @@
 //      1 000-row batches — side by side with raw COPYs of the same rows on the same server, 4
 //      connections, one 1 000-row COPY per transaction: into a table of the text-keyed columns
 //      and primary key the store had up to schema 3, and into a table of the store's columns
-//      since schema 4 (integer session ids, which that client hands out itself) — and the
-//      bytes on disk per residual;
+//      since schema 4 (integer session ids, which that client hands out itself), each after a
+//      CHECKPOINT — and the bytes on disk per residual;
 //   3. FreezeVersion over --units stored units (one window each).
 // --windows-per-session sets the sessions' length and --ascending-names their names' order
 // (bench_support.hpp, ingest_records);
@@ -428,14 +428,24 @@ int main(int argc, char** argv) {
                        return a.window < b.window;
                      });
   }
+  // Each timed ingest starts with nothing dirty in the server's buffers: a CHECKPOINT (outside
+  // the timing) writes out what the ingest before left, which the next would otherwise pay for
+  // when it evicts those buffers.
+  const auto checkpoint = [](const std::string& uri) {
+    Connection c = connect(uri);
+    exec(c.get(), "CHECKPOINT");
+  };
   const double n = static_cast<double>(records.size());
+  const std::string raw_uri = server.create_database("raw");
+  checkpoint(raw_uri);
   const double cpu0 = cpu_seconds();
   const double faults0 = cal::bench::minor_faults();
-  const double raw = raw_copy_rows_per_second(server.create_database("raw"), records, clients,
-                                              batch_rows, Shape::kTextKeys);
+  const double raw =
+      raw_copy_rows_per_second(raw_uri, records, clients, batch_rows, Shape::kTextKeys);
   const std::string raw_ids_uri = server.create_database("raw_ids");
   const std::string service_uri = server.create_database("service");
   if (per_statement) reset_statement_stats(raw_ids_uri);
+  checkpoint(raw_ids_uri);
   const pid_t postmaster = server.postmaster_pid();
   const ServerUsage pg0 = server_usage(postmaster);
   const double raw_ids =
@@ -451,8 +461,10 @@ int main(int argc, char** argv) {
     reset_statement_stats(service_uri);  // counted from here: after the raw COPYs' statements
   }
   ServerUsage pg2;
-  const double service = service_rows_per_second(service_uri, records, clients, batch_rows,
-                                                 [&] { pg2 = server_usage(postmaster); });
+  const double service = service_rows_per_second(service_uri, records, clients, batch_rows, [&] {
+    checkpoint(service_uri);
+    pg2 = server_usage(postmaster);
+  });
   const ServerUsage pg3 = server_usage_after(postmaster, pg2);
   const double cpu2 = cpu_seconds();
   const double faults2 = cal::bench::minor_faults();
