@@ -1,8 +1,9 @@
 // A gRPC message allocator for a callback unary method: each call's request and response live
-// on a protobuf arena. Parsing a SubmitResiduals batch then costs no allocation per record and
-// per string (about ten each, and as many frees, without it: docs/benchmarks.md, "Batches
-// parsed on an arena"). A released holder keeps its first block and goes back to a short free
-// list, so that a steady stream of batches of up to `block_bytes` allocates nothing at all.
+// on a protobuf arena. A SubmitResiduals record and its six string objects then take no
+// allocation of their own (seven mallocs and frees a record without it; the buffers of strings
+// longer than 15 bytes still come from malloc: docs/benchmarks.md, "Batches parsed on an
+// arena"). A released holder keeps its first block and goes back to a short free list, so a
+// steady stream of batches that fit in `block_bytes` takes no new arena blocks.
 // Thread-safe; it must outlive the server it is registered with.
 #pragma once
 
