@@ -1,5 +1,5 @@
 // The SubmitResiduals message allocator (src/arena_messages.hpp): each call's messages on an
-// arena, a released holder reused with fresh messages, and no more holders kept than asked.
+// arena, a released holder reused with fresh messages, calls at once on holders of their own.
 #include "arena_messages.hpp"
 
 #include <gtest/gtest.h>
