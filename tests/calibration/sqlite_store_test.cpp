@@ -1,6 +1,7 @@
 // The SQLite store on its own, on real database files: reading back in session-name order
 // whatever the arrival order, every kind of selection, the migration of a database that the
-// previous release wrote, its WAL checkpoints, and the writer's savepoints kept in memory.
+// previous release wrote, its opening beside a live writer, its WAL checkpoints, and the
+// writer's savepoints kept in memory.
 #include "clearcert/calibration/sqlite_store.hpp"
 
 #include <gtest/gtest.h>
@@ -216,6 +217,45 @@ TEST(SqliteStore, MigratesADatabaseOfThePreviousRelease) {
   store = open_sqlite_store(db);
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM schema_migrations"), sqlite_schema_version());
   EXPECT_EQ(sql_int(db, "SELECT count(*) FROM residuals"), 145);
+}
+
+// A store at this build's schema opens with no write lock: another writer may hold it nearly
+// all the time (a live server under ingest, beside `--migrate-from` of the same file). The
+// previous release's database needs it, and waits for it.
+TEST(SqliteStore, AStoreAtThisSchemaOpensWhileAnotherConnectionHoldsTheWriteLock) {
+  TempDir dir;
+  const auto db = dir.path() / "live.db";
+  open_sqlite_store(db)->append_residuals(
+      testing::make_records("aaaaaaaaaaaaaaaa", "nominal", 2, 5, 1));
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+  SqliteOptions options;
+  options.busy_timeout = std::chrono::milliseconds(200);
+  {
+    auto store = open_sqlite_store(db, options);
+    EXPECT_EQ(store->list_windows("aaaaaaaaaaaaaaaa", "nominal", AllSessions{}).windows.size(),
+              10u);
+  }
+  // The control: a database that needs a migration cannot open until the lock is free.
+  const auto old = dir.path() / "v1.sqlite";
+  {
+    sqlite3* handle = nullptr;
+    ASSERT_EQ(sqlite3_open(old.c_str(), &handle), SQLITE_OK);
+    const std::string dump = testing::read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
+                                                "tests/calibration/data/schema_v1.sql");
+    ASSERT_EQ(sqlite3_exec(handle, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(handle);
+  }
+  sqlite3* holder = nullptr;
+  ASSERT_EQ(sqlite3_open(old.c_str(), &holder), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(holder, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+  EXPECT_THROW(open_sqlite_store(old, options), StoreError);
+  sqlite3_exec(holder, "ROLLBACK", nullptr, nullptr, nullptr);
+  sqlite3_close(holder);
+  EXPECT_NO_THROW(open_sqlite_store(old, options));
+  sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr);
+  sqlite3_close(other);
 }
 
 // Migration 6: the tags of a schema-5 database (session_tags rows) become the summary rows'

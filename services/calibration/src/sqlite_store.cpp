@@ -202,7 +202,24 @@ void configure_reader(Connection& c) {
   c.exec("PRAGMA cache_size=-65536");
 }
 
+// The schema version the database holds: 0 before its first migration.
+std::int64_t schema_version(Connection& c) {
+  Transaction tx(c, Transaction::Kind::kRead);
+  {
+    Use t(c.prepare(
+        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'schema_migrations'"));
+    if (!t->step() || t->int64(0) == 0) return 0;
+  }
+  Use q(c.prepare("SELECT COALESCE(MAX(version), 0) FROM schema_migrations"));
+  return q->step() ? q->int64(0) : 0;
+}
+
 void migrate(Connection& c) {
+  // A store at this build's schema opens without the write lock. A live server's writer holds
+  // it nearly all the time under ingest, and a BEGIN IMMEDIATE waiting for it could see it
+  // taken again at each commit until the busy timeout (clearcert-calibration --migrate-from
+  // on a live store, say).
+  if (schema_version(c) == migrations().back().version) return;
   c.exec(
       "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, "
       "description TEXT NOT NULL, applied_at_unix_ms INTEGER NOT NULL)");
