@@ -511,9 +511,10 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
   auto sqlite = open_sqlite_store(db);
   constexpr int kBatch = 100;
   std::atomic<int> batches{0};
-  std::atomic<bool> stop{false};
-  std::thread ingest([&] {
-    for (int b = 0; !stop; ++b) {
+  // A jthread: if the migration throws, the writer stops and is joined, and the test fails
+  // with the exception's message.
+  std::jthread ingest([&](std::stop_token stop) {
+    for (int b = 0; !stop.stop_requested(); ++b) {
       std::string prefix = std::to_string(b);
       prefix += "x";
       sqlite->append_residuals(testing::make_records("fp-live", "nominal", 1, kBatch, 1, prefix));
@@ -525,7 +526,7 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
   // The writer goes on after the snapshot.
   const int after = batches;
   while (batches < after + 2) std::this_thread::yield();
-  stop = true;
+  ingest.request_stop();
   ingest.join();
   EXPECT_GE(report.residuals, 5u * kBatch);
   EXPECT_EQ(report.residuals % kBatch, 0u) << "a batch was half copied";
