@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 namespace clearcert::evaluator {
 
 ResidualShipper::ResidualShipper(ResidualSpool& spool, Submit submit, IsInvalid invalid,
@@ -78,10 +80,13 @@ bool ResidualShipper::ship(const std::vector<ResidualRow>& rows) {
 
 bool ResidualShipper::drain() {
   try {
-    for (;;) {
-      const std::vector<ResidualRow> rows = spool_.unshipped(batch_size_);
+    // The rows spooled by now. Those spooled meanwhile were notified: they wait for a batch
+    // or a linger of their own rather than going out with this shipment's last, short batch.
+    for (std::size_t left = spool_.unshipped_count(); left > 0;) {
+      const std::vector<ResidualRow> rows = spool_.unshipped(std::min(left, batch_size_));
       if (rows.empty()) break;
       if (!ship(rows)) return false;
+      left -= std::min(left, rows.size());
     }
     spool_.prune_shipped(keep_shipped_);
   } catch (const std::exception& e) {  // the spool itself failed: keep trying

@@ -51,7 +51,7 @@ class ResidualShipper {
   void run();
   // Returns false when the service could not be reached.
   bool ship(const std::vector<ResidualRow>& rows);
-  // Ships every unshipped row; false when the service (or the spool) failed.
+  // Ships every row unshipped when it starts; false when the service (or the spool) failed.
   bool drain();
 
   ResidualSpool& spool_;
