@@ -9,6 +9,8 @@ find_package(gRPC CONFIG REQUIRED)
 add_library(calibration_test_support STATIC support.cpp postgres_server.cpp server_process.cpp
                                             health_check.cpp)
 target_compile_options(calibration_test_support PRIVATE ${CLEARCERT_WARNINGS})
+target_compile_definitions(calibration_test_support PRIVATE
+                           CLEARCERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(calibration_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calibration_test_support PUBLIC clearcert_calibration_service
                       clearcert_calibration_client SQLite::SQLite3 spdlog::spdlog gRPC::grpc++)

@@ -540,14 +540,7 @@ TEST(MigrateStore, CopiesADatabaseOfThePreviousRelease) {
   Database target("migrate_v1");
   TempDir dir;
   const auto db = dir.path() / "v1.sqlite";
-  {
-    sqlite3* h = nullptr;
-    ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-    const std::string dump = testing::read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
-                                                "tests/calibration/data/schema_v1.sql");
-    ASSERT_EQ(sqlite3_exec(h, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
-    sqlite3_close(h);
-  }
+  testing::write_previous_release_store(db);
   const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   EXPECT_EQ(report.residuals, 144u);  // the source is migrated first, as a server would
   auto sqlite = open_sqlite_store(db);

@@ -169,15 +169,7 @@ std::vector<Row> residual_rows(const std::filesystem::path& db) {
 TEST(SqliteStore, MigratesADatabaseOfThePreviousRelease) {
   TempDir dir;
   const auto db = dir.path() / "v1.sqlite";
-  {
-    sqlite3* handle = nullptr;
-    ASSERT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
-    const std::string dump = testing::read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
-                                                "tests/calibration/data/schema_v1.sql");
-    ASSERT_EQ(sqlite3_exec(handle, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
-        << sqlite3_errmsg(handle);
-    sqlite3_close(handle);
-  }
+  testing::write_previous_release_store(db);
   ASSERT_EQ(sql_int(db, "SELECT MAX(version) FROM schema_migrations"), 1);
   const std::vector<Row> before = residual_rows(db);
   ASSERT_EQ(before.size(), 144u);
@@ -239,14 +231,7 @@ TEST(SqliteStore, AStoreAtThisSchemaOpensWhileAnotherConnectionHoldsTheWriteLock
   }
   // The control: a database that needs a migration cannot open until the lock is free.
   const auto old = dir.path() / "v1.sqlite";
-  {
-    sqlite3* handle = nullptr;
-    ASSERT_EQ(sqlite3_open(old.c_str(), &handle), SQLITE_OK);
-    const std::string dump = testing::read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
-                                                "tests/calibration/data/schema_v1.sql");
-    ASSERT_EQ(sqlite3_exec(handle, dump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
-    sqlite3_close(handle);
-  }
+  testing::write_previous_release_store(old);
   sqlite3* holder = nullptr;
   ASSERT_EQ(sqlite3_open(old.c_str(), &holder), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(holder, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);

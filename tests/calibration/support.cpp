@@ -109,6 +109,18 @@ std::string read_file(const std::filesystem::path& path) {
   return s.str();
 }
 
+void write_previous_release_store(const std::filesystem::path& db) {
+  const std::string dump = read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
+                                     "tests/calibration/data/schema_v1.sql");
+  sqlite3* h = nullptr;
+  const bool opened = sqlite3_open(db.c_str(), &h) == SQLITE_OK;
+  const bool loaded =
+      opened && sqlite3_exec(h, dump.c_str(), nullptr, nullptr, nullptr) == SQLITE_OK;
+  const std::string message = h ? sqlite3_errmsg(h) : "out of memory";
+  sqlite3_close(h);
+  if (!loaded) throw std::runtime_error("schema_v1.sql into " + db.string() + ": " + message);
+}
+
 namespace {
 template <typename F>
 void query(const std::filesystem::path& db, const std::string& sql, F&& read) {

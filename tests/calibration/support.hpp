@@ -42,6 +42,10 @@ std::vector<ResidualRecord> make_records(const std::string& fingerprint,
 
 std::string read_file(const std::filesystem::path& path);
 
+// Writes into `db` the store of the previous release (tests/calibration/data/schema_v1.sql:
+// schema 1, 144 residuals, versions and an alias); throws when SQLite refuses it.
+void write_previous_release_store(const std::filesystem::path& db);
+
 // First column of the first row of `sql` on the database file, as an integer or text.
 std::int64_t sql_int(const std::filesystem::path& db, const std::string& sql);
 std::string sql_text(const std::filesystem::path& db, const std::string& sql);
