@@ -67,6 +67,12 @@ clearcert_add_test(NAME calibration_store_contract_test ONE_PROCESS
 clearcert_add_test(NAME calibration_postgres_store_test ONE_PROCESS
                    SOURCES postgres_store_test.cpp
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+# The store's libpq layer: deferred statements pipelined with the next one, transactions.
+clearcert_add_test(NAME calibration_postgres_connection_test ONE_PROCESS
+                   SOURCES postgres_connection_test.cpp
+                   LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
+target_include_directories(calibration_postgres_connection_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
 # Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS

@@ -267,7 +267,7 @@ class PostgresStore final : public ResidualStore {
       // The batch's statements take arrays, whose lengths a custom plan sees: PostgreSQL then
       // keeps planning them anew, about 0.2 ms a batch, for plans no better than the generic
       // ones (docs/benchmarks.md, "Generic plans for a batch's statements").
-      c.run("SET LOCAL plan_cache_mode = force_generic_plan");
+      c.defer_run("SET LOCAL plan_cache_mode = force_generic_plan");
       const SubmitResult r = postgres::append_windows(c, records, today, now);
       tx.commit();
       return r;

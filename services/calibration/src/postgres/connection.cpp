@@ -265,6 +265,10 @@ Result Connection::check(PGresult* r, std::string_view what) const {
 }
 
 Result Connection::exec(const std::string& sql, const Params& params) {
+  if (!deferred_.empty()) {
+    const Statement last{&sql, &params, true};
+    return pipeline(&last);
+  }
   auto it = prepared_.find(sql);
   if (it == prepared_.end()) {
     const std::string statement = "clearcert_" + std::to_string(prepared_.size());
@@ -278,17 +282,143 @@ Result Connection::exec(const std::string& sql, const Params& params) {
 }
 
 Result Connection::run(const std::string& sql, const Params& params) {
+  if (!deferred_.empty()) {
+    const Statement last{&sql, &params, false};
+    return pipeline(&last);
+  }
   return check(PQexecParams(conn_.get(), sql.c_str(), params.size(), params.types(),
                             params.values(), params.lengths(), params.formats(), 1),
                what_of(sql));
 }
 
+void Connection::defer_exec(const std::string& sql, Params params) {
+  deferred_.push_back({sql, std::move(params), true});
+}
+
+void Connection::defer_run(std::string sql) { deferred_.push_back({std::move(sql), {}, false}); }
+
+void Connection::flush_deferred() {
+  if (!deferred_.empty()) pipeline(nullptr);
+}
+
+Result Connection::pipeline(const Statement* last) {
+  const std::vector<Deferred> deferred = std::move(deferred_);  // sent now, whatever happens
+  deferred_.clear();
+  std::vector<Statement> statements;
+  for (const Deferred& d : deferred) statements.push_back({&d.sql, &d.params, d.prepared});
+  if (last) statements.push_back(*last);
+  // What went out, in order: a Parse (a statement prepared on its first use) or a statement.
+  struct Sent {
+    const std::string* sql;
+    std::string prepared_as;  // a Parse: the statement's name
+  };
+  std::vector<Sent> sent;
+  std::unordered_map<std::string_view, std::string> parsing;  // prepared by this pipeline
+  PGconn* c = conn_.get();
+  if (PQenterPipelineMode(c) != 1) fail("pipeline mode");  // not idle: a bug, or gone
+  for (const Statement& s : statements) {
+    const Params& p = *s.params;
+    int queued = 0;
+    if (s.prepared) {
+      const std::string* name = nullptr;
+      if (auto it = prepared_.find(*s.sql); it != prepared_.end()) {
+        name = &it->second;
+      } else if (auto at = parsing.find(*s.sql); at != parsing.end()) {
+        name = &at->second;
+      } else {
+        std::string fresh = "clearcert_" + std::to_string(prepared_.size() + parsing.size());
+        if (PQsendPrepare(c, fresh.c_str(), s.sql->c_str(), p.size(), p.types()) != 1) break;
+        sent.push_back({s.sql, fresh});
+        name = &parsing.emplace(*s.sql, std::move(fresh)).first->second;
+      }
+      queued =
+          PQsendQueryPrepared(c, name->c_str(), p.size(), p.values(), p.lengths(), p.formats(), 1);
+    } else {
+      queued = PQsendQueryParams(c, s.sql->c_str(), p.size(), p.types(), p.values(), p.lengths(),
+                                 p.formats(), 1);
+    }
+    if (queued != 1) break;
+    sent.push_back({s.sql, {}});
+  }
+  if (sent.size() < statements.size() + parsing.size() || PQpipelineSync(c) != 1) {
+    try {
+      fail("send pipeline");
+    } catch (...) {  // the error as libpq saw it, then the session made again
+      abandon_pipeline();
+      throw;
+    }
+  }
+
+  // Each command's result, then a null; the commands after a failure come back aborted; then
+  // the Sync's PGRES_PIPELINE_SYNC.
+  struct Clear {
+    void operator()(PGresult* r) const { PQclear(r); }
+  };
+  std::unique_ptr<PGresult, Clear> failed, result;
+  std::string failed_what;
+  bool answered = true;  // every reply read, the Sync's too
+  for (std::size_t i = 0; i < sent.size() && answered; ++i) {
+    std::unique_ptr<PGresult, Clear> r(PQgetResult(c));
+    const std::string what = sent[i].prepared_as.empty()
+                                 ? what_of(*sent[i].sql)
+                                 : "prepare \"" + what_of(*sent[i].sql) + "\"";
+    if (!r) {  // the connection broke
+      answered = false;
+      if (failed_what.empty()) failed_what = what;
+      break;
+    }
+    while (PGresult* more = PQgetResult(c)) PQclear(more);
+    const ExecStatusType status = PQresultStatus(r.get());
+    if (status == PGRES_PIPELINE_ABORTED) continue;
+    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
+      if (failed_what.empty()) {
+        failed_what = what;
+        failed = std::move(r);
+      }
+    } else if (!sent[i].prepared_as.empty()) {
+      prepared_.emplace(*sent[i].sql, sent[i].prepared_as);
+    } else if (i + 1 == sent.size() && last) {
+      result = std::move(r);
+    }
+  }
+  if (answered) {
+    std::unique_ptr<PGresult, Clear> sync(PQgetResult(c));
+    answered = sync && PQresultStatus(sync.get()) == PGRES_PIPELINE_SYNC;
+    if (!answered && failed_what.empty()) failed_what = "pipeline: no end";
+  }
+  if (!answered) {
+    try {
+      fail(failed_what, failed.get());
+    } catch (...) {
+      abandon_pipeline();
+      throw;
+    }
+  }
+  PQexitPipelineMode(c);
+  if (!failed_what.empty()) fail(failed_what, failed.get());
+  return Result(result.release());
+}
+
+void Connection::abandon_pipeline() {
+  // Where the pipeline stands is unknown: a live session is made again rather than read to an
+  // end that may not come (the server rolls back what it had begun); a broken one is made
+  // again by the next lease (alive(), reconnect()).
+  if (!ok()) return;
+  try {
+    reconnect();
+  } catch (const StoreError&) {
+    // Not ok() now: the next lease tries again.
+  }
+}
+
 Transaction::Transaction(Connection& c, std::string_view mode) : c_(c) {
-  c_.run(mode.empty() ? std::string("BEGIN") : "BEGIN " + std::string(mode));
+  // Deferred: it costs no round trip of its own.
+  c_.defer_run(mode.empty() ? std::string("BEGIN") : "BEGIN " + std::string(mode));
 }
 
 Transaction::~Transaction() {
-  if (open_ && c_.ok()) {
+  c_.discard_deferred();  // never sent: nothing to undo
+  if (c_.ok() && PQtransactionStatus(c_.handle()) != PQTRANS_IDLE) {
     try {
       c_.run("ROLLBACK");
     } catch (const StoreError&) {
@@ -298,9 +428,10 @@ Transaction::~Transaction() {
 }
 
 void Transaction::commit() {
-  open_ = false;
-  // COMMIT of a transaction that failed earlier "succeeds" with the tag ROLLBACK.
+  // With the statements deferred to it; if one of them fails, COMMIT does not run and the
+  // transaction stays open (failed) for the destructor's ROLLBACK.
   const Result r = c_.run("COMMIT");
+  // COMMIT of a transaction that failed earlier "succeeds" with the tag ROLLBACK.
   if (r.status() != "COMMIT") {
     throw Error(c_.name() + ": commit: the transaction was rolled back", "");
   }

@@ -126,6 +126,17 @@ class Connection {
   // A one-off statement, not prepared (transaction control, schema changes, DECLARE).
   Result run(const std::string& sql, const Params& params = {});
 
+  // A statement whose result is only checked (BEGIN, SET LOCAL, an UPDATE), sent with the next
+  // exec() or run() in one round trip (libpq's pipeline mode): as exec() runs it, or as run().
+  // It must return no rows, as its results are read only once everything is sent. A failure is
+  // thrown by that next call, and the statements after the one that failed do not run.
+  void defer_exec(const std::string& sql, Params params = {});
+  void defer_run(std::string sql);
+  // Sends what is deferred now, on its own (before a COPY, which cannot be pipelined).
+  void flush_deferred();
+  // Forgets what is deferred and not sent yet.
+  void discard_deferred() { deferred_.clear(); }
+
   // false once the server is gone; reconnect() then tries again (the statement cache goes).
   bool ok() const { return PQstatus(conn_.get()) == CONNECTION_OK; }
   // ok(), after reading what the server sent meanwhile without waiting: a server that shut
@@ -146,18 +157,35 @@ class Connection {
   struct Finish {
     void operator()(PGconn* c) const { PQfinish(c); }
   };
+  struct Statement {
+    const std::string* sql;
+    const Params* params;
+    bool prepared;  // as exec() runs it, else as run()
+  };
+  struct Deferred {
+    std::string sql;
+    Params params;
+    bool prepared;
+  };
+
   Result check(PGresult* r, std::string_view what) const;
   [[noreturn]] void raise(std::string_view what, const PGresult* r, bool unavailable) const;
   void set_up_session();
+  // The deferred statements, then `last` (if any), in one pipeline; `last`'s result.
+  Result pipeline(const Statement* last);
+  // After a failure while sending a pipeline: reads up to its end and leaves pipeline mode.
+  void abandon_pipeline();
 
   std::unique_ptr<PGconn, Finish> conn_;
   std::string name_;
   std::string password_;  // scrubbed from libpq's messages, which may quote the URI
   std::unordered_map<std::string, std::string> prepared_;  // sql -> statement name
+  std::vector<Deferred> deferred_;
 };
 
-// BEGIN (with `mode`, e.g. "ISOLATION LEVEL REPEATABLE READ, READ ONLY"); rolls back in the
-// destructor unless commit() ran.
+// BEGIN (with `mode`, e.g. "ISOLATION LEVEL REPEATABLE READ, READ ONLY"), deferred: it goes
+// out with the transaction's first statement. The destructor rolls back a transaction that is
+// still open on the server (commit() did not run, or a statement deferred to it failed).
 class Transaction {
  public:
   explicit Transaction(Connection& c, std::string_view mode = {});
@@ -168,7 +196,6 @@ class Transaction {
 
  private:
   Connection& c_;
-  bool open_ = true;
 };
 
 // What a URI is fit to be shown as: the database it names (its dbname, else its user, libpq's

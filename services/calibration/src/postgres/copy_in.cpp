@@ -29,6 +29,7 @@ CopyIn::CopyIn(Connection& c, std::string_view table, std::string_view columns)
     : c_(c), what_("COPY " + std::string(table)) {
   std::string sql = what_;
   sql.append(" (").append(columns).append(") FROM STDIN (FORMAT binary)");
+  c_.flush_deferred();  // a BEGIN, say: a COPY cannot be pipelined
   Owned r(PQexec(c_.handle(), sql.c_str()));
   if (!r || PQresultStatus(r.get()) != PGRES_COPY_IN) {
     open_ = false;

@@ -378,16 +378,17 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     sites.add(array_literal(run.sites));
     cities.add(array_literal(run.cities));
   }
-  c.exec(kAddToSessions, Params()
-                             .array(kInt8Array, std::move(ids))
-                             .array(kInt8Array, std::move(windows))
-                             .array(kFloat8Array, std::move(scores))
-                             .array(kFloat8Array, std::move(slacks))
-                             .array(kFloat8Array, std::move(firsts))
-                             .array(kFloat8Array, std::move(lasts))
-                             .array(kInt8Array, std::move(highest))
-                             .array(kTextArray, std::move(sites))
-                             .array(kTextArray, std::move(cities)));
+  // Its result is not needed: it goes out with the COMMIT (Connection::defer_exec).
+  c.defer_exec(kAddToSessions, Params()
+                                   .array(kInt8Array, std::move(ids))
+                                   .array(kInt8Array, std::move(windows))
+                                   .array(kFloat8Array, std::move(scores))
+                                   .array(kFloat8Array, std::move(slacks))
+                                   .array(kFloat8Array, std::move(firsts))
+                                   .array(kFloat8Array, std::move(lasts))
+                                   .array(kInt8Array, std::move(highest))
+                                   .array(kTextArray, std::move(sites))
+                                   .array(kTextArray, std::move(cities)));
   return {stored, n - stored};
 }
 

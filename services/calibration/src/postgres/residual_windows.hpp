@@ -36,7 +36,8 @@ namespace clearcert::calibration::postgres {
 const std::vector<std::string_view>& residual_window_migration();
 
 // Stores `records` (rows received at `now`; new sessions belong to `today`, whose partition
-// must exist) and upkeeps the summaries and tags, inside the caller's transaction.
+// must exist) and upkeeps the summaries and tags, inside the caller's transaction. The last
+// statement, the summaries' UPDATE, is deferred: it runs with the caller's COMMIT.
 SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> records,
                             std::int64_t today, std::int64_t now);
 
