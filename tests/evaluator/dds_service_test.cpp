@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <thread>
@@ -556,7 +557,8 @@ TEST(EvaluatorDds, AnUndecodableSampleIsDroppedAndTheServiceKeepsServing) {
   TempDir dir;
   EvaluatorService service(testing::test_config(dir.path));
   DdsParticipant hostile(testing::test_dds_settings(), "hostile-planner");
-  eprosima::fastdds::dds::TypeSupport type(new UndecodableQuery());
+  // TypeSupport takes ownership of the pointer it is given (its only constructor).
+  eprosima::fastdds::dds::TypeSupport type(std::make_unique<UndecodableQuery>().release());
   ASSERT_EQ(type.register_type(hostile.participant()), ReturnCode_t::RETCODE_OK);
   auto* topic = hostile.participant()->create_topic(kQueryTopic, type.get_type_name(),
                                                     eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);

@@ -5,6 +5,7 @@
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
@@ -19,6 +20,13 @@ namespace dds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
+
+// A TypeSupport of SafeDecoding over `PubSubType`. TypeSupport's only constructor takes a raw
+// pointer, whose ownership it takes: the object is made owned and handed over.
+template <typename PubSubType>
+dds::TypeSupport safe_type_support() {
+  return dds::TypeSupport(std::make_unique<SafeDecoding<PubSubType>>().release());
+}
 
 const std::map<std::string, std::string>& topic_names() {
   static const std::map<std::string, std::string> names{{"query", kQueryTopic},
@@ -113,11 +121,10 @@ DdsParticipant::~DdsParticipant() {
 
 void DdsParticipant::register_clearcert_topics() {
   const std::pair<const char*, dds::TypeSupport> types[] = {
-      // TypeSupport takes ownership of the raw pointer: its only constructor.
-      {"query", dds::TypeSupport(new SafeDecoding<v2::PlanningQueryPubSubType>())},
-      {"certificate", dds::TypeSupport(new SafeDecoding<v2::CertificatePubSubType>())},
-      {"outcome", dds::TypeSupport(new SafeDecoding<v2::OutcomePubSubType>())},
-      {"residual", dds::TypeSupport(new SafeDecoding<v2::ResidualReportPubSubType>())},
+      {"query", safe_type_support<v2::PlanningQueryPubSubType>()},
+      {"certificate", safe_type_support<v2::CertificatePubSubType>()},
+      {"outcome", safe_type_support<v2::OutcomePubSubType>()},
+      {"residual", safe_type_support<v2::ResidualReportPubSubType>()},
   };
   for (const auto& [short_name, type] : types) {
     if (topics_.count(short_name) != 0) continue;
