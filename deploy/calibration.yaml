@@ -15,6 +15,10 @@ metrics_listen: "127.0.0.1:9464"
 # (~/.pgpass format, mode 0600); without it libpq looks up PGPASSFILE / ~/.pgpass.
 database: "/var/lib/clearcert/calibration.db"
 # database_password_file: "/etc/clearcert/pgpass"
+# PostgreSQL only: connections this server keeps to the database, shared by its calls (default
+# 4; the change listener holds one more). Every replica holds this many: keep the sum under the
+# server's max_connections.
+# database_connections: 4
 
 # TLS certificate chain and private key (PEM). deploy/certs/make-dev-certs.sh makes a
 # development CA and server certificate; production certificates come from the fleet PKI.

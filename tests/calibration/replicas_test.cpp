@@ -11,8 +11,10 @@
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <future>
 #include <mutex>
 #include <thread>
@@ -353,6 +355,48 @@ TEST(CalibrationReplicas, AUriListingSeveralHostsServesFromTheOneThatTakesWrites
     EXPECT_EQ(op.submit_residuals(make_records(kFp, kStat, 10, 2, 3)).stored, 20u);
     EXPECT_EQ(op.freeze_version(freeze_all()).version, 1u);
   }
+  postgres()->drop_database(db);
+}
+
+// database_connections sets a replica's pool: that many backends, and the listener's one more.
+TEST(CalibrationReplicas, AReplicaHoldsTheConnectionsItIsConfiguredWith) {
+  REQUIRE_POSTGRES();
+  const std::string db = "replicas_pool";
+  const std::string uri = postgres()->create_database(db);
+  PGconn* admin = PQconnectdb(postgres()->uri("postgres").c_str());
+  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
+  auto backends = [&] {
+    PGresult* r = PQexec(admin,
+                         "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_pool' "
+                         "AND application_name = 'clearcert-calibration'");
+    const int n = PQresultStatus(r) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r, 0, 0)) : -1;
+    PQclear(r);
+    return n;
+  };
+  for (const int connections : {1, 6}) {
+    TempDir dir;
+    ServerConfig config = replica_config(dir, uri);
+    config.database_connections = connections;
+    CalibrationServer replica(config);
+    ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
+    EXPECT_TRUE(eventually([&] { return backends() == connections + 1; }, milliseconds(3000)))
+        << backends() << " backends for database_connections " << connections;
+    // Calls beyond the pool wait for a connection rather than failing.
+    std::vector<std::thread> clients;
+    std::atomic<int> stored{0};
+    for (int i = 0; i < 4; ++i) {
+      clients.emplace_back([&, i] {
+        Client c = connect_insecure(replica.port(), kVehicleToken);
+        const std::string prefix = "pool" + std::to_string(connections) + "-" + std::to_string(i);
+        stored +=
+            static_cast<int>(c.submit_residuals(make_records(kFp, kStat, 5, 2, i, prefix)).stored);
+      });
+    }
+    for (std::thread& t : clients) t.join();
+    EXPECT_EQ(stored, 4 * 10);
+    EXPECT_EQ(backends(), connections + 1);
+  }
+  PQfinish(admin);
   postgres()->drop_database(db);
 }
 

@@ -6,6 +6,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "clearcert/error.hpp"
 #include "support.hpp"
@@ -94,6 +97,33 @@ TEST(CalibrationConfig, TheShippedConfigLoads) {
   EXPECT_EQ(c.tokens[1].role, Role::kOperator);
   EXPECT_EQ(c.max_batch_records, 10'000u);
   EXPECT_EQ(token_hash("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(c.database_connections, 4);
+}
+
+TEST(CalibrationConfig, DatabaseConnectionsIsForPostgresqlAndValidated) {
+  TempDir dir;
+  auto load = [&](const std::string& database, const std::string& extra) {
+    std::ofstream(dir.path() / "c.yaml") << "database: \"" << database << "\"\ninsecure: true\n"
+                                         << extra;
+    return load_config(dir.path() / "c.yaml");
+  };
+  const std::string pg = "postgresql://calib@db/fleet";
+  EXPECT_EQ(load(pg, "").database_connections, 4);
+  EXPECT_EQ(load(pg, "database_connections: 16\n").database_connections, 16);
+  for (const auto& [database, bad] : std::vector<std::pair<std::string, std::string>>{
+           {pg, "database_connections: 0\n"},
+           {pg, "database_connections: -2\n"},
+           {pg, "database_connections: 2.5\n"},
+           {pg, "database_connections: many\n"},
+           {pg, "database_connections: 5000\n"},
+           {"c.db", "database_connections: 4\n"}}) {  // SQLite has no pool to size
+    try {
+      load(database, bad);
+      ADD_FAILURE() << bad << " was accepted for " << database;
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find("database_connections"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

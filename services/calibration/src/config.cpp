@@ -76,6 +76,14 @@ ServerConfig load_config(const std::filesystem::path& path) {
       base, read<std::string>(root["database_password_file"], "database_password_file", ""));
   require(c.database_password_file.empty() || is_postgres_uri(database), "database_password_file",
           "is for a PostgreSQL database (a postgresql:// URI)");
+  if (root["database_connections"]) {
+    require(is_postgres_uri(database), "database_connections",
+            "is for a PostgreSQL database (a postgresql:// URI)");
+    c.database_connections =
+        read<int>(root["database_connections"], "database_connections", c.database_connections);
+    require(c.database_connections >= 1 && c.database_connections <= 1000, "database_connections",
+            "must be a whole number in [1, 1000]");
+  }
   c.insecure = read<bool>(root["insecure"], "insecure", false);
   if (const YAML::Node tls = root["tls"]) {
     c.tls_certificate = resolve(base, read<std::string>(tls["certificate"], "tls.certificate", ""));

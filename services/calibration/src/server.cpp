@@ -60,6 +60,7 @@ struct CalibrationServer::Impl {
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
   StoreOptions store;
   store.password_file = config.database_password_file.string();
+  store.connections = config.database_connections;
   store.wait_for_database = true;  // a replica starts NOT_SERVING and waits for its database
   impl_->store = open_store(config.database.string(), store);
   impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),

@@ -38,6 +38,9 @@ struct ServerConfig {
   std::filesystem::path database;
   // PostgreSQL only: a libpq password file (~/.pgpass format); a URI may not hold a password.
   std::filesystem::path database_password_file;
+  // PostgreSQL only: the connections this server keeps to the database (its calls share them;
+  // the change listener holds one more).
+  int database_connections = 4;
   bool insecure = false;  // plaintext, local development only
   std::filesystem::path tls_certificate;
   std::filesystem::path tls_key;
