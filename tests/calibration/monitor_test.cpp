@@ -339,8 +339,7 @@ TEST(MonitorState, RoundTripsBitForBit) {
 TEST(MonitorConfig, KeysAreValidated) {
   TempDir dir;
   auto load = [&](const std::string& extra) {
-    std::ofstream(dir.path() / "c.yaml") << "database: \"c.db\"\ninsecure: true\n" << extra;
-    return load_config(dir.path() / "c.yaml");
+    return testing::load_config_text(dir, "c.db", extra);
   };
   const ServerConfig c = load("monitor:\n  aliases: [production]\n  delta: 0.05\n");
   EXPECT_EQ(c.monitor.aliases, std::vector<std::string>{"production"});

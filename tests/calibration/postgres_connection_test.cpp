@@ -16,18 +16,7 @@
 namespace clearcert::calibration::postgres {
 namespace {
 
-std::string test_uri() {
-  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI")) return uri;
-  if (testing::PostgresServer::unavailable()) return "";
-  static testing::PostgresServer server;
-  return server.uri();
-}
-
-#define REQUIRE_POSTGRES()                                                              \
-  if (test_uri().empty()) {                                                             \
-    GTEST_SKIP() << "no PostgreSQL server: " << *testing::PostgresServer::unavailable() \
-                 << " (or set CLEARCERT_TEST_POSTGRES_URI)";                            \
-  }
+std::string test_uri() { return testing::shared_test_database_uri(); }
 
 // A table name no earlier run used.
 std::string fresh_table() {
@@ -47,7 +36,7 @@ std::int64_t rows_in(Connection& c, const std::string& table) {
 }
 
 TEST(PostgresConnection, DeferredStatementsRunFirstInOrderWithTheNextOne) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   Connection c(test_uri(), "");
   Connection observer(test_uri(), "");
   c.defer_run("BEGIN");
@@ -61,7 +50,7 @@ TEST(PostgresConnection, DeferredStatementsRunFirstInOrderWithTheNextOne) {
 }
 
 TEST(PostgresConnection, AStatementPreparedInAPipelineIsCachedAndAFailedOneIsNot) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   Connection c(test_uri(), "");
   const std::string table = fresh_table();
   c.run("CREATE TABLE " + table + " (v BIGINT)");
@@ -83,7 +72,7 @@ TEST(PostgresConnection, AStatementPreparedInAPipelineIsCachedAndAFailedOneIsNot
 }
 
 TEST(PostgresConnection, AFailedDeferredStatementFailsTheNextCallAndRunsNothingAfterIt) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   Connection c(test_uri(), "");
   const std::string table = fresh_table();
   c.run("CREATE TABLE " + table + " (v BIGINT PRIMARY KEY)");
@@ -109,7 +98,7 @@ TEST(PostgresConnection, AFailedDeferredStatementFailsTheNextCallAndRunsNothingA
 }
 
 TEST(PostgresConnection, ATransactionSendsItsBeginWithItsFirstStatement) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   Connection c(test_uri(), "");
   Connection observer(test_uri(), "");
   {
@@ -128,7 +117,7 @@ TEST(PostgresConnection, ATransactionSendsItsBeginWithItsFirstStatement) {
 }
 
 TEST(PostgresConnection, ACommitAfterAFailedDeferredStatementThrowsAndTheTransactionRollsBack) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   Connection c(test_uri(), "");
   const std::string table = fresh_table();
   c.run("CREATE TABLE " + table + " (v BIGINT CHECK (v > 0))");

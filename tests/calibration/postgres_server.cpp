@@ -193,6 +193,13 @@ bool process_gone(pid_t pid) {
          line[close_paren + 2] == 'Z';
 }
 
+std::string shared_test_database_uri() {
+  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI")) return uri;
+  if (PostgresServer::unavailable()) return "";
+  static PostgresServer server;
+  return server.uri();
+}
+
 std::optional<std::string> PostgresServer::unavailable() {
   std::variant<fs::path, std::string> bindir = find_bindir();
   if (const auto* why = std::get_if<std::string>(&bindir)) return *why;

@@ -101,6 +101,19 @@ class ScratchDatabase {
   std::string uri_;
 };
 
+// The database a test binary's PostgreSQL tests share: CLEARCERT_TEST_POSTGRES_URI when set (an
+// existing server, where the tests may create tables and databases), else a server this process
+// starts on first use and stops at exit. Empty when neither can be had (unavailable() says why).
+std::string shared_test_database_uri();
+
+// Skips the test, saying why, when shared_test_database_uri() is empty.
+#define CLEARCERT_REQUIRE_POSTGRES()                                                  \
+  if (::clearcert::calibration::testing::shared_test_database_uri().empty()) {        \
+    GTEST_SKIP() << "no PostgreSQL server: "                                          \
+                 << *::clearcert::calibration::testing::PostgresServer::unavailable() \
+                 << " (or set CLEARCERT_TEST_POSTGRES_URI)";                          \
+  }
+
 // True when no process `pid` exists any more (a zombie counts as gone: it is only waiting for a
 // parent, possibly a container's init, to reap it).
 bool process_gone(pid_t pid);

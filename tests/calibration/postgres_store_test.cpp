@@ -36,18 +36,7 @@ using testing::TempDir;
 
 // The database under test: CLEARCERT_TEST_POSTGRES_URI when set (an existing server), else a
 // real server this process starts once (postgres_server.hpp).
-std::string test_uri() {
-  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI")) return uri;
-  if (testing::PostgresServer::unavailable()) return "";
-  static testing::PostgresServer server;
-  return server.uri();
-}
-
-#define REQUIRE_POSTGRES()                                                              \
-  if (test_uri().empty()) {                                                             \
-    GTEST_SKIP() << "no PostgreSQL server: " << *testing::PostgresServer::unavailable() \
-                 << " (or set CLEARCERT_TEST_POSTGRES_URI)";                            \
-  }
+std::string test_uri() { return testing::shared_test_database_uri(); }
 
 // A fingerprint no earlier run used.
 std::string fresh(const std::string& prefix) {
@@ -169,7 +158,7 @@ void expect_same(const VersionInfo& a, const VersionInfo& b) {
 }
 
 TEST(PostgresStore, AppendsAndListsExactlyAsTheSqliteStore) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   TempDir dir;
   auto sqlite = open_sqlite_store(dir.path() / "reference.sqlite");
   auto pg = open_postgres_store(test_uri());
@@ -214,7 +203,7 @@ TEST(PostgresStore, AppendsAndListsExactlyAsTheSqliteStore) {
 
 // More windows than one cursor fetch holds, a session split across fetches.
 TEST(PostgresStore, ListsMoreWindowsThanOneFetch) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   TempDir dir;
   auto sqlite = open_sqlite_store(dir.path() / "reference.sqlite");
   auto pg = open_postgres_store(test_uri());
@@ -233,7 +222,7 @@ TEST(PostgresStore, ListsMoreWindowsThanOneFetch) {
 }
 
 TEST(PostgresStore, ABatchThatFailsStoresNothing) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   auto pg = open_postgres_store(test_uri());
   const std::string fp = fresh("atomic");
   std::vector<ResidualRecord> records = records_for(fp, 3);
@@ -246,7 +235,7 @@ TEST(PostgresStore, ABatchThatFailsStoresNothing) {
 }
 
 TEST(PostgresStore, VersionsAliasesAndHistoryMatchTheSqliteStore) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   TempDir dir;
   auto sqlite = open_sqlite_store(dir.path() / "reference.sqlite");
   auto pg = open_postgres_store(test_uri());
@@ -317,7 +306,7 @@ TEST(PostgresStore, VersionsAliasesAndHistoryMatchTheSqliteStore) {
 
 // Four threads on two stores (as two servers) freeze one fingerprint five times each.
 TEST(PostgresStore, ConcurrentFreezesGetConsecutiveNumbers) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   PostgresOptions options;
   options.connections = 2;
   auto a = open_postgres_store(test_uri(), options);
@@ -352,7 +341,7 @@ TEST(PostgresStore, ConcurrentFreezesGetConsecutiveNumbers) {
 
 // Concurrent appends of overlapping batches: every key stored once, counted once.
 TEST(PostgresStore, ConcurrentOverlappingAppendsCountEachKeyOnce) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   auto pg = open_postgres_store(test_uri());
   const std::string fp = fresh("overlap");
   std::vector<ResidualRecord> records = records_for(fp, 11);
@@ -373,7 +362,7 @@ TEST(PostgresStore, ConcurrentOverlappingAppendsCountEachKeyOnce) {
 
 // Servers starting together on an empty database: each migration applied once.
 TEST(PostgresStore, ConcurrentMigrationsApplyEachOnce) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   const std::string database = "clearcert_migrate_" + std::to_string(std::random_device{}());
   Sql admin(test_uri());
   admin.text("CREATE DATABASE " + database);
@@ -407,7 +396,7 @@ TEST(PostgresStore, ConcurrentMigrationsApplyEachOnce) {
 // view as the table showed them, every read answers as before, and ingest goes on with the
 // same first-write-wins (a re-sent window is a duplicate, a new one is stored once).
 TEST(PostgresStore, MigrationToIntegerKeysKeepsEveryRowAndRead) {
-  REQUIRE_POSTGRES();
+  CLEARCERT_REQUIRE_POSTGRES();
   const std::string database = "clearcert_upgrade_" + std::to_string(std::random_device{}());
   Sql admin(test_uri());
   admin.text("CREATE DATABASE " + database);
@@ -514,9 +503,7 @@ TEST(PostgresStore, ErrorsNameTheDatabaseButNeverThePassword) {
 TEST(PostgresStore, ConfigKeepsAUriAndRefusesAPasswordInIt) {
   TempDir dir;
   auto load = [&](const std::string& database, const std::string& extra = "") {
-    std::ofstream(dir.path() / "c.yaml") << "database: \"" << database << "\"\ninsecure: true\n"
-                                         << extra;
-    return load_config(dir.path() / "c.yaml");
+    return testing::load_config_text(dir, database, extra);
   };
   const ServerConfig c =
       load("postgresql://calib@db:5432/fleet", "database_password_file: pgpass\n");

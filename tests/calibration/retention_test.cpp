@@ -250,9 +250,7 @@ TEST(CalibrationRetention, MigrationDatesExistingSessions) {
 TEST(CalibrationRetention, ConfigKeyIsValidated) {
   TempDir dir;
   auto load = [&](const std::string& database, const std::string& extra) {
-    std::ofstream(dir.path() / "c.yaml") << "database: \"" << database << "\"\ninsecure: true\n"
-                                         << extra;
-    return load_config(dir.path() / "c.yaml");
+    return testing::load_config_text(dir, database, extra);
   };
   EXPECT_EQ(load("c.db", "").retention_days, 0);
   EXPECT_EQ(load("c.db", "retention_days: 90\n").retention_days, 90);

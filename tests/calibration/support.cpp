@@ -109,6 +109,13 @@ std::string read_file(const std::filesystem::path& path) {
   return s.str();
 }
 
+ServerConfig load_config_text(const TempDir& dir, const std::string& database,
+                              const std::string& extra) {
+  const std::filesystem::path path = dir.path() / "c.yaml";
+  std::ofstream(path) << "database: \"" << database << "\"\ninsecure: true\n" << extra;
+  return load_config(path);
+}
+
 void write_previous_release_store(const std::filesystem::path& db) {
   const std::string dump = read_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) /
                                      "tests/calibration/data/schema_v1.sql");

@@ -42,6 +42,10 @@ std::vector<ResidualRecord> make_records(const std::string& fingerprint,
 
 std::string read_file(const std::filesystem::path& path);
 
+// load_config of a file in `dir` holding `database`, `insecure: true` and then `extra` (YAML).
+ServerConfig load_config_text(const TempDir& dir, const std::string& database,
+                              const std::string& extra = "");
+
 // Writes into `db` the store of the previous release (tests/calibration/data/schema_v1.sql:
 // schema 1, 144 residuals, versions and an alias); throws when SQLite refuses it.
 void write_previous_release_store(const std::filesystem::path& db);

@@ -103,9 +103,7 @@ TEST(CalibrationConfig, TheShippedConfigLoads) {
 TEST(CalibrationConfig, DatabaseConnectionsIsForPostgresqlAndValidated) {
   TempDir dir;
   auto load = [&](const std::string& database, const std::string& extra) {
-    std::ofstream(dir.path() / "c.yaml") << "database: \"" << database << "\"\ninsecure: true\n"
-                                         << extra;
-    return load_config(dir.path() / "c.yaml");
+    return load_config_text(dir, database, extra);
   };
   const std::string pg = "postgresql://calib@db/fleet";
   EXPECT_EQ(load(pg, "").database_connections, 4);
