@@ -194,7 +194,7 @@ bool process_gone(pid_t pid) {
 }
 
 std::string shared_test_database_uri() {
-  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI")) return uri;
+  if (const char* uri = std::getenv("CLEARCERT_TEST_POSTGRES_URI"); uri && *uri) return uri;
   if (PostgresServer::unavailable()) return "";
   static PostgresServer server;
   return server.uri();

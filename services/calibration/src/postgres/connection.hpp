@@ -173,7 +173,8 @@ class Connection {
   void set_up_session();
   // The deferred statements, then `last` (if any), in one pipeline; `last`'s result.
   Result pipeline(const Statement* last);
-  // After a failure while sending a pipeline: reads up to its end and leaves pipeline mode.
+  // After a pipeline that could not be sent or read to its end: a live session is made again
+  // (reconnect()), so that no reply of it is left for the next call.
   void abandon_pipeline();
 
   std::unique_ptr<PGconn, Finish> conn_;
