@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
 
-#include <cstdlib>
 #include <random>
 #include <string>
 
