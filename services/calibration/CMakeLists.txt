@@ -37,6 +37,7 @@ add_library(clearcert_calibration_service
   src/periodic_task.cpp
   src/postgres/connection.cpp
   src/postgres/copy_in.cpp
+  src/postgres/known_sessions.cpp
   src/postgres/listener.cpp
   src/postgres/monitor_tables.cpp
   src/postgres/residual_partitions.cpp

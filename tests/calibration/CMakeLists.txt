@@ -73,6 +73,11 @@ clearcert_add_test(NAME calibration_postgres_connection_test ONE_PROCESS
                    LIBS ${_calib_libs} PostgreSQL::PostgreSQL)
 target_include_directories(calibration_postgres_connection_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
+# The PostgreSQL store's hint of the sessions a replica found stored.
+clearcert_add_test(NAME calibration_known_sessions_test SOURCES known_sessions_test.cpp
+                   LIBS ${_calib_libs})
+target_include_directories(calibration_known_sessions_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
 # Replicas on one PostgreSQL database: watches across servers (LISTEN/NOTIFY), health that
 # follows the database, UNAVAILABLE while it is away.
 clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS

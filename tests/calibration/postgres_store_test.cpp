@@ -360,6 +360,73 @@ TEST(PostgresStore, ConcurrentOverlappingAppendsCountEachKeyOnce) {
   EXPECT_EQ(total, records.size());
 }
 
+// Windows from .. from + count - 1 of one session, in both statistics.
+std::vector<ResidualRecord> windows_of(const std::string& fingerprint, const std::string& session,
+                                       std::uint32_t from, std::uint32_t count) {
+  std::vector<ResidualRecord> out;
+  for (std::uint32_t w = from; w < from + count; ++w) {
+    for (const char* statistic : {"nominal", "cvar0.30"}) {
+      ResidualRecord r;
+      r.fingerprint = fingerprint;
+      r.statistic = statistic;
+      r.vehicle = "vehicle-1";
+      r.session = session;
+      r.window = w;
+      r.plan_time_margin = 0.5 + w;
+      r.realized_certified_margin = 0.25;
+      r.realized_distance = 1.0 + w;
+      r.plan_time = 10.0 * w;
+      r.site = "site-a";
+      r.city = "Berlin";
+      out.push_back(std::move(r));
+    }
+  }
+  return out;
+}
+
+// Each server keeps a hint of the sessions it found stored (postgres/known_sessions.hpp): a
+// session another server made is news to it, and its batch must still add to that session.
+TEST(PostgresStore, ServersAddToTheSessionsOfEachOtherExactlyOnce) {
+  CLEARCERT_REQUIRE_POSTGRES();
+  auto a = open_postgres_store(test_uri());
+  auto b = open_postgres_store(test_uri());
+  const std::string fp = fresh("hint");
+  EXPECT_EQ(a->append_residuals(windows_of(fp, "s", 0, 5)).stored, 10u);
+  const SubmitResult through_b = b->append_residuals(windows_of(fp, "s", 3, 7));  // 3 .. 9
+  EXPECT_EQ(through_b.stored, 10u);
+  EXPECT_EQ(through_b.duplicates, 4u);
+  const SubmitResult back_at_a = a->append_residuals(windows_of(fp, "s", 8, 5));  // 8 .. 12
+  EXPECT_EQ(back_at_a.stored, 6u);
+  EXPECT_EQ(back_at_a.duplicates, 4u);
+  for (const char* statistic : {"nominal", "cvar0.30"}) {
+    EXPECT_EQ(a->list_windows(fp, statistic, AllSessions{}).windows.size(), 13u);
+    const SessionSummaries summaries = b->list_session_summaries(fp, statistic, AllSessions{});
+    ASSERT_EQ(summaries.sessions.size(), 1u);
+    EXPECT_EQ(summaries.summaries[0].windows, 13u);
+  }
+}
+
+// A hint that is wrong the other way: the session's rows are gone (a database restored from a
+// backup older than the session, say). The batch makes the session again.
+TEST(PostgresStore, ASessionGoneFromTheDatabaseIsMadeAgain) {
+  CLEARCERT_REQUIRE_POSTGRES();
+  auto pg = open_postgres_store(test_uri());
+  const std::string fp = fresh("gone");
+  EXPECT_EQ(pg->append_residuals(windows_of(fp, "s", 0, 3)).stored, 6u);
+  Sql sql(test_uri());
+  sql.text(
+      "DELETE FROM residual_windows WHERE session_id IN "
+      "(SELECT id FROM session_summaries WHERE fingerprint = $1)",
+      {fp});
+  sql.text("DELETE FROM session_summaries WHERE fingerprint = $1", {fp});
+  ASSERT_TRUE(pg->list_windows(fp, "nominal", AllSessions{}).windows.empty());
+  const SubmitResult again = pg->append_residuals(windows_of(fp, "s", 0, 4));
+  EXPECT_EQ(again.stored, 8u);
+  EXPECT_EQ(again.duplicates, 0u);
+  EXPECT_EQ(pg->list_windows(fp, "nominal", AllSessions{}).windows.size(), 4u);
+  EXPECT_EQ(pg->append_residuals(windows_of(fp, "s", 2, 4)).stored, 4u);  // 4 and 5 are new
+}
+
 // Servers starting together on an empty database: each migration applied once.
 TEST(PostgresStore, ConcurrentMigrationsApplyEachOnce) {
   CLEARCERT_REQUIRE_POSTGRES();

@@ -263,14 +263,23 @@ class PostgresStore final : public ResidualStore {
       partition_day_.store(today, std::memory_order_release);
     }
     return with_retry([&](Connection& c) {
-      Transaction tx(c);
-      // The batch's statements take arrays, whose lengths a custom plan sees: PostgreSQL then
-      // keeps planning them anew, about 0.2 ms a batch, for plans no better than the generic
-      // ones (docs/benchmarks.md, "Generic plans for a batch's statements").
-      c.defer_run("SET LOCAL plan_cache_mode = force_generic_plan");
-      const SubmitResult r = postgres::append_windows(c, records, today, now);
-      tx.commit();
-      return r;
+      const auto append = [&](postgres::SessionLookup lookup) {
+        Transaction tx(c);
+        // The batch's statements take arrays, whose lengths a custom plan sees: PostgreSQL then
+        // keeps planning them anew, about 0.2 ms a batch, for plans no better than the generic
+        // ones (docs/benchmarks.md, "Generic plans for a batch's statements").
+        c.defer_run("SET LOCAL plan_cache_mode = force_generic_plan");
+        const SubmitResult r =
+            postgres::append_windows(c, records, today, now, known_sessions_, lookup);
+        tx.commit();
+        return r;
+      };
+      try {
+        return append(postgres::SessionLookup::kByHint);
+      } catch (const postgres::HintMissed&) {
+        // Rolled back: the batch runs again, checked.
+      }
+      return append(postgres::SessionLookup::kChecked);
     });
   }
 
@@ -685,6 +694,7 @@ class PostgresStore final : public ResidualStore {
   std::function<std::int64_t()> clock_;
   // The last day whose partition this process made sure of.
   std::atomic<std::int64_t> partition_day_{std::numeric_limits<std::int64_t>::min()};
+  postgres::KnownSessions known_sessions_;  // a hint for append_windows, shared by the pool
   std::mutex pool_mutex_;
   std::condition_variable pool_cv_;
   std::vector<std::unique_ptr<Connection>> idle_;  // a slot is empty until it is connected

@@ -104,7 +104,8 @@ struct Run {
   std::size_t end = 0;
   std::int64_t id = 0;
   std::int64_t day = 0;
-  bool known = false;  // its row was made (1.) or read (2.)
+  bool create = false;  // its row is to be made (1.)
+  bool known = false;   // its row was made (1.) or read (2.)
   bool retired = false;
   std::int64_t last_window = -1;                // the highest window stored before the batch (2.)
   SessionAccumulator stored;                    // what the windows to store add to its summary
@@ -112,15 +113,22 @@ struct Run {
 };
 
 // $11 and $12 hold each session's tags as an array literal (connection.hpp, array_literal).
-const std::string kCreate =
+const std::string kSessionRows =
     "INSERT INTO session_summaries (fingerprint, statistic, session, windows, unit_score, "
     "coverage_slack, first_plan_time, last_plan_time, last_window, first_day, sites, cities) "
     "SELECT f, s, se, n, score, slack, t0, t1, w, $10, si::text[], ci::text[] "
     "FROM unnest($1::text[], $2::text[], $3::text[], $4::int8[], $5::float8[], $6::float8[], "
     "$7::float8[], $8::float8[], $9::int8[], $11::text[], $12::text[]) "
-    "AS u(f, s, se, n, score, slack, t0, t1, w, si, ci) "
-    "ON CONFLICT (fingerprint, statistic, session) DO NOTHING "
-    "RETURNING fingerprint, statistic, session, id";
+    "AS u(f, s, se, n, score, slack, t0, t1, w, si, ci) ";
+const std::string kMade = "RETURNING fingerprint, statistic, session, id";
+
+// Sessions taken as new: if one is stored, the INSERT fails with unique_violation.
+const std::string kCreateNew = kSessionRows + kMade;
+constexpr std::string_view kUniqueViolation = "23505";
+
+// Sessions that may be stored: those come back in no row.
+const std::string kCreate =
+    kSessionRows + "ON CONFLICT (fingerprint, statistic, session) DO NOTHING " + kMade;
 
 const std::string kLock =
     "SELECT a.fingerprint, a.statistic, a.session, a.id, a.first_day, a.retired::int4, "
@@ -160,7 +168,8 @@ constexpr std::string_view kColumns =
 }  // namespace
 
 SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> records,
-                            std::int64_t today, std::int64_t now) {
+                            std::int64_t today, std::int64_t now, KnownSessions& known,
+                            SessionLookup lookup) {
   const std::size_t n = records.size();
   // Records by key; equal keys stay in batch order, so the first of them is the one kept.
   std::vector<std::uint32_t> order(n);
@@ -223,12 +232,13 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     }
     return *at;
   };
-  auto keys = [&](bool only_unknown) {
+  // The names of the sessions `selected` keeps, as the first three parameters.
+  auto keys = [&](auto selected) {
     std::size_t m = 0;
-    for (const Run& run : runs) m += !only_unknown || !run.known ? 1 : 0;
+    for (const Run& run : runs) m += selected(run) ? 1 : 0;
     ArrayParam f(kText, m), s(kText, m), se(kText, m);
     for (const Run& run : runs) {
-      if (only_unknown && run.known) continue;
+      if (!selected(run)) continue;
       f.add(std::string_view(first(run).fingerprint));
       s.add(std::string_view(first(run).statistic));
       se.add(std::string_view(first(run).session));
@@ -240,12 +250,27 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     return p;
   };
 
+  std::vector<std::uint64_t> session_keys;
+  session_keys.reserve(runs.size());
+  for (Run& run : runs) {
+    const ResidualRecord& r = first(run);
+    session_keys.push_back(KnownSessions::key(r.fingerprint, r.statistic, r.session));
+    run.create = lookup == SessionLookup::kChecked || !known.contains(session_keys.back());
+  }
+  auto missed = [&](const char* why) {
+    known.forget(session_keys);
+    throw HintMissed(c.name() + ": " + why);
+  };
+
   // 1. New sessions, with the summary of all their windows (rows in key order).
-  {
-    const std::size_t m = runs.size();
+  std::size_t creating = 0;
+  for (const Run& run : runs) creating += run.create ? 1 : 0;
+  if (creating > 0) {
+    const std::size_t m = creating;
     ArrayParam windows(kInt8, m), scores(kFloat8, m), slacks(kFloat8, m), firsts(kFloat8, m),
         lasts(kFloat8, m), highest(kInt8, m), sites(kText, m), cities(kText, m);
     for (const Run& run : runs) {
+      if (!run.create) continue;
       sites.add(array_literal(run.sites));
       cities.add(array_literal(run.cities));
       highest.add(std::int64_t{records[order[run.end - 1]].window});
@@ -255,7 +280,7 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
       firsts.add(run.stored.first_plan_time);
       lasts.add(run.stored.last_plan_time);
     }
-    Params p = keys(false);
+    Params p = keys([](const Run& run) { return run.create; });
     p.array(kInt8Array, std::move(windows))
         .array(kFloat8Array, std::move(scores))
         .array(kFloat8Array, std::move(slacks))
@@ -265,7 +290,18 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
         .int64(today)
         .array(kTextArray, std::move(sites))
         .array(kTextArray, std::move(cities));
-    const Result made = c.exec(kCreate, p);
+    const bool checked = lookup == SessionLookup::kChecked;
+    const Result made = [&] {
+      try {
+        return c.exec(checked ? kCreate : kCreateNew, p);
+      } catch (const Error& e) {
+        if (!checked && e.sqlstate() == kUniqueViolation) missed("a session thought new is stored");
+        throw;
+      }
+    }();
+    if (!checked && static_cast<std::size_t>(made.rows()) != creating) {
+      throw StoreError(c.name() + ": an INSERT of new sessions made a different count");
+    }
     for (int i = 0; i < made.rows(); ++i) {
       Run& run = run_of(made.text(i, 0), made.text(i, 1), made.text(i, 2));
       run.known = true;
@@ -280,8 +316,9 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     if (!runs[i].known) existing.push_back(i);
   }
   if (!existing.empty()) {
-    const Result locked = c.exec(kLock, keys(true));
+    const Result locked = c.exec(kLock, keys([](const Run& run) { return !run.known; }));
     if (static_cast<std::size_t>(locked.rows()) != existing.size()) {
+      if (lookup == SessionLookup::kByHint) missed("a session thought stored is not");
       throw StoreError(c.name() + ": a session of the batch has no summary row");
     }
     std::size_t probes = 0;
@@ -335,6 +372,10 @@ SubmitResult append_windows(Connection& c, std::span<const ResidualRecord> recor
     }
     for (const std::size_t e : existing) accumulate(runs[e]);
   }
+
+  // Every session of the batch has its row now (if the caller's commit fails, the next batch
+  // finds the hint wrong).
+  known.add(session_keys);
 
   // 4. The windows to store, in key order.
   std::uint64_t stored = 0;
