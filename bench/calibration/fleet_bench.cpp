@@ -316,7 +316,7 @@ std::string statement_stats(const std::string& uri, const char* label, std::size
              "left(regexp_replace(query, '\\s+', ' ', 'g'), 64) FROM pg_stat_statements "
              "WHERE dbid = (SELECT oid FROM pg_database WHERE datname = current_database()) "
              "AND query NOT LIKE '%pg_stat_statements%' "
-             "ORDER BY total_exec_time + total_plan_time DESC LIMIT 6"),
+             "ORDER BY total_exec_time + total_plan_time DESC LIMIT 12"),
       &PQclear);
   if (PQresultStatus(r.get()) != PGRES_TUPLES_OK) fail("pg_stat_statements", c.get());
   std::string out = std::string("server time per batch, ") + label +
