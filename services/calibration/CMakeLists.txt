@@ -46,6 +46,7 @@ add_library(clearcert_calibration_service
   src/retention.cpp
   src/server.cpp
   src/service.cpp
+  src/submit_messages.cpp
   src/session_codec.cpp
   src/session_summary.cpp
   src/postgres/session_summaries.cpp

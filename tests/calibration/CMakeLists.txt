@@ -18,10 +18,10 @@ set(_calib_libs calibration_test_support)
 
 clearcert_add_test(NAME calibration_service_test SOURCES service_test.cpp
                    LIBS ${_calib_libs})
-# SubmitResiduals' message allocator: arenas, holders reused.
-clearcert_add_test(NAME calibration_arena_messages_test SOURCES arena_messages_test.cpp
+# SubmitResiduals' message allocator: holders reused with their buffers.
+clearcert_add_test(NAME calibration_submit_messages_test SOURCES submit_messages_test.cpp
                    LIBS ${_calib_libs} clearcert_proto)
-target_include_directories(calibration_arena_messages_test PRIVATE
+target_include_directories(calibration_submit_messages_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/services/calibration/src)
 # Watch streams, one test on the real binary (its threads are counted).
 clearcert_add_test(NAME calibration_watch_test SOURCES watch_test.cpp LIBS ${_calib_libs})

@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <memory>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "channel.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
@@ -108,6 +110,28 @@ struct Client::Impl {
   ConnectOptions options;
   std::shared_ptr<v1::Calibration::Stub> stub;
 
+  // SubmitResiduals requests kept from earlier calls, cleared: Clear() keeps the records and
+  // their strings' buffers, which the next call's records are copied into, so a steady stream of
+  // batches builds its requests without allocating. A request of a larger batch is freed.
+  static constexpr std::size_t kKeptRequests = 4;
+  static constexpr std::size_t kKeptRecords = 10'000;
+  std::mutex requests_mutex;
+  std::vector<std::unique_ptr<v1::SubmitResidualsRequest>> requests;
+
+  std::unique_ptr<v1::SubmitResidualsRequest> take_request() {
+    std::lock_guard lock(requests_mutex);
+    if (requests.empty()) return std::make_unique<v1::SubmitResidualsRequest>();
+    std::unique_ptr<v1::SubmitResidualsRequest> r = std::move(requests.back());
+    requests.pop_back();
+    return r;
+  }
+  void give_back(std::unique_ptr<v1::SubmitResidualsRequest> r) {
+    if (static_cast<std::size_t>(r->records_size()) > kKeptRecords) return;
+    r->Clear();
+    std::lock_guard lock(requests_mutex);
+    if (requests.size() < kKeptRequests) requests.push_back(std::move(r));
+  }
+
   // One blocking call of a unary stub method, with the token and the deadline.
   template <typename Request, typename Response>
   void call(grpc::Status (v1::Calibration::Stub::*method)(grpc::ClientContext*, const Request&,
@@ -132,18 +156,17 @@ Client Client::connect(const ConnectOptions& options) {
 }
 
 SubmitResult Client::submit_residuals(std::span<const ResidualRecord> records) {
-  // The request on an arena: its records and their string objects take one allocation per
-  // block rather than one each (docs/benchmarks.md, "Sessions as vehicles ship them"). A
-  // record with its six strings takes about 300 bytes of it.
-  google::protobuf::ArenaOptions options;
-  options.start_block_size = 320 * records.size() + 1024;
-  options.max_block_size = std::max<std::size_t>(options.start_block_size, 1u << 20);
-  google::protobuf::Arena arena(options);
-  auto* request = google::protobuf::Arena::CreateMessage<v1::SubmitResidualsRequest>(&arena);
-  request->mutable_records()->Reserve(static_cast<int>(records.size()));
-  for (const ResidualRecord& r : records) wire::to_proto(r, request->add_records());
+  // A reused request (Impl::requests): docs/benchmarks.md, "Batches in reused messages".
+  struct Lease {
+    Impl& impl;
+    std::unique_ptr<v1::SubmitResidualsRequest> request = impl.take_request();
+    ~Lease() { impl.give_back(std::move(request)); }
+  } lease{*impl_};
+  v1::SubmitResidualsRequest& request = *lease.request;
+  request.mutable_records()->Reserve(static_cast<int>(records.size()));
+  for (const ResidualRecord& r : records) wire::to_proto(r, request.add_records());
   v1::SubmitResidualsResponse response;
-  impl_->call(&v1::Calibration::Stub::SubmitResiduals, *request, &response);
+  impl_->call(&v1::Calibration::Stub::SubmitResiduals, request, &response);
   return {response.stored(), response.duplicates()};
 }
 

@@ -132,25 +132,21 @@ grpc::ServerUnaryReactor* CalibrationService::SubmitResiduals(
     v1::SubmitResidualsResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   // The context, request and response stay valid until Finish. The request is the one
-  // submit_messages_ made, so it is ours to change: its strings move into the records.
-  v1::SubmitResidualsRequest* batch =
-      static_cast<grpc::MessageHolder<v1::SubmitResidualsRequest, v1::SubmitResidualsResponse>*>(
-          context->GetRpcAllocatorState())
-          ->request();
-  boost::asio::post(ingest_workers_, [=, this] {
+  // submit_messages_ made, so it is ours to change: its strings swap with the records'.
+  SubmitMessages::Holder& holder = SubmitMessages::holder_of(context->GetRpcAllocatorState());
+  v1::SubmitResidualsRequest* batch = holder.request();
+  boost::asio::post(ingest_workers_, [=, this, &holder] {
     reactor->Finish(serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
       const std::size_t n = static_cast<std::size_t>(batch->records_size());
       require(n > 0, "records", "must not be empty");
       require(n <= max_batch_records_, "records",
               "batch of " + std::to_string(n) + " records exceeds the limit of " +
                   std::to_string(max_batch_records_));
-      std::vector<ResidualRecord> records;
-      records.reserve(n);
+      const std::span<ResidualRecord> records = holder.records(n);
       StatisticNames statistics;  // a batch has one or a few statistics: parse each once
       for (std::size_t i = 0; i < n; ++i) {
-        records.push_back(
-            wire::from_proto(std::move(*batch->mutable_records(static_cast<int>(i)))));
-        validate_record(records.back(), i, statistics);
+        wire::swap_from_proto(*batch->mutable_records(static_cast<int>(i)), records[i]);
+        validate_record(records[i], i, statistics);
       }
       const SubmitResult r = store_.append_residuals(records);
       metrics_.residuals_submitted(r.stored, r.duplicates);

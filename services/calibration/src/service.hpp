@@ -8,20 +8,20 @@
 #include <atomic>
 #include <boost/asio/thread_pool.hpp>
 
-#include "arena_messages.hpp"
 #include "auth.hpp"
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/v1/calibration.grpc.pb.h"
 #include "metrics.hpp"
+#include "submit_messages.hpp"
 #include "version_cache.hpp"
 #include "watch_hub.hpp"
 
 namespace clearcert::calibration {
 
 // WatchCalibration runs on gRPC's callback API (watch_hub.hpp), and so does SubmitResiduals:
-// its batches are parsed on an arena (arena_messages.hpp) and stored by a pool of ingest
-// workers, as gRPC's callbacks must not block. Every other RPC is synchronous.
+// its batches are parsed into reused messages (submit_messages.hpp) and stored by a pool of
+// ingest workers, as gRPC's callbacks must not block. Every other RPC is synchronous.
 class CalibrationService final
     : public v1::Calibration::WithCallbackMethod_SubmitResiduals<
           v1::Calibration::WithCallbackMethod_WatchCalibration<v1::Calibration::Service>> {
@@ -77,7 +77,7 @@ class CalibrationService final
   VersionCache versions_;
   CalibrationMetrics& metrics_;
   MonitorConfig monitor_;
-  ArenaMessages<v1::SubmitResidualsRequest, v1::SubmitResidualsResponse> submit_messages_;
+  SubmitMessages submit_messages_;
   // The batches stored at once: enough for SQLite's group commits and the PostgreSQL pool.
   boost::asio::thread_pool ingest_workers_{16};
   std::atomic<bool> watches_stopped_{false};  // ends WatchMonitor's streams

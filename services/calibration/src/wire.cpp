@@ -30,18 +30,18 @@ ResidualRecord from_proto(const v1::ResidualRecord& in) {
           in.city()};
 }
 
-ResidualRecord from_proto(v1::ResidualRecord&& in) {
-  return {std::move(*in.mutable_fingerprint()),
-          std::move(*in.mutable_statistic()),
-          std::move(*in.mutable_vehicle()),
-          std::move(*in.mutable_session()),
-          in.window(),
-          in.plan_time_margin(),
-          in.realized_certified_margin(),
-          in.realized_distance(),
-          in.plan_time(),
-          std::move(*in.mutable_site()),
-          std::move(*in.mutable_city())};
+void swap_from_proto(v1::ResidualRecord& in, ResidualRecord& out) {
+  out.fingerprint.swap(*in.mutable_fingerprint());
+  out.statistic.swap(*in.mutable_statistic());
+  out.vehicle.swap(*in.mutable_vehicle());
+  out.session.swap(*in.mutable_session());
+  out.window = in.window();
+  out.plan_time_margin = in.plan_time_margin();
+  out.realized_certified_margin = in.realized_certified_margin();
+  out.realized_distance = in.realized_distance();
+  out.plan_time = in.plan_time();
+  out.site.swap(*in.mutable_site());
+  out.city.swap(*in.mutable_city());
 }
 
 namespace {

@@ -11,8 +11,9 @@ namespace clearcert::calibration::wire {
 
 void to_proto(const ResidualRecord& in, v1::ResidualRecord* out);
 ResidualRecord from_proto(const v1::ResidualRecord& in);
-// The same, moving the strings out of `in` (left empty) instead of copying them.
-ResidualRecord from_proto(v1::ResidualRecord&& in);
+// The same into `out`, swapping the strings of `in` and `out` instead of copying them: `in`
+// keeps the buffers `out` had, for a later parse (submit_messages.hpp).
+void swap_from_proto(v1::ResidualRecord& in, ResidualRecord& out);
 
 void to_proto(const SessionSelection& in, v1::SessionSelection* out);
 // nullopt when no selection is set.
