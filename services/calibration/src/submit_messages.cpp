@@ -1,7 +1,5 @@
 #include "submit_messages.hpp"
 
-#include <algorithm>
-
 namespace clearcert::calibration {
 
 SubmitMessages::Holder::Holder(SubmitMessages& owner) : owner_(owner) {
