@@ -64,17 +64,23 @@ TEST(SubmitMessages, AReleasedHolderComesBackClearedWithItsBuffers) {
 
 TEST(SubmitMessages, TheHolderOfABatchOverTheLimitIsFreed) {
   SubmitMessages allocator(/*kept=*/8, /*kept_records=*/10);
+  // Each holder marked by a record left in its buffer (addresses may repeat after a free).
+  const auto mark = [](auto* holder) -> std::string& {
+    return SubmitMessages::holder_of(holder).records(1)[0].session;
+  };
   auto* large = allocator.AllocateMessages();
   for (std::uint32_t w = 0; w < 11; ++w) add_record(*large->request(), w);
-  large->Release();
+  mark(large) = "large";
   auto* small = allocator.AllocateMessages();
   for (std::uint32_t w = 0; w < 10; ++w) add_record(*small->request(), w);
+  mark(small) = "small";
+  large->Release();
   small->Release();
   auto* next = allocator.AllocateMessages();
-  EXPECT_EQ(next, small);  // the only one kept (the freed one's address may come back too)
-  EXPECT_EQ(next->request()->records_size(), 0);
   auto* other = allocator.AllocateMessages();
-  EXPECT_NE(other, next);  // a new one: the large batch's was not kept
+  EXPECT_EQ(mark(next), "small");  // kept, and cleared
+  EXPECT_EQ(next->request()->records_size(), 0);
+  EXPECT_EQ(mark(other), "");  // a new holder: the large batch's was freed
   next->Release();
   other->Release();
 }
