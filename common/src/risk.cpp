@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "clearcert/error.hpp"
@@ -28,6 +29,12 @@ double lower_cvar(std::span<const double> samples, double beta) {
   std::vector<double> lowest(samples.begin(), samples.end());
   std::partial_sort(lowest.begin(), lowest.begin() + static_cast<std::ptrdiff_t>(used),
                     lowest.end());
+  // The mean of a tail with an infinite sample is that infinity, −∞ first: a −∞ sample is in
+  // every tail, and the last sample used has weight > 0. Summing instead gives −∞ + ∞ = NaN,
+  // or (finite samples that overflow to −∞) + ∞ = NaN; finite samples alone cannot.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (lowest[0] == -kInf) return -kInf;
+  if (lowest[used - 1] == kInf) return kInf;
   double sum = 0;
   for (std::size_t i = 0; i < whole; ++i) sum += lowest[i];
   if (fraction > 0) sum += fraction * lowest[whole];

@@ -54,6 +54,23 @@ TEST(LowerCvar, InfiniteSamplesMeanNoAgent) {
   EXPECT_EQ(lower_cvar(std::vector<double>{kInf, 1}, 1.0), kInf);
 }
 
+// A −∞ sample (boxes so large that their reach overflows) is in every lower tail. With a +∞
+// sample beside it in the tail the sum was −∞ + ∞ = NaN, which the selectors reject: a valid
+// planning query was refused naming candidates[i].plan_time_margin (planning_query_fuzz).
+TEST(LowerCvar, MinusInfinityInTheTailIsMinusInfinityEvenBesidePlusInfinity) {
+  // β·N = 1.2: the lowest sample and 0.2 of the next, which is +∞.
+  EXPECT_EQ(lower_cvar(std::vector<double>{kInf, -kInf, kInf, kInf}, 0.3), -kInf);
+  EXPECT_EQ(lower_cvar(std::vector<double>{-kInf, kInf}, 1.0), -kInf);  // the mean
+  EXPECT_EQ(lower_cvar(std::vector<double>{2, -kInf, 1}, 0.1), -kInf);
+  // Finite samples whose sum overflows to −∞, and +∞ in the tail: +∞, not −∞ + ∞.
+  constexpr double kHuge = 1.7e308;
+  std::vector<double> ten(10, kInf);
+  ten[0] = ten[1] = -kHuge;
+  EXPECT_EQ(lower_cvar(ten, 0.3), kInf);  // β·N = 3: −1.7e308, −1.7e308, +∞
+  ten[2] = -kHuge;
+  EXPECT_EQ(lower_cvar(ten, 0.3), -kInf);  // the sum overflows: −∞, the rounding of the mean
+}
+
 // (1/β) ∫_0^β F⁻¹(u) du for the empirical distribution, integrated numerically on a fine
 // grid of u: the definition, independent of any sorting-and-weighting shortcut.
 double quantile_integral(std::vector<double> samples, double beta) {

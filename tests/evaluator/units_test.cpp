@@ -316,6 +316,39 @@ TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
   EXPECT_EQ(certify("cvar0.10"), "sample_count");
 }
 
+// Found by tests/fuzz/planning_query_fuzz: boxes so large that their reach overflows give the
+// agent a margin of −∞ where it is near and +∞ where the distance overflows too. cvar0.30 of
+// the four samples summed −∞ + 0.2·∞ = NaN, and the selector rejected the valid query naming
+// its own field (candidates[0].plan_time_margin). It is certified, with m̂ = −∞.
+TEST(EvaluatorCertifier, ATailOfMinusAndPlusInfinityIsMinusInfinityNotARejection) {
+  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
+  const CalibrationState state({}, 10s, 0.1);
+  constexpr double kHuge = 1.7e308;
+  QueryData q;
+  q.vehicle = "veh";
+  q.planner = synthetic_planner();
+  q.session = "s";
+  q.statistic = "cvar0.30";
+  q.step_seconds = 0.1;
+  q.ego_box = {kHuge, kHuge};
+  q.candidate_count = 1;
+  q.steps = 1;
+  q.candidates = {{kHuge, 0, 0}};
+  q.agent_count = 1;
+  q.futures = 5;  // the nominal future and 4 samples: β·N = 1.2
+  q.agent_boxes = {{kHuge, kHuge}};
+  // Near in the nominal future and the first sample, beyond any double in the other three.
+  q.predicted = {
+      {kHuge, 0, 0.7}, {kHuge, 0, 0.7}, {-kHuge, 0, 0.7}, {-kHuge, 0, 0.7}, {-kHuge, 0, 0.7}};
+  q.valid = {1};
+  const v2::PlanningQuery m = to_message(q);
+  const QueryView view = view_query(m, QueryLimits{});
+  const CertifiedQuery result = certify_query(view, pipelines, state, {}, Clock::now());
+  ASSERT_EQ(result.certificates.size(), 1u);
+  EXPECT_EQ(result.certificates[0].plan_time_margin(), -std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(result.certificates[0].certified());
+}
+
 TEST(EvaluatorCalibrationState, FailsClosed) {
   CalibrationState state({{"fpA", "nominal"}, {"fpB", "cvar0.30"}}, 10s, 0.1);
   const auto t0 = Clock::now();

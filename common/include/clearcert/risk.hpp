@@ -10,7 +10,8 @@ namespace clearcert {
 // Empirical lower-tail CVaR_β: the mean of the lowest β·N samples, the sample at the boundary
 // weighted by the fractional part of β·N. CVaR_1 is the mean; as β → 0 it tends to the min.
 // Throws InvalidArgument for no samples, a NaN sample, or β outside (0, 1]. +∞ samples (no
-// agent present) are allowed.
+// agent present) are allowed, and so is −∞: a tail holding an infinity has it as its mean
+// (−∞ before +∞), never NaN.
 double lower_cvar(std::span<const double> samples, double beta);
 
 enum class StatisticKind { kNominal, kCvar };
