@@ -9,6 +9,8 @@
 # and past findings in corpus/<target>/. libFuzzer writes the inputs it finds new into its
 # first corpus directory and crash inputs to its artifact prefix: both are in the build tree,
 # never in the source. A finding worth keeping is copied into corpus/<target>/ by hand.
+# -verbosity=0 leaves out the line per new input, so that a failure's report (the target's
+# message, the stack, the input in base64 when it is short) is what the log ends with.
 set(CLEARCERT_FUZZ_RUNS 1000000 CACHE STRING "libFuzzer executions per target under ctest")
 
 function(clearcert_add_fuzzer name)
@@ -21,7 +23,7 @@ function(clearcert_add_fuzzer name)
   target_link_libraries(${name} PRIVATE ${F_LIBS})
   target_include_directories(${name} PRIVATE ${F_INCLUDES})
   add_test(NAME ${name}
-    COMMAND ${name} -runs=${CLEARCERT_FUZZ_RUNS} -timeout=10 -rss_limit_mb=2048
+    COMMAND ${name} -runs=${CLEARCERT_FUZZ_RUNS} -timeout=10 -rss_limit_mb=2048 -verbosity=0
             -print_final_stats=1 -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/ ${F_ARGS}
             ${scratch} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
