@@ -19,6 +19,10 @@ database: "/var/lib/clearcert/calibration.db"
 # 4; the change listener holds one more). Every replica holds this many: keep the sum under the
 # server's max_connections.
 # database_connections: 4
+# SubmitResiduals batches stored at once (default 16, [1, 1024]); the others wait, parsed, for
+# a worker. On PostgreSQL, workers beyond database_connections only wait for a connection:
+# raise both together.
+# ingest_workers: 16
 
 # TLS certificate chain and private key (PEM). deploy/certs/make-dev-certs.sh makes a
 # development CA and server certificate; production certificates come from the fleet PKI.

@@ -400,5 +400,60 @@ TEST(CalibrationReplicas, AReplicaHoldsTheConnectionsItIsConfiguredWith) {
   postgres()->drop_database(db);
 }
 
+// ingest_workers bounds the batches in the store at once: with session_summaries locked, as
+// many batches wait on the lock as there are workers, and the rest wait, parsed, for one.
+TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
+  REQUIRE_POSTGRES();
+  const std::string db = "replicas_workers";
+  const std::string uri = postgres()->create_database(db);
+  PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
+  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
+  auto run = [&](const char* sql) {
+    PGresult* r = PQexec(admin, sql);
+    const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK || PQresultStatus(r) == PGRES_TUPLES_OK;
+    PQclear(r);
+    return ok;
+  };
+  auto waiting_on_a_lock = [&] {
+    PGresult* r = PQexec(admin,
+                         "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_workers' "
+                         "AND application_name = 'clearcert-calibration' AND wait_event_type = "
+                         "'Lock'");
+    const int n = PQresultStatus(r) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r, 0, 0)) : -1;
+    PQclear(r);
+    return n;
+  };
+  constexpr int kClients = 4;
+  for (const int workers : {1, 3}) {
+    TempDir dir;
+    ServerConfig config = replica_config(dir, uri);
+    config.database_connections = kClients;  // a connection for every batch: only workers bind
+    config.ingest_workers = workers;
+    CalibrationServer replica(config);
+    ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
+    // New sessions: each batch inserts summary rows, which SHARE mode blocks.
+    ASSERT_TRUE(run("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"));
+    std::vector<std::thread> clients;
+    std::atomic<int> stored{0};
+    for (int i = 0; i < kClients; ++i) {
+      clients.emplace_back([&, i] {
+        Client c = connect_insecure(replica.port(), kVehicleToken);
+        const std::string prefix = "workers" + std::to_string(workers) + "-" + std::to_string(i);
+        stored +=
+            static_cast<int>(c.submit_residuals(make_records(kFp, kStat, 5, 2, i, prefix)).stored);
+      });
+    }
+    EXPECT_TRUE(eventually([&] { return waiting_on_a_lock() == workers; }, milliseconds(5000)))
+        << waiting_on_a_lock() << " batches in the store for ingest_workers " << workers;
+    std::this_thread::sleep_for(milliseconds(300));  // no more come
+    EXPECT_EQ(waiting_on_a_lock(), workers);
+    ASSERT_TRUE(run("COMMIT"));
+    for (std::thread& t : clients) t.join();
+    EXPECT_EQ(stored, kClients * 10);
+  }
+  PQfinish(admin);
+  postgres()->drop_database(db);
+}
+
 }  // namespace
 }  // namespace clearcert::calibration::testing

@@ -98,6 +98,7 @@ TEST(CalibrationConfig, TheShippedConfigLoads) {
   EXPECT_EQ(c.max_batch_records, 10'000u);
   EXPECT_EQ(token_hash("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   EXPECT_EQ(c.database_connections, 4);
+  EXPECT_EQ(c.ingest_workers, 16);
 }
 
 TEST(CalibrationConfig, DatabaseConnectionsIsForPostgresqlAndValidated) {
@@ -120,6 +121,24 @@ TEST(CalibrationConfig, DatabaseConnectionsIsForPostgresqlAndValidated) {
       ADD_FAILURE() << bad << " was accepted for " << database;
     } catch (const InvalidArgument& e) {
       EXPECT_NE(std::string(e.what()).find("database_connections"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(CalibrationConfig, IngestWorkersIsValidated) {
+  TempDir dir;
+  auto load = [&](const std::string& extra) { return load_config_text(dir, "c.db", extra); };
+  EXPECT_EQ(load("").ingest_workers, 16);
+  EXPECT_EQ(load("ingest_workers: 1\n").ingest_workers, 1);
+  EXPECT_EQ(load("ingest_workers: 64\n").ingest_workers, 64);
+  for (const std::string bad :
+       {"ingest_workers: 0\n", "ingest_workers: -3\n", "ingest_workers: 1.5\n",
+        "ingest_workers: all\n", "ingest_workers: 5000\n"}) {
+    try {
+      load(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find("ingest_workers"), std::string::npos) << e.what();
     }
   }
 }

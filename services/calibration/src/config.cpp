@@ -84,6 +84,9 @@ ServerConfig load_config(const std::filesystem::path& path) {
     require(c.database_connections >= 1 && c.database_connections <= 1000, "database_connections",
             "must be a whole number in [1, 1000]");
   }
+  c.ingest_workers = read<int>(root["ingest_workers"], "ingest_workers", c.ingest_workers);
+  require(c.ingest_workers >= 1 && c.ingest_workers <= 1024, "ingest_workers",
+          "must be a whole number in [1, 1024]");
   c.insecure = read<bool>(root["insecure"], "insecure", false);
   if (const YAML::Node tls = root["tls"]) {
     c.tls_certificate = resolve(base, read<std::string>(tls["certificate"], "tls.certificate", ""));

@@ -63,9 +63,9 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   store.connections = config.database_connections;
   store.wait_for_database = true;  // a replica starts NOT_SERVING and waits for its database
   impl_->store = open_store(config.database.string(), store);
-  impl_->service = std::make_unique<CalibrationService>(*impl_->store, Authorizer(config.tokens),
-                                                        config.max_batch_records, impl_->metrics,
-                                                        config.monitor);
+  impl_->service = std::make_unique<CalibrationService>(
+      *impl_->store, Authorizer(config.tokens), config.max_batch_records,
+      static_cast<std::size_t>(config.ingest_workers), impl_->metrics, config.monitor);
   // Before gRPC listens: a bad metrics address fails the start with nothing served.
   if (!config.metrics_listen.empty()) impl_->metrics.serve(config.metrics_listen);
   grpc::EnableDefaultHealthCheckService(true);

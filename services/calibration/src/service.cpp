@@ -95,14 +95,15 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
 }  // namespace
 
 CalibrationService::CalibrationService(ResidualStore& store, Authorizer authorizer,
-                                       std::size_t max_batch_records, CalibrationMetrics& metrics,
-                                       MonitorConfig monitor)
+                                       std::size_t max_batch_records, std::size_t ingest_workers,
+                                       CalibrationMetrics& metrics, MonitorConfig monitor)
     : store_(store),
       authorizer_(std::move(authorizer)),
       max_batch_records_(max_batch_records),
       versions_(store),
       metrics_(metrics),
       monitor_(std::move(monitor)),
+      ingest_workers_(ingest_workers),
       watches_(
           [this](const WatchHub::Key& key) -> std::optional<VersionInfo> {
             if (key.alias == "latest") return store_.latest_version(key.fingerprint, std::nullopt);
@@ -114,6 +115,7 @@ CalibrationService::CalibrationService(ResidualStore& store, Authorizer authoriz
             return run_mapped("WatchCalibration", [&] { std::rethrow_exception(e); });
           },
           metrics) {
+  require(ingest_workers >= 1, "ingest_workers", "must be at least 1");
   SetMessageAllocatorFor_SubmitResiduals(&submit_messages_);
 }
 

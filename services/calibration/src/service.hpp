@@ -26,9 +26,10 @@ class CalibrationService final
     : public v1::Calibration::WithCallbackMethod_SubmitResiduals<
           v1::Calibration::WithCallbackMethod_WatchCalibration<v1::Calibration::Service>> {
  public:
-  // `metrics` outlives the service.
+  // At most `ingest_workers` (≥ 1) batches are stored at once. `metrics` outlives the service.
   CalibrationService(ResidualStore& store, Authorizer authorizer, std::size_t max_batch_records,
-                     CalibrationMetrics& metrics, MonitorConfig monitor = {});
+                     std::size_t ingest_workers, CalibrationMetrics& metrics,
+                     MonitorConfig monitor = {});
 
   // Ends every WatchCalibration and WatchMonitor stream (OK), for a clean shutdown.
   void stop_watches() {
@@ -78,8 +79,9 @@ class CalibrationService final
   CalibrationMetrics& metrics_;
   MonitorConfig monitor_;
   SubmitMessages submit_messages_;
-  // The batches stored at once: enough for SQLite's group commits and the PostgreSQL pool.
-  boost::asio::thread_pool ingest_workers_{16};
+  // The batches stored at once (config ingest_workers: by default enough for SQLite's group
+  // commits and the default PostgreSQL pool).
+  boost::asio::thread_pool ingest_workers_;
   std::atomic<bool> watches_stopped_{false};  // ends WatchMonitor's streams
   WatchHub watches_;                          // last: its thread reads store_ and versions_
 };

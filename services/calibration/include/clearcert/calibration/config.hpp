@@ -47,6 +47,9 @@ struct ServerConfig {
   std::vector<TokenEntry> tokens;
   std::size_t max_message_bytes = 8u << 20;
   std::size_t max_batch_records = 10'000;
+  // SubmitResiduals batches stored at once; the others wait, parsed (docs/calibration-service.md).
+  // On PostgreSQL, more workers than database_connections only wait for a connection.
+  int ingest_workers = 16;
   // Raw windows of a session are deleted this many days after the UTC day it was first stored
   // on (docs/calibration-service.md, "Retention"); 0 keeps them forever.
   int retention_days = 0;
