@@ -455,5 +455,59 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
   postgres()->drop_database(db);
 }
 
+// A batch whose call is cancelled while it waits for an ingest worker (here its deadline
+// passes) is not stored: the worker skips it. The next batch's acknowledgement shows that the
+// worker, which takes batches in order, is past it.
+TEST(CalibrationReplicas, ABatchCancelledWhileWaitingForAWorkerIsNotStored) {
+  REQUIRE_POSTGRES();
+  const std::string db = "replicas_cancelled";
+  const std::string uri = postgres()->create_database(db);
+  PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
+  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
+  auto query = [&](const std::string& sql) {
+    PGresult* r = PQexec(admin, sql.c_str());
+    const ExecStatusType status = PQresultStatus(r);
+    const int n = status == PGRES_TUPLES_OK    ? std::atoi(PQgetvalue(r, 0, 0))
+                  : status == PGRES_COMMAND_OK ? 0
+                                               : -1;
+    PQclear(r);
+    return n;
+  };
+  {  // the replica goes before its database
+    TempDir dir;
+    ServerConfig config = replica_config(dir, uri);
+    config.ingest_workers = 1;
+    CalibrationServer replica(config);
+    ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
+    ASSERT_EQ(query("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
+    std::thread first([&] {
+      Client c = connect_insecure(replica.port(), kVehicleToken);
+      EXPECT_EQ(c.submit_residuals(make_records(kFp, kStat, 5, 2, 1, "first")).stored, 10u);
+    });
+    ASSERT_TRUE(eventually(
+        [&] {
+          return query(
+                     "SELECT count(*) FROM pg_stat_activity WHERE datname = "
+                     "'replicas_cancelled' AND wait_event_type = 'Lock'") == 1;
+        },
+        milliseconds(5000)));  // the one worker is in the store, waiting on the lock
+    ConnectOptions hasty;
+    hasty.address = "127.0.0.1:" + std::to_string(replica.port());
+    hasty.insecure = true;
+    hasty.token = kVehicleToken;
+    hasty.deadline = milliseconds(300);
+    Client late = Client::connect(hasty);
+    EXPECT_THROW(late.submit_residuals(make_records(kFp, kStat, 5, 2, 2, "cancelled")), RpcError);
+    ASSERT_EQ(query("COMMIT"), 0);
+    first.join();
+    Client next = connect_insecure(replica.port(), kVehicleToken);
+    EXPECT_EQ(next.submit_residuals(make_records(kFp, kStat, 5, 2, 3, "next")).stored, 10u);
+    EXPECT_EQ(query("SELECT count(*) FROM session_summaries WHERE session LIKE 'cancelled%'"), 0);
+    EXPECT_EQ(query("SELECT count(*) FROM session_summaries WHERE session LIKE 'first%'"), 5);
+  }
+  PQfinish(admin);
+  postgres()->drop_database(db);
+}
+
 }  // namespace
 }  // namespace clearcert::calibration::testing

@@ -137,7 +137,19 @@ grpc::ServerUnaryReactor* CalibrationService::SubmitResiduals(
   // submit_messages_ made, so it is ours to change: its strings swap with the records'.
   SubmitMessages::Holder& holder = SubmitMessages::holder_of(context->GetRpcAllocatorState());
   v1::SubmitResidualsRequest* batch = holder.request();
+  const auto queued = std::chrono::steady_clock::now();
   boost::asio::post(ingest_workers_, [=, this, &holder] {
+    // A call cancelled while it waited for a worker (its deadline passed, its client left) is
+    // not stored: no one waits for its answer, and under overload the workers go to calls that
+    // still do. A retry of it is stored once, as any retry.
+    if (context->IsCancelled()) {
+      const grpc::Status cancelled(grpc::StatusCode::CANCELLED,
+                                   "cancelled while waiting for an ingest worker: nothing stored");
+      metrics_.rpc_done("SubmitResiduals", cancelled.error_code(),
+                        std::chrono::steady_clock::now() - queued);
+      reactor->Finish(cancelled);
+      return;
+    }
     reactor->Finish(serve(*context, Role::kVehicle, "SubmitResiduals", [&] {
       const std::size_t n = static_cast<std::size_t>(batch->records_size());
       require(n > 0, "records", "must not be empty");
