@@ -74,6 +74,17 @@ StatusCode code_of(const std::function<void()>& call) {
   return StatusCode::kOk;
 }
 
+// `sql`'s first value as an integer: 0 for a command that returns no rows, −1 for an error.
+int query_int(PGconn* connection, const std::string& sql) {
+  PGresult* r = PQexec(connection, sql.c_str());
+  const ExecStatusType status = PQresultStatus(r);
+  const int n = status == PGRES_TUPLES_OK    ? std::atoi(PQgetvalue(r, 0, 0))
+                : status == PGRES_COMMAND_OK ? 0
+                                             : -1;
+  PQclear(r);
+  return n;
+}
+
 // The versions a watch stream delivered, with when they arrived.
 class Seen {
  public:
@@ -366,12 +377,9 @@ TEST(CalibrationReplicas, AReplicaHoldsTheConnectionsItIsConfiguredWith) {
   PGconn* admin = PQconnectdb(postgres()->uri("postgres").c_str());
   ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
   auto backends = [&] {
-    PGresult* r = PQexec(admin,
-                         "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_pool' "
-                         "AND application_name = 'clearcert-calibration'");
-    const int n = PQresultStatus(r) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r, 0, 0)) : -1;
-    PQclear(r);
-    return n;
+    return query_int(admin,
+                     "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_pool' "
+                     "AND application_name = 'clearcert-calibration'");
   };
   for (const int connections : {1, 6}) {
     TempDir dir;
@@ -408,20 +416,10 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
   const std::string uri = postgres()->create_database(db);
   PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
   ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
-  auto run = [&](const char* sql) {
-    PGresult* r = PQexec(admin, sql);
-    const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK || PQresultStatus(r) == PGRES_TUPLES_OK;
-    PQclear(r);
-    return ok;
-  };
   auto waiting_on_a_lock = [&] {
-    PGresult* r = PQexec(admin,
-                         "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_workers' "
-                         "AND application_name = 'clearcert-calibration' AND wait_event_type = "
-                         "'Lock'");
-    const int n = PQresultStatus(r) == PGRES_TUPLES_OK ? std::atoi(PQgetvalue(r, 0, 0)) : -1;
-    PQclear(r);
-    return n;
+    return query_int(admin,
+                     "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_workers' "
+                     "AND application_name = 'clearcert-calibration' AND wait_event_type = 'Lock'");
   };
   constexpr int kClients = 4;
   for (const int workers : {1, 3}) {
@@ -432,7 +430,7 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
     CalibrationServer replica(config);
     ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
     // New sessions: each batch inserts summary rows, which SHARE mode blocks.
-    ASSERT_TRUE(run("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"));
+    ASSERT_EQ(query_int(admin, "BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
     std::vector<std::thread> clients;
     std::atomic<int> stored{0};
     for (int i = 0; i < kClients; ++i) {
@@ -447,7 +445,7 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
         << waiting_on_a_lock() << " batches in the store for ingest_workers " << workers;
     std::this_thread::sleep_for(milliseconds(300));  // no more come
     EXPECT_EQ(waiting_on_a_lock(), workers);
-    ASSERT_TRUE(run("COMMIT"));
+    ASSERT_EQ(query_int(admin, "COMMIT"), 0);
     for (std::thread& t : clients) t.join();
     EXPECT_EQ(stored, kClients * 10);
   }
@@ -464,15 +462,7 @@ TEST(CalibrationReplicas, ABatchCancelledWhileWaitingForAWorkerIsNotStored) {
   const std::string uri = postgres()->create_database(db);
   PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
   ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
-  auto query = [&](const std::string& sql) {
-    PGresult* r = PQexec(admin, sql.c_str());
-    const ExecStatusType status = PQresultStatus(r);
-    const int n = status == PGRES_TUPLES_OK    ? std::atoi(PQgetvalue(r, 0, 0))
-                  : status == PGRES_COMMAND_OK ? 0
-                                               : -1;
-    PQclear(r);
-    return n;
-  };
+  auto query = [&](const std::string& sql) { return query_int(admin, sql); };
   {  // the replica goes before its database
     TempDir dir;
     ServerConfig config = replica_config(dir, uri);
