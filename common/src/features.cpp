@@ -20,7 +20,7 @@ CandidateFeatures candidate_features(std::span<const Pose> poses, double step_se
           "must be finite and > 0");
   for (std::size_t k = 0; k < poses.size(); ++k) {
     // Runs for every candidate of every query: the field name is only built for the error.
-    if (!is_finite(poses[k])) validate_pose(poses[k], "poses[" + std::to_string(k) + "]");
+    if (!is_valid(poses[k])) validate_pose(poses[k], "poses[" + std::to_string(k) + "]");
   }
   double progress = 0;
   for (std::size_t k = 1; k < poses.size(); ++k) {

@@ -100,33 +100,35 @@ double boundary_distance(const std::array<Vec2, 4>& a, const std::array<Vec2, 4>
 
 double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }
 
+bool in_reach(double coordinate) { return std::abs(coordinate) <= kMaxCoordinate; }  // no NaN
+
 }  // namespace
 
-bool is_finite(const Pose& pose) noexcept {
-  return std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.yaw);
+bool is_valid(const Pose& pose) noexcept {
+  return in_reach(pose.x) && in_reach(pose.y) && std::isfinite(pose.yaw);
 }
 
 void validate_pose(const Pose& pose, std::string_view field) {
-  if (is_finite(pose)) return;
+  if (is_valid(pose)) return;
   const std::string f(field);
-  require_finite(pose.x, f + ".x");
-  require_finite(pose.y, f + ".y");
+  constexpr std::string_view kWithin = "must be finite and within ±1e9 (metres)";
+  require(in_reach(pose.x), f + ".x", kWithin);
+  require(in_reach(pose.y), f + ".y", kWithin);
   require_finite(pose.yaw, f + ".yaw");
 }
 
 void validate_box(const Box& box, std::string_view field) {
-  const auto good = [](double v) { return std::isfinite(v) && v > 0; };
+  const auto good = [](double v) { return v > 0 && v <= kMaxBoxSize; };  // false for NaN
   if (good(box.length) && good(box.width)) return;
   const std::string f(field);
-  require(good(box.length), f + ".length", "must be finite and > 0");
-  require(good(box.width), f + ".width", "must be finite and > 0");
+  require(good(box.length), f + ".length", "must be > 0 and <= 1e6 (metres)");
+  require(good(box.width), f + ".width", "must be > 0 and <= 1e6 (metres)");
 }
 
 void validate_padding(const Padding& padding) {
-  require(std::isfinite(padding.longitudinal) && padding.longitudinal >= 0, "padding.longitudinal",
-          "must be finite and >= 0");
-  require(std::isfinite(padding.lateral) && padding.lateral >= 0, "padding.lateral",
-          "must be finite and >= 0");
+  const auto good = [](double v) { return v >= 0 && v <= kMaxBoxSize; };
+  require(good(padding.longitudinal), "padding.longitudinal", "must be >= 0 and <= 1e6 (metres)");
+  require(good(padding.lateral), "padding.lateral", "must be >= 0 and <= 1e6 (metres)");
 }
 
 void validate_alpha(double alpha) {

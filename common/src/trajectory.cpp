@@ -119,8 +119,8 @@ bool any_lane(const Bits& mask) {
 
 // Replaces every yaw (held in `sin`) by its sine and fills `cos`, a pack at a time; writes
 // the single-precision copy, shifted by the origin so that its coordinates are small, and
-// the largest |coordinate| over the present lanes (absent[i] == 0). Returns whether every x, y
-// and yaw is finite (x − x is 0 exactly for finite x).
+// the largest |coordinate| over the present lanes (absent[i] == 0). Returns whether every pose
+// is valid (is_valid: yaw finite, x − x is 0 exactly for finite x; |x|, |y| <= kMaxCoordinate).
 template <std::size_t W>
 [[gnu::always_inline]] inline bool prepare_lanes(PoseLanes& lanes, const double* absent,
                                                  double origin_x, double origin_y,
@@ -129,7 +129,7 @@ template <std::size_t W>
   using FloatPack = detail::PackOf<float, W>;
   const std::size_t n = lanes.x.size();
   if (single.x.size() != n) single.resize(n);
-  Pack finite_check = Pack{}, largest = Pack{};
+  Pack finite_check = Pack{}, largest = Pack{}, coordinate = Pack{};
   for (std::size_t i = 0; i < n; i += W) {
     Pack x, y, yaw, s, c, gone;
     detail::load(x, &lanes.x[i]);
@@ -137,6 +137,13 @@ template <std::size_t W>
     detail::load(yaw, &lanes.sin[i]);
     detail::load(gone, absent + i);
     finite_check += (x - x) + (y - y) + (yaw - yaw);
+    {
+      Pack ax = x, ay = y;  // absent lanes hold 0; a NaN is caught by finite_check
+      detail::abs_of<W>(ax);
+      detail::abs_of<W>(ay);
+      coordinate = ax > coordinate ? ax : coordinate;
+      coordinate = ay > coordinate ? ay : coordinate;
+    }
     detail::sincos_pack<W>(yaw, s, c);
     Pack magnitude = yaw;
     detail::abs_of<W>(magnitude);
@@ -166,19 +173,19 @@ template <std::size_t W>
     largest = reach > largest ? reach : largest;
   }
   extent = 0;
-  bool finite = true;
+  bool valid = true;
   for (std::size_t l = 0; l < W; ++l) {
-    finite &= finite_check[l] == 0;
+    valid &= finite_check[l] == 0 && coordinate[l] <= kMaxCoordinate;
     extent = std::max(extent, largest[l]);
   }
-  return finite;
+  return valid;
 }
 
 // Copies poses (rows of `steps`) into lanes with rows padded to `padded` steps, then
 // prepare_lanes adds cos, sin and the single-precision copy. `absent_poses` lists the indices
 // (row · steps + step) of the absent poses, which become the neutral pose (0, 0, 0), whatever
 // the caller left there (a list rather than a test per pose: absences are few, and the same
-// for every future). Returns whether every present pose is finite, so that validating the
+// for every future). Returns whether every present pose is valid, so that validating the
 // futures costs no extra pass over them. Instantiated per instruction set like the kernel, so
 // that the copy out of the array of structures is vectorized too.
 template <std::size_t W>
@@ -847,7 +854,7 @@ void validate(const EgoCandidates& ego) {
           "must hold count x steps poses");
   validate_box(ego.box, "ego_box");
   for (std::size_t i = 0; i < ego.poses.size(); ++i) {
-    if (is_finite(ego.poses[i])) continue;
+    if (is_valid(ego.poses[i])) continue;
     validate_pose(ego.poses[i], "candidates[" + std::to_string(i / ego.steps) + "].poses[" +
                                     std::to_string(i % ego.steps) + "]");
   }
@@ -860,7 +867,7 @@ void validate(const AgentFutures& a) {
     for (std::size_t j = 0; j < a.agents; ++j) {
       for (std::size_t k = 0; k < a.steps; ++k, ++pose) {
         // Absent poses carry no meaning and are never read.
-        if (is_finite(*pose) || !present(a, j, k)) continue;
+        if (is_valid(*pose) || !present(a, j, k)) continue;
         validate_pose(*pose, "futures[" + std::to_string(f) + "].agents[" + std::to_string(j) +
                                  "].poses[" + std::to_string(k) + "]");
       }
@@ -892,7 +899,7 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
     if (!loops.fill(agents.poses.subspan(f * per_future, per_future), in.steps, in.padded_steps,
                     in.absent_poses, in.absent.data(), in.origin_x, in.origin_y, in.agent,
                     in.agent_f, agent_extent)) {
-      validate(agents);  // throws, naming the first non-finite pose
+      validate(agents);  // throws, naming the first invalid pose
     }
     set_float_error(in, agent_extent);
     if (in.float_error > 0) loops.lowest_single(in, scratch);

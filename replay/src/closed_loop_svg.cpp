@@ -136,12 +136,12 @@ struct Panel {
             kPanelTop + kPanel / 2 - (y - w.cy) * scale()};
   }
   Pt map(const Pose& p) const {
-    return is_finite(p) ? map(p.x, p.y) : Pt{std::nan(""), std::nan("")};
+    return is_valid(p) ? map(p.x, p.y) : Pt{std::nan(""), std::nan("")};
   }
 };
 
 const Pose* pose_at(const std::vector<Pose>& path, std::size_t i) {
-  return i < path.size() && is_finite(path[i]) ? &path[i] : nullptr;
+  return i < path.size() && is_valid(path[i]) ? &path[i] : nullptr;
 }
 
 Window fit_window(const ClosedLoopCase& c, const Pose* closest) {
@@ -159,7 +159,7 @@ Window fit_window(const ClosedLoopCase& c, const Pose* closest) {
 // A rotated rectangle, with a stroke from its centre to its front edge to show the heading.
 void box(std::ostringstream& o, const Panel& p, const Pose& pose, const Box& b, const char* fill,
          double opacity) {
-  if (!is_finite(pose) || !std::isfinite(b.length) || !std::isfinite(b.width) || b.length <= 0 ||
+  if (!is_valid(pose) || !std::isfinite(b.length) || !std::isfinite(b.width) || b.length <= 0 ||
       b.width <= 0) {
     return;
   }
@@ -325,7 +325,7 @@ std::string closed_loop_case_svg(const ClosedLoopCase& c, double frame_seconds) 
       }
     }
   }
-  const Pose* closest_pose = closest < c.agent_poses.size() && is_finite(c.agent_poses[closest])
+  const Pose* closest_pose = closest < c.agent_poses.size() && is_valid(c.agent_poses[closest])
                                  ? &c.agent_poses[closest]
                                  : nullptr;
   const Window w = fit_window(c, closest_pose);

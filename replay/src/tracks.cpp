@@ -235,8 +235,13 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
       } else if (!std::isfinite(v[i])) {
         fail(std::string(kNames[numeric[i]]), cat({"must be finite, got '", f, "'"}));
         ok = false;
-      } else if ((numeric[i] == kLength || numeric[i] == kWidth) && !(v[i] > 0)) {
-        fail(std::string(kNames[numeric[i]]), cat({"must be positive, got '", f, "'"}));
+      } else if ((numeric[i] == kLength || numeric[i] == kWidth) &&
+                 !(v[i] > 0 && v[i] <= kMaxBoxSize)) {
+        fail(std::string(kNames[numeric[i]]),
+             cat({"must be > 0 and <= 1e6 (metres), got '", f, "'"}));
+        ok = false;
+      } else if ((numeric[i] == kX || numeric[i] == kY) && !(std::abs(v[i]) <= kMaxCoordinate)) {
+        fail(std::string(kNames[numeric[i]]), cat({"must be within ±1e9 (metres), got '", f, "'"}));
         ok = false;
       }
     }

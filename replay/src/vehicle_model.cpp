@@ -170,7 +170,7 @@ VehicleState execute_plan(const VehicleState& start, std::span<const Pose> plan,
           "must be within ±tracking.max_steering");
   require(!plan.empty(), "plan", "must not be empty");
   for (std::size_t k = 0; k < plan.size(); ++k) {
-    if (!is_finite(plan[k])) validate_pose(plan[k], "plan[" + std::to_string(k) + "]");
+    if (!is_valid(plan[k])) validate_pose(plan[k], "plan[" + std::to_string(k) + "]");
   }
   validate_positive(step_seconds, "step_seconds");
   require_finite(duration, "duration");

@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "clearcert/geometry.hpp"
 #include "test_util.hpp"
 
 namespace clearcert {
@@ -46,19 +47,20 @@ TEST(CandidateFeatures, PathLengthFollowsTheCurve) {
 
 // Found by tests/fuzz/planning_query_fuzz: valid input (finite poses, a finite positive step)
 // gave +inf or NaN, which select_trajectory then rejected naming candidates[c].progress or
-// .effort, fields no query has. Both features are now capped at the largest double.
+// .effort, fields no query has. Both features are now capped at the largest double. (Poses are
+// bounded by kMaxCoordinate since, so only the step can make them overflow.)
 TEST(CandidateFeatures, FiniteForEveryValidInput) {
   constexpr double kMax = std::numeric_limits<double>::max();
+  constexpr double kFar = kMaxCoordinate;
   const auto finite = [](const CandidateFeatures& f) {
     return std::isfinite(f.progress) && std::isfinite(f.effort);
   };
-  // Finite poses so far apart that their distance and second difference overflow.
-  const std::vector<Pose> far = {{2.5e291, -50, -4}, {-50, -50, -4}, {-50, -50, -4}};
+  const std::vector<Pose> far = {{kFar, -kFar, -4}, {-kFar, kFar, -4}, {kFar, -kFar, -4}};
   EXPECT_TRUE(finite(candidate_features(far, 0.1)));
-  EXPECT_EQ(candidate_features(far, 0.1).progress, kMax);
-  const std::vector<Pose> extreme = {{0, 0, 0}, {kMax, 0, 0}, {-kMax, 0, 0}, {kMax, 0, 0}};
-  EXPECT_TRUE(finite(candidate_features(extreme, 0.1)));
-  // A step whose inverse square underflows to 0 (inf · 0) or whose square does (0 · inf).
+  EXPECT_DOUBLE_EQ(candidate_features(far, 0.1).progress, 2 * std::sqrt(8.0) * kFar);
+  const std::vector<Pose> extreme = {{0, 0, 0}, {kFar, 0, 0}, {-kFar, 0, 0}, {kFar, 0, 0}};
+  // A step whose square underflows to 0 (inf · 0), or whose inverse square does (0 · inf).
+  EXPECT_EQ(candidate_features(extreme, 4.9e-324).effort, kMax);
   EXPECT_TRUE(finite(candidate_features(extreme, 1.6e308)));
   const std::vector<Pose> still = {{1, 1, 0}, {1, 1, 0}, {1, 1, 0}, {2, 1, 0}};
   const CandidateFeatures tiny = candidate_features(still, 4.9e-324);
@@ -73,6 +75,8 @@ TEST(CandidateFeatures, InvalidArguments) {
   EXPECT_INVALID(candidate_features(std::vector<Pose>{{0, 0, 0}}, 0.0), "step_seconds");
   EXPECT_INVALID(candidate_features(std::vector<Pose>{{0, 0, 0}}, NAN), "step_seconds");
   EXPECT_INVALID(candidate_features(std::vector<Pose>{{0, 0, 0}, {1, NAN, 0}}, 0.1), "poses[1].y");
+  EXPECT_INVALID(candidate_features(std::vector<Pose>{{0, 0, 0}, {2.5e291, 0, 0}}, 0.1),
+                 "poses[1].x");
 }
 
 }  // namespace

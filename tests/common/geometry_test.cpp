@@ -354,6 +354,25 @@ TEST(SignedDistance, MatchesBox2DWithinSinglePrecision) {
   EXPECT_GE(compared, 2000u);
 }
 
+// The largest boxes accepted, at the largest coordinates: no sum of them overflows, so the
+// bound holds, finite, near (overlap) and at the farthest distance (finding 7).
+TEST(GeometryBounds, LemmaOneHoldsForTheLargestBoxesAtTheLargestCoordinates) {
+  constexpr double kFar = kMaxCoordinate;
+  const Box huge{kMaxBoxSize, kMaxBoxSize};
+  for (const double yaw : {0.0, 0.3, 0.7853981633974483, 2.0}) {
+    for (const Pose agent : {Pose{kFar, kFar, 1.0}, Pose{kFar, kFar - 1.5e6, yaw},
+                             Pose{-kFar, -kFar, yaw}, Pose{-kFar, kFar, 0.0}}) {
+      const Pose ego{kFar, kFar, yaw};
+      const double h_c = certified_margin(ego, huge, agent, huge, {kMaxBoxSize, 0}, 1.0);
+      const double h_sat = sat_margin(ego, huge, agent, huge, {kMaxBoxSize, 0});
+      const double d = signed_distance(ego, huge, agent, huge);
+      EXPECT_TRUE(std::isfinite(h_c) && std::isfinite(d)) << h_c << " " << d;
+      EXPECT_LE(h_c, h_sat) << agent.x << " " << agent.y << " " << yaw;
+      EXPECT_LE(h_sat, d) << agent.x << " " << agent.y << " " << yaw;
+    }
+  }
+}
+
 // ---- invalid arguments ----------------------------------------------------------------------
 
 TEST(GeometryValidation, NamesTheOffendingField) {
@@ -365,6 +384,13 @@ TEST(GeometryValidation, NamesTheOffendingField) {
   EXPECT_INVALID(signed_distance(ok, {0, 2}, far, kCar), "ego_box.length");
   EXPECT_INVALID(signed_distance(ok, kCar, far, {4, -1}), "agent_box.width");
   EXPECT_INVALID(sat_margin(ok, kCar, far, {nan, 1}), "agent_box.length");
+  EXPECT_INVALID(sat_margin(ok, {std::nextafter(kMaxBoxSize, kInf), 2}, far, kCar),
+                 "ego_box.length");
+  EXPECT_INVALID(certified_margin(ok, kCar, far, {4, kInf}, {}, 1.0), "agent_box.width");
+  EXPECT_INVALID(axis_gaps(ok, kCar, far, kCar, {0, 1.5e6}), "padding.lateral");
+  EXPECT_INVALID(sat_margin({std::nextafter(kMaxCoordinate, kInf), 0, 0}, kCar, far, kCar),
+                 "ego.x");
+  EXPECT_INVALID(signed_distance(ok, kCar, {0, -2e9, 0}, kCar), "agent.y");
   EXPECT_INVALID(axis_gaps(ok, kCar, far, kCar, {-0.1, 0}), "padding.longitudinal");
   EXPECT_INVALID(sat_margin(ok, kCar, far, kCar, {0, nan}), "padding.lateral");
   EXPECT_INVALID(certified_margin(ok, kCar, far, kCar, {}, 0.0), "alpha");

@@ -189,10 +189,15 @@ TEST(EvaluatorMessages, EveryShapeErrorNamesTheMessagesField) {
   EXPECT_EQ(field([](auto& m) { m.valid().push_back(true); }), "valid");
   EXPECT_EQ(field([](auto& m) { m.futures().resize(m.futures().size() + 3); }), "futures");
   EXPECT_EQ(field([](auto& m) { m.agents()[2].box().length(0); }), "agents[2].box.length");
+  // Sides beyond kMaxBoxSize: their reach could overflow (finding 7, docs/error-model.md).
+  EXPECT_EQ(field([](auto& m) { m.ego_box().length(1.7e308); }), "ego_box.length");
+  EXPECT_EQ(field([](auto& m) { m.agents()[1].box().width(2 * kMaxBoxSize); }),
+            "agents[1].box.width");
+  EXPECT_EQ(field([](auto& m) { m.agents()[1].box().width(kMaxBoxSize); }), "<no error>");
   EXPECT_EQ(field([](auto& m) { m.agents().resize(33); }), "agents");
 }
 
-TEST(EvaluatorCertifier, ANonFinitePoseIsNamedAsTheMessagesFlatIndex) {
+TEST(EvaluatorCertifier, AnInvalidPoseIsNamedAsTheMessagesFlatIndex) {
   const auto pipelines = make_pipelines(synthetic_planner({5, 11, 3, 4}), PipelineSettings{});
   const CalibrationState state({}, 10s, 0.1);
   QueryData q = synthetic_query(3, {5, 11, 3, 4});
@@ -212,6 +217,16 @@ TEST(EvaluatorCertifier, ANonFinitePoseIsNamedAsTheMessagesFlatIndex) {
   ASSERT_EQ(q.valid[present], 1);
   m.futures()[3 * ((4 * 3 + 1) * 11 + 5) + 1] = std::numeric_limits<double>::infinity();
   EXPECT_EQ(certify(m), "futures[445]");
+  // Coordinates beyond ±kMaxCoordinate, in a candidate (its x) and in a future (its y); at
+  // the bound itself the query is evaluated.
+  m = to_message(q);
+  m.candidates()[3 * 11] = -2e9;
+  EXPECT_EQ(certify(m), "candidates[33]");
+  m = to_message(q);
+  m.futures()[3 * present + 1] = std::nextafter(kMaxCoordinate, 1e300);
+  EXPECT_EQ(certify(m), "futures[" + std::to_string(3 * present + 1) + "]");
+  m.futures()[3 * present + 1] = kMaxCoordinate;
+  EXPECT_EQ(certify(m), "<no error>");
   // An absent pose is never read: whatever it holds, the query is evaluated.
   m = to_message(q);
   std::size_t absent = q.valid.size();
@@ -314,39 +329,6 @@ TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
   EXPECT_EQ(certify("nominal"), "<no error>");  // needs no samples
   q = synthetic_query(4, {5, 11, 0, 0});        // no agents at all
   EXPECT_EQ(certify("cvar0.10"), "sample_count");
-}
-
-// Found by tests/fuzz/planning_query_fuzz: boxes so large that their reach overflows give the
-// agent a margin of −∞ where it is near and +∞ where the distance overflows too. cvar0.30 of
-// the four samples summed −∞ + 0.2·∞ = NaN, and the selector rejected the valid query naming
-// its own field (candidates[0].plan_time_margin). It is certified, with m̂ = −∞.
-TEST(EvaluatorCertifier, ATailOfMinusAndPlusInfinityIsMinusInfinityNotARejection) {
-  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
-  const CalibrationState state({}, 10s, 0.1);
-  constexpr double kHuge = 1.7e308;
-  QueryData q;
-  q.vehicle = "veh";
-  q.planner = synthetic_planner();
-  q.session = "s";
-  q.statistic = "cvar0.30";
-  q.step_seconds = 0.1;
-  q.ego_box = {kHuge, kHuge};
-  q.candidate_count = 1;
-  q.steps = 1;
-  q.candidates = {{kHuge, 0, 0}};
-  q.agent_count = 1;
-  q.futures = 5;  // the nominal future and 4 samples: β·N = 1.2
-  q.agent_boxes = {{kHuge, kHuge}};
-  // Near in the nominal future and the first sample, beyond any double in the other three.
-  q.predicted = {
-      {kHuge, 0, 0.7}, {kHuge, 0, 0.7}, {-kHuge, 0, 0.7}, {-kHuge, 0, 0.7}, {-kHuge, 0, 0.7}};
-  q.valid = {1};
-  const v2::PlanningQuery m = to_message(q);
-  const QueryView view = view_query(m, QueryLimits{});
-  const CertifiedQuery result = certify_query(view, pipelines, state, {}, Clock::now());
-  ASSERT_EQ(result.certificates.size(), 1u);
-  EXPECT_EQ(result.certificates[0].plan_time_margin(), -std::numeric_limits<double>::infinity());
-  EXPECT_FALSE(result.certificates[0].certified());
 }
 
 TEST(EvaluatorCalibrationState, FailsClosed) {

@@ -9,7 +9,7 @@
 //
 // The oracle is the IDL's contract, checked independently of the evaluator: `problems` lists
 // every field of the message that is wrong (shapes, limits, boxes, native index and scores,
-// the planner fingerprint, the statistic, and the finiteness of every pose that is read —
+// the planner fingerprint, the statistic, and the range of every pose that is read —
 // every candidate value, agent poses only where `valid` is set). A query the path accepts
 // must have none, and its Certificates must keep their promises (one per requested pipeline,
 // one m̂ per candidate and never NaN, the selected index in range, the calibration applied
@@ -39,6 +39,7 @@
 #include "clearcert/evaluator/certifier.hpp"
 #include "clearcert/evaluator/messages.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
+#include "clearcert/geometry.hpp"
 
 namespace {
 
@@ -258,6 +259,12 @@ v2::PlanningQuery message(FuzzedDataProvider& f) {
 // --- The oracle: what is wrong with a message, independently of the evaluator. ---
 
 bool positive_finite(double v) { return std::isfinite(v) && v > 0; }
+bool box_side(double v) { return positive_finite(v) && v <= clearcert::kMaxBoxSize; }
+// A pose's flat component i (x, y, yaw, x, ...): a coordinate within ±kMaxCoordinate, a
+// finite yaw.
+bool pose_component(double v, std::size_t i) {
+  return std::isfinite(v) && (i % 3 == 2 || std::abs(v) <= clearcert::kMaxCoordinate);
+}
 
 bool is_fingerprint(const std::string& s) {
   if (s.size() != 16) return false;
@@ -320,8 +327,8 @@ std::vector<std::string> problems(const v2::PlanningQuery& m, const ev::QueryLim
   wrong(m.session_id().empty(), "session_id");
   wrong(!std::isfinite(m.plan_time()), "plan_time");
   wrong(!positive_finite(m.step_seconds()), "step_seconds");
-  wrong(!positive_finite(m.ego_box().length()), "ego_box.length");
-  wrong(!positive_finite(m.ego_box().width()), "ego_box.width");
+  wrong(!box_side(m.ego_box().length()), "ego_box.length");
+  wrong(!box_side(m.ego_box().width()), "ego_box.width");
 
   const std::uint64_t C = m.candidate_count(), K = m.steps(), N = m.sample_count();
   const std::uint64_t J = m.agents().size();
@@ -340,8 +347,8 @@ std::vector<std::string> problems(const v2::PlanningQuery& m, const ev::QueryLim
   const bool n_ok = !wrong(N > limits.max_samples, "sample_count");
   for (std::size_t j = 0; j < J; ++j) {
     const v2::BoxSize& b = m.agents()[j].box();
-    wrong(!positive_finite(b.length()), at("agents", j) + ".box.length");
-    wrong(!positive_finite(b.width()), at("agents", j) + ".box.width");
+    wrong(!box_side(b.length()), at("agents", j) + ".box.length");
+    wrong(!box_side(b.width()), at("agents", j) + ".box.width");
   }
   const bool valid_ok = j_ok && k_ok && !wrong(m.valid().size() != J * K, "valid");
   const bool futures_ok =
@@ -357,14 +364,14 @@ std::vector<std::string> problems(const v2::PlanningQuery& m, const ev::QueryLim
 
   if (candidates_ok) {
     for (std::size_t i = 0; i < m.candidates().size(); ++i) {
-      wrong(!std::isfinite(m.candidates()[i]), at("candidates", i));
+      wrong(!pose_component(m.candidates()[i], i), at("candidates", i));
     }
   }
   if (valid_ok && futures_ok) {
     const std::size_t per_future = J * K;
     for (std::size_t i = 0; i < m.futures().size(); ++i) {
       if (!m.valid()[(i / 3) % per_future]) continue;  // absent: never read
-      wrong(!std::isfinite(m.futures()[i]), at("futures", i));
+      wrong(!pose_component(m.futures()[i], i), at("futures", i));
     }
   }
   return out;
@@ -584,8 +591,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const ev::CertifiedQuery result = ev::certify_query(
         q, *pipelines, evaluator.calibration, evaluator.calibration_settings, ev::Clock::now());
     if (!wrong.empty()) finding("accepted a query whose " + wrong.front() + " is wrong");
-    expect(!ev::nonfinite_pose_error(q).has_value(),
-           "nonfinite_pose_error names a pose of a valid query");
+    expect(!ev::invalid_pose_error(q).has_value(),
+           "invalid_pose_error names a pose of a valid query");
     check_certificates(m, result, *pipelines, evaluator.calibration_settings);
     check_round_trip(q, limits);
   } catch (const clearcert::InvalidArgument& e) {

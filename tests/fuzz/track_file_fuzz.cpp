@@ -31,13 +31,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   std::size_t rows = 0;
   for (const Track& t : rec.tracks) {
-    require(t.box.length > 0 && t.box.width > 0 && std::isfinite(t.box.length) &&
-            std::isfinite(t.box.width));
+    require(t.box.length > 0 && t.box.width > 0 && t.box.length <= clearcert::kMaxBoxSize &&
+            t.box.width <= clearcert::kMaxBoxSize);
     require(!t.states.empty());
     for (std::size_t i = 0; i < t.states.size(); ++i) {
       const TrackState& s = t.states[i];
-      require(std::isfinite(s.pose.x) && std::isfinite(s.pose.y) && std::isfinite(s.pose.yaw) &&
-              std::isfinite(s.vx) && std::isfinite(s.vy) && std::isfinite(s.time));
+      require(clearcert::is_valid(s.pose) && std::isfinite(s.vx) && std::isfinite(s.vy) &&
+              std::isfinite(s.time));
       require(s.frame >= rec.first_frame && s.frame <= rec.last_frame);
       if (i > 0) require(s.time > t.states[i - 1].time && s.frame > t.states[i - 1].frame);
       require(t.at_frame(s.frame) == &s);

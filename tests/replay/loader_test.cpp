@@ -128,14 +128,17 @@ INSTANTIATE_TEST_SUITE_P(
                 "length"},
         BadCase{"negative width", "1,1,100,car,0,0,0,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,-1\n", 3,
                 "width"},
+        BadCase{"x beyond 1e9 m", "1,1,100,car,-2e9,0,0,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,2\n", 2,
+                "x"},
+        BadCase{"length beyond 1e6 m", "1,1,100,car,0,0,0,0,0,1e7,2\n1,2,200,car,0,0,0,0,0,4,2\n",
+                2, "length"},
         BadCase{"time backwards", "1,2,200,car,0,0,0,0,0,4,2\n1,1,100,car,0,0,0,0,0,4,2\n", 3,
                 "timestamp_ms"},
         BadCase{"short row", "1,1,100,car,0,0\n1,2,200,car,0,0,0,0,0,4,2\n", 2, ""},
         // Found by tests/fuzz/track_file_fuzz: a frame id far from the others made the frame
         // index allocate terabytes.
         BadCase{"frame id out of range",
-                "1,1,100,car,0,0,0,0,0,4,2\n1,480000000000,200,car,0,0,0,0,0,4,2\n", 3,
-                "frame_id"},
+                "1,1,100,car,0,0,0,0,0,4,2\n1,480000000000,200,car,0,0,0,0,0,4,2\n", 3, "frame_id"},
         BadCase{"negative frame id", "1,-5,100,car,0,0,0,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,2\n", 2,
                 "frame_id"}),
     [](const auto& info) {

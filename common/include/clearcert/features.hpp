@@ -13,8 +13,9 @@ struct CandidateFeatures {
   double effort;    // mean squared acceleration, longitudinal and lateral [m²/s⁴]
 };
 
-// `poses` are K ≥ 1 poses `step_seconds` apart. Throws InvalidArgument for a non-finite pose
-// or a non-positive step. Both features are finite: at most the largest double.
+// `poses` are K ≥ 1 poses `step_seconds` apart. Throws InvalidArgument for an invalid pose
+// (is_valid, geometry.hpp) or a non-positive step. Both features are finite: at most the
+// largest double.
 CandidateFeatures candidate_features(std::span<const Pose> poses, double step_seconds);
 
 }  // namespace clearcert

@@ -4,12 +4,13 @@
 // heading. axis_gaps are the signed projection gaps h_s, h_d on the ego axes (eq. 1);
 // sat_margin is h_sat = max(h_s, h_d); certified_margin is the smooth lower bound
 // h_c = log(e^{αh_s} + e^{αh_d})/α − log 2/α; signed_distance is the exact signed distance d*.
-// Lemma 1, h_c ≤ h_sat ≤ d*, holds for every pair in floating point, not only in exact
+// Lemma 1, h_c ≤ h_sat ≤ d*, holds for every valid pair in floating point, not only in exact
 // arithmetic: the functions share the gap computation and round toward the bound.
 //
 // All lengths in metres, angles in radians. Every function validates its arguments and
-// throws InvalidArgument (error.hpp): non-finite pose, non-positive or non-finite size,
-// negative or non-finite padding, α ≤ 0 or non-finite.
+// throws InvalidArgument (error.hpp): a pose whose x or y is not in [−kMaxCoordinate,
+// kMaxCoordinate] or whose yaw is not finite, a size not in (0, kMaxBoxSize], a padding not in
+// [0, kMaxBoxSize], α ≤ 0 or non-finite.
 #pragma once
 
 #include <string_view>
@@ -22,10 +23,20 @@ struct Pose {
   double yaw;
 };
 
+// The largest |x| and |y| of a pose accepted, in metres (10⁶ km; map, UTM and Earth-fixed
+// frames stay below 10⁷ m). Beyond it a coordinate is a unit error; and centres whose
+// difference overflows a double have projections of ∞ − ∞, which are no distance at all.
+inline constexpr double kMaxCoordinate = 1e9;
+
 struct Box {
   double length;
   double width;
 };
+
+// The largest box side and padding accepted, in metres (1 000 km). Beyond it a size is a unit
+// error; and boxes whose reach R_A + R_B overflows a double have gaps of ∞ − ∞, so that no
+// margin of theirs would be a lower bound. With bounded sizes no gap is ∞ − ∞.
+inline constexpr double kMaxBoxSize = 1e6;
 
 // Safety padding μ_s (along the ego heading) and μ_d (lateral), both ≥ 0.
 struct Padding {
@@ -76,9 +87,9 @@ double signed_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
                        const Box& agent_box);
 
 // Argument checks shared by every entry point that takes poses and boxes; `field` names the
-// argument in the error ("ego", "agents[2].box", ...). Loops over many poses test is_finite
+// argument in the error ("ego", "agents[2].box", ...). Loops over many poses test is_valid
 // first, so that an indexed field name is only built for the error.
-bool is_finite(const Pose& pose) noexcept;
+bool is_valid(const Pose& pose) noexcept;  // |x|, |y| <= kMaxCoordinate, yaw finite
 void validate_pose(const Pose& pose, std::string_view field);
 void validate_box(const Box& box, std::string_view field);
 void validate_padding(const Padding& padding);

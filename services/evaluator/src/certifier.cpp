@@ -66,7 +66,7 @@ CertifiedQuery certify_query(const QueryView& query, std::span<const Pipeline> p
   try {
     margins = candidate_margins(problem, pipelines[wanted[0]].settings.margin);
   } catch (const InvalidArgument&) {
-    if (auto named = nonfinite_pose_error(query)) throw *named;
+    if (auto named = invalid_pose_error(query)) throw *named;
     throw;
   }
 

@@ -35,13 +35,6 @@ std::string at(const std::string& field, std::size_t i) {
 
 std::string count_text(std::size_t n) { return std::to_string(n); }
 
-void require_box(const v2::BoxSize& b, const std::string& field) {
-  require(std::isfinite(b.length()) && b.length() > 0, field + ".length",
-          "must be finite and positive");
-  require(std::isfinite(b.width()) && b.width() > 0, field + ".width",
-          "must be finite and positive");
-}
-
 void require_limit(std::size_t value, std::size_t limit, const char* field, const char* what) {
   require(value <= limit, field,
           "is " + count_text(value) + " " + what + ", more than the limit " + count_text(limit));
@@ -66,12 +59,19 @@ std::vector<bool> wire_mask(const std::vector<std::uint8_t>& valid) {
   return out;
 }
 
-// 0, 1, 2: the first of x, y, yaw that is not finite; 3: the pose is finite.
-std::size_t first_nonfinite(const Pose& p) {
-  return !std::isfinite(p.x) ? 0 : !std::isfinite(p.y) ? 1 : !std::isfinite(p.yaw) ? 2 : 3;
+// The first component of `p` that is_valid (geometry.hpp) refuses: 0, 1, 2 for x, y, yaw;
+// 3 for none.
+std::size_t first_invalid(const Pose& p) {
+  if (is_valid(p)) return 3;
+  return !is_valid({p.x, 0, 0}) ? 0 : !is_valid({0, p.y, 0}) ? 1 : 2;
 }
 
 const char* component_name(std::size_t c) { return c == 0 ? "x" : c == 1 ? "y" : "yaw"; }
+
+// What a component must be, for its error.
+const char* requirement(std::size_t c) {
+  return c == 2 ? "must be finite" : "must be finite and within ±1e9 (metres)";
+}
 
 }  // namespace
 
@@ -100,7 +100,7 @@ QueryView view_query(const v2::PlanningQuery& m, const QueryLimits& limits) {
   require(std::isfinite(m.plan_time()), "plan_time", "must be finite");
   require(std::isfinite(m.step_seconds()) && m.step_seconds() > 0, "step_seconds",
           "must be finite and positive");
-  require_box(m.ego_box(), "ego_box");
+  validate_box(to_core(m.ego_box()), "ego_box");
   q.vehicle = m.vehicle_id();
   q.planner = m.planner_fingerprint();
   q.session = m.session_id();
@@ -141,7 +141,7 @@ QueryView view_query(const v2::PlanningQuery& m, const QueryLimits& limits) {
   q.futures = 1 + static_cast<std::size_t>(m.sample_count());
   q.agent_boxes.reserve(q.agent_count);
   for (std::size_t j = 0; j < q.agent_count; ++j) {
-    require_box(agents[j].box(), at("agents", j) + ".box");
+    validate_box(to_core(agents[j].box()), at("agents", j) + ".box");
     q.agent_boxes.push_back(to_core(agents[j].box()));
   }
   require_length(m.valid().size(), q.agent_count * q.steps, "valid", "agents × steps");
@@ -152,24 +152,25 @@ QueryView view_query(const v2::PlanningQuery& m, const QueryLimits& limits) {
   return q;
 }
 
-std::optional<InvalidArgument> nonfinite_pose_error(const QueryView& q) {
+std::optional<InvalidArgument> invalid_pose_error(const QueryView& q) {
   for (std::size_t i = 0; i < q.candidates.size(); ++i) {
-    const std::size_t c = first_nonfinite(q.candidates[i]);
+    const std::size_t c = first_invalid(q.candidates[i]);
     if (c == 3) continue;
     return InvalidArgument(at("candidates", 3 * i + c),
-                           "must be finite (candidate " + count_text(i / q.steps) + ", step " +
-                               count_text(i % q.steps) + ", " + component_name(c) + ")");
+                           std::string(requirement(c)) + " (candidate " + count_text(i / q.steps) +
+                               ", step " + count_text(i % q.steps) + ", " + component_name(c) +
+                               ")");
   }
   const std::size_t per_future = q.agent_count * q.steps;
   for (std::size_t i = 0; i < q.predicted.size(); ++i) {
     const std::size_t jk = i % per_future;
     if (q.valid[jk] == 0) continue;  // absent poses are never read
-    const std::size_t c = first_nonfinite(q.predicted[i]);
+    const std::size_t c = first_invalid(q.predicted[i]);
     if (c == 3) continue;
     return InvalidArgument(at("futures", 3 * i + c),
-                           "must be finite (future " + count_text(i / per_future) + ", agent " +
-                               count_text(jk / q.steps) + ", step " + count_text(jk % q.steps) +
-                               ", " + component_name(c) + ")");
+                           std::string(requirement(c)) + " (future " + count_text(i / per_future) +
+                               ", agent " + count_text(jk / q.steps) + ", step " +
+                               count_text(jk % q.steps) + ", " + component_name(c) + ")");
   }
   return std::nullopt;
 }
@@ -189,7 +190,7 @@ LoggedData outcome_from_message(const v2::Outcome& m, std::size_t steps,
   const std::size_t max_agents = 16 * limits.max_agents;
   require_limit(out.agent_count, max_agents, "agents", "agents");
   for (std::size_t j = 0; j < out.agent_count; ++j) {
-    require_box(m.agents()[j].box(), at("agents", j) + ".box");
+    validate_box(to_core(m.agents()[j].box()), at("agents", j) + ".box");
     out.boxes.push_back(to_core(m.agents()[j].box()));
   }
   require_length(m.valid().size(), out.agent_count * steps, "valid", "agents × steps");
@@ -199,11 +200,11 @@ LoggedData outcome_from_message(const v2::Outcome& m, std::size_t steps,
   out.poses.assign(poses.begin(), poses.end());
   for (std::size_t i = 0; i < out.poses.size(); ++i) {
     if (out.valid[i] == 0) continue;
-    const std::size_t c = first_nonfinite(out.poses[i]);
+    const std::size_t c = first_invalid(out.poses[i]);
     if (c == 3) continue;
-    throw InvalidArgument(at("poses", 3 * i + c), "must be finite (agent " + count_text(i / steps) +
-                                                      ", step " + count_text(i % steps) + ", " +
-                                                      component_name(c) + ")");
+    throw InvalidArgument(at("poses", 3 * i + c),
+                          std::string(requirement(c)) + " (agent " + count_text(i / steps) +
+                              ", step " + count_text(i % steps) + ", " + component_name(c) + ")");
   }
   return out;
 }

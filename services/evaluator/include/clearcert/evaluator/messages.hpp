@@ -1,10 +1,10 @@
 // The DDS boundary: PlanningQuery and Outcome messages validated and turned into core data.
 //
 // A received query is read in place: view_query checks every field the message can get wrong
-// except the finiteness of its poses, and returns spans over the message's flat pose arrays
+// except its poses (is_valid, geometry.hpp), and returns spans over the message's flat pose arrays
 // (the wire layout of idl/clearcert/v2 is the core's layout). The poses are checked where
 // they are first read, in the margin kernel's first pass; certify_query turns the core's
-// error into the message's field (nonfinite_pose_error). Every failure is an InvalidArgument
+// error into the message's field (invalid_pose_error). Every failure is an InvalidArgument
 // naming the field the way the IDL spells it ("candidate_count", "futures[1234]",
 // "agents[2].box.width") — the evaluator answers it with INVALID_QUERY.
 #pragma once
@@ -53,10 +53,10 @@ struct QueryView {
 // Throws InvalidArgument for any malformed or over-limit field (pose finiteness aside).
 QueryView view_query(const v2::PlanningQuery& message, const QueryLimits& limits);
 
-// The error naming the first non-finite pose of `query` the kernel reads (every candidate
-// pose, every present agent pose) as the message's field, e.g. "futures[1234]: must be finite
-// (future 3, agent 2, step 7, yaw)"; nullopt when every such pose is finite.
-std::optional<InvalidArgument> nonfinite_pose_error(const QueryView& query);
+// The error naming the first invalid pose of `query` the kernel reads (every candidate pose,
+// every present agent pose) as the message's field, e.g. "futures[1234]: must be finite
+// (future 3, agent 2, step 7, yaw)"; nullopt when every such pose is valid.
+std::optional<InvalidArgument> invalid_pose_error(const QueryView& query);
 
 // A query as a planner builds it, owning its data.
 struct QueryData {
