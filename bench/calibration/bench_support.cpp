@@ -106,18 +106,32 @@ void print_get_calibration_latency(Client& client, std::size_t calls) {
   client.submit_residuals(make_records(0, 1000, 1, fingerprint));
   client.freeze_version({fingerprint, "cvar0.30", {0.1, 0.05}, AllSessions{}, ""});
   client.set_alias(fingerprint, "production", 1);
-  std::vector<double> us;
-  us.reserve(calls);
+  // Alternately by alias (the store reads the alias's target) and by version number (served
+  // from the replica's cache of immutable versions, no database read), so that both see the
+  // same moments of this machine.
+  std::vector<double> by_alias, by_version;
+  by_alias.reserve(calls);
+  by_version.reserve(calls);
   for (std::size_t i = 0; i < calls + 1000; ++i) {
+    const bool alias = i % 2 == 0;
     const auto t = Clock::now();
-    client.get_calibration(fingerprint, "cvar0.30", 0.1, AliasName{"production"});
-    if (i >= 1000) us.push_back(seconds_since(t) * 1e6);  // the first 1000 warm up
+    if (alias) {
+      client.get_calibration(fingerprint, "cvar0.30", 0.1, AliasName{"production"});
+    } else {
+      client.get_calibration(fingerprint, "cvar0.30", 0.1, std::uint64_t{1});
+    }
+    if (i < 1000) continue;  // the first 1000 warm up
+    (alias ? by_alias : by_version).push_back(seconds_since(t) * 1e6);
   }
-  std::sort(us.begin(), us.end());
-  std::printf(
-      "GetCalibration (alias, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
-      "%.0f us\n",
-      us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  const auto print = [](const char* ref, std::vector<double>& us) {
+    std::sort(us.begin(), us.end());
+    std::printf(
+        "GetCalibration (%s, loopback, sequential, %zu calls): p50 %.0f us | p99 %.0f us | max "
+        "%.0f us\n",
+        ref, us.size(), us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  };
+  print("alias", by_alias);
+  print("version number, cached", by_version);
 }
 
 }  // namespace clearcert::calibration::bench

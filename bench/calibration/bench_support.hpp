@@ -59,8 +59,8 @@ ServerConfig server_config(const std::string& database);
 Client client_of(int port);
 
 // Stores 1 000 one-window sessions, freezes version 1, points `production` at it, then times
-// `calls` sequential GetCalibration calls by alias after 1 000 warm-up calls and prints
-// p50 / p99 / max.
+// `calls` sequential GetCalibration calls after 1 000 warm-up calls, half by alias and half by
+// version number, alternately, and prints p50 / p99 / max of each.
 void print_get_calibration_latency(Client& client, std::size_t calls);
 
 }  // namespace clearcert::calibration::bench
