@@ -111,9 +111,8 @@ bool is_valid(const Pose& pose) noexcept {
 void validate_pose(const Pose& pose, std::string_view field) {
   if (is_valid(pose)) return;
   const std::string f(field);
-  constexpr std::string_view kWithin = "must be finite and within ±1e9 (metres)";
-  require(in_reach(pose.x), f + ".x", kWithin);
-  require(in_reach(pose.y), f + ".y", kWithin);
+  require(in_reach(pose.x), f + ".x", kCoordinateRequirement);
+  require(in_reach(pose.y), f + ".y", kCoordinateRequirement);
   require_finite(pose.yaw, f + ".yaw");
 }
 

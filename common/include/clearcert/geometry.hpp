@@ -27,6 +27,9 @@ struct Pose {
 // frames stay below 10⁷ m). Beyond it a coordinate is a unit error; and centres whose
 // difference overflows a double have projections of ∞ − ∞, which are no distance at all.
 inline constexpr double kMaxCoordinate = 1e9;
+// The reason an InvalidArgument gives for an x or y that is_valid refuses.
+inline constexpr std::string_view kCoordinateRequirement =
+    "must be finite and within ±1e9 (metres)";
 
 struct Box {
   double length;

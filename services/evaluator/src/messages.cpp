@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstring>
 #include <string>
+#include <string_view>
 #include <type_traits>
 
 #include "clearcert/fingerprint.hpp"
@@ -69,8 +70,8 @@ std::size_t first_invalid(const Pose& p) {
 const char* component_name(std::size_t c) { return c == 0 ? "x" : c == 1 ? "y" : "yaw"; }
 
 // What a component must be, for its error.
-const char* requirement(std::size_t c) {
-  return c == 2 ? "must be finite" : "must be finite and within ±1e9 (metres)";
+std::string_view requirement(std::size_t c) {
+  return c == 2 ? "must be finite" : kCoordinateRequirement;
 }
 
 }  // namespace
