@@ -47,8 +47,8 @@ TEST(CandidateFeatures, PathLengthFollowsTheCurve) {
 
 // Found by tests/fuzz/planning_query_fuzz: valid input (finite poses, a finite positive step)
 // gave +inf or NaN, which select_trajectory then rejected naming candidates[c].progress or
-// .effort, fields no query has. Both features are now capped at the largest double. (Poses are
-// bounded by kMaxCoordinate since, so only the step can make them overflow.)
+// .effort, fields no query has. Both features are now capped at the largest double. Poses
+// have since been bounded by kMaxCoordinate, so only the step can still make them overflow.
 TEST(CandidateFeatures, FiniteForEveryValidInput) {
   constexpr double kMax = std::numeric_limits<double>::max();
   constexpr double kFar = kMaxCoordinate;
