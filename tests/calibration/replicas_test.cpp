@@ -16,6 +16,7 @@
 #include <condition_variable>
 #include <cstdlib>
 #include <future>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -84,6 +85,33 @@ int query_int(PGconn* connection, const std::string& sql) {
   PQclear(r);
   return n;
 }
+
+// A database of one test's own, and an administrator's connection to `admin_database` (the
+// test's database when empty). Both go when the test ends, after a failed assertion too.
+class ScratchDatabase {
+ public:
+  explicit ScratchDatabase(std::string name, const std::string& admin_database = "")
+      : name_(std::move(name)),
+        uri_(postgres()->create_database(name_)),
+        admin_(
+            PQconnectdb(postgres()->uri(admin_database.empty() ? name_ : admin_database).c_str()),
+            &PQfinish) {}
+  ScratchDatabase(const ScratchDatabase&) = delete;
+  ScratchDatabase& operator=(const ScratchDatabase&) = delete;
+  ~ScratchDatabase() {
+    admin_.reset();  // a connection to it would keep the database from being dropped
+    postgres()->drop_database(name_);
+  }
+
+  const std::string& uri() const { return uri_; }
+  PGconn* admin() const { return admin_.get(); }
+  int query(const std::string& sql) const { return query_int(admin_.get(), sql); }
+
+ private:
+  std::string name_;
+  std::string uri_;
+  std::unique_ptr<PGconn, decltype(&PQfinish)> admin_;
+};
 
 // The versions a watch stream delivered, with when they arrived.
 class Seen {
@@ -372,18 +400,16 @@ TEST(CalibrationReplicas, AUriListingSeveralHostsServesFromTheOneThatTakesWrites
 // database_connections sets a replica's pool: that many backends, and the listener's one more.
 TEST(CalibrationReplicas, AReplicaHoldsTheConnectionsItIsConfiguredWith) {
   REQUIRE_POSTGRES();
-  const std::string db = "replicas_pool";
-  const std::string uri = postgres()->create_database(db);
-  PGconn* admin = PQconnectdb(postgres()->uri("postgres").c_str());
-  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
+  const ScratchDatabase db("replicas_pool", "postgres");
+  ASSERT_EQ(PQstatus(db.admin()), CONNECTION_OK) << PQerrorMessage(db.admin());
   auto backends = [&] {
-    return query_int(admin,
-                     "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_pool' "
-                     "AND application_name = 'clearcert-calibration'");
+    return db.query(
+        "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_pool' "
+        "AND application_name = 'clearcert-calibration'");
   };
   for (const int connections : {1, 6}) {
     TempDir dir;
-    ServerConfig config = replica_config(dir, uri);
+    ServerConfig config = replica_config(dir, db.uri());
     config.database_connections = connections;
     CalibrationServer replica(config);
     ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
@@ -404,33 +430,29 @@ TEST(CalibrationReplicas, AReplicaHoldsTheConnectionsItIsConfiguredWith) {
     EXPECT_EQ(stored, 4 * 10);
     EXPECT_EQ(backends(), connections + 1);
   }
-  PQfinish(admin);
-  postgres()->drop_database(db);
 }
 
 // ingest_workers bounds the batches in the store at once: with session_summaries locked, as
 // many batches wait on the lock as there are workers, and the rest wait, parsed, for one.
 TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
   REQUIRE_POSTGRES();
-  const std::string db = "replicas_workers";
-  const std::string uri = postgres()->create_database(db);
-  PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
-  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
+  const ScratchDatabase db("replicas_workers");
+  ASSERT_EQ(PQstatus(db.admin()), CONNECTION_OK) << PQerrorMessage(db.admin());
   auto waiting_on_a_lock = [&] {
-    return query_int(admin,
-                     "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_workers' "
-                     "AND application_name = 'clearcert-calibration' AND wait_event_type = 'Lock'");
+    return db.query(
+        "SELECT count(*) FROM pg_stat_activity WHERE datname = 'replicas_workers' "
+        "AND application_name = 'clearcert-calibration' AND wait_event_type = 'Lock'");
   };
   constexpr int kClients = 4;
   for (const int workers : {1, 3}) {
     TempDir dir;
-    ServerConfig config = replica_config(dir, uri);
+    ServerConfig config = replica_config(dir, db.uri());
     config.database_connections = kClients;  // a connection for every batch: only workers bind
     config.ingest_workers = workers;
     CalibrationServer replica(config);
     ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
     // New sessions: each batch inserts summary rows, which SHARE mode blocks.
-    ASSERT_EQ(query_int(admin, "BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
+    ASSERT_EQ(db.query("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
     std::vector<std::thread> clients;
     std::atomic<int> stored{0};
     for (int i = 0; i < kClients; ++i) {
@@ -445,12 +467,10 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
         << waiting_on_a_lock() << " batches in the store for ingest_workers " << workers;
     std::this_thread::sleep_for(milliseconds(300));  // no more come
     EXPECT_EQ(waiting_on_a_lock(), workers);
-    ASSERT_EQ(query_int(admin, "COMMIT"), 0);
+    ASSERT_EQ(db.query("COMMIT"), 0);
     for (std::thread& t : clients) t.join();
     EXPECT_EQ(stored, kClients * 10);
   }
-  PQfinish(admin);
-  postgres()->drop_database(db);
 }
 
 // A batch whose call is cancelled while it waits for an ingest worker (here its deadline
@@ -458,25 +478,22 @@ TEST(CalibrationReplicas, IngestWorkersBoundTheBatchesInTheStoreAtOnce) {
 // worker, which takes batches in order, is past it.
 TEST(CalibrationReplicas, ABatchCancelledWhileWaitingForAWorkerIsNotStored) {
   REQUIRE_POSTGRES();
-  const std::string db = "replicas_cancelled";
-  const std::string uri = postgres()->create_database(db);
-  PGconn* admin = PQconnectdb(postgres()->uri(db).c_str());
-  ASSERT_EQ(PQstatus(admin), CONNECTION_OK) << PQerrorMessage(admin);
-  auto query = [&](const std::string& sql) { return query_int(admin, sql); };
+  const ScratchDatabase db("replicas_cancelled");
+  ASSERT_EQ(PQstatus(db.admin()), CONNECTION_OK) << PQerrorMessage(db.admin());
   {  // the replica goes before its database
     TempDir dir;
-    ServerConfig config = replica_config(dir, uri);
+    ServerConfig config = replica_config(dir, db.uri());
     config.ingest_workers = 1;
     CalibrationServer replica(config);
     ASSERT_TRUE(await_health(replica.port(), kServing, milliseconds(5000)));
-    ASSERT_EQ(query("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
+    ASSERT_EQ(db.query("BEGIN; LOCK TABLE session_summaries IN SHARE MODE"), 0);
     std::thread first([&] {
       Client c = connect_insecure(replica.port(), kVehicleToken);
       EXPECT_EQ(c.submit_residuals(make_records(kFp, kStat, 5, 2, 1, "first")).stored, 10u);
     });
     ASSERT_TRUE(eventually(
         [&] {
-          return query(
+          return db.query(
                      "SELECT count(*) FROM pg_stat_activity WHERE datname = "
                      "'replicas_cancelled' AND wait_event_type = 'Lock'") == 1;
         },
@@ -488,15 +505,14 @@ TEST(CalibrationReplicas, ABatchCancelledWhileWaitingForAWorkerIsNotStored) {
     hasty.deadline = milliseconds(300);
     Client late = Client::connect(hasty);
     EXPECT_THROW(late.submit_residuals(make_records(kFp, kStat, 5, 2, 2, "cancelled")), RpcError);
-    ASSERT_EQ(query("COMMIT"), 0);
+    ASSERT_EQ(db.query("COMMIT"), 0);
     first.join();
     Client next = connect_insecure(replica.port(), kVehicleToken);
     EXPECT_EQ(next.submit_residuals(make_records(kFp, kStat, 5, 2, 3, "next")).stored, 10u);
-    EXPECT_EQ(query("SELECT count(*) FROM session_summaries WHERE session LIKE 'cancelled%'"), 0);
-    EXPECT_EQ(query("SELECT count(*) FROM session_summaries WHERE session LIKE 'first%'"), 5);
+    EXPECT_EQ(db.query("SELECT count(*) FROM session_summaries WHERE session LIKE 'cancelled%'"),
+              0);
+    EXPECT_EQ(db.query("SELECT count(*) FROM session_summaries WHERE session LIKE 'first%'"), 5);
   }
-  PQfinish(admin);
-  postgres()->drop_database(db);
 }
 
 }  // namespace
