@@ -399,6 +399,10 @@ TEST_P(StoreContract, ListsSessionsInByteOrderAndWindowsInOrder) {
   std::sort(sorted.begin(), sorted.end());
   EXPECT_EQ(set.sessions, sorted);
   expect_windows(set, expected_windows(records, kFp, "nominal"));
+  // The same order when every session is listed (PostgreSQL reads a list by id, then sorts).
+  const WindowSet listed = store_->list_windows(kFp, "nominal", SessionList{names});
+  EXPECT_EQ(listed.sessions, sorted);
+  expect_windows(listed, expected_windows(records, kFp, "nominal"));
 }
 
 TEST_P(StoreContract, KeepsDoublesExactlyAsWritten) {

@@ -18,7 +18,9 @@
 #include <mutex>
 #include <optional>
 #include <string_view>
+#include <tuple>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 #include "postgres/connection.hpp"
@@ -299,18 +301,9 @@ class PostgresStore final : public ResidualStore {
     WindowSet out;
     const std::string where = " FROM residuals WHERE fingerprint = $1 AND statistic = $2 ";
     if (const auto* list = std::get_if<SessionList>(&selection)) {
-      // Sorted and deduplicated as the SQLite store does; the query keeps those with windows.
-      std::vector<std::string> sessions = list->sessions;
-      std::sort(sessions.begin(), sessions.end());
-      sessions.erase(std::unique(sessions.begin(), sessions.end()), sessions.end());
-      ArrayParam names(postgres::kText, sessions.size());
-      for (const std::string& s : sessions) names.add(std::string_view(s));
-      scan(
-          *c,
-          std::string(kWindowColumns) + where +
-              "AND session = ANY ($3) ORDER BY session, window_index",
-          Params().text(fingerprint).text(statistic).array(postgres::kTextArray, std::move(names)),
-          [](const Result&, int) { return true; }, nullptr, out);
+      ArrayParam names(postgres::kText, list->sessions.size());
+      for (const std::string& s : list->sessions) names.add(std::string_view(s));
+      listed_windows(*c, fingerprint, statistic, std::move(names), out);
     } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
       // A session is kept when any of its windows carries the tag. Column names cannot be
       // bound; the key picks one of two fixed statements.
@@ -672,6 +665,59 @@ class PostgresStore final : public ResidualStore {
     }
     if (!windows.empty()) flush();
     c.run("CLOSE clearcert_windows");
+  }
+
+  // The windows of the listed sessions that have windows: the sessions' ids by name, then
+  // their windows by id, put in name order here. One cursor over a query ordered by name was
+  // planned for its first rows, and PostgreSQL walked the fingerprint's every summary in name
+  // order to spare a sort: 30 ms for 100 sessions among 10^5 (docs/benchmarks.md, "The
+  // coverage monitor in what changed").
+  static void listed_windows(Connection& c, const std::string& fingerprint,
+                             const std::string& statistic, ArrayParam names, WindowSet& out) {
+    const Result found = c.exec(
+        "SELECT id, session FROM session_summaries WHERE fingerprint = $1 AND statistic = $2 "
+        "AND session = ANY ($3)",
+        Params().text(fingerprint).text(statistic).array(postgres::kTextArray, std::move(names)));
+    std::vector<std::pair<std::string_view, std::int64_t>> by_name;  // (session, id)
+    by_name.reserve(static_cast<std::size_t>(found.rows()));
+    for (int i = 0; i < found.rows(); ++i) {
+      by_name.emplace_back(found.text(i, 1), found.int64(i, 0));
+    }
+    // Byte order: the "C" collation of the key.
+    std::sort(by_name.begin(), by_name.end());
+    std::unordered_map<std::int64_t, std::size_t> rank;  // id -> place in name order
+    ArrayParam ids(postgres::kInt8, by_name.size());
+    for (std::size_t u = 0; u < by_name.size(); ++u) {
+      rank.emplace(by_name[u].second, u);
+      ids.add(by_name[u].second);
+    }
+    std::vector<StoredWindow> windows;
+    c.run(
+        "DECLARE clearcert_windows NO SCROLL CURSOR FOR SELECT session_id, window_index, "
+        "plan_time_margin, realized_certified_margin, realized_distance FROM residual_windows "
+        "WHERE session_id = ANY ($1)",
+        Params().array(postgres::kInt8Array, std::move(ids)));
+    const std::string fetch = "FETCH " + std::to_string(kFetchRows) + " FROM clearcert_windows";
+    for (;;) {
+      const Result r = c.run(fetch);
+      for (int i = 0; i < r.rows(); ++i) {
+        windows.push_back({rank.at(r.int64(i, 0)), static_cast<std::uint32_t>(r.int64(i, 1)),
+                           r.float8(i, 2), r.float8(i, 3), r.float8(i, 4)});
+      }
+      if (r.rows() < kFetchRows) break;
+    }
+    c.run("CLOSE clearcert_windows");
+    std::sort(windows.begin(), windows.end(), [](const StoredWindow& a, const StoredWindow& b) {
+      return std::tie(a.unit, a.window) < std::tie(b.unit, b.window);
+    });
+    // Units numbered anew over the sessions that have windows (a retired session has none).
+    for (StoredWindow& w : windows) {
+      if (out.sessions.empty() || out.sessions.back() != by_name[w.unit].first) {
+        out.sessions.emplace_back(by_name[w.unit].first);
+      }
+      w.unit = out.sessions.size() - 1;
+    }
+    out.windows = std::move(windows);
   }
 
   static VersionInfo with_quantiles(Connection& c, VersionInfo v) {
