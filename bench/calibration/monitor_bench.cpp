@@ -2,6 +2,7 @@
 // alone, a pass that takes 10⁴ sessions on SQLite (and PostgreSQL with --postgres), and the
 // ingest rate of a real server with the monitor on and off, side by side in one run.
 //   build/release/bench/calibration/monitor_bench [--sessions 10000] [--postgres]
+#include <libpq-fe.h>
 #include <spdlog/spdlog.h>
 #include <time.h>
 
@@ -10,6 +11,8 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <random>
 #include <thread>
 
@@ -100,8 +103,9 @@ void core_update(std::size_t calibration, std::size_t n) {
               n, (thread_cpu_seconds() - cpu) * 1e6 / static_cast<double>(n));
 }
 
-void pass_cost(const char* name, cal::ResidualStore& store, std::size_t calibration,
-               std::size_t n) {
+// `settle` runs before the steady state: what the database does on its own by then.
+void pass_cost(const char* name, cal::ResidualStore& store, std::size_t calibration, std::size_t n,
+               const std::function<void()>& settle = {}) {
   freeze_production(store, calibration);
   append(store, sessions(0, n, 20, true, 3));
   std::int64_t now = kFrozenAtMs + 1'000'000;
@@ -126,6 +130,26 @@ void pass_cost(const char* name, cal::ResidualStore& store, std::size_t calibrat
       "%.3f s wall, %.1f us CPU/session (this thread; the database server's not "
       "counted); a pass with nothing to take %.3f s\n",
       name, n, seen, taken, took, took_cpu * 1e6 / static_cast<double>(taken), idle);
+
+  // The steady state of a fleet: the sessions above taken long ago, a few new ones a pass.
+  if (settle) settle();
+  now += 120'000;
+  monitor.run_pass();
+  constexpr std::size_t kNew = 100;
+  append(store, sessions(n, kNew, 20, true, 4));
+  t = Clock::now();
+  double steady_cpu = thread_cpu_seconds();
+  monitor.run_pass();
+  const double sees_new = seconds_since(t);
+  now += 2'000;
+  t = Clock::now();
+  const std::size_t taken_new = monitor.run_pass();
+  const double takes_new = seconds_since(t);
+  steady_cpu = thread_cpu_seconds() - steady_cpu;
+  std::printf(
+      "%s steady state, %zu sessions taken 2 min before: a pass seeing %zu new sessions %.4f s, "
+      "the pass taking them (%zu) %.4f s; %.1f us CPU per new session in both (this thread)\n",
+      name, n, kNew, sees_new, taken_new, takes_new, steady_cpu * 1e6 / static_cast<double>(kNew));
 }
 
 // Rows/s of 4 clients x 1 000-row batches of new sessions into a fresh SQLite server.
@@ -203,8 +227,15 @@ int main(int argc, char** argv) {
       std::printf("PostgreSQL skipped: %s\n", why->c_str());
     } else {
       cal::testing::PostgresServer server;
-      auto store = cal::open_postgres_store(server.create_database("monitor_bench"));
-      pass_cost("PostgreSQL", *store, calibration, n);
+      const std::string uri = server.create_database("monitor_bench");
+      auto store = cal::open_postgres_store(uri);
+      // Autovacuum analyzes a table within a minute of its first rows (autovacuum_naptime);
+      // without statistics the planner reads the fingerprint's every summary by its name key
+      // instead of the new ones by id.
+      pass_cost("PostgreSQL", *store, calibration, n, [&uri] {
+        std::unique_ptr<PGconn, decltype(&PQfinish)> c(PQconnectdb(uri.c_str()), PQfinish);
+        PQclear(PQexec(c.get(), "ANALYZE"));
+      });
     }
   }
   // Alternating, so drift of the machine falls on both.

@@ -206,6 +206,49 @@ TEST_P(MonitorTest, TakesQuietSessionsAfterTheFreezeOnce) {
   }
 }
 
+// A pass costs what changed: once a minute has passed it reads the sessions made since and the
+// pending ones, not every session since the freeze; a pending session is still followed.
+TEST_P(MonitorTest, LaterPassesReadOnlyNewAndPendingSessions) {
+  freeze_production(*store_);
+  add_sessions(*store_, "new", 0, 40, 1, 3);
+  CoverageMonitor monitor(*store_, quiet_config(), clock());
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 40u) << "the calibration sessions are before the freeze";
+  now_ += 11'000;
+  EXPECT_EQ(monitor.run_pass(), 40u);
+  now_ += 61'000;
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 0u) << "the 40 taken sessions are not read again";
+
+  add_sessions(*store_, "later", 0, 3, 1, 4);
+  std::mt19937_64 rng(5);
+  // Begins after the freeze; a window before the freeze arrives while it is pending.
+  store_->append_residuals(session("moved", kFrozenAtMs / 1000.0 + 10, 1, rng));
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 4u);
+  now_ += 5'000;
+  store_->append_residuals(session(name("later", 2), kFrozenAtMs / 1000.0 + 200, 1, rng, 30));
+  std::vector<ResidualRecord> early = session("moved", kFrozenAtMs / 1000.0 - 100, 1, rng, 21);
+  store_->append_residuals(std::span(early).subspan(20));
+  now_ += 6'000;
+  EXPECT_EQ(monitor.run_pass(), 2u) << "later0002 got windows 6 s ago; moved left the range";
+  EXPECT_EQ(monitor.sessions_read(), 3u) << "the 4 sessions of the last minute, less one";
+  now_ += 10'000;
+  EXPECT_EQ(monitor.run_pass(), 1u);
+  EXPECT_EQ(monitor.sessions_read(), 3u) << "a minute's sessions are read again: late commits";
+  now_ += 61'000;
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 0u);
+
+  const std::optional<MonitorRecord> record = store_->load_monitor(kFp, "production", 1, true);
+  ASSERT_EQ(record->units.size(), 43u);
+  EXPECT_EQ(record->units.back().session, name("later", 2));
+  SessionList taken;
+  for (const MonitorUnit& u : record->units) taken.sessions.push_back(u.session);
+  EXPECT_EQ(read_monitor(*store_, kFp, "production")->state.windows,
+            store_->list_windows(kFp, kStat, taken).windows.size());
+}
+
 // Residuals tripled after the freeze: the alarm comes, a candidate is frozen from the latest
 // sessions under `canary`, production stays; a restart keeps everything and takes no unit twice.
 TEST_P(MonitorTest, AlarmsOnDriftFreezesACanaryAndSurvivesARestart) {

@@ -543,6 +543,65 @@ TEST_P(StoreContract, TimeRangeSelectsSessionsEntirelyInside) {
   EXPECT_TRUE(store_->list_windows(kFp, "nominal", TimeRange{5000, 6000}).sessions.empty());
 }
 
+// Ids ascend as sessions are made; a read by id returns the sessions above `after` and the listed
+// ones, ascending, each with the summary list_session_summaries gives it, inside the time range.
+TEST_P(StoreContract, SummariesByIdAreTheNewAndTheListedSessions) {
+  const TimeRange range{100, 1000};
+  auto add = [&](const std::string& session, std::uint32_t windows, double plan_time_shift = 0) {
+    std::vector<ResidualRecord> records;
+    for (std::uint32_t w = 0; w < windows; ++w) {
+      ResidualRecord r = rec(session, w);
+      r.plan_time += plan_time_shift;
+      records.push_back(r);
+    }
+    store_->append_residuals(records);
+  };
+  // Made in this order, one batch each; "zz-early" has a window before the range.
+  add("m", 2);
+  add("zz-early", 1, -50);
+  add("b", 3);
+  ResidualRecord other_fp = rec("other-fp", 0);
+  other_fp.fingerprint = kOtherFp;
+  store_->append_residuals(std::vector<ResidualRecord>{other_fp});
+  add("k", 1);
+
+  const NumberedSessionSummaries all =
+      store_->list_session_summaries_by_id(kFp, "nominal", range, 0, {});
+  ASSERT_EQ(all.sessions, (std::vector<std::string>{"m", "b", "k"})) << "in the order made";
+  ASSERT_EQ(all.ids.size(), 3u);
+  EXPECT_LT(all.ids[0], all.ids[1]);
+  EXPECT_LT(all.ids[1], all.ids[2]);
+  const SessionSummaries by_name =
+      store_->list_session_summaries(kFp, "nominal", SessionList{{"m", "b", "k"}});
+  ASSERT_EQ(by_name.sessions, (std::vector<std::string>{"b", "k", "m"}));
+  for (const auto& [i, j] : {std::pair{0, 2}, std::pair{1, 0}, std::pair{2, 1}}) {
+    EXPECT_EQ(all.summaries[i].windows, by_name.summaries[j].windows) << all.sessions[i];
+    EXPECT_EQ(bits(all.summaries[i].unit_score), bits(by_name.summaries[j].unit_score));
+    EXPECT_EQ(bits(all.summaries[i].coverage_slack), bits(by_name.summaries[j].coverage_slack));
+  }
+  const std::uint64_t m = all.ids[0], b = all.ids[1], k = all.ids[2];
+
+  auto read = [&](std::uint64_t after, std::vector<std::uint64_t> ids) {
+    return store_->list_session_summaries_by_id(kFp, "nominal", range, after, ids).sessions;
+  };
+  EXPECT_EQ(read(m, {}), (std::vector<std::string>{"b", "k"}));
+  EXPECT_EQ(read(k, {}), std::vector<std::string>{});
+  EXPECT_EQ(read(k, {m, m}), std::vector<std::string>{"m"});
+  EXPECT_EQ(read(b, {m, k}), (std::vector<std::string>{"m", "k"})) << "each once, ascending";
+  EXPECT_EQ(read(k, {k + 1000}), std::vector<std::string>{}) << "an id no session has";
+
+  // A window before the range takes a listed session out; a new session gets a larger id.
+  add("b", 4, -1000);
+  add("a-new", 1);
+  const NumberedSessionSummaries later =
+      store_->list_session_summaries_by_id(kFp, "nominal", range, k, std::vector{b, m});
+  EXPECT_EQ(later.sessions, (std::vector<std::string>{"m", "a-new"}));
+  ASSERT_EQ(later.ids.size(), 2u);
+  EXPECT_GT(later.ids[1], k);
+  EXPECT_TRUE(
+      store_->list_session_summaries_by_id(kOtherFp, "cvar0.30", range, 0, {}).sessions.empty());
+}
+
 // ---- versions ----------------------------------------------------------------------------------
 
 TEST_P(StoreContract, VersionNumbersCountPerFingerprint) {

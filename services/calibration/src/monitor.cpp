@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "calibration.hpp"
 #include "freeze.hpp"
@@ -17,6 +18,12 @@ std::int64_t system_unix_ms() {
              std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
+
+// How long a session may stay invisible after a session with a larger id became visible:
+// the longest an ingest transaction takes to commit, with room to spare (store.hpp,
+// list_session_summaries_by_id). A pass re-reads the sessions with ids above what it had read
+// this long ago; a session that commits later than this is never monitored.
+constexpr std::int64_t kLateCommitMarginMs = 60'000;
 
 bool contains(const std::vector<std::string>& sorted, const std::string& s) {
   return std::binary_search(sorted.begin(), sorted.end(), s);
@@ -116,6 +123,7 @@ CoverageMonitor::CoverageMonitor(ResidualStore& store, MonitorConfig config, Clo
 
 std::size_t CoverageMonitor::run_pass() {
   std::size_t taken = 0;
+  sessions_read_ = 0;
   for (const std::string& alias : config_.aliases) {
     for (const auto& [fingerprint, version] : store_.alias_targets(alias)) {
       taken += follow(fingerprint, alias, version);
@@ -185,27 +193,53 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
     if (!load(f, fingerprint, alias, version)) return 0;
   }
   const std::int64_t now = clock_();
+  // The newest mark at least the margin old: every session with a smaller id is visible now.
+  while (f.marks.size() >= 2 && f.marks[1].first <= now - kLateCommitMarginMs) {
+    f.marks.pop_front();
+  }
+  const std::uint64_t after = !f.marks.empty() && f.marks.front().first <= now - kLateCommitMarginMs
+                                  ? f.marks.front().second
+                                  : 0;
+  std::vector<std::uint64_t> pending_ids;
+  pending_ids.reserve(f.pending.size());
+  for (const auto& [id, p] : f.pending) pending_ids.push_back(id);
   // Sessions whose every window has a plan time after the freeze (plan times are Unix
-  // seconds on vehicles).
-  const SessionSummaries candidates =
-      store_.list_session_summaries(fingerprint, f.state.statistic,
-                                    TimeRange{static_cast<double>(f.state.frozen_at_unix_ms) / 1000,
-                                              std::numeric_limits<double>::infinity()});
-  const auto quiet_ms = static_cast<std::int64_t>(config_.quiet_seconds * 1000);
-  std::vector<std::pair<std::int64_t, std::size_t>> settled;  // (quiet since, candidate)
-  for (std::size_t i = 0; i < candidates.sessions.size(); ++i) {
-    const std::string& session = candidates.sessions[i];
+  // seconds on vehicles): the new ones, and the pending ones again.
+  const NumberedSessionSummaries read = store_.list_session_summaries_by_id(
+      fingerprint, f.state.statistic,
+      TimeRange{static_cast<double>(f.state.frozen_at_unix_ms) / 1000,
+                std::numeric_limits<double>::infinity()},
+      after, pending_ids);
+  sessions_read_ += read.ids.size();
+  const std::uint64_t newest = read.ids.empty() ? 0 : read.ids.back();
+  f.marks.emplace_back(now, std::max(newest, f.marks.empty() ? 0 : f.marks.back().second));
+
+  // A pending session not read again has left the range (a window before the freeze).
+  std::map<std::uint64_t, Follower::Pending> pending;
+  for (std::size_t i = 0; i < read.ids.size(); ++i) {
+    const std::string& session = read.sessions[i];
     if (contains(f.taken, session) || contains(f.calibration_sessions, session)) continue;
-    const std::uint64_t windows = candidates.summaries[i].windows;
-    auto [it, inserted] = f.pending.try_emplace(session, windows, now);
-    if (!inserted && it->second.first != windows) it->second = {windows, now};
-    if (now - it->second.second >= quiet_ms) settled.emplace_back(it->second.second, i);
+    const SessionSummary& summary = read.summaries[i];
+    const auto was = f.pending.find(read.ids[i]);
+    const bool changed = was == f.pending.end() || was->second.summary.windows != summary.windows;
+    pending.emplace(read.ids[i],
+                    Follower::Pending{session, summary, changed ? now : was->second.since});
+  }
+  f.pending = std::move(pending);
+
+  const auto quiet_ms = static_cast<std::int64_t>(config_.quiet_seconds * 1000);
+  std::vector<std::pair<std::uint64_t, const Follower::Pending*>> settled;  // (id, session)
+  for (const auto& [id, p] : f.pending) {
+    if (now - p.since >= quiet_ms) settled.emplace_back(id, &p);
   }
   if (settled.empty()) return 0;
-  std::sort(settled.begin(), settled.end());
+  std::sort(settled.begin(), settled.end(), [](const auto& a, const auto& b) {
+    return std::tie(a.second->since, a.second->session) <
+           std::tie(b.second->since, b.second->session);
+  });
 
   SessionList listed;
-  for (const auto& [since, i] : settled) listed.sessions.push_back(candidates.sessions[i]);
+  for (const auto& [id, p] : settled) listed.sessions.push_back(p->session);
   const WindowSet windows = store_.list_windows(fingerprint, f.state.statistic, listed);
   // windows.sessions is ascending and each unit's windows are contiguous: count them per unit.
   std::vector<std::size_t> window_count(windows.sessions.size(), 0);
@@ -216,11 +250,12 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   std::vector<MonitorUnit> units;
   bool newly_alarmed = false;
   const double log_threshold = std::log(alarm_threshold(next.delta));
-  for (const auto& [since, i] : settled) {
-    const std::string& session = candidates.sessions[i];
+  std::vector<std::uint64_t> unit_ids;
+  for (const auto& [id, p] : settled) {
+    const std::string& session = p->session;
     const auto at = std::lower_bound(windows.sessions.begin(), windows.sessions.end(), session);
     if (at == windows.sessions.end() || *at != session) continue;  // retired: no windows
-    const double score = candidates.summaries[i].unit_score;
+    const double score = p->summary.unit_score;
     martingale.update(score, tie_breaker(fingerprint, alias, version, session));
     ++next.units;
     next.windows += window_count[static_cast<std::size_t>(at - windows.sessions.begin())];
@@ -233,6 +268,7 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
       newly_alarmed = true;
     }
     units.push_back({session, score});
+    unit_ids.push_back(id);
   }
   // Every count is a sum over units, so one evaluation of the pass's windows adds them all.
   for (MonitorEtaCounts& e : next.etas) {
@@ -258,9 +294,9 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   const std::size_t had = f.taken.size();
   for (const MonitorUnit& u : units) {
     f.taken.push_back(u.session);
-    f.pending.erase(u.session);
     f.recent.push_back(u);
   }
+  for (const std::uint64_t id : unit_ids) f.pending.erase(id);
   std::sort(f.taken.begin() + static_cast<std::ptrdiff_t>(had), f.taken.end());
   std::inplace_merge(f.taken.begin(), f.taken.begin() + static_cast<std::ptrdiff_t>(had),
                      f.taken.end());

@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <optional>
@@ -67,6 +68,11 @@ class CoverageMonitor {
   // at a time.
   std::size_t run_pass();
 
+  // The session summaries the last pass read. A pass reads the sessions created since about a
+  // minute before the previous pass and those not yet taken, not every session since the
+  // freeze (the first passes after a version is followed read those).
+  std::size_t sessions_read() const { return sessions_read_; }
+
  private:
   struct Follower {
     std::uint64_t version = 0;
@@ -76,8 +82,16 @@ class CoverageMonitor {
     std::vector<std::string> calibration_sessions;  // ascending
     std::vector<std::string> taken;                 // ascending
     std::vector<MonitorUnit> recent;                // the last canary_sessions units, in order
-    // Sessions not yet taken: their window count and since when it has not changed.
-    std::map<std::string, std::pair<std::uint64_t, std::int64_t>> pending;
+    // Sessions not yet taken, by store id: their summary as last read, and since when its
+    // window count has not changed.
+    struct Pending {
+      std::string session;
+      SessionSummary summary;
+      std::int64_t since = 0;
+    };
+    std::map<std::uint64_t, Pending> pending;
+    // (pass time, the largest session id read by then), for the margin each pass re-reads.
+    std::deque<std::pair<std::int64_t, std::uint64_t>> marks;
   };
 
   std::size_t follow(const std::string& fingerprint, const std::string& alias,
@@ -93,6 +107,7 @@ class CoverageMonitor {
   OnUpdate on_update_;
   OnCanary on_canary_;
   std::map<std::pair<std::string, std::string>, Follower> followers_;
+  std::size_t sessions_read_ = 0;
 };
 
 }  // namespace clearcert::calibration

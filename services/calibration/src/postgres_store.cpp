@@ -337,6 +337,17 @@ class PostgresStore final : public ResidualStore {
     return out;
   }
 
+  NumberedSessionSummaries list_session_summaries_by_id(
+      const std::string& fingerprint, const std::string& statistic, const TimeRange& range,
+      std::uint64_t after, std::span<const std::uint64_t> ids) override {
+    Lease c(*this);
+    Transaction tx(*c, kRead);
+    NumberedSessionSummaries out =
+        postgres::read_session_summaries_by_id(*c, fingerprint, statistic, range, after, ids);
+    tx.commit();
+    return out;
+  }
+
   std::uint64_t create_version(const VersionInfo& v) override {
     return with_retry([&](Connection& c) {
       Transaction tx(c);

@@ -264,6 +264,15 @@ VersionInfo read_version_row(const Statement& s) {
   return v;
 }
 
+// The id of the partition (fingerprint, statistic), nullopt before its first residual.
+std::optional<std::int64_t> find_partition(Connection& c, const std::string& fingerprint,
+                                           const std::string& statistic) {
+  Use s(c.prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
+  s->bind(1, fingerprint).bind(2, statistic);
+  if (!s->step()) return std::nullopt;
+  return s->int64(0);
+}
+
 class SqliteStore final : public ResidualStore {
  public:
   SqliteStore(std::filesystem::path path, const SqliteOptions& options)
@@ -317,12 +326,7 @@ class SqliteStore final : public ResidualStore {
     Lease c(*this);
     Transaction tx(*c, Transaction::Kind::kRead);
     WindowSet out;
-    std::optional<std::int64_t> partition;
-    {
-      Use s(c->prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
-      s->bind(1, fingerprint).bind(2, statistic);
-      if (s->step()) partition = s->int64(0);
-    }
+    const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
     if (partition) {
       if (const auto* list = std::get_if<SessionList>(&selection)) {
         out = listed_windows(*c, *partition, list->sessions);
@@ -339,14 +343,23 @@ class SqliteStore final : public ResidualStore {
                                           const SessionSelection& selection) override {
     Lease c(*this);
     Transaction tx(*c, Transaction::Kind::kRead);
-    std::optional<std::int64_t> partition;
-    {
-      Use s(c->prepare("SELECT id FROM partitions WHERE fingerprint = ?1 AND statistic = ?2"));
-      s->bind(1, fingerprint).bind(2, statistic);
-      if (s->step()) partition = s->int64(0);
-    }
+    const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
     SessionSummaries out;
     if (partition) out = sqlite::read_session_summaries(*c, *partition, selection);
+    tx.commit();
+    return out;
+  }
+
+  NumberedSessionSummaries list_session_summaries_by_id(
+      const std::string& fingerprint, const std::string& statistic, const TimeRange& range,
+      std::uint64_t after, std::span<const std::uint64_t> ids) override {
+    Lease c(*this);
+    Transaction tx(*c, Transaction::Kind::kRead);
+    const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
+    NumberedSessionSummaries out;
+    if (partition) {
+      out = sqlite::read_session_summaries_by_id(*c, *partition, range, after, ids);
+    }
     tx.commit();
     return out;
   }

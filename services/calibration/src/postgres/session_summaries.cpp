@@ -110,4 +110,36 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
   return out;
 }
 
+NumberedSessionSummaries read_session_summaries_by_id(Connection& c, const std::string& fingerprint,
+                                                      const std::string& statistic,
+                                                      const TimeRange& range, std::uint64_t after,
+                                                      std::span<const std::uint64_t> ids) {
+  // Both arms are ranges of the unique index on id (a BitmapOr): the fingerprint's older
+  // sessions are not read.
+  ArrayParam listed(kInt8, ids.size());
+  for (const std::uint64_t id : ids) listed.add(static_cast<std::int64_t>(id));
+  const Result r = c.exec(
+      "SELECT id, session, windows, unit_score, coverage_slack FROM session_summaries "
+      "WHERE (id > $5 OR id = ANY ($6)) AND fingerprint = $1 AND statistic = $2 "
+      "AND windows > 0 AND first_plan_time >= $3 AND last_plan_time < $4 ORDER BY id",
+      Params()
+          .text(fingerprint)
+          .text(statistic)
+          .float8(range.start)
+          .float8(range.end)
+          .int64(static_cast<std::int64_t>(after))
+          .array(kInt8Array, std::move(listed)));
+  NumberedSessionSummaries out;
+  out.ids.reserve(static_cast<std::size_t>(r.rows()));
+  out.sessions.reserve(static_cast<std::size_t>(r.rows()));
+  out.summaries.reserve(static_cast<std::size_t>(r.rows()));
+  for (int i = 0; i < r.rows(); ++i) {
+    out.ids.push_back(static_cast<std::uint64_t>(r.int64(i, 0)));
+    out.sessions.emplace_back(r.text(i, 1));
+    out.summaries.push_back(
+        {static_cast<std::uint64_t>(r.int64(i, 2)), r.float8(i, 3), r.float8(i, 4)});
+  }
+  return out;
+}
+
 }  // namespace clearcert::calibration::postgres

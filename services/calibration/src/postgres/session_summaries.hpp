@@ -28,4 +28,11 @@ SessionSummaries read_session_summaries(Connection& c, const std::string& finger
                                         const std::string& statistic,
                                         const SessionSelection& selection);
 
+// ResidualStore::list_session_summaries_by_id: by the summaries' id (an identity column), so
+// that the read costs the rows it returns.
+NumberedSessionSummaries read_session_summaries_by_id(Connection& c, const std::string& fingerprint,
+                                                      const std::string& statistic,
+                                                      const TimeRange& range, std::uint64_t after,
+                                                      std::span<const std::uint64_t> ids);
+
 }  // namespace clearcert::calibration::postgres

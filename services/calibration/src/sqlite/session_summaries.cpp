@@ -219,4 +219,37 @@ SessionSummaries read_session_summaries(Connection& c, std::int64_t partition,
   return out;
 }
 
+NumberedSessionSummaries read_session_summaries_by_id(Connection& c, std::int64_t partition,
+                                                      const TimeRange& range, std::uint64_t after,
+                                                      std::span<const std::uint64_t> ids) {
+  constexpr std::string_view kColumns =
+      "SELECT a.session_id, s.session, a.windows, a.unit_score, a.coverage_slack "
+      "FROM session_summaries a JOIN sessions s ON s.id = a.session_id "
+      "WHERE a.partition_id = ?1 AND a.first_plan_time >= ?2 AND a.last_plan_time < ?3 ";
+  NumberedSessionSummaries out;
+  auto read = [&](Statement& s) {
+    s.bind(1, partition).bind(2, range.start).bind(3, range.end);
+    while (s.step()) {
+      out.ids.push_back(static_cast<std::uint64_t>(s.int64(0)));
+      out.sessions.emplace_back(s.text(1));
+      out.summaries.push_back(read_summary(s, 2));
+    }
+  };
+  // The listed ids up to `after` first, the range above it next: ascending as a whole.
+  std::vector<std::uint64_t> below(ids.begin(), ids.end());
+  std::sort(below.begin(), below.end());
+  below.erase(std::unique(below.begin(), below.end()), below.end());
+  below.erase(std::upper_bound(below.begin(), below.end(), after), below.end());
+  Statement& one = c.prepare(std::string(kColumns) + "AND a.session_id = ?4");
+  for (const std::uint64_t id : below) {
+    Use s(one);
+    s->bind(4, static_cast<std::int64_t>(id));
+    read(*s);
+  }
+  Use s(c.prepare(std::string(kColumns) + "AND a.session_id > ?4 ORDER BY a.session_id"));
+  s->bind(4, static_cast<std::int64_t>(after));
+  read(*s);
+  return out;
+}
+
 }  // namespace clearcert::calibration::sqlite

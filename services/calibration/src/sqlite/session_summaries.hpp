@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -49,5 +50,11 @@ class SessionRun {
 // The summaries of the partition's sessions that `selection` keeps, in name order.
 SessionSummaries read_session_summaries(Connection& c, std::int64_t partition,
                                         const SessionSelection& selection);
+
+// ResidualStore::list_session_summaries_by_id: a range of the summaries' primary key and one
+// lookup per listed id, so that the read costs the rows it returns.
+NumberedSessionSummaries read_session_summaries_by_id(Connection& c, std::int64_t partition,
+                                                      const TimeRange& range, std::uint64_t after,
+                                                      std::span<const std::uint64_t> ids);
 
 }  // namespace clearcert::calibration::sqlite

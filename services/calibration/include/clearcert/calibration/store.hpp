@@ -78,6 +78,14 @@ struct SessionSummaries {
   std::vector<SessionSummary> summaries;
 };
 
+// Summaries with the store's id of each session (ResidualStore::list_session_summaries_by_id):
+// ids[u] is the id of sessions[u], ascending.
+struct NumberedSessionSummaries {
+  std::vector<std::uint64_t> ids;
+  std::vector<std::string> sessions;
+  std::vector<SessionSummary> summaries;
+};
+
 // The summaries of a window set, computed from its windows: the reference every store's
 // list_session_summaries must equal, and the default for a store that keeps none.
 SessionSummaries summarize_windows(const WindowSet& set);
@@ -132,6 +140,16 @@ class ResidualStore {
                                                   const SessionSelection& selection) {
     return summarize_windows(list_windows(fingerprint, statistic, selection));
   }
+
+  // For a reader that follows new sessions (the coverage monitor) at a cost in what changed,
+  // not in what is stored. Every session has an id, above every id of a session created before
+  // it. Returns, ascending by id, the sessions of (fingerprint, statistic) whose every window has
+  // a plan time in `range` and whose id is above `after` or in `ids`. Where writers run
+  // concurrently (PostgreSQL), a session may become visible after a session with a larger id,
+  // while its transaction commits: such a reader re-reads a margin below its newest id.
+  virtual NumberedSessionSummaries list_session_summaries_by_id(
+      const std::string& fingerprint, const std::string& statistic, const TimeRange& range,
+      std::uint64_t after, std::span<const std::uint64_t> ids) = 0;
 
   // Stores `version` (its `version` field is ignored; `sessions` is the exact session set)
   // under the next number of its fingerprint and returns that number.
