@@ -629,14 +629,25 @@ class PostgresStore final : public ResidualStore {
     }
   }
 
+  // Runs `sql` through a cursor, kFetchRows rows per round trip, and calls `row` for each.
+  static void for_each_row(Connection& c, const std::string& sql, const Params& params,
+                           const std::function<void(const Result&, int)>& row) {
+    c.run("DECLARE clearcert_windows NO SCROLL CURSOR FOR " + sql, params);
+    const std::string fetch = "FETCH " + std::to_string(kFetchRows) + " FROM clearcert_windows";
+    for (;;) {
+      const Result r = c.run(fetch);
+      for (int i = 0; i < r.rows(); ++i) row(r, i);
+      if (r.rows() < kFetchRows) break;
+    }
+    c.run("CLOSE clearcert_windows");
+  }
+
   // Streams the windows of `sql` (ordered by session, then window) through a cursor and
   // keeps the sessions that pass: `any` keeps a session when it holds for one of its rows;
   // `range` keeps it when every row's plan time (column 5) falls in [start, end).
   using RowTest = std::function<bool(const Result&, int)>;
   static void scan(Connection& c, const std::string& sql, const Params& params, const RowTest& any,
                    const TimeRange* range, WindowSet& out) {
-    c.run("DECLARE clearcert_windows NO SCROLL CURSOR FOR " + sql, params);
-    const std::string fetch = "FETCH " + std::to_string(kFetchRows) + " FROM clearcert_windows";
     std::string session;
     std::vector<StoredWindow> windows;  // the current session's
     bool kept = false;
@@ -654,28 +665,23 @@ class PostgresStore final : public ResidualStore {
       earliest = std::numeric_limits<double>::infinity();
       latest = -std::numeric_limits<double>::infinity();
     };
-    for (;;) {
-      const Result r = c.run(fetch);
-      for (int i = 0; i < r.rows(); ++i) {
-        const std::string_view name = r.text(i, 0);
-        if (windows.empty() || name != session) {
-          if (!windows.empty()) flush();
-          session.assign(name);
-        }
-        windows.push_back({0, static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
-                           r.float8(i, 3), r.float8(i, 4)});
-        if (range) {
-          const double t = r.float8(i, 5);
-          earliest = std::min(earliest, t);
-          latest = std::max(latest, t);
-        } else if (!kept && any(r, i)) {
-          kept = true;
-        }
+    for_each_row(c, sql, params, [&](const Result& r, int i) {
+      const std::string_view name = r.text(i, 0);
+      if (windows.empty() || name != session) {
+        if (!windows.empty()) flush();
+        session.assign(name);
       }
-      if (r.rows() < kFetchRows) break;
-    }
+      windows.push_back({0, static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
+                         r.float8(i, 3), r.float8(i, 4)});
+      if (range) {
+        const double t = r.float8(i, 5);
+        earliest = std::min(earliest, t);
+        latest = std::max(latest, t);
+      } else if (!kept && any(r, i)) {
+        kept = true;
+      }
+    });
     if (!windows.empty()) flush();
-    c.run("CLOSE clearcert_windows");
   }
 
   // The windows of the listed sessions that have windows: the sessions' ids by name, then
@@ -703,21 +709,14 @@ class PostgresStore final : public ResidualStore {
       ids.add(by_name[u].second);
     }
     std::vector<StoredWindow> windows;
-    c.run(
-        "DECLARE clearcert_windows NO SCROLL CURSOR FOR SELECT session_id, window_index, "
-        "plan_time_margin, realized_certified_margin, realized_distance FROM residual_windows "
-        "WHERE session_id = ANY ($1)",
-        Params().array(postgres::kInt8Array, std::move(ids)));
-    const std::string fetch = "FETCH " + std::to_string(kFetchRows) + " FROM clearcert_windows";
-    for (;;) {
-      const Result r = c.run(fetch);
-      for (int i = 0; i < r.rows(); ++i) {
-        windows.push_back({rank.at(r.int64(i, 0)), static_cast<std::uint32_t>(r.int64(i, 1)),
-                           r.float8(i, 2), r.float8(i, 3), r.float8(i, 4)});
-      }
-      if (r.rows() < kFetchRows) break;
-    }
-    c.run("CLOSE clearcert_windows");
+    for_each_row(
+        c,
+        "SELECT session_id, window_index, plan_time_margin, realized_certified_margin, "
+        "realized_distance FROM residual_windows WHERE session_id = ANY ($1)",
+        Params().array(postgres::kInt8Array, std::move(ids)), [&](const Result& r, int i) {
+          windows.push_back({rank.at(r.int64(i, 0)), static_cast<std::uint32_t>(r.int64(i, 1)),
+                             r.float8(i, 2), r.float8(i, 3), r.float8(i, 4)});
+        });
     std::sort(windows.begin(), windows.end(), [](const StoredWindow& a, const StoredWindow& b) {
       return std::tie(a.unit, a.window) < std::tie(b.unit, b.window);
     });
