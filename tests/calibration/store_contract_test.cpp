@@ -580,6 +580,7 @@ TEST_P(StoreContract, SummariesByIdAreTheNewAndTheListedSessions) {
     EXPECT_EQ(bits(all.summaries[i].coverage_slack), bits(by_name.summaries[j].coverage_slack));
   }
   const std::uint64_t m = all.ids[0], b = all.ids[1], k = all.ids[2];
+  EXPECT_EQ(all.newest, k);
 
   auto read = [&](std::uint64_t after, std::vector<std::uint64_t> ids) {
     return store_->list_session_summaries_by_id(kFp, "nominal", range, after, ids).sessions;
@@ -598,8 +599,18 @@ TEST_P(StoreContract, SummariesByIdAreTheNewAndTheListedSessions) {
   EXPECT_EQ(later.sessions, (std::vector<std::string>{"m", "a-new"}));
   ASSERT_EQ(later.ids.size(), 2u);
   EXPECT_GT(later.ids[1], k);
-  EXPECT_TRUE(
-      store_->list_session_summaries_by_id(kOtherFp, "cvar0.30", range, 0, {}).sessions.empty());
+  EXPECT_EQ(later.newest, later.ids[1]);
+  // `newest` counts sessions outside the range and of other fingerprints too, so that a reader
+  // goes on past them.
+  add("zz-early-2", 1, -50);
+  const NumberedSessionSummaries past =
+      store_->list_session_summaries_by_id(kFp, "nominal", range, later.newest, {});
+  EXPECT_TRUE(past.sessions.empty());
+  EXPECT_GT(past.newest, later.newest);
+  const NumberedSessionSummaries none =
+      store_->list_session_summaries_by_id(kOtherFp, "cvar0.30", range, 0, {});
+  EXPECT_TRUE(none.sessions.empty());
+  EXPECT_EQ(none.newest, past.newest) << "a statistic without sessions";
 }
 
 // ---- versions ----------------------------------------------------------------------------------

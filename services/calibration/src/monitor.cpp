@@ -211,8 +211,7 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
                 std::numeric_limits<double>::infinity()},
       after, pending_ids);
   sessions_read_ += read.ids.size();
-  const std::uint64_t newest = read.ids.empty() ? 0 : read.ids.back();
-  f.marks.emplace_back(now, std::max(newest, f.marks.empty() ? 0 : f.marks.back().second));
+  f.marks.emplace_back(now, std::max(read.newest, f.marks.empty() ? 0 : f.marks.back().second));
 
   // A pending session not read again has left the range (a window before the freeze).
   std::map<std::uint64_t, Follower::Pending> pending;

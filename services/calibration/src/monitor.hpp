@@ -90,7 +90,8 @@ class CoverageMonitor {
       std::int64_t since = 0;
     };
     std::map<std::uint64_t, Pending> pending;
-    // (pass time, the largest session id read by then), for the margin each pass re-reads.
+    // (pass time, the largest session id the store had then), for the margin each pass
+    // re-reads.
     std::deque<std::pair<std::int64_t, std::uint64_t>> marks;
   };
 

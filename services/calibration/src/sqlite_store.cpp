@@ -360,6 +360,11 @@ class SqliteStore final : public ResidualStore {
     if (partition) {
       out = sqlite::read_session_summaries_by_id(*c, *partition, range, after, ids);
     }
+    {
+      Use newest(c->prepare("SELECT coalesce(max(id), 0) FROM sessions"));
+      newest->step();
+      out.newest = static_cast<std::uint64_t>(newest->int64(0));
+    }
     tx.commit();
     return out;
   }

@@ -130,6 +130,9 @@ NumberedSessionSummaries read_session_summaries_by_id(Connection& c, const std::
           .int64(static_cast<std::int64_t>(after))
           .array(kInt8Array, std::move(listed)));
   NumberedSessionSummaries out;
+  // In the caller's snapshot: every visible session up to it was in the read above.
+  const Result newest = c.exec("SELECT coalesce(max(id), 0) FROM session_summaries");
+  out.newest = static_cast<std::uint64_t>(newest.int64(0, 0));
   out.ids.reserve(static_cast<std::size_t>(r.rows()));
   out.sessions.reserve(static_cast<std::size_t>(r.rows()));
   out.summaries.reserve(static_cast<std::size_t>(r.rows()));

@@ -79,11 +79,13 @@ struct SessionSummaries {
 };
 
 // Summaries with the store's id of each session (ResidualStore::list_session_summaries_by_id):
-// ids[u] is the id of sessions[u], ascending.
+// ids[u] is the id of sessions[u], ascending. `newest` is the largest id of any session the
+// read could see, of every fingerprint and time (0 for none): where to go on from next time.
 struct NumberedSessionSummaries {
   std::vector<std::uint64_t> ids;
   std::vector<std::string> sessions;
   std::vector<SessionSummary> summaries;
+  std::uint64_t newest = 0;
 };
 
 // The summaries of a window set, computed from its windows: the reference every store's
