@@ -245,8 +245,9 @@ TEST_P(MonitorTest, LaterPassesReadOnlyNewAndPendingSessions) {
   EXPECT_EQ(record->units.back().session, name("later", 2));
   SessionList taken;
   for (const MonitorUnit& u : record->units) taken.sessions.push_back(u.session);
-  EXPECT_EQ(read_monitor(*store_, kFp, "production")->state.windows,
-            store_->list_windows(kFp, kStat, taken).windows.size());
+  const std::optional<MonitorView> view = read_monitor(*store_, kFp, "production");
+  ASSERT_TRUE(view);
+  EXPECT_EQ(view->state.windows, store_->list_windows(kFp, kStat, taken).windows.size());
 }
 
 // Residuals tripled after the freeze: the alarm comes, a candidate is frozen from the latest
