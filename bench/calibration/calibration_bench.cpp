@@ -2,7 +2,10 @@
 //   1. ingest with durable acknowledgements: 4 clients, batches of 1 000, through gRPC into
 //      SQLite (WAL, synchronous=FULL) — side by side, in the same run, with raw SQLite inserts of
 //      the same rows in 1 000-row transactions; the ratio is the service's overhead;
-//   2. GetCalibration latency on loopback, p50 / p99 / max over sequential calls;
+//   2. GetCalibration latency on loopback, p50 / p99 / max over sequential calls; and the first
+//      call after an EvaluateVersion over every window of a large fingerprint and a committed
+//      batch (what a pooled read connection drops at its first read after a commit), against
+//      the second;
 //   3. FreezeVersion over 1 000 000 stored units (one window each);
 //   4. FreezeVersion's work (read + compute) from every window (the old path) and from the
 //      per-session summaries (the new one), side by side on SQLite and on a real PostgreSQL
@@ -212,6 +215,49 @@ bool compare_freeze_paths(const char* name, cal::ResidualStore& store, std::size
 #endif
 }
 
+// 2b. `rounds` times: EvaluateVersion over `windows` stored windows (10 per session), one
+// committed batch, then two GetCalibration calls by alias, each timed.
+void print_lookups_after_scans(const std::filesystem::path& dir, std::size_t windows, int rounds) {
+  const cal::ServerConfig config = config_in(dir);
+  const std::string big = "d0d0d0d0d0d0d0d0";
+  {
+    auto store = cal::open_sqlite_store(config.database);
+    for (std::size_t s = 0; s < windows / 10; s += 1000) {
+      store->append_residuals(
+          make_records(s, std::min<std::size_t>(1000, windows / 10 - s), 10, big));
+    }
+  }
+  cal::CalibrationServer server(config);
+  cal::Client client = client_of(server.port());
+  const std::string small = "a7f3dab546d09f99";
+  client.submit_residuals(make_records(0, 1000, 1, small));
+  client.freeze_version({small, "cvar0.30", {0.1}, cal::AllSessions{}, ""});
+  client.set_alias(small, "production", 1);
+  // Calibrated on one session, so that EvaluateVersion reads every other one.
+  const cal::VersionInfo v = client.freeze_version(
+      {big, "cvar0.30", {0.1}, cal::SessionList{{make_records(0, 1, 1, big)[0].session}}, ""});
+  std::vector<double> scan_s, first_us, second_us;
+  for (int i = 0; i < rounds; ++i) {
+    auto t = Clock::now();
+    client.evaluate_version({big, v.version, 0.1, 0.5, cal::AllSessions{}, true});
+    scan_s.push_back(seconds_since(t));
+    client.submit_residuals(make_records(2'000'000 + static_cast<std::size_t>(i), 1, 1, small));
+    for (auto* us : {&first_us, &second_us}) {
+      t = Clock::now();
+      client.get_calibration(small, "cvar0.30", 0.1, cal::AliasName{"production"});
+      us->push_back(seconds_since(t) * 1e6);
+    }
+  }
+  for (auto* x : {&scan_s, &first_us, &second_us}) std::sort(x->begin(), x->end());
+  const auto mid = static_cast<std::size_t>(rounds / 2);
+  std::printf(
+      "GetCalibration after EvaluateVersion over %zu windows and a commit (%d rounds): first "
+      "call p50 %.0f us, max %.0f us | second call p50 %.0f us, max %.0f us | EvaluateVersion "
+      "p50 %.3f s\n",
+      windows, rounds, first_us[mid], first_us.back(), second_us[mid], second_us.back(),
+      scan_s[mid]);
+}
+
 // The FreezeVersion RPC end to end (gRPC, the service, create_version) on `database`.
 void freeze_rpc(const char* name, const std::filesystem::path& dir, const std::string& database) {
   cal::ServerConfig config = config_in(dir);
@@ -238,6 +284,12 @@ int main(int argc, char** argv) {
   app.add_option("--ingest", ingest, "residuals for the ingest comparison")->capture_default_str();
   app.add_option("--units", units, "stored units for FreezeVersion")->capture_default_str();
   app.add_option("--gets", gets, "GetCalibration calls")->capture_default_str();
+  std::size_t scan_windows = 2'000'000;
+  int scan_rounds = 10;
+  app.add_option("--scan-windows", scan_windows,
+                 "windows EvaluateVersion reads before a timed GetCalibration (2b.; 0 skips)")
+      ->capture_default_str();
+  app.add_option("--scan-rounds", scan_rounds, "rounds of (2b.)")->capture_default_str();
   std::size_t freeze_sessions = 1000;
   std::size_t freeze_windows = 100;
   bool comparison_only = false;
@@ -253,7 +305,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   const std::filesystem::path dir = std::filesystem::absolute(dir_arg) / "calibration-bench";
   std::filesystem::remove_all(dir);
-  for (const char* d : {"raw", "service", "get", "freeze", "paths"})
+  for (const char* d : {"raw", "service", "get", "scan", "freeze", "paths"})
     std::filesystem::create_directories(dir / d);
 
   double load[3] = {0, 0, 0};
@@ -287,6 +339,9 @@ int main(int argc, char** argv) {
       cal::CalibrationServer server(config_in(dir / "get"));
       cal::Client client = client_of(server.port());
       cal::bench::print_get_calibration_latency(client, gets);
+    }
+    if (scan_windows > 0 && scan_rounds > 0) {
+      print_lookups_after_scans(dir / "scan", scan_windows, scan_rounds);
     }
 
     // 3. FreezeVersion over `units` stored units.

@@ -195,11 +195,18 @@ void configure(Connection& c) {
   c.exec("PRAGMA foreign_keys=ON");
 }
 
-// Readers scan whole fingerprints (a freeze reads every window): memory-mapped pages and a
-// larger cache save a syscall and a copy per page.
-void configure_reader(Connection& c) {
-  c.exec("PRAGMA mmap_size=1073741824");
-  c.exec("PRAGMA cache_size=-65536");
+// What a read connection of the pool serves: a lookup (an alias, a version) reads a few pages;
+// a scan (a fingerprint's windows or summaries, a version's session list, a monitor's units)
+// reads many in one transaction and revisits index pages, so its cache is larger. In WAL mode
+// a connection drops its cache when it begins a read after another connection's commit
+// (pagerBeginReadTransaction), and dropping a full 64 MiB cache takes milliseconds: lookups
+// keep SQLite's default cache, on connections of their own. No memory map, for the same
+// reason: SQLite unmaps the file at that moment too, which took 15–30 ms for the pages one
+// scan of 250 MB had touched (docs/benchmarks.md, "Lookups after scans on SQLite").
+enum class ReadKind { kLookup, kScan };
+
+void configure_reader(Connection& c, ReadKind kind) {
+  if (kind == ReadKind::kScan) c.exec("PRAGMA cache_size=-65536");
 }
 
 // The schema version the database holds: 0 before its first migration.
@@ -323,7 +330,7 @@ class SqliteStore final : public ResidualStore {
 
   WindowSet list_windows(const std::string& fingerprint, const std::string& statistic,
                          const SessionSelection& selection) override {
-    Lease c(*this);
+    Lease c(*this, ReadKind::kScan);
     Transaction tx(*c, Transaction::Kind::kRead);
     WindowSet out;
     const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
@@ -341,7 +348,7 @@ class SqliteStore final : public ResidualStore {
   SessionSummaries list_session_summaries(const std::string& fingerprint,
                                           const std::string& statistic,
                                           const SessionSelection& selection) override {
-    Lease c(*this);
+    Lease c(*this, ReadKind::kScan);
     Transaction tx(*c, Transaction::Kind::kRead);
     const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
     SessionSummaries out;
@@ -353,7 +360,7 @@ class SqliteStore final : public ResidualStore {
   NumberedSessionSummaries list_session_summaries_by_id(
       const std::string& fingerprint, const std::string& statistic, const TimeRange& range,
       std::uint64_t after, std::span<const std::uint64_t> ids) override {
-    Lease c(*this);
+    Lease c(*this, ReadKind::kScan);
     Transaction tx(*c, Transaction::Kind::kRead);
     const std::optional<std::int64_t> partition = find_partition(*c, fingerprint, statistic);
     NumberedSessionSummaries out;
@@ -462,7 +469,7 @@ class SqliteStore final : public ResidualStore {
 
   std::vector<std::string> version_sessions(const std::string& fingerprint,
                                             std::uint64_t version) override {
-    Lease c(*this);
+    Lease c(*this, ReadKind::kScan);
     Transaction tx(*c, Transaction::Kind::kRead);
     Use s(c->prepare(
         "SELECT sessions FROM version_sessions WHERE fingerprint = ?1 AND version = ?2"));
@@ -532,7 +539,7 @@ class SqliteStore final : public ResidualStore {
   std::optional<MonitorRecord> load_monitor(const std::string& fingerprint,
                                             const std::string& alias, std::uint64_t version,
                                             bool with_units) override {
-    Lease c(*this);
+    Lease c(*this, ReadKind::kScan);
     Transaction tx(*c, Transaction::Kind::kRead);
     return sqlite::load_monitor(*c, fingerprint, alias, version, with_units);
   }
@@ -736,29 +743,31 @@ class SqliteStore final : public ResidualStore {
     }
   }
 
-  // A read connection borrowed from the pool for one call.
+  // A read connection of `kind` borrowed from its pool for one call.
   class Lease {
    public:
-    explicit Lease(SqliteStore& store) : store_(store) {
+    explicit Lease(SqliteStore& store, ReadKind kind = ReadKind::kLookup)
+        : store_(store), pool_(kind == ReadKind::kScan ? store.scan_pool_ : store.lookup_pool_) {
       std::lock_guard lock(store_.pool_mutex_);
-      if (!store_.pool_.empty()) {
-        c_ = std::move(store_.pool_.back());
-        store_.pool_.pop_back();
+      if (!pool_.empty()) {
+        c_ = std::move(pool_.back());
+        pool_.pop_back();
       }
       if (!c_) {
         c_ = std::make_unique<Connection>(store_.path_, store_.busy_timeout_ms_);
-        configure_reader(*c_);
+        configure_reader(*c_, kind);
       }
     }
     ~Lease() {
       std::lock_guard lock(store_.pool_mutex_);
-      store_.pool_.push_back(std::move(c_));
+      pool_.push_back(std::move(c_));
     }
     Connection& operator*() { return *c_; }
     Connection* operator->() { return c_.get(); }
 
    private:
     SqliteStore& store_;
+    std::vector<std::unique_ptr<Connection>>& pool_;
     std::unique_ptr<Connection> c_;
   };
 
@@ -927,7 +936,7 @@ class SqliteStore final : public ResidualStore {
   Connection writer_;
   std::unique_ptr<sqlite::Checkpointer> checkpointer_;  // after writer_: removed before it
   std::mutex pool_mutex_;
-  std::vector<std::unique_ptr<Connection>> pool_;
+  std::vector<std::unique_ptr<Connection>> lookup_pool_, scan_pool_;  // by ReadKind
   std::mutex queue_mutex_;  // the group-commit queue
   std::condition_variable queue_cv_;
   std::vector<PendingBatch*> queue_;
