@@ -216,9 +216,11 @@ TEST_P(MonitorTest, LaterPassesReadOnlyNewAndPendingSessions) {
   EXPECT_EQ(monitor.sessions_read(), 40u) << "the calibration sessions are before the freeze";
   now_ += 11'000;
   EXPECT_EQ(monitor.run_pass(), 40u);
+  EXPECT_EQ(monitor.sessions_held(), 40u) << "a pass may read them again for a minute";
   now_ += 61'000;
   EXPECT_EQ(monitor.run_pass(), 0u);
   EXPECT_EQ(monitor.sessions_read(), 0u) << "the 40 taken sessions are not read again";
+  EXPECT_EQ(monitor.sessions_held(), 0u) << "so they are not held either";
 
   add_sessions(*store_, "later", 0, 3, 1, 4);
   std::mt19937_64 rng(5);
@@ -239,6 +241,17 @@ TEST_P(MonitorTest, LaterPassesReadOnlyNewAndPendingSessions) {
   now_ += 61'000;
   EXPECT_EQ(monitor.run_pass(), 0u);
   EXPECT_EQ(monitor.sessions_read(), 0u);
+  EXPECT_EQ(monitor.sessions_held(), 0u);
+
+  // Another replica (or a restart) loads the record: it reads every session for a minute and
+  // holds the record's units by name until then.
+  CoverageMonitor other(*store_, quiet_config(), clock());
+  EXPECT_EQ(other.run_pass(), 0u);
+  EXPECT_EQ(other.sessions_read(), 43u);
+  EXPECT_EQ(other.sessions_held(), 43u);
+  now_ += 61'000;
+  EXPECT_EQ(other.run_pass(), 0u) << "no unit taken twice";
+  EXPECT_EQ(other.sessions_held(), 0u);
 
   const std::optional<MonitorRecord> record = store_->load_monitor(kFp, "production", 1, true);
   ASSERT_EQ(record->units.size(), 43u);

@@ -137,6 +137,12 @@ std::size_t CoverageMonitor::run_pass() {
   return taken;
 }
 
+std::size_t CoverageMonitor::sessions_held() const {
+  std::size_t held = 0;
+  for (const auto& [key, f] : followers_) held += f.taken_before_load.size() + f.taken_ids.size();
+  return held;
+}
+
 bool CoverageMonitor::load(Follower& f, const std::string& fingerprint, const std::string& alias,
                            std::uint64_t version) {
   f = Follower{};
@@ -175,10 +181,10 @@ bool CoverageMonitor::load(Follower& f, const std::string& fingerprint, const st
   added.reserve(record->units.size());
   for (const MonitorUnit& u : record->units) {
     added.push_back(u.unit_score);
-    f.taken.push_back(u.session);
+    f.taken_before_load.push_back(u.session);
   }
   f.martingale->restore(added, f.state.capital);
-  std::sort(f.taken.begin(), f.taken.end());
+  std::sort(f.taken_before_load.begin(), f.taken_before_load.end());
   const std::size_t keep = std::min<std::size_t>(record->units.size(), config_.canary_sessions);
   f.recent.assign(record->units.end() - static_cast<std::ptrdiff_t>(keep), record->units.end());
   record->units.clear();
@@ -200,6 +206,11 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   const std::uint64_t after = !f.marks.empty() && f.marks.front().first <= now - kLateCommitMarginMs
                                   ? f.marks.front().second
                                   : 0;
+  if (after > 0) {
+    // Every session taken before the load existed at the mark's pass, after the load.
+    std::vector<std::string>().swap(f.taken_before_load);
+    f.taken_ids.erase(f.taken_ids.begin(), f.taken_ids.upper_bound(after));
+  }
   std::vector<std::uint64_t> pending_ids;
   pending_ids.reserve(f.pending.size());
   for (const auto& [id, p] : f.pending) pending_ids.push_back(id);
@@ -217,7 +228,10 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   std::map<std::uint64_t, Follower::Pending> pending;
   for (std::size_t i = 0; i < read.ids.size(); ++i) {
     const std::string& session = read.sessions[i];
-    if (contains(f.taken, session) || contains(f.calibration_sessions, session)) continue;
+    if (f.taken_ids.contains(read.ids[i]) || contains(f.taken_before_load, session) ||
+        contains(f.calibration_sessions, session)) {
+      continue;
+    }
     const SessionSummary& summary = read.summaries[i];
     const auto was = f.pending.find(read.ids[i]);
     const bool changed = was == f.pending.end() || was->second.summary.windows != summary.windows;
@@ -290,15 +304,11 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   f.record = std::move(saved);
   f.state = std::move(next);
   *f.martingale = std::move(martingale);
-  const std::size_t had = f.taken.size();
-  for (const MonitorUnit& u : units) {
-    f.taken.push_back(u.session);
-    f.recent.push_back(u);
+  for (const MonitorUnit& u : units) f.recent.push_back(u);
+  for (const std::uint64_t id : unit_ids) {
+    f.pending.erase(id);
+    f.taken_ids.insert(id);
   }
-  for (const std::uint64_t id : unit_ids) f.pending.erase(id);
-  std::sort(f.taken.begin() + static_cast<std::ptrdiff_t>(had), f.taken.end());
-  std::inplace_merge(f.taken.begin(), f.taken.begin() + static_cast<std::ptrdiff_t>(had),
-                     f.taken.end());
   if (f.recent.size() > config_.canary_sessions) {
     f.recent.erase(f.recent.begin(),
                    f.recent.end() - static_cast<std::ptrdiff_t>(config_.canary_sessions));

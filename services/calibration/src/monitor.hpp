@@ -19,6 +19,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,12 @@ class CoverageMonitor {
   // freeze (the first passes after a version is followed read those).
   std::size_t sessions_read() const { return sessions_read_; }
 
+  // The taken sessions this replica holds so as not to take them again, over every follower: a
+  // pass re-reads only the last minute's sessions and its pending ones, so it holds the units
+  // of a loaded record until its first pass past a minute, and the ones it takes for about a
+  // minute, not every unit since the freeze.
+  std::size_t sessions_held() const;
+
  private:
   struct Follower {
     std::uint64_t version = 0;
@@ -80,8 +87,12 @@ class CoverageMonitor {
     MonitorState state;
     std::optional<ConformalTestMartingale> martingale;
     std::vector<std::string> calibration_sessions;  // ascending
-    std::vector<std::string> taken;                 // ascending
-    std::vector<MonitorUnit> recent;                // the last canary_sessions units, in order
+    // Taken sessions a pass may read again: the record's, by name, until a pass reads above a
+    // mark (their ids are at or below it); those taken since, by id, until the mark is past
+    // them.
+    std::vector<std::string> taken_before_load;  // ascending
+    std::set<std::uint64_t> taken_ids;
+    std::vector<MonitorUnit> recent;  // the last canary_sessions units, in order
     // Sessions not yet taken, by store id: their summary as last read, and since when its
     // window count has not changed.
     struct Pending {
