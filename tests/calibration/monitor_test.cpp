@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -21,6 +22,7 @@
 #include "freeze.hpp"
 #include "http_scrape.hpp"
 #include "postgres_server.hpp"
+#include "retention.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration {
@@ -261,6 +263,26 @@ TEST_P(MonitorTest, LaterPassesReadOnlyNewAndPendingSessions) {
   const std::optional<MonitorView> view = read_monitor(*store_, kFp, "production");
   ASSERT_TRUE(view);
   EXPECT_EQ(view->state.windows, store_->list_windows(kFp, kStat, taken).windows.size());
+}
+
+// Sessions whose windows retention removed before they were taken are never units: once seen
+// so, they are not pending, so passes a minute later read nothing.
+TEST_P(MonitorTest, PendingSessionsWhoseWindowsWereRetiredAreDropped) {
+  freeze_production(*store_);
+  add_sessions(*store_, "new", 0, 5, 1, 3);
+  CoverageMonitor monitor(*store_, quiet_config(), clock());
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 5u);
+  const std::int64_t today = utc_day(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                         std::chrono::system_clock::now().time_since_epoch())
+                                         .count());
+  ASSERT_GE(store_->retire_windows_before(today + 1).sessions, 5u);  // and the calibration's
+  now_ += 11'000;
+  EXPECT_EQ(monitor.run_pass(), 0u) << "no windows, no unit";
+  now_ += 61'000;
+  EXPECT_EQ(monitor.run_pass(), 0u);
+  EXPECT_EQ(monitor.sessions_read(), 0u) << "the retired sessions are not pending";
+  EXPECT_EQ(read_monitor(*store_, kFp, "production")->state.units, 0u);
 }
 
 // Residuals tripled after the freeze: the alarm comes, a candidate is frozen from the latest

@@ -263,11 +263,14 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   std::vector<MonitorUnit> units;
   bool newly_alarmed = false;
   const double log_threshold = std::log(alarm_threshold(next.delta));
-  std::vector<std::uint64_t> unit_ids;
+  std::vector<std::uint64_t> unit_ids, retired;
   for (const auto& [id, p] : settled) {
     const std::string& session = p->session;
     const auto at = std::lower_bound(windows.sessions.begin(), windows.sessions.end(), session);
-    if (at == windows.sessions.end() || *at != session) continue;  // retired: no windows
+    if (at == windows.sessions.end() || *at != session) {
+      retired.push_back(id);  // its windows are gone: never a unit
+      continue;
+    }
     const double score = p->summary.unit_score;
     martingale.update(score, tie_breaker(fingerprint, alias, version, session));
     ++next.units;
@@ -290,6 +293,7 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
     e.certified_windows += m.certificate_rate.successes;
     e.falsely_certified_units += m.false_certification.successes;
   }
+  for (const std::uint64_t id : retired) f.pending.erase(id);
   if (units.empty()) return 0;
   next.capital = martingale.capital();
 
