@@ -211,11 +211,6 @@ VersionInfo read_version_row(const Result& r, int row) {
   return v;
 }
 
-// The columns every window query starts with, in the order read_window reads them.
-constexpr std::string_view kWindowColumns =
-    "SELECT session, window_index, plan_time_margin, realized_certified_margin, "
-    "realized_distance";
-
 // Rows fetched per round trip of a window cursor: bounded memory for a freeze over millions
 // of windows, few round trips.
 constexpr int kFetchRows = 20000;
@@ -299,29 +294,23 @@ class PostgresStore final : public ResidualStore {
     Lease c(*this);
     Transaction tx(*c, kRead);
     WindowSet out;
-    const std::string where = " FROM residuals WHERE fingerprint = $1 AND statistic = $2 ";
     if (const auto* list = std::get_if<SessionList>(&selection)) {
       ArrayParam names(postgres::kText, list->sessions.size());
       for (const std::string& s : list->sessions) names.add(std::string_view(s));
       listed_windows(*c, fingerprint, statistic, std::move(names), out);
     } else if (const auto* tag = std::get_if<TagSelection>(&selection)) {
       // A session is kept when any of its windows carries the tag. Column names cannot be
-      // bound; the key picks one of two fixed statements.
-      const std::string column = tag->key == "city" ? ", city" : ", site";
+      // bound; the key picks one of two fixed columns.
+      const std::string_view column = tag->key == "city" ? ", w.city" : ", w.site";
       scan(
-          *c, std::string(kWindowColumns) + column + where + "ORDER BY session, window_index",
-          Params().text(fingerprint).text(statistic),
+          *c, fingerprint, statistic, column,
           [&](const Result& r, int row) { return r.text(row, 5) == tag->value; }, nullptr, out);
     } else if (const auto* range = std::get_if<TimeRange>(&selection)) {
       // A session is kept when all its windows' plan times fall in [start, end).
-      scan(*c,
-           std::string(kWindowColumns) + ", plan_time" + where + "ORDER BY session, window_index",
-           Params().text(fingerprint).text(statistic), nullptr, range, out);
+      scan(*c, fingerprint, statistic, ", w.plan_time", nullptr, range, out);
     } else {
       scan(
-          *c, std::string(kWindowColumns) + where + "ORDER BY session, window_index",
-          Params().text(fingerprint).text(statistic), [](const Result&, int) { return true; },
-          nullptr, out);
+          *c, fingerprint, statistic, "", [](const Result&, int) { return true; }, nullptr, out);
     }
     tx.commit();
     return out;
@@ -642,46 +631,92 @@ class PostgresStore final : public ResidualStore {
     c.run("CLOSE clearcert_windows");
   }
 
-  // Streams the windows of `sql` (ordered by session, then window) through a cursor and
-  // keeps the sessions that pass: `any` keeps a session when it holds for one of its rows;
-  // `range` keeps it when every row's plan time (column 5) falls in [start, end).
-  using RowTest = std::function<bool(const Result&, int)>;
-  static void scan(Connection& c, const std::string& sql, const Params& params, const RowTest& any,
-                   const TimeRange* range, WindowSet& out) {
-    std::string session;
-    std::vector<StoredWindow> windows;  // the current session's
-    bool kept = false;
-    double earliest = std::numeric_limits<double>::infinity();
-    double latest = -std::numeric_limits<double>::infinity();
-    auto flush = [&] {
-      if (range) kept = earliest >= range->start && latest < range->end;
-      if (kept && !windows.empty()) {
-        for (StoredWindow& w : windows) w.unit = out.sessions.size();
-        out.windows.insert(out.windows.end(), windows.begin(), windows.end());
-        out.sessions.push_back(std::move(session));
-      }
-      windows.clear();
-      kept = false;
-      earliest = std::numeric_limits<double>::infinity();
-      latest = -std::numeric_limits<double>::infinity();
-    };
-    for_each_row(c, sql, params, [&](const Result& r, int i) {
-      const std::string_view name = r.text(i, 0);
-      if (windows.empty() || name != session) {
-        if (!windows.empty()) flush();
-        session.assign(name);
-      }
-      windows.push_back({0, static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
-                         r.float8(i, 3), r.float8(i, 4)});
-      if (range) {
-        const double t = r.float8(i, 5);
-        earliest = std::min(earliest, t);
-        latest = std::max(latest, t);
-      } else if (!kept && any(r, i)) {
-        kept = true;
-      }
+  // Sessions read as (id, session), in name order (byte order: the "C" collation of the key),
+  // and each id's place in it.
+  struct SessionsByName {
+    std::vector<std::pair<std::string_view, std::int64_t>> names;  // (session, id)
+    std::unordered_map<std::int64_t, std::size_t> rank;
+  };
+  static SessionsByName by_name(const Result& found) {
+    SessionsByName out;
+    out.names.reserve(static_cast<std::size_t>(found.rows()));
+    for (int i = 0; i < found.rows(); ++i) {
+      out.names.emplace_back(found.text(i, 1), found.int64(i, 0));
+    }
+    std::sort(out.names.begin(), out.names.end());
+    out.rank.reserve(out.names.size());
+    for (std::size_t u = 0; u < out.names.size(); ++u) out.rank.emplace(out.names[u].second, u);
+    return out;
+  }
+
+  // `windows`, each unit its session's place in `sessions`, in (session, window) order into
+  // `out`, units numbered anew over the sessions that have windows.
+  static void put_in_name_order(std::vector<StoredWindow> windows, const SessionsByName& sessions,
+                                WindowSet& out) {
+    std::sort(windows.begin(), windows.end(), [](const StoredWindow& a, const StoredWindow& b) {
+      return std::tie(a.unit, a.window) < std::tie(b.unit, b.window);
     });
-    if (!windows.empty()) flush();
+    std::size_t previous = sessions.names.size();
+    for (StoredWindow& w : windows) {
+      if (w.unit != previous) {
+        previous = w.unit;
+        out.sessions.emplace_back(sessions.names[w.unit].first);
+      }
+      w.unit = out.sessions.size() - 1;
+    }
+    out.windows = std::move(windows);
+  }
+
+  // The windows of the fingerprint's sessions that pass, with `extra` (a column of
+  // residual_windows w) after the five: `any` keeps a session when it holds for one of its
+  // rows; `range` keeps it when every row's plan time (column 5) falls in [start, end). The
+  // server returns them in no order, and they are put in name order here: ordered by name it
+  // sorted them on disk, 2.2 s for 2·10^6 windows (docs/benchmarks.md, "A fingerprint's
+  // windows on PostgreSQL").
+  using RowTest = std::function<bool(const Result&, int)>;
+  static void scan(Connection& c, const std::string& fingerprint, const std::string& statistic,
+                   std::string_view extra, const RowTest& any, const TimeRange* range,
+                   WindowSet& out) {
+    const Params params = Params().text(fingerprint).text(statistic);
+    // One snapshot (kRead): every window read below belongs to one of these sessions.
+    const Result found = c.exec(
+        "SELECT id, session FROM session_summaries WHERE fingerprint = $1 AND statistic = $2",
+        params);
+    const SessionsByName sessions = by_name(found);
+    const std::size_t n = sessions.names.size();
+    std::vector<char> kept(n, 0);
+    std::vector<double> earliest, latest;
+    if (range) {
+      earliest.assign(n, std::numeric_limits<double>::infinity());
+      latest.assign(n, -std::numeric_limits<double>::infinity());
+    }
+    std::vector<StoredWindow> windows;
+    for_each_row(
+        c,
+        "SELECT w.session_id, w.window_index, w.plan_time_margin, w.realized_certified_margin, "
+        "w.realized_distance" +
+            std::string(extra) +
+            " FROM residual_windows w JOIN session_summaries s ON s.id = w.session_id "
+            "WHERE s.fingerprint = $1 AND s.statistic = $2",
+        params, [&](const Result& r, int i) {
+          const std::size_t u = sessions.rank.at(r.int64(i, 0));
+          windows.push_back({u, static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
+                             r.float8(i, 3), r.float8(i, 4)});
+          if (range) {
+            const double t = r.float8(i, 5);
+            earliest[u] = std::min(earliest[u], t);
+            latest[u] = std::max(latest[u], t);
+          } else if (!kept[u] && any(r, i)) {
+            kept[u] = 1;
+          }
+        });
+    if (range) {
+      for (std::size_t u = 0; u < n; ++u) {
+        kept[u] = earliest[u] >= range->start && latest[u] < range->end ? 1 : 0;
+      }
+    }
+    std::erase_if(windows, [&](const StoredWindow& w) { return !kept[w.unit]; });
+    put_in_name_order(std::move(windows), sessions, out);
   }
 
   // The windows of the listed sessions that have windows: the sessions' ids by name, then
@@ -695,39 +730,19 @@ class PostgresStore final : public ResidualStore {
         "SELECT id, session FROM session_summaries WHERE fingerprint = $1 AND statistic = $2 "
         "AND session = ANY ($3)",
         Params().text(fingerprint).text(statistic).array(postgres::kTextArray, std::move(names)));
-    std::vector<std::pair<std::string_view, std::int64_t>> by_name;  // (session, id)
-    by_name.reserve(static_cast<std::size_t>(found.rows()));
-    for (int i = 0; i < found.rows(); ++i) {
-      by_name.emplace_back(found.text(i, 1), found.int64(i, 0));
-    }
-    // Byte order: the "C" collation of the key.
-    std::sort(by_name.begin(), by_name.end());
-    std::unordered_map<std::int64_t, std::size_t> rank;  // id -> place in name order
-    ArrayParam ids(postgres::kInt8, by_name.size());
-    for (std::size_t u = 0; u < by_name.size(); ++u) {
-      rank.emplace(by_name[u].second, u);
-      ids.add(by_name[u].second);
-    }
+    const SessionsByName sessions = by_name(found);
+    ArrayParam ids(postgres::kInt8, sessions.names.size());
+    for (const auto& [name, id] : sessions.names) ids.add(id);
     std::vector<StoredWindow> windows;
-    for_each_row(
-        c,
-        "SELECT session_id, window_index, plan_time_margin, realized_certified_margin, "
-        "realized_distance FROM residual_windows WHERE session_id = ANY ($1)",
-        Params().array(postgres::kInt8Array, std::move(ids)), [&](const Result& r, int i) {
-          windows.push_back({rank.at(r.int64(i, 0)), static_cast<std::uint32_t>(r.int64(i, 1)),
-                             r.float8(i, 2), r.float8(i, 3), r.float8(i, 4)});
-        });
-    std::sort(windows.begin(), windows.end(), [](const StoredWindow& a, const StoredWindow& b) {
-      return std::tie(a.unit, a.window) < std::tie(b.unit, b.window);
-    });
-    // Units numbered anew over the sessions that have windows (a retired session has none).
-    for (StoredWindow& w : windows) {
-      if (out.sessions.empty() || out.sessions.back() != by_name[w.unit].first) {
-        out.sessions.emplace_back(by_name[w.unit].first);
-      }
-      w.unit = out.sessions.size() - 1;
-    }
-    out.windows = std::move(windows);
+    for_each_row(c,
+                 "SELECT session_id, window_index, plan_time_margin, realized_certified_margin, "
+                 "realized_distance FROM residual_windows WHERE session_id = ANY ($1)",
+                 Params().array(postgres::kInt8Array, std::move(ids)), [&](const Result& r, int i) {
+                   windows.push_back({sessions.rank.at(r.int64(i, 0)),
+                                      static_cast<std::uint32_t>(r.int64(i, 1)), r.float8(i, 2),
+                                      r.float8(i, 3), r.float8(i, 4)});
+                 });
+    put_in_name_order(std::move(windows), sessions, out);  // a retired session has none
   }
 
   static VersionInfo with_quantiles(Connection& c, VersionInfo v) {
