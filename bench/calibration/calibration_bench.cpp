@@ -287,7 +287,8 @@ int main(int argc, char** argv) {
   std::size_t scan_windows = 2'000'000;
   int scan_rounds = 10;
   app.add_option("--scan-windows", scan_windows,
-                 "windows EvaluateVersion reads before a timed GetCalibration (2b.; 0 skips)")
+                 "windows EvaluateVersion reads before a timed GetCalibration, in sessions of 10 "
+                 "(2b.; under 10 skips)")
       ->capture_default_str();
   app.add_option("--scan-rounds", scan_rounds, "rounds of (2b.)")->capture_default_str();
   std::size_t freeze_sessions = 1000;
@@ -340,7 +341,7 @@ int main(int argc, char** argv) {
       cal::Client client = client_of(server.port());
       cal::bench::print_get_calibration_latency(client, gets);
     }
-    if (scan_windows > 0 && scan_rounds > 0) {
+    if (scan_windows >= 10 && scan_rounds > 0) {  // a session to freeze on, at least
       print_lookups_after_scans(dir / "scan", scan_windows, scan_rounds);
     }
 
