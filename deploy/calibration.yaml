@@ -1,6 +1,8 @@
 # clearcert-calibration configuration (docs/calibration-service.md).
 #   clearcert-calibration --config deploy/calibration.yaml
 # Relative paths are resolved against this file's directory.
+# Every key is checked: a key this file does not document, a key set twice or a section written
+# as a single value stops the server with an error naming it (exit 2).
 
 # host:port to listen on; port 0 picks an ephemeral port (see --port-file).
 listen: "0.0.0.0:50051"
@@ -70,4 +72,4 @@ monitor:
   canary_sessions: 0     # > 0: on an alarm, freeze a candidate from the latest N units -> canary
 
 log:
-  level: info  # trace, debug, info, warn, error
+  level: info  # trace, debug, info, warn, error, critical or off; another name is an error

@@ -74,7 +74,7 @@ cat >"$work/calibration.yaml" <<YAML
 listen: 127.0.0.1:0
 database: $work/calibration.sqlite
 insecure: true
-log_level: warn
+log: {level: warn}
 tokens:
   - {name: demo-vehicle, role: vehicle, sha256: $(sha "$vehicle_token")}
   - {name: demo-operator, role: operator, sha256: $(sha "$operator_token")}

@@ -63,7 +63,8 @@ target_include_directories(clearcert_calibration_service
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(clearcert_calibration_service
   PUBLIC clearcert::core Threads::Threads
-  PRIVATE clearcert_calibration_client clearcert_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PRIVATE clearcert_calibration_client clearcert_config clearcert_proto gRPC::grpc++
+          gRPC::grpc++_reflection
           SQLite::SQLite3 PostgreSQL::PostgreSQL yaml-cpp spdlog::spdlog OpenSSL::Crypto
           nlohmann_json::nlohmann_json
           prometheus-cpp::pull Boost::headers)

@@ -33,7 +33,8 @@ target_compile_options(clearcert_evaluator PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(clearcert_evaluator
   PUBLIC clearcert::core clearcert_evaluator_wire clearcert_calibration_client
-  PRIVATE SQLite::SQLite3 yaml-cpp spdlog::spdlog Threads::Threads prometheus-cpp::pull)
+  PRIVATE clearcert_config SQLite::SQLite3 yaml-cpp spdlog::spdlog Threads::Threads
+          prometheus-cpp::pull)
 
 add_executable(clearcert-evaluator src/evaluator_main.cpp)
 target_compile_options(clearcert-evaluator PRIVATE ${CLEARCERT_WARNINGS})

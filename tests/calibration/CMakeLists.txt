@@ -30,6 +30,7 @@ target_compile_definitions(calibration_watch_test PRIVATE
 add_dependencies(calibration_watch_test clearcert-calibration)
 clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp
                    LIBS ${_calib_libs})
+clearcert_add_test(NAME calibration_config_test SOURCES config_test.cpp LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp
                    LIBS ${_calib_libs})

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "clearcert/calibration/address_list.hpp"
+#include "clearcert/config/yaml_section.hpp"
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
 #include "clearcert/fingerprint.hpp"
@@ -19,64 +20,8 @@
 namespace clearcert::evaluator {
 namespace {
 
-// A mapping whose keys must all be known: reading through it records every key used, and
-// finish() rejects the rest, so a typo in the YAML is an error and not a silent default.
-// A default-constructed YAML::Node is a defined null, so "absent" is tested explicitly.
-bool present(const YAML::Node& n) { return n.IsDefined() && !n.IsNull(); }
-
-class Section {
- public:
-  Section(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
-    require(!present(node_) || node_.IsMap(), path_.empty() ? "config" : path_,
-            "must be a mapping");
-  }
-
-  template <typename T>
-  void read(const char* key, T& out) {
-    const YAML::Node value = lookup(key);
-    if (!present(value)) return;
-    try {
-      out = value.as<T>();
-    } catch (const YAML::Exception&) {
-      throw InvalidArgument(field(key), "has the wrong type");
-    }
-  }
-
-  void read_path(const char* key, std::filesystem::path& out, const std::filesystem::path& base) {
-    std::string text;
-    read(key, text);
-    if (text.empty()) return;
-    const std::filesystem::path p(text);
-    out = p.is_absolute() ? p : base / p;
-  }
-
-  Section section(const char* key) { return Section(lookup(key), field(key)); }
-
-  YAML::Node lookup(const char* key) {
-    used_.insert(key);
-    // Through a const node: the non-const operator[] would insert the key as null.
-    const YAML::Node& node = node_;
-    if (!present(node)) return YAML::Node();
-    return node[key];
-  }
-
-  std::string field(const char* key) const {
-    return (path_.empty() ? std::string("config.") : path_ + ".") + key;
-  }
-
-  void finish() const {
-    if (!present(node_)) return;
-    for (const auto& item : node_) {
-      const auto key = item.first.as<std::string>();
-      require(used_.count(key) != 0, field(key.c_str()), "is not a known setting");
-    }
-  }
-
- private:
-  YAML::Node node_;
-  std::string path_;
-  std::set<std::string> used_;
-};
+using config::present;
+using Section = config::YamlSection;
 
 void read_pipeline(Section s, PipelineSettings& out) {
   const YAML::Node statistics = s.lookup("statistics");
@@ -110,15 +55,10 @@ void read_pipeline(Section s, PipelineSettings& out) {
 }  // namespace
 
 EvaluatorConfig load_config(const std::filesystem::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::Exception& e) {
-    throw InvalidArgument("config", file.string() + ": " + e.what());
-  }
+  const YAML::Node root = config::load_yaml_file(file);
   const std::filesystem::path base = file.parent_path();
   EvaluatorConfig c;
-  Section top(root, "");
+  Section top(root, "config");
   top.read("log_level", c.log_level);
   top.read("metrics_listen", c.metrics_listen);
   read_pipeline(top.section("pipeline"), c.pipeline);
@@ -189,6 +129,7 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
 }
 
 void validate(const EvaluatorConfig& c) {
+  config::validate_log_level(c.log_level, "config.log_level");
   require(!c.pipeline.statistics.empty(), "config.pipeline.statistics", "must not be empty");
   std::set<std::string> names;
   for (const auto& s : c.pipeline.statistics) {
