@@ -1,11 +1,13 @@
 // Online backup (SQLite's backup API) of a live database under ingest: the copy is a
 // consistent snapshot — integrity_check ok, whole batches only — and serves as a restore.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <atomic>
 #include <thread>
 
 #include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/error.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration::testing {
@@ -41,6 +43,32 @@ TEST(CalibrationBackup, OnlineBackupUnderIngestIsAConsistentRestorableSnapshot) 
   const VersionInfo v =
       op.freeze_version({"backupfingerpr01", "nominal", {0.1}, AllSessions{}, ""});
   EXPECT_EQ(v.windows, static_cast<std::uint64_t>(rows));
+}
+
+TEST(CalibrationBackup, ABackupOfWhatIsNotAStoreIsAnErrorAndWritesNothing) {
+  TempDir dir;
+  const auto copy = dir.path() / "backup.db";
+  const auto error_of = [&](const std::filesystem::path& database) {
+    try {
+      backup_sqlite_database(database, copy);
+    } catch (const InvalidArgument& e) {
+      EXPECT_EQ(e.field(), "database");
+      return e.reason();
+    }
+    return std::string("backed up");
+  };
+  // A misspelled path was created empty and its empty backup reported as done.
+  const auto missing = dir.path() / "calibraton.db";
+  EXPECT_EQ(error_of(missing), missing.string() + " does not exist: nothing to back up");
+  EXPECT_FALSE(std::filesystem::exists(missing));
+  const auto other = dir.path() / "other.db";
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(other.c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "CREATE TABLE t (x)", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(h);
+  EXPECT_EQ(error_of(other), other.string() + " is not a calibration store");
+  EXPECT_FALSE(std::filesystem::exists(copy));
+  EXPECT_FALSE(std::filesystem::exists(copy.string() + ".partial"));
 }
 
 }  // namespace

@@ -33,6 +33,11 @@ TEST(CalibrationListen, AnOutOfRangeOrMalformedPortIsAConfigurationError) {
   EXPECT_NE(listen_error("127.0.0.1"), "");
   EXPECT_NE(listen_error("127.0.0.1:-1"), "");
   EXPECT_NE(listen_error("127.0.0.1:1234567"), "");
+  // An IPv6 address without brackets: "::1" was served as [::1]:443.
+  EXPECT_EQ(listen_error("::1"), "\":\" is not a host: write IPv6 as [ADDRESS]:PORT, got \"::1\"");
+  EXPECT_NE(listen_error("::1:50051"), "");
+  EXPECT_NE(listen_error("[::1:50051"), "");
+  EXPECT_NE(listen_error("[]:50051"), "");
   for (const char* good : {"127.0.0.1:0", "0.0.0.0:65535", "[::1]:50051", "localhost:50051",
                            "unix:/run/clearcert/calibration.sock"}) {
     EXPECT_EQ(listen_error(good), "") << good;

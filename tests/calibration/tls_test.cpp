@@ -63,6 +63,36 @@ TEST(CalibrationTls, CertificatesAndTokens) {
   EXPECT_EQ(sql_int(config.database, "SELECT count(*) FROM residuals"), 6);
 }
 
+TEST(CalibrationTls, ABadCertificateOrKeyNamesTheSettingBeforeAnythingStarts) {
+  TempDir dir;
+  make_certs(dir.path() / "certs");
+  make_certs(dir.path() / "other");
+  std::ofstream(dir.path() / "garbage.pem") << "not a certificate\n";
+  const auto start_error = [&](const std::string& certificate, const std::string& key) {
+    ServerConfig config = test_config(dir.path());
+    config.insecure = false;
+    config.tls_certificate = dir.path() / certificate;
+    config.tls_key = dir.path() / key;
+    try {
+      CalibrationServer server(config);
+    } catch (const InvalidArgument& e) {
+      EXPECT_FALSE(std::filesystem::exists(config.database)) << "the store was opened";
+      return std::string(e.what());
+    }
+    return std::string("started");
+  };
+  // gRPC failed these only at BuildAndStart, reported as a port in use.
+  const std::string p = dir.path().string() + "/";
+  EXPECT_EQ(start_error("garbage.pem", "certs/server.key"),
+            "tls.certificate: no PEM certificate in " + p + "garbage.pem");
+  EXPECT_EQ(start_error("certs/server.crt", "garbage.pem"),
+            "tls.key: no unencrypted PEM private key in " + p + "garbage.pem");
+  EXPECT_EQ(start_error("certs/server.crt", "certs/server.crt"),
+            "tls.key: no unencrypted PEM private key in " + p + "certs/server.crt");
+  EXPECT_EQ(start_error("certs/server.crt", "other/server.key"),
+            "tls.key: " + p + "other/server.key is not the key of " + p + "certs/server.crt");
+}
+
 TEST(CalibrationTls, ConfigRefusesPlaintextUnlessAskedFor) {
   TempDir dir;
   std::ofstream(dir.path() / "c.yaml") << "listen: 127.0.0.1:0\ndatabase: x.db\n";

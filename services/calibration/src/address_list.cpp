@@ -181,6 +181,17 @@ void check_listen_address(std::string_view listen, std::string_view field, bool 
                                  : "must be HOST:PORT or [IPv6]:PORT, got \"")
               .append(listen)
               .append("\""));
+  // An unbracketed IPv6 address is ambiguous: "::1" read as host ":" and port 1, and gRPC
+  // then served [::1]:443.
+  const std::string_view host = listen.substr(0, colon);
+  require(host.front() == '[' ? host.size() > 2 && host.back() == ']'
+                              : host.find_first_of(":[]") == std::string_view::npos,
+          at,
+          std::string(1, '"')
+              .append(host)
+              .append("\" is not a host: write IPv6 as [ADDRESS]:PORT, got \"")
+              .append(listen)
+              .append("\""));
   const std::string port(listen.substr(colon + 1));
   require(!port.empty() && port.size() <= 5 &&
               std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }),

@@ -11,6 +11,7 @@
 #include <csignal>
 #include <fstream>
 #include <iostream>
+#include <utility>
 
 #include "clearcert/calibration/config.hpp"
 #include "clearcert/calibration/migrate_store.hpp"
@@ -76,17 +77,36 @@ int main(int argc, char** argv) {
                    describe_database(config.database.string()), text);
       return 0;
     }
-    CalibrationServer server(config);
-    // Written then renamed, so a reader never sees a partial number; the metrics port first,
-    // so a reader that waits for --port-file finds both.
-    const auto write_port = [](const std::string& path, int port) {
-      if (path.empty()) return;
-      const std::string tmp = path + ".tmp";
-      std::ofstream(tmp) << port << "\n";
-      std::filesystem::rename(tmp, path);
+    if (!port_file.empty() && config.listen.starts_with("unix:")) {
+      throw clearcert::InvalidArgument(
+          "--port-file", "listen is a unix socket (" + config.listen + "): it has no port");
+    }
+    if (!metrics_port_file.empty() && config.metrics_listen.empty()) {
+      throw clearcert::InvalidArgument("--metrics-port-file", "metrics_listen is not set");
+    }
+    // Each port is written to PATH.tmp, then renamed, so a reader never sees a partial number.
+    // PATH.tmp is tried before the server starts: a file that cannot be written is an error
+    // with nothing served.
+    const auto temporary = [](const std::string& path, const char* option) {
+      std::ofstream out(path + ".tmp", std::ios::trunc);
+      if (!out) throw clearcert::InvalidArgument(option, "cannot write " + path + ".tmp");
+      return out;
     };
-    write_port(metrics_port_file, server.metrics_port());
-    write_port(port_file, server.port());
+    for (const auto& [path, option] : {std::pair{metrics_port_file, "--metrics-port-file"},
+                                       std::pair{port_file, "--port-file"}}) {
+      if (path.empty()) continue;
+      temporary(path, option).close();
+      std::filesystem::remove(path + ".tmp");
+    }
+    CalibrationServer server(config);
+    const auto write_port = [&](const std::string& path, const char* option, int port) {
+      if (path.empty()) return;
+      temporary(path, option) << port << "\n";
+      std::filesystem::rename(path + ".tmp", path);
+    };
+    // The metrics port first, so a reader that waits for --port-file finds both.
+    write_port(metrics_port_file, "--metrics-port-file", server.metrics_port());
+    write_port(port_file, "--port-file", server.port());
     int signal = 0;
     sigwait(&signals, &signal);
     spdlog::info("signal {}: shutting down", signal);

@@ -116,7 +116,9 @@ int CalibrationMetrics::serve(const std::string& listen) {
   exposer_->RegisterCollectable(registry_);
   const std::vector<int> ports = exposer_->GetListeningPorts();
   port_ = ports.empty() ? 0 : ports.front();
-  spdlog::info("metrics: serving http://{}/metrics (port {})", listen, port_);
+  // The URL with the port bound, not the configured one (port 0: ephemeral).
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  spdlog::info("metrics: serving http://{}:{}/metrics", host, port_);
   return port_;
 }
 

@@ -3,9 +3,13 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <openssl/err.h>
+#include <openssl/pem.h>
+#include <openssl/x509.h>
 #include <spdlog/spdlog.h>
 
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -30,14 +34,39 @@ std::string read_file(const std::filesystem::path& path, const std::string& fiel
   return s.str();
 }
 
+// gRPC finds a bad certificate or key only when it starts, and then fails as if the port
+// were taken: check the pair here, naming the setting.
+void check_key_pair(const std::string& certificate_pem, const std::string& key_pem,
+                    const ServerConfig& config) {
+  const auto bio = [](const std::string& pem) {
+    return std::unique_ptr<BIO, decltype(&BIO_free)>(
+        BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())), &BIO_free);
+  };
+  const auto cert_bio = bio(certificate_pem);
+  const std::unique_ptr<X509, decltype(&X509_free)> certificate(
+      PEM_read_bio_X509(cert_bio.get(), nullptr, nullptr, nullptr), &X509_free);
+  require(certificate != nullptr, "tls.certificate",
+          "no PEM certificate in " + config.tls_certificate.string());
+  const auto key_bio = bio(key_pem);
+  const std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(
+      PEM_read_bio_PrivateKey(key_bio.get(), nullptr, nullptr, nullptr), &EVP_PKEY_free);
+  require(key != nullptr, "tls.key",
+          "no unencrypted PEM private key in " + config.tls_key.string());
+  require(X509_check_private_key(certificate.get(), key.get()) == 1, "tls.key",
+          config.tls_key.string() + " is not the key of " + config.tls_certificate.string());
+  ERR_clear_error();
+}
+
 std::shared_ptr<grpc::ServerCredentials> credentials(const ServerConfig& config) {
   if (config.insecure) {
     spdlog::warn("plaintext gRPC (insecure: true) — for local development only");
     return grpc::InsecureServerCredentials();
   }
   grpc::SslServerCredentialsOptions ssl;
-  ssl.pem_key_cert_pairs.push_back(
-      {read_file(config.tls_key, "tls.key"), read_file(config.tls_certificate, "tls.certificate")});
+  std::string key = read_file(config.tls_key, "tls.key");
+  std::string certificate = read_file(config.tls_certificate, "tls.certificate");
+  check_key_pair(certificate, key, config);
+  ssl.pem_key_cert_pairs.push_back({std::move(key), std::move(certificate)});
   return grpc::SslServerCredentials(ssl);
 }
 
@@ -58,6 +87,7 @@ struct CalibrationServer::Impl {
 };
 
 CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::make_unique<Impl>()) {
+  const std::shared_ptr<grpc::ServerCredentials> server_credentials = credentials(config);
   StoreOptions store;
   store.password_file = config.database_password_file.string();
   store.connections = config.database_connections;
@@ -74,7 +104,7 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   // gRPC sets SO_REUSEPORT by default: a second server on a port already served would start
   // and the kernel would split connections between the two (and their databases).
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  builder.AddListeningPort(config.listen, credentials(config), &impl_->port);
+  builder.AddListeningPort(config.listen, server_credentials, &impl_->port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_message_bytes));
   builder.RegisterService(impl_->service.get());
   impl_->server = builder.BuildAndStart();
@@ -113,8 +143,12 @@ CalibrationServer::CalibrationServer(const ServerConfig& config) : impl_(std::ma
   impl_->stats_task = std::make_unique<PeriodicTask>(
       "store statistics", std::chrono::seconds(15),
       [store = impl_->store.get(), m = &impl_->metrics] { m->store_stats(store->stats()); });
-  spdlog::info("calibration service listening on port {} ({}), database {}", impl_->port,
+  const std::string where = config.listen.starts_with("unix:")
+                                ? config.listen  // gRPC reports port 1 for a socket
+                                : "port " + std::to_string(impl_->port);
+  spdlog::info("calibration service listening on {} ({}), database {}", where,
                config.insecure ? "plaintext" : "TLS", describe_database(config.database.string()));
+  if (config.tokens.empty()) spdlog::warn("no tokens configured: every call will be refused");
 }
 
 CalibrationServer::~CalibrationServer() { shutdown(); }

@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "clearcert/error.hpp"
 #include "retention.hpp"
 #include "session_codec.hpp"
 #include "sqlite/checkpointer.hpp"
@@ -287,7 +288,11 @@ class SqliteStore final : public ResidualStore {
         busy_timeout_ms_(static_cast<int>(options.busy_timeout.count())),
         clock_(options.clock_unix_ms ? options.clock_unix_ms : now_unix_ms),
         writer_(path_, busy_timeout_ms_) {
-    configure(writer_);
+    try {
+      configure(writer_);  // SQLite reads the file first here
+    } catch (const StoreError& e) {
+      throw StoreError(path_.string() + ": " + e.what());  // "file is not a database"
+    }
     migrate(writer_);
     // Each batch of a group runs in a savepoint, and SQLite keeps the first image of every
     // page a savepoint changes in a sub-journal. Past 64 KiB that journal spills to a
@@ -952,18 +957,30 @@ std::unique_ptr<ResidualStore> open_sqlite_store(const std::filesystem::path& da
 
 void backup_sqlite_database(const std::filesystem::path& database,
                             const std::filesystem::path& destination) {
+  // Opening a missing file would create it, and the backup of that empty database succeed.
+  require(std::filesystem::is_regular_file(database), "database",
+          database.string() + " does not exist: nothing to back up");
   Connection source(database, 5000);
-  Connection target(destination, 5000);
-  sqlite3_backup* backup = sqlite3_backup_init(target.handle(), "main", source.handle(), "main");
-  if (!backup) sqlite::fail(target.handle(), "backup_init");
-  // One step copies everything inside one read transaction: in WAL mode it does not block
-  // writers, and (unlike a copy in several steps) it cannot be restarted forever by them.
-  int rc;
-  while ((rc = sqlite3_backup_step(backup, -1)) == SQLITE_BUSY || rc == SQLITE_LOCKED) {
-    sqlite3_sleep(5);
+  require(schema_version(source) > 0, "database",
+          database.string() + " is not a calibration store");
+  // Into a file beside the destination, renamed once complete: a backup cut short is never
+  // taken for one.
+  const std::filesystem::path partial = destination.string() + ".partial";
+  std::filesystem::remove(partial);
+  {
+    Connection target(partial, 5000);
+    sqlite3_backup* backup = sqlite3_backup_init(target.handle(), "main", source.handle(), "main");
+    if (!backup) sqlite::fail(target.handle(), "backup_init");
+    // One step copies everything inside one read transaction: in WAL mode it does not block
+    // writers, and (unlike a copy in several steps) it cannot be restarted forever by them.
+    int rc;
+    while ((rc = sqlite3_backup_step(backup, -1)) == SQLITE_BUSY || rc == SQLITE_LOCKED) {
+      sqlite3_sleep(5);
+    }
+    sqlite3_backup_finish(backup);
+    if (rc != SQLITE_DONE) sqlite::fail(target.handle(), "backup_step");
   }
-  sqlite3_backup_finish(backup);
-  if (rc != SQLITE_DONE) sqlite::fail(target.handle(), "backup_step");
+  std::filesystem::rename(partial, destination);
 }
 
 int sqlite_schema_version() { return migrations().back().version; }
