@@ -39,12 +39,15 @@ struct Connection {
     o.insecure = insecure;
     o.tls_server_name = server_name;
     o.deadline = std::chrono::milliseconds(deadline_ms);
-    if (!insecure && !ca_file.empty()) {
+    if (!ca_file.empty()) {
       std::ifstream in(ca_file);
       require(in.good(), "--ca-cert", "cannot read " + ca_file);
       std::ostringstream pem;
       pem << in.rdbuf();
       o.root_certificate_pem = pem.str();
+      // gRPC takes any text and fails every call with an unrelated "empty address list".
+      require(o.root_certificate_pem.find("-----BEGIN CERTIFICATE-----") != std::string::npos,
+              "--ca-cert", ca_file + " holds no PEM certificate");
     }
     return cal::Client::connect(o);
   }
@@ -70,6 +73,8 @@ struct Selection {
   }
 
   cal::SessionSelection get() const {
+    require(split.empty() || !sessions_csv.empty(), "--split",
+            "selects a split of --sessions-from FILE, which is not given");
     const int given =
         !sessions.empty() + !sessions_csv.empty() + !tag.empty() + !time_range.empty();
     require(given <= 1, "selection",
@@ -98,6 +103,21 @@ struct Selection {
     return cal::AllSessions{};
   }
 };
+
+// A whole number of at least `min`. CLI11 reads "-1" into an unsigned option as 2^64 - 1,
+// and its own range check prints the bounds as 300-digit numbers.
+CLI::Validator at_least(std::uint64_t min) {
+  return CLI::Validator(
+      [min](const std::string& text) -> std::string {
+        std::uint64_t v = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (ec != std::errc() || end != text.data() + text.size() || v < min) {
+          return "must be a whole number of at least " + std::to_string(min) + ", not " + text;
+        }
+        return "";
+      },
+      "INT>=" + std::to_string(min));
+}
 
 std::string k_text(const std::optional<std::uint64_t>& k) {
   return k ? std::to_string(*k) : "none";
@@ -153,25 +173,31 @@ struct CalibOptions {
 };
 
 void submit(const CalibOptions& o) {
+  require(o.batch > 0, "--batch", "must be at least 1");
   std::ifstream in(o.csv);
   require(in.good(), "residuals.csv", "cannot read " + o.csv);
-  std::vector<cal::ResidualRecord> records =
-      cal::read_residuals_csv(in, {o.vehicle, o.city}).records;
-  std::size_t skipped = 0;
-  if (o.skip_non_finite) {
-    skipped = std::erase_if(records, [](const cal::ResidualRecord& r) {
-      return !std::isfinite(r.plan_time_margin) || !std::isfinite(r.realized_certified_margin) ||
-             !std::isfinite(r.realized_distance);
-    });
-  }
-  require(o.batch > 0, "--batch", "must be at least 1");
+  cal::ResidualsCsv csv = cal::read_residuals_csv(in, {o.vehicle, o.city});
+  const std::size_t skipped = o.skip_non_finite ? cal::erase_non_finite(csv) : 0;
+  // Every row is checked before the first batch goes: a bad row stores nothing of the file.
+  cal::validate_for_submit(csv);
+  const std::vector<cal::ResidualRecord>& records = csv.records;
   cal::Client client = o.connection.connect();
   cal::SubmitResult total;
   for (std::size_t i = 0; i < records.size(); i += o.batch) {
     const std::size_t n = std::min(o.batch, records.size() - i);
-    const cal::SubmitResult r = client.submit_residuals(std::span(records.data() + i, n));
-    total.stored += r.stored;
-    total.duplicates += r.duplicates;
+    try {
+      const cal::SubmitResult r = client.submit_residuals(std::span(records.data() + i, n));
+      total.stored += r.stored;
+      total.duplicates += r.duplicates;
+    } catch (const cal::RpcError& e) {
+      // Batches are all or nothing, and a repeated row is skipped as already stored.
+      throw cal::RpcError(
+          e.code(), e.message() + std::string(i == 0 ? "; nothing of the file was stored"
+                                                     : "; the rows before line " +
+                                                           std::to_string(csv.lines[i]) +
+                                                           " were stored, none from it on (running "
+                                                           "submit again sends the rest)"));
+    }
   }
   std::cout << "submitted " << records.size() << " records: stored " << total.stored
             << ", already stored " << total.duplicates;
@@ -187,8 +213,7 @@ void freeze(const CalibOptions& o) {
 
 void get(const CalibOptions& o) {
   cal::VersionRef ref = cal::Latest{};
-  require(o.version == 0 || o.alias.empty(), "--version", "give --version or --alias, not both");
-  if (o.version > 0) ref = o.version;
+  if (o.version > 0) ref = o.version;  // 0: not given (--version takes 1 and up)
   if (!o.alias.empty()) ref = cal::AliasName{o.alias};
   const cal::Calibration c =
       o.connection.connect().get_calibration(o.fingerprint, o.statistic, o.eta, ref);
@@ -374,12 +399,28 @@ void add_calib_command(CLI::App& app) {
       ->envname("CLEARCERT_CALIBRATION_ADDRESS")
       ->capture_default_str();
   calib->add_option("--token", c.token, "bearer token")->envname("CLEARCERT_TOKEN");
-  calib->add_option("--ca-cert", c.ca_file, "CA certificate (PEM) of the server's TLS certificate");
+  CLI::Option* ca = calib->add_option("--ca-cert", c.ca_file,
+                                      "CA certificate (PEM) of the server's TLS certificate");
   calib->add_option("--tls-server-name", c.server_name, "name to check in the server certificate");
-  calib->add_flag("--insecure", c.insecure, "plaintext, for a local development server only");
-  calib->add_option("--deadline-ms", c.deadline_ms, "per-call deadline")->capture_default_str();
+  calib->add_flag("--insecure", c.insecure, "plaintext, for a local development server only")
+      ->excludes(ca);
+  calib->add_option("--deadline-ms", c.deadline_ms, "per-call deadline")
+      ->check(at_least(1))
+      ->capture_default_str();
 
-  auto run = [o](void (*f)(const CalibOptions&)) { return [o, f] { f(*o); }; };
+  // The service's INVALID_ARGUMENT ("field: reason") is invalid input like the CLI's own: exit 2.
+  auto run = [o](void (*f)(const CalibOptions&)) {
+    return [o, f] {
+      try {
+        f(*o);
+      } catch (const cal::RpcError& e) {
+        if (e.code() != cal::StatusCode::kInvalidArgument) throw;
+        const std::size_t colon = e.message().find(": ");
+        if (colon == std::string::npos) throw InvalidArgument("request", e.message());
+        throw InvalidArgument(e.message().substr(0, colon), e.message().substr(colon + 2));
+      }
+    };
+  };
   auto fingerprint = [o](CLI::App* s) {
     s->add_option("--fingerprint", o->fingerprint, "pipeline fingerprint")->required();
   };
@@ -390,7 +431,9 @@ void add_calib_command(CLI::App& app) {
   s->add_option("--vehicle", o->vehicle, "vehicle id when the file has no vehicle column")
       ->capture_default_str();
   s->add_option("--city", o->city, "city tag when the file has no city column");
-  s->add_option("--batch", o->batch, "records per SubmitResiduals call")->capture_default_str();
+  s->add_option("--batch", o->batch, "records per SubmitResiduals call")
+      ->check(at_least(1))
+      ->capture_default_str();
   s->add_flag("--skip-non-finite", o->skip_non_finite,
               "drop rows with an infinite m_hat, realized_hc or d_star instead of failing");
   s->callback(run(submit));
@@ -407,8 +450,9 @@ void add_calib_command(CLI::App& app) {
   fingerprint(s);
   s->add_option("--statistic", o->statistic)->required();
   s->add_option("--eta", o->eta)->required();
-  s->add_option("--version", o->version, "version number (default: latest)");
-  s->add_option("--alias", o->alias, "alias, e.g. production");
+  CLI::Option* version = s->add_option("--version", o->version, "version number (default: latest)")
+                             ->check(at_least(1));
+  s->add_option("--alias", o->alias, "alias, e.g. production")->excludes(version);
   s->callback(run(get));
 
   s = calib->add_subcommand("versions", "list the versions and aliases of a fingerprint");
@@ -419,13 +463,14 @@ void add_calib_command(CLI::App& app) {
   s = calib->add_subcommand("alias", "point an alias at a version (rollback: point it back)");
   fingerprint(s);
   s->add_option("name", o->alias, "alias, e.g. production or canary")->required();
-  s->add_option("version", o->version, "version number")->required();
+  s->add_option("version", o->version, "version number")->required()->check(at_least(1));
   s->callback(run(alias));
 
   s = calib->add_subcommand("watch", "print the alias's version now and at every change");
   fingerprint(s);
   s->add_option("--alias", o->alias, "alias to follow (\"latest\": every new version)")->required();
-  s->add_option("--count", o->count, "exit after this many versions (default: run until killed)");
+  s->add_option("--count", o->count, "exit after this many versions (default: run until killed)")
+      ->check(at_least(1));
   s->callback(run(watch));
 
   s = calib->add_subcommand("monitor",
@@ -434,14 +479,15 @@ void add_calib_command(CLI::App& app) {
   fingerprint(s);
   s->add_option("--alias", o->alias, "a monitored alias, e.g. production")->required();
   s->add_flag("--watch", o->follow, "print the report again at every change");
-  s->add_option("--count", o->count, "with --watch: exit after this many reports");
+  s->add_option("--count", o->count, "with --watch: exit after this many reports")
+      ->check(at_least(1));
   s->add_flag("--fail-on-alarm", o->fail_on_alarm, "exit with status 3 when the alarm is raised");
   s->callback(run(monitor));
 
   s = calib->add_subcommand("evaluate",
                             "held-out coverage, certificate rate and unit FC of a version");
   fingerprint(s);
-  s->add_option("--version", o->version)->required();
+  s->add_option("--version", o->version)->required()->check(at_least(1));
   s->add_option("--eta", o->eta)->required();
   s->add_option("--rho", o->rho, "certification margin")->capture_default_str();
   s->add_flag("--exclude-calibration", o->exclude_calibration,

@@ -147,20 +147,26 @@ if [[ -n $check ]]; then
     done
   } >"$residuals"
   calib --address "$all" submit "$residuals"
-  calib --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.1 --note "fleet check"
-  calib --address "$b" alias --fingerprint fleetcheck production 1
+  # The versions this check freezes: a --dir used before already holds some.
+  freeze() { calib "$@" | tee /dev/stderr | awk 'NR == 1 { print $2 }'; }
+  first=$(freeze --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.1 \
+    --note "fleet check")
+  calib --address "$b" alias --fingerprint fleetcheck production "$first"
   # A watch on the last replica sees the next move, made through the first (LISTEN/NOTIFY).
   calib --address "$b" watch --fingerprint fleetcheck --alias production --count 2 >"$dir/check-watch.txt" &
   watch=$!
   sleep 0.5
-  calib --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.05 --note "fleet check 2"
-  calib --address "$a" alias --fingerprint fleetcheck production 2
+  second=$(freeze --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.05 \
+    --note "fleet check 2")
+  calib --address "$a" alias --fingerprint fleetcheck production "$second"
   for _ in $(seq 50); do kill -0 "$watch" 2>/dev/null || break; sleep 0.1; done
   if kill -0 "$watch" 2>/dev/null; then
     kill "$watch"; echo "fleet: the watch on $b did not see the alias move made through $a" >&2; exit 1
   fi
   wait "$watch"
   sed 's/^/watch on '"$b"': /' "$dir/check-watch.txt"
+  grep -q "^version $second " "$dir/check-watch.txt" ||
+    { echo "fleet: the watch on $b did not see version $second" >&2; exit 1; }
   for address in "$a" "$b"; do
     calib --address "$address" get --fingerprint fleetcheck --statistic nominal --eta 0.05 --alias production
   done

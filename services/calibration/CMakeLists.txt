@@ -13,7 +13,7 @@ find_package(Boost 1.74 REQUIRED)  # headers only: Boost.Asio's thread pool (ing
 
 # What vehicles, evaluators and the CLI link: plain C++ types over the generated stub.
 add_library(clearcert_calibration_client src/address_list.cpp src/channel.cpp src/client.cpp
-  src/residuals_csv.cpp src/wire.cpp)
+  src/residuals_csv.cpp src/validation.cpp src/wire.cpp)
 target_compile_options(clearcert_calibration_client PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_calibration_client
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -55,7 +55,6 @@ add_library(clearcert_calibration_service
   src/sqlite/monitor_tables.cpp
   src/sqlite/session_summaries.cpp
   src/sqlite_store.cpp
-  src/validation.cpp
   src/watch_hub.cpp)
 target_compile_options(clearcert_calibration_service PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_calibration_service

@@ -31,6 +31,8 @@ add_dependencies(calibration_watch_test clearcert-calibration)
 clearcert_add_test(NAME calibration_concurrency_test SOURCES concurrency_test.cpp
                    LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_config_test SOURCES config_test.cpp LIBS ${_calib_libs})
+clearcert_add_test(NAME calibration_residuals_csv_test SOURCES residuals_csv_test.cpp
+                   LIBS clearcert_calibration_client)
 clearcert_add_test(NAME calibration_tls_test SOURCES tls_test.cpp LIBS ${_calib_libs})
 clearcert_add_test(NAME calibration_crash_test SOURCES crash_test.cpp
                    LIBS ${_calib_libs})
@@ -46,6 +48,11 @@ if(TARGET clearcert)
   target_compile_definitions(calibration_replay_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
   add_dependencies(calibration_replay_test clearcert)
+  clearcert_add_test(NAME calibration_calib_cli_test SOURCES calib_cli_test.cpp
+                     LIBS ${_calib_libs})
+  target_compile_definitions(calibration_calib_cli_test PRIVATE
+    CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
+  add_dependencies(calibration_calib_cli_test clearcert)
 endif()
 clearcert_add_test(NAME calibration_listen_test SOURCES listen_test.cpp
                    LIBS ${_calib_libs})
@@ -170,10 +177,11 @@ if(TARGET clearcert)
 endif()
 
 # The fleet script as an operator runs it (deploy/fleet/up.sh --check): a PostgreSQL cluster,
-# two replica processes on ephemeral ports, a round trip and a watch across them.
+# two replica processes on ephemeral ports, a round trip and a watch across them; twice on one
+# --dir, whose second check must use the versions it froze, not versions 1 and 2.
 if(TARGET clearcert)
   add_test(NAME fleet_up_check
-    COMMAND sh -c "d=$(mktemp -d /tmp/clearcert-fleet-check.XXXXXX) && \"$0\" --dir \"$d\" --pg-port 0 --ports 0,0 --check; rc=$?; rm -rf \"$d\"; exit $rc"
+    COMMAND sh -c "d=$(mktemp -d /tmp/clearcert-fleet-check.XXXXXX) && \"$0\" --dir \"$d\" --pg-port 0 --ports 0,0 --check && \"$0\" --dir \"$d\" --pg-port 0 --ports 0,0 --check; rc=$?; rm -rf \"$d\"; exit $rc"
             ${PROJECT_SOURCE_DIR}/deploy/fleet/up.sh)
   set_tests_properties(fleet_up_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77
     LABELS no_recordings ENVIRONMENT "CLEARCERT_BUILD_DIR=${CMAKE_BINARY_DIR}")
@@ -185,4 +193,6 @@ clearcert_add_test(NAME calibration_metrics_test
                    LIBS ${_calib_libs} clearcert_test_http)
 target_compile_definitions(calibration_metrics_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
+target_include_directories(calibration_metrics_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/services/calibration/src)
 add_dependencies(calibration_metrics_test clearcert-calibration)

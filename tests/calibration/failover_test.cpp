@@ -417,17 +417,6 @@ TEST_F(Failover, TwoReplicasIngestAndFreezeConcurrently) {
 }
 
 #ifdef CLEARCERT_CLI_BINARY
-// Runs `command` through the shell; returns its exit status and what it printed (both streams).
-std::pair<int, std::string> run(const std::string& command) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return {-1, "popen failed"};
-  std::string out;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
 // `clearcert calib --address a,b`: calls reach the replicas; a bad list is refused naming
 // --address; `calib watch` follows its alias from A, when A shuts down, to B.
 TEST_F(Failover, CliTakesAListAndItsWatchMovesToTheOtherReplica) {
@@ -446,12 +435,12 @@ TEST_F(Failover, CliTakesAListAndItsWatchMovesToTheOtherReplica) {
   op.freeze_version({"clifp", "nominal", {0.1}, AllSessions{}, ""});
   op.set_alias("clifp", "production", 1);
 
-  const auto [code, out] = run(both + " versions --fingerprint clifp");
+  const auto [code, out] = run_shell(both + " versions --fingerprint clifp");
   EXPECT_EQ(code, 0) << out;
   EXPECT_NE(out.find("version 2 "), std::string::npos) << out;
   EXPECT_NE(out.find("alias production -> version 1"), std::string::npos) << out;
 
-  const auto [bad_code, bad_out] = run(cli + "127.0.0.1:1, versions --fingerprint clifp");
+  const auto [bad_code, bad_out] = run_shell(cli + "127.0.0.1:1, versions --fingerprint clifp");
   EXPECT_NE(bad_code, 0);
   EXPECT_NE(bad_out.find("--address"), std::string::npos) << bad_out;
 

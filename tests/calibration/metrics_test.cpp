@@ -1,6 +1,8 @@
 // The calibration service's /metrics (docs/calibration-service.md, "Metrics"), scraped over
 // HTTP on 127.0.0.1 from an in-process server and from the real binary: the values move as
 // calls are served, and metrics_listen is validated like listen.
+#include "metrics.hpp"
+
 #include <gtest/gtest.h>
 
 #include <csignal>
@@ -74,6 +76,36 @@ TEST(CalibrationMetrics, ScrapedValuesMoveWithTraffic) {
                   "method=\"FreezeVersion\"}"),
             1);
   EXPECT_EQ(value(port, "clearcert_calibration_watch_streams"), 0);
+}
+
+TEST(CalibrationMetrics, CoverageSeriesFollowTheEtasOfTheAliasesVersion) {
+  CalibrationMetrics metrics;
+  const int port = metrics.serve("127.0.0.1:0");
+  MonitorReport r;
+  r.fingerprint = kFp;
+  r.alias = "production";
+  const auto report = [&](std::vector<double> etas, double coverage) {
+    r.etas.clear();
+    for (double eta : etas) {
+      r.etas.push_back({});
+      r.etas.back().eta = eta;
+      r.etas.back().coverage.value = coverage;
+    }
+    metrics.monitor_updated(r);
+  };
+  const auto series = [&](const char* eta) {
+    return std::string("clearcert_monitor_coverage{alias=\"production\",eta=\"") + eta +
+           "\",fingerprint=\"" + kFp + "\"}";
+  };
+  report({0.1, 0.05}, 0.9);
+  EXPECT_EQ(value(port, series("0.05")), 0.9);
+  // The alias moved to a version frozen for 0.1 and 0.1000001: 0.05 had stayed at its last value,
+  // and "%g" gave the two new ones one series.
+  report({0.1, 0.1000001}, 0.8);
+  const std::string text = http_get(port);
+  EXPECT_EQ(sample(text, series("0.05")), std::nullopt) << text;
+  EXPECT_EQ(sample(text, series("0.1")), 0.8);
+  EXPECT_EQ(sample(text, series("0.1000001")), 0.8);
 }
 
 TEST(CalibrationMetrics, OffByDefault) {

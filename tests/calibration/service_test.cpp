@@ -224,6 +224,12 @@ TEST(CalibrationService, BadFreezeGetAndAliasRequests) {
                StatusCode::kNotFound);
   expect_error([&] { t.vehicle.get_calibration(kFp, kStat, 0.2, std::uint64_t{1}); },
                StatusCode::kNotFound);
+  // η in shortest round-trip form: with six decimals this read "eta 0.100000 (it has 0.100000)".
+  EXPECT_EQ(
+      expect_error([&] { t.vehicle.get_calibration(kFp, kStat, 0.1000001, std::uint64_t{1}); },
+                   StatusCode::kNotFound)
+          .message(),
+      "version 1 has no q_hat for eta 0.1000001 (it has 0.1, 0.05)");
   expect_error([&] { t.vehicle.get_calibration(kFp, "nominal", 0.1, std::uint64_t{1}); },
                StatusCode::kNotFound);
   expect_error([&] { t.vehicle.get_calibration(kFp, kStat, 1.5, std::uint64_t{1}); },

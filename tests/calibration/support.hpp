@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "clearcert/calibration/client.hpp"
@@ -41,6 +42,10 @@ std::vector<ResidualRecord> make_records(const std::string& fingerprint,
                                          std::uint64_t seed, const std::string& prefix = "s");
 
 std::string read_file(const std::filesystem::path& path);
+
+// Runs `command` through the shell; returns its exit status (-1 if it did not exit) and what
+// it printed on both streams.
+std::pair<int, std::string> run_shell(const std::string& command);
 
 // load_config of a file in `dir` holding `database`, `insecure: true` and then `extra` (YAML).
 ServerConfig load_config_text(const TempDir& dir, const std::string& database,

@@ -9,9 +9,9 @@
 
 #include "clearcert/calibration/address_list.hpp"
 #include "clearcert/calibration/open_store.hpp"
+#include "clearcert/calibration/validation.hpp"
 #include "clearcert/config/yaml_section.hpp"
 #include "clearcert/error.hpp"
-#include "validation.hpp"
 
 namespace clearcert::calibration {
 namespace {

@@ -6,8 +6,8 @@
 #include <ctime>
 
 #include "calibration.hpp"
+#include "clearcert/calibration/validation.hpp"
 #include "clearcert/error.hpp"
-#include "validation.hpp"
 
 namespace clearcert::calibration {
 namespace {

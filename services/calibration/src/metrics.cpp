@@ -2,7 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cstdio>
+#include <charconv>
 #include <cstring>
 #include <stdexcept>
 
@@ -158,13 +158,22 @@ void CalibrationMetrics::monitor_updated(const MonitorReport& r) {
   monitor_martingale_.Add(labels).Set(r.martingale);
   monitor_units_.Add(labels).Set(static_cast<double>(r.units));
   monitor_version_.Add(labels).Set(static_cast<double>(r.version));
+  std::map<std::string, prometheus::Gauge*>& series = coverage_by_eta_[{r.fingerprint, r.alias}];
+  std::map<std::string, prometheus::Gauge*> now;
   for (const MonitorEtaReport& e : r.etas) {
+    // Shortest round-trip form: "%g" gave 0.1 and 0.1000001 one series.
     char eta[32];
-    std::snprintf(eta, sizeof eta, "%g", e.eta);
+    const std::string label(eta, std::to_chars(eta, eta + sizeof eta, e.eta).ptr);
     prometheus::Labels by_eta = labels;
-    by_eta.emplace("eta", eta);
-    monitor_coverage_.Add(by_eta).Set(e.coverage.value);
+    by_eta.emplace("eta", label);
+    prometheus::Gauge& g = monitor_coverage_.Add(by_eta);
+    g.Set(e.coverage.value);
+    now.emplace(label, &g);
   }
+  for (const auto& [label, gauge] : series) {
+    if (!now.contains(label)) monitor_coverage_.Remove(gauge);
+  }
+  series = std::move(now);
 }
 
 void CalibrationMetrics::store_probed(bool available, std::chrono::steady_clock::duration elapsed) {

@@ -14,9 +14,11 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include "clearcert/calibration/store.hpp"
 #include "clearcert/calibration/types.hpp"
@@ -72,6 +74,10 @@ class CalibrationMetrics {
   prometheus::Family<prometheus::Gauge>& monitor_units_;
   prometheus::Family<prometheus::Gauge>& monitor_version_;
   prometheus::Family<prometheus::Gauge>& monitor_coverage_;
+  // The coverage series of each monitored (fingerprint, alias), by η label: those of an η the
+  // alias's new version lacks are removed rather than left at their last value.
+  std::map<std::pair<std::string, std::string>, std::map<std::string, prometheus::Gauge*>>
+      coverage_by_eta_;
   std::unique_ptr<prometheus::Exposer> exposer_;
   int port_ = 0;
 };

@@ -1,9 +1,11 @@
 #include "clearcert/calibration/residuals_csv.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <map>
 #include <optional>
 
+#include "clearcert/calibration/validation.hpp"
 #include "clearcert/error.hpp"
 
 namespace clearcert::calibration {
@@ -26,8 +28,10 @@ std::vector<std::string> split(const std::string& line) {
 double to_double(const std::string& cell, const std::string& field) {
   double v = 0;
   const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-  require(ec == std::errc() && ptr == cell.data() + cell.size(), field,
-          "not a number: \"" + cell + "\"");
+  const bool whole = ptr == cell.data() + cell.size();
+  require(!(ec == std::errc::result_out_of_range && whole), field,
+          "out of the range of a double: \"" + cell + "\"");
+  require(ec == std::errc() && whole, field, "not a number: \"" + cell + "\"");
   return v;
 }
 
@@ -44,9 +48,14 @@ std::uint32_t to_window(const std::string& cell, const std::string& field) {
 ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
   std::string line;
   require(static_cast<bool>(std::getline(in, line)), "line 1", "missing header");
+  // A spreadsheet's UTF-8 byte order mark would make the first column's name unknown.
+  if (line.starts_with("\xEF\xBB\xBF")) line.erase(0, 3);
   std::map<std::string, std::size_t> column;
   const std::vector<std::string> header = split(line);
-  for (std::size_t i = 0; i < header.size(); ++i) column.emplace(header[i], i);
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    require(column.emplace(header[i], i).second, "line 1",
+            "column \"" + header[i] + "\" appears twice");
+  }
   auto required = [&](const char* name) {
     const auto it = column.find(name);
     require(it != column.end(), "line 1", std::string("missing column \"") + name + "\"");
@@ -65,6 +74,8 @@ ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
              plan_time = optional("plan_time"), split_column = optional("split");
 
   ResidualsCsv out;
+  out.has_vehicle = vehicle.has_value();
+  out.has_city = city.has_value();
   for (std::size_t number = 2; std::getline(in, line); ++number) {
     if (line.empty() || line == "\r") continue;
     const std::vector<std::string> cells = split(line);
@@ -72,6 +83,10 @@ ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
     require(cells.size() == header.size(), at.substr(0, at.size() - 1),
             "has " + std::to_string(cells.size()) + " cells, the header " +
                 std::to_string(header.size()));
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      require(cells[i].find('"') == std::string::npos, at + header[i],
+              "has a quote: cells are plain comma-separated text (the replay writes no quotes)");
+    }
     ResidualRecord r;
     r.fingerprint = cells[fingerprint];
     r.statistic = cells[statistic];
@@ -86,8 +101,52 @@ ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
     r.vehicle = vehicle ? cells[*vehicle] : defaults.vehicle;
     out.records.push_back(std::move(r));
     out.splits.push_back(split_column ? cells[*split_column] : "");
+    out.lines.push_back(number);
   }
   return out;
+}
+
+std::size_t erase_non_finite(ResidualsCsv& csv) {
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < csv.records.size(); ++i) {
+    const ResidualRecord& r = csv.records[i];
+    if (!std::isfinite(r.plan_time_margin) || !std::isfinite(r.realized_certified_margin) ||
+        !std::isfinite(r.realized_distance)) {
+      continue;
+    }
+    csv.records[kept] = std::move(csv.records[i]);
+    csv.splits[kept] = std::move(csv.splits[i]);
+    csv.lines[kept] = csv.lines[i];
+    ++kept;
+  }
+  const std::size_t erased = csv.records.size() - kept;
+  csv.records.resize(kept);
+  csv.splits.resize(kept);
+  csv.lines.resize(kept);
+  return erased;
+}
+
+void validate_for_submit(ResidualsCsv& csv) {
+  require(!csv.records.empty(), "residuals", "the file holds no record");
+  // The record's field as the file names it.
+  static const std::map<std::string, std::string, std::less<>> kColumn = {
+      {"plan_time_margin", "m_hat"},
+      {"realized_certified_margin", "realized_hc"},
+      {"realized_distance", "d_star"}};
+  StatisticNames names;
+  for (std::size_t i = 0; i < csv.records.size(); ++i) {
+    try {
+      validate_record(csv.records[i], i, names);
+    } catch (const InvalidArgument& e) {
+      std::string field = e.field().substr(e.field().find('.') + 1);  // after "records[i]."
+      if (const auto it = kColumn.find(field); it != kColumn.end()) field = it->second;
+      if ((field == "vehicle" && !csv.has_vehicle) || (field == "city" && !csv.has_city)) {
+        throw InvalidArgument(
+            field, e.reason() + " (the default for a file without a " + field + " column)");
+      }
+      throw InvalidArgument("line " + std::to_string(csv.lines[i]) + "." + field, e.reason());
+    }
+  }
 }
 
 }  // namespace clearcert::calibration

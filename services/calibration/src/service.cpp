@@ -4,16 +4,17 @@
 
 #include <algorithm>
 #include <boost/asio/post.hpp>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <thread>
 
 #include "calibration.hpp"
+#include "clearcert/calibration/validation.hpp"
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
 #include "freeze.hpp"
 #include "monitor.hpp"
-#include "validation.hpp"
 #include "wire.hpp"
 
 namespace clearcert::calibration {
@@ -86,10 +87,15 @@ const Quantile& require_quantile(const VersionInfo& v, double eta) {
   for (const Quantile& q : v.quantiles) {
     if (q.eta == eta) return q;
   }
+  // Shortest round-trip form: η matches exactly, so 0.1000001 must not print as 0.100000.
+  const auto text = [](double x) {
+    char buf[32];
+    return std::string(buf, std::to_chars(buf, buf + sizeof buf, x).ptr);
+  };
   std::string have;
-  for (const Quantile& q : v.quantiles) have += (have.empty() ? "" : ", ") + std::to_string(q.eta);
-  throw NotFound("version " + std::to_string(v.version) + " has no q_hat for eta " +
-                 std::to_string(eta) + " (it has " + have + ")");
+  for (const Quantile& q : v.quantiles) have += (have.empty() ? "" : ", ") + text(q.eta);
+  throw NotFound("version " + std::to_string(v.version) + " has no q_hat for eta " + text(eta) +
+                 " (it has " + have + ")");
 }
 
 }  // namespace

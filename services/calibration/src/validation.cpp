@@ -1,4 +1,4 @@
-#include "validation.hpp"
+#include "clearcert/calibration/validation.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,8 @@
 //   required: fingerprint, statistic, session, window, m_hat, realized_hc, d_star
 //   optional: site, city, vehicle, plan_time, split (others, e.g. selected, native, residual,
 //             are ignored: the service recomputes the residual from m_hat and realized_hc)
-// A bad header or cell throws clearcert::InvalidArgument naming "line N.column".
+// A bad header or cell throws clearcert::InvalidArgument naming "line N.column". Cells are
+// plain comma-separated text: a quoted cell is an error, not a value with quotes in it.
 #pragma once
 
 #include <istream>
@@ -22,8 +23,19 @@ struct CsvDefaults {
 struct ResidualsCsv {
   std::vector<ResidualRecord> records;
   std::vector<std::string> splits;  // per record ("calibration" / "test"), empty without column
+  std::vector<std::size_t> lines;   // per record, its line in the file (the header is line 1)
+  bool has_vehicle = false;         // the file has a vehicle column (else CsvDefaults::vehicle)
+  bool has_city = false;
 };
 
 ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults = {});
+
+// Drops the records with a non-finite m_hat, realized_hc or d_star; returns how many.
+std::size_t erase_non_finite(ResidualsCsv& csv);
+
+// Checks every record as SubmitResiduals would (validation.hpp), naming a bad one by its line
+// and column ("line 2201.m_hat: must be finite"), so that a file is sent whole or not at all.
+// Canonicalizes each statistic ("cvar0.3" -> "cvar0.30"). Throws if there is no record.
+void validate_for_submit(ResidualsCsv& csv);
 
 }  // namespace clearcert::calibration

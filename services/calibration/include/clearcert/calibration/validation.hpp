@@ -1,6 +1,7 @@
-// Validation at the service boundary. Each function throws clearcert::InvalidArgument naming
-// the field (with the record index, e.g. "records[3].plan_time_margin") before anything is
-// stored, and returns the canonical form where there is one.
+// What the calibration service accepts. The service checks every request with these before
+// anything is stored; a client may check its input with them before anything is sent. Each
+// function throws clearcert::InvalidArgument naming the field (with the record index, e.g.
+// "records[3].plan_time_margin") and returns the canonical form where there is one.
 #pragma once
 
 #include <map>

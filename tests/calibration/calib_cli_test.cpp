@@ -1,0 +1,96 @@
+// `clearcert calib`, the operator's client, run as a process against a real server: a file is
+// submitted whole or not at all, and arguments that would store the wrong thing are refused
+// before any call.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "support.hpp"
+
+namespace clearcert::calibration::testing {
+namespace {
+
+constexpr const char* kFp = "c1c2c3c4c5c6c7c8";
+
+class CalibCli : public ::testing::Test {
+ protected:
+  TestServer t;
+  const std::string calib =
+      std::string(CLEARCERT_CLI_BINARY) +
+      " calib --insecure --address 127.0.0.1:" + std::to_string(t.server->port()) + " --token " +
+      kOperatorToken;
+
+  // 2 500 rows, 10 windows for each of 250 sessions; the first 200 sessions are calibration.
+  std::string write_csv(const std::string& name, int bad_row = -1) {
+    const auto path = t.dir.path() / name;
+    std::ofstream out(path);
+    out << "fingerprint,statistic,session,window,m_hat,realized_hc,d_star,split\n";
+    for (int i = 0; i < 2500; ++i) {
+      out << kFp << ",nominal,s" << i / 10 << "," << i % 10 << "," << (i == bad_row ? "nan" : "1.5")
+          << ",1.25,1.75," << (i / 10 < 200 ? "calibration" : "test") << "\n";
+    }
+    return path.string();
+  }
+};
+
+TEST_F(CalibCli, AFileWithABadRowStoresNothingAndNamesItsLine) {
+  // It stored the first two batches (2 000 rows) and named records[200].plan_time_margin.
+  const auto [code, out] = run_shell(calib + " submit " + write_csv("bad.csv", 2200));
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_EQ(out, "clearcert: invalid argument: line 2202.m_hat: must be finite\n");
+  EXPECT_EQ(t.rows(), 0);
+  const auto [ok_code, ok_out] = run_shell(calib + " submit " + write_csv("ok.csv"));
+  EXPECT_EQ(ok_code, 0) << ok_out;
+  EXPECT_EQ(t.rows(), 2500);
+}
+
+TEST_F(CalibCli, ASplitWithoutItsFileIsRefusedInsteadOfFreezingEverySession) {
+  EXPECT_EQ(run_shell(calib + " submit " + write_csv("ok.csv")).first, 0);
+  // It froze an immutable version on all 250 sessions, the 50 test sessions among them.
+  const auto [code, out] = run_shell(calib + " freeze --fingerprint " + kFp +
+                                     " --statistic nominal --eta 0.1 --split calibration");
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("--split: selects a split of --sessions-from FILE, which is not given"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(t.versions(), 0);
+  const auto [frozen, text] =
+      run_shell(calib + " freeze --fingerprint " + kFp +
+                " --statistic nominal --eta 0.1 --split calibration --sessions-from " +
+                (t.dir.path() / "ok.csv").string());
+  EXPECT_EQ(frozen, 0) << text;
+  EXPECT_NE(text.find("  n 200 "), std::string::npos) << text;
+}
+
+TEST_F(CalibCli, TheServicesInvalidArgumentExitsTwoAndNumbersBelowOneAreRefused) {
+  EXPECT_EQ(run_shell(calib + " submit " + write_csv("ok.csv")).first, 0);
+  const auto [code, out] =
+      run_shell(calib + " freeze --fingerprint " + kFp + " --statistic nominal --eta 1.5");
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_EQ(out, "clearcert: invalid argument: etas[0]: must be in (0, 1)\n");
+  // "-1" became version 18446744073709551615; --version 0 meant the latest.
+  for (const std::string& args :
+       {" alias --fingerprint " + std::string(kFp) + " production -1",
+        " get --fingerprint " + std::string(kFp) + " --statistic nominal --eta 0.1 --version 0"}) {
+    const auto [refused, text] = run_shell(calib + args);
+    EXPECT_NE(refused, 0) << args;
+    EXPECT_NE(text.find("must be a whole number of at least 1, not"), std::string::npos) << text;
+  }
+  EXPECT_EQ(t.versions(), 0);
+}
+
+TEST_F(CalibCli, ACaCertThatHoldsNoCertificateIsNamed) {
+  const auto key = t.dir.path() / "server.key";
+  std::ofstream(key) << "-----BEGIN PRIVATE KEY-----\nAAAA\n-----END PRIVATE KEY-----\n";
+  // It failed every call with UNAVAILABLE: "empty address list".
+  const auto [code, out] =
+      run_shell(std::string(CLEARCERT_CLI_BINARY) +
+                " calib --address 127.0.0.1:" + std::to_string(t.server->port()) + " --ca-cert " +
+                key.string() + " versions --fingerprint " + kFp);
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_EQ(out, "clearcert: invalid argument: --ca-cert: " + key.string() +
+                     " holds no PEM certificate\n");
+}
+
+}  // namespace
+}  // namespace clearcert::calibration::testing
