@@ -90,8 +90,9 @@ Proportion wilson_interval(std::size_t successes, std::size_t trials, double z) 
   const double centre = (phat + z2 / (2 * n)) / (1 + z2 / n);
   const double half = z * std::sqrt(phat * (1 - phat) / n + z2 / (4 * n * n)) / (1 + z2 / n);
   p.value = phat;
-  p.lower = std::max(0.0, centre - half);
-  p.upper = std::min(1.0, centre + half);
+  // At 0 (all) successes the bound is 0 (1) exactly; centre - half rounds to about 1e-20.
+  p.lower = successes == 0 ? 0.0 : std::max(0.0, centre - half);
+  p.upper = successes == trials ? 1.0 : std::min(1.0, centre + half);
   return p;
 }
 

@@ -153,6 +153,12 @@ TEST(WilsonInterval, KnownValues) {
   const Proportion all = wilson_interval(20, 20);
   EXPECT_EQ(all.upper, 1.0);
   EXPECT_NEAR(all.lower, 0.8388748, 1e-6);
+  // No success: the lower bound is 0 exactly (it printed as 2.71051e-20 for 0 of 15 000).
+  for (std::size_t n : {1u, 7u, 15'000u, 1'000'000u}) {
+    EXPECT_EQ(wilson_interval(0, n).lower, 0.0) << n;
+    EXPECT_EQ(wilson_interval(n, n).upper, 1.0) << n;
+    EXPECT_GT(wilson_interval(0, n).upper, 0.0) << n;
+  }
   const Proportion none = wilson_interval(0, 0);
   EXPECT_EQ(none.value, 0.0);
   EXPECT_EQ(none.lower, 0.0);

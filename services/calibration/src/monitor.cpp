@@ -319,11 +319,11 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   }
   if (newly_alarmed) {
     spdlog::warn(
-        "coverage alarm: fingerprint {} alias {} version {}: the test martingale reached {:.3g} "
-        ">= 1/delta = {:.3g} after {} sessions (session {}); the certificate may no longer "
-        "cover what the fleet drives",
-        fingerprint, alias, version, std::exp(f.state.max_log_value), 1 / f.state.delta,
-        f.state.alarm_unit, f.state.alarm_session);
+        "coverage alarm: fingerprint {} alias {} version {}: the test martingale crossed "
+        "1/delta = {:.3g} at session {} ({}), and its largest value so far is {:.3g}; the "
+        "certificate may no longer cover what the fleet drives",
+        fingerprint, alias, version, 1 / f.state.delta, f.state.alarm_unit, f.state.alarm_session,
+        std::exp(f.state.max_log_value));
     if (config_.canary_sessions > 0) freeze_canary(f, fingerprint, alias);
   }
   return units.size();
