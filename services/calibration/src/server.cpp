@@ -45,16 +45,17 @@ void check_key_pair(const std::string& certificate_pem, const std::string& key_p
   const auto cert_bio = bio(certificate_pem);
   const std::unique_ptr<X509, decltype(&X509_free)> certificate(
       PEM_read_bio_X509(cert_bio.get(), nullptr, nullptr, nullptr), &X509_free);
-  require(certificate != nullptr, "tls.certificate",
-          "no PEM certificate in " + config.tls_certificate.string());
   const auto key_bio = bio(key_pem);
   const std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(
       PEM_read_bio_PrivateKey(key_bio.get(), nullptr, nullptr, nullptr), &EVP_PKEY_free);
+  const bool pair = certificate && key && X509_check_private_key(certificate.get(), key.get()) == 1;
+  ERR_clear_error();  // what failed is reported below; gRPC must not find it on this thread
+  require(certificate != nullptr, "tls.certificate",
+          "no PEM certificate in " + config.tls_certificate.string());
   require(key != nullptr, "tls.key",
           "no unencrypted PEM private key in " + config.tls_key.string());
-  require(X509_check_private_key(certificate.get(), key.get()) == 1, "tls.key",
+  require(pair, "tls.key",
           config.tls_key.string() + " is not the key of " + config.tls_certificate.string());
-  ERR_clear_error();
 }
 
 std::shared_ptr<grpc::ServerCredentials> credentials(const ServerConfig& config) {
