@@ -173,7 +173,6 @@ struct CalibOptions {
 };
 
 void submit(const CalibOptions& o) {
-  require(o.batch > 0, "--batch", "must be at least 1");
   std::ifstream in(o.csv);
   require(in.good(), "residuals.csv", "cannot read " + o.csv);
   cal::ResidualsCsv csv = cal::read_residuals_csv(in, {o.vehicle, o.city});
