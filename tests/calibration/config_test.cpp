@@ -78,5 +78,21 @@ TEST(CalibrationConfig, OneTokenHasOneEntry) {
   EXPECT_EQ(c.tokens[1].role, Role::kOperator);
 }
 
+TEST(CalibrationConfig, ADatabaseInADirectoryThatDoesNotExistIsNamed) {
+  TempDir dir;
+  ServerConfig c = test_config(dir.path());
+  c.database = dir.path() / "var/lib/clearcert/calibration.db";
+  // SQLite said only "unable to open database file".
+  try {
+    CalibrationServer server(c);
+    ADD_FAILURE() << "started";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "database");
+    EXPECT_EQ(e.reason(), "the directory " + (dir.path() / "var/lib/clearcert").string() + " of " +
+                              c.database.string() + " does not exist");
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "var"));
+}
+
 }  // namespace
 }  // namespace clearcert::calibration::testing

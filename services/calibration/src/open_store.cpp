@@ -1,7 +1,10 @@
 #include "clearcert/calibration/open_store.hpp"
 
+#include <filesystem>
+
 #include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/error.hpp"
 #include "postgres/connection.hpp"
 
 namespace clearcert::calibration {
@@ -19,6 +22,12 @@ std::unique_ptr<ResidualStore> open_store(const std::string& database,
     postgres.wait_for_database = options.wait_for_database;
     return open_postgres_store(database, postgres);
   }
+  // SQLite says only "unable to open database file" (the shipped config's /var/lib/clearcert
+  // does not exist until the systemd unit's StateDirectory makes it).
+  const std::filesystem::path directory =
+      std::filesystem::absolute(std::filesystem::path(database)).parent_path();
+  require(std::filesystem::is_directory(directory), "database",
+          "the directory " + directory.string() + " of " + database + " does not exist");
   return open_sqlite_store(database);
 }
 
