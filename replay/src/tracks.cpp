@@ -29,6 +29,13 @@ std::string describe(const std::string& file, std::size_t line, const std::strin
   return out;
 }
 
+// Concatenation without `const char* + std::string` (which trips GCC 12's -Wrestrict).
+std::string cat(std::initializer_list<std::string_view> parts) {
+  std::string out;
+  for (std::string_view p : parts) out.append(p);
+  return out;
+}
+
 // The whole file, decompressed. gzread reads plain files transparently, so `.csv` and
 // `.csv.gz` share this path.
 std::string read_all(const std::filesystem::path& path) {
@@ -51,8 +58,11 @@ std::string read_all(const std::filesystem::path& path) {
   int status = Z_OK;
   const char* message = gzerror(file.get(), &status);
   if (status != Z_OK) {
-    throw TrackFileError(path.string(), 0, "",
-                         std::string("truncated or corrupt gzip: ") + (message ? message : ""));
+    // zlib heads its message with the file's name, which TrackFileError already gives.
+    std::string_view why = message ? message : "";
+    const std::string prefix = path.string() + ": ";
+    if (why.starts_with(prefix)) why.remove_prefix(prefix.size());
+    throw TrackFileError(path.string(), 0, "", cat({"truncated or corrupt gzip: ", why}));
   }
   return out;
 }
@@ -60,6 +70,16 @@ std::string read_all(const std::filesystem::path& path) {
 // ≈ 2.8 h at 10 Hz: beyond any recording of the formats we read (minutes each), and small
 // enough that the frame index (one entry per frame of the span) stays a few megabytes.
 constexpr std::int64_t kMaxFrame = 99'999;
+
+// 1 km/s: seven times the fastest road vehicle, so no real track reaches it, while a unit error
+// (mm/s read as m/s) or garbage does. Unbounded, a velocity reached the core only as a predicted
+// pose beyond ±1e9 m, named by the core's field and no file or line.
+constexpr double kMaxSpeed = 1'000;
+
+// The frame period the replay assumes (Recording::frame_seconds, 10 Hz), in the file's unit.
+constexpr double kFrameMs = 100;
+// Timestamps are whole milliseconds; a row off by more is another frame period.
+constexpr double kTimestampToleranceMs = 1;
 
 enum Column { kTrack, kFrame, kTimestamp, kType, kX, kY, kVx, kVy, kPsi, kLength, kWidth, kCount };
 constexpr std::array<std::string_view, kCount> kNames{
@@ -71,13 +91,6 @@ struct RowError {
   std::string field;
   std::string reason;
 };
-
-// Concatenation without `const char* + std::string` (which trips GCC 12's -Wrestrict).
-std::string cat(std::initializer_list<std::string_view> parts) {
-  std::string out;
-  for (std::string_view p : parts) out.append(p);
-  return out;
-}
 
 template <typename T>
 bool parse_number(std::string_view text, T& value) {
@@ -163,6 +176,8 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
 
   std::string_view line;
   if (!next_line(line)) throw TrackFileError(name, 0, "", "empty file (no header)");
+  // A byte-order mark (spreadsheet exports write one) would hide the first column's name.
+  if (line.starts_with("\xEF\xBB\xBF")) line.remove_prefix(3);
   std::vector<std::string_view> fields;
   split_fields(line, fields);
   std::array<std::size_t, kCount> column{};
@@ -171,6 +186,10 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
     auto it = std::find(fields.begin(), fields.end(), kNames[c]);
     if (it == fields.end()) {
       throw TrackFileError(name, 1, std::string(kNames[c]), "missing column in the header");
+    }
+    if (std::find(it + 1, fields.end(), kNames[c]) != fields.end()) {
+      throw TrackFileError(name, 1, std::string(kNames[c]),
+                           "appears twice in the header: which one holds the values?");
     }
     column[c] = static_cast<std::size_t>(it - fields.begin());
     needed = std::max(needed, column[c] + 1);
@@ -243,6 +262,10 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
       } else if ((numeric[i] == kX || numeric[i] == kY) && !(std::abs(v[i]) <= kMaxCoordinate)) {
         fail(std::string(kNames[numeric[i]]), cat({"must be within ±1e9 (metres), got '", f, "'"}));
         ok = false;
+      } else if ((numeric[i] == kVx || numeric[i] == kVy) && !(std::abs(v[i]) <= kMaxSpeed)) {
+        fail(std::string(kNames[numeric[i]]),
+             cat({"must be within ±1000 (metres per second), got '", f, "'"}));
+        ok = false;
       }
     }
     if (!ok) continue;
@@ -257,6 +280,20 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
                 " (previous row at ", std::to_string(std::llround(t.states.back().time * 1000.0)),
                 " ms)"}));
       continue;
+    }
+    // Everything downstream counts time in frames of 0.1 s; a recording at another rate would
+    // load and silently run every model at the wrong speed.
+    if (!t.states.empty()) {
+      const TrackState& first = t.states.front();
+      const double expected =
+          first.time * 1000.0 + static_cast<double>(s.frame - first.frame) * kFrameMs;
+      if (!(std::abs(ts - expected) <= kTimestampToleranceMs)) {
+        fail("timestamp_ms",
+             cat({"must be 100 ms per frame_id from the track's first row (10 Hz): expected ",
+                  std::to_string(std::llround(expected)), ", got '", fields[column[kTimestamp]],
+                  "'"}));
+        continue;
+      }
     }
     if (t.states.empty()) {
       t.id = track_id;
@@ -298,10 +335,14 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
   return rec;
 }
 
-std::vector<std::filesystem::path> find_track_files(const std::filesystem::path& data_dir) {
+std::vector<std::filesystem::path> find_track_files(const std::filesystem::path& given) {
+  // A file's site is its parent directory's name, so `--data .` must list /abs/SITE/FILE, not
+  // ./FILE (site "."): absolute and without "." or "..". Symbolic links are kept as they are.
+  auto data_dir = std::filesystem::absolute(given).lexically_normal();
+  if (!data_dir.has_filename() && data_dir.has_relative_path()) data_dir = data_dir.parent_path();
   std::error_code ec;
   if (!std::filesystem::is_directory(data_dir, ec)) {
-    throw TrackFileError(data_dir.string(), 0, "", "not a directory");
+    throw TrackFileError(given.string(), 0, "", "not a directory");
   }
   std::vector<std::filesystem::path> out;
   for (auto it = std::filesystem::recursive_directory_iterator(data_dir, ec);
@@ -314,10 +355,10 @@ std::vector<std::filesystem::path> find_track_files(const std::filesystem::path&
     };
     if (ends_with(".csv") || ends_with(".csv.gz")) out.push_back(it->path());
   }
-  if (ec) throw TrackFileError(data_dir.string(), 0, "", cat({"cannot list: ", ec.message()}));
+  if (ec) throw TrackFileError(given.string(), 0, "", cat({"cannot list: ", ec.message()}));
   std::sort(out.begin(), out.end());
   if (out.empty()) {
-    throw TrackFileError(data_dir.string(), 0, "", "holds no .csv or .csv.gz file");
+    throw TrackFileError(given.string(), 0, "", "holds no .csv or .csv.gz file");
   }
   return out;
 }

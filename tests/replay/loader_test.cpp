@@ -140,24 +140,64 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"frame id out of range",
                 "1,1,100,car,0,0,0,0,0,4,2\n1,480000000000,200,car,0,0,0,0,0,4,2\n", 3, "frame_id"},
         BadCase{"negative frame id", "1,-5,100,car,0,0,0,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,2\n", 2,
-                "frame_id"}),
+                "frame_id"},
+        // Unbounded, vx = 1e12 reached the core as a predicted pose, named `poses[1].x`.
+        BadCase{"vx beyond 1 km/s", "1,1,100,car,0,0,1e12,0,0,4,2\n1,2,200,car,0,0,0,0,0,4,2\n", 2,
+                "vx"},
+        BadCase{"vy beyond 1 km/s", "1,1,100,car,0,0,0,0,0,4,2\n1,2,200,car,0,0,0,-1001,0,4,2\n", 3,
+                "vy"},
+        // A 20 Hz recording: frames 50 ms apart, which every model would run at half speed.
+        BadCase{"50 ms frame period", "1,1,100,car,0,0,0,0,0,4,2\n1,2,150,car,0,0,0,0,0,4,2\n", 3,
+                "timestamp_ms"},
+        BadCase{"timestamp off its frame",
+                "1,10,1000,car,0,0,0,0,0,4,2\n1,12,1100,car,0,0,0,0,0,4,2\n", 3, "timestamp_ms"}),
     [](const auto& info) {
       std::string n = info.param.name;
       for (char& ch : n) ch = std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
       return n;
     });
 
-TEST(Loader, MissingColumnNamesTheColumn) {
+// A header error is never skippable: a missing column, and one named twice (which of the two
+// holds the values?).
+TEST(Loader, HeaderErrorsNameTheColumn) {
   TempDir dir;
-  const auto file = dir.write("S/m.csv",
-                              "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,length,width\n"
-                              "1,1,100,car,0,0,0,0,4,2\n");
-  try {
-    load_recording(file, {.skip_bad_tracks = true});  // a header error is never skippable
-    FAIL();
-  } catch (const TrackFileError& e) {
-    EXPECT_EQ(e.line(), 1u);
-    EXPECT_EQ(e.field(), "psi_rad");
+  const std::pair<std::string, std::string> headers[] = {
+      {"track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,length,width", "psi_rad"},
+      {"track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width,x", "x"}};
+  for (const auto& [header, column] : headers) {
+    const auto file = dir.write("S/h.csv", header + "\n1,1,100,car,0,0,0,0,0,4,2,5\n");
+    try {
+      load_recording(file, {.skip_bad_tracks = true});
+      ADD_FAILURE() << header << " was read";
+    } catch (const TrackFileError& e) {
+      EXPECT_EQ(e.line(), 1u);
+      EXPECT_EQ(e.field(), column);
+    }
+  }
+}
+
+TEST(Loader, AByteOrderMarkBeforeTheHeaderIsIgnored) {
+  TempDir dir;
+  const auto file =
+      dir.write("S/bom.csv", "\xEF\xBB\xBF" + kHeader + "1,1,100,car,0,0,0,0,0,4,2\n");
+  const Recording rec = load_recording(file);
+  ASSERT_EQ(rec.tracks.size(), 1u);
+  EXPECT_EQ(rec.tracks[0].id, 1);
+}
+
+// The site is the parent directory's name: `--data .` made it "." and the session ids
+// "./FILE#0", and the maps beside the data were not found.
+TEST(Loader, TheSiteDoesNotDependOnHowTheDataDirectoryIsSpelled) {
+  TempDir dir;
+  dir.write("S/a.csv", kHeader + "1,1,100,car,0,0,0,0,0,4,2\n");
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path() / "S");
+  const auto here = find_track_files(".");
+  const auto up = find_track_files("../S/");
+  std::filesystem::current_path(cwd);
+  for (const auto& files : {here, up}) {
+    ASSERT_EQ(files.size(), 1u);
+    EXPECT_EQ(load_recording(files[0]).id(), "S/a.csv") << files[0];
   }
 }
 
@@ -190,6 +230,8 @@ TEST(Loader, AGzipFileCutShortIsRejectedNamingTheFile) {
     } catch (const TrackFileError& e) {
       EXPECT_EQ(e.file(), cut.string());
       EXPECT_NE(e.reason().find("truncated or corrupt gzip"), std::string::npos) << e.what();
+      // zlib's message names the file too; the error names it once.
+      EXPECT_EQ(e.reason().find(cut.filename().string()), std::string::npos) << e.what();
     }
   }
 }
