@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -20,6 +22,7 @@
 #include "clearcert/replay/scenario.hpp"
 #include "config_reader.hpp"
 #include "format.hpp"
+#include "workers.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -409,24 +412,66 @@ std::string vehicle_description(const ClosedLoopConfig& c) {
 
 void validate(const ClosedLoopConfig& c) {
   validate(c.replay);
-  require(std::isfinite(c.rollout_seconds) && c.rollout_seconds > 0, "closed_loop.rollout_seconds",
-          "must be positive");
-  require(std::isfinite(c.replan_seconds) && c.replan_seconds > 0, "closed_loop.replan_seconds",
-          "must be positive");
+  require_finite(c.rollout_seconds, "closed_loop.rollout_seconds");
+  require(c.rollout_seconds > 0, "closed_loop.rollout_seconds", "must be positive");
+  // No session is longer than a recording, so a longer rollout changes nothing; bounded, the
+  // count of windows rollout / replan cannot overflow.
+  require(c.rollout_seconds <= kMaxRolloutSeconds, "closed_loop.rollout_seconds",
+          "must be at most " + format::shortest(kMaxRolloutSeconds) +
+              " (the longest recording the loader reads)");
+  require_finite(c.replan_seconds, "closed_loop.replan_seconds");
+  require(c.replan_seconds > 0, "closed_loop.replan_seconds", "must be positive");
   require(c.replan_seconds < c.replay.scenario.sessions.horizon_seconds,
           "closed_loop.replan_seconds", "must be shorter than the horizon");
   require(c.replan_seconds <= c.rollout_seconds, "closed_loop.replan_seconds",
           "must not exceed rollout_seconds");
   require(std::isfinite(c.gate), "closed_loop.gate", "must be finite");
-  validate(c.gate_statistic);
+  validate_at("closed_loop.gate_statistic", "statistic", [&] { validate(c.gate_statistic); });
   require(c.bootstrap_resamples >= 1000, "closed_loop.bootstrap_resamples",
           "must be at least 1000");
-  validate(c.vehicle);
+  require(c.bootstrap_resamples <= kMaxBootstrapResamples, "closed_loop.bootstrap_resamples",
+          "must be at most " + std::to_string(kMaxBootstrapResamples));
+  validate_at("closed_loop.vehicle.", "tracking.", [&] { validate(c.vehicle); });
 }
+
+namespace {
+
+// Replay settings the closed loop never reads. Accepted, they would change nothing but the
+// planner fingerprint (maps, every_second), or nothing at all, and a user would believe them
+// in effect.
+void reject_open_loop_only_settings(const json& j) {
+  struct OpenLoopOnly {
+    std::vector<const char*> path;
+    const char* why;
+  };
+  const OpenLoopOnly settings[] = {
+      {{"scenario", "maps"}, "the closed-loop ego follows its logged vehicle's path, not a map"},
+      {{"scenario", "sessions", "every_second"}, "every replanning step is a window"},
+      {{"selector", "kind"}, "the closed loop runs the intervention rule"},
+      {{"selector", "gate"}, "the intervention's gate is closed_loop.gate"},
+      {{"curve_etas"}, "the closed loop draws no coverage curve"},
+  };
+  for (const OpenLoopOnly& s : settings) {
+    const json* at = &j;
+    std::string name = "config";
+    for (const char* key : s.path) {
+      if (!at->is_object() || !at->contains(key)) {
+        at = nullptr;
+        break;
+      }
+      at = &(*at)[key];
+      name += std::string(".") + key;
+    }
+    require(at == nullptr, name, std::string("has no effect in closed-loop: ") + s.why);
+  }
+}
+
+}  // namespace
 
 ClosedLoopConfig load_closed_loop_config(const std::filesystem::path& file,
                                          const ClosedLoopConfig& base) {
   const json j = read_json_file(file);
+  reject_open_loop_only_settings(j);
   ClosedLoopConfig c = base;
   c.replay = read_replay_config(j, base.replay, {"closed_loop"});
   if (auto it = j.find("closed_loop"); it != j.end()) {
@@ -456,7 +501,8 @@ ClosedLoopConfig load_closed_loop_config(const std::filesystem::path& file,
     require(model.has_value(), "config.closed_loop.tracking",
             "must be \"exact\" or \"kinematic_bicycle\"");
     c.tracking = *model;
-    c.gate_statistic = parse_statistic(gate_statistic);
+    validate_at("config.closed_loop.gate_statistic", "statistic",
+                [&] { c.gate_statistic = parse_statistic(gate_statistic); });
   }
   validate(c);
   return c;
@@ -617,16 +663,17 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
                                  const ClosedLoopConfig& config, const ProgressFn& progress) {
   validate(config);
   const auto files = find_track_files(data_dir);
-  std::size_t threads =
-      config.replay.threads ? config.replay.threads : std::thread::hardware_concurrency();
-  threads = std::max<std::size_t>(threads, 1);
+  const std::size_t threads = std::max<std::size_t>(
+      config.replay.threads ? config.replay.threads : std::thread::hardware_concurrency(), 1);
   const LoadOptions load{config.replay.skip_bad_tracks};
 
   // The unit of work is a session, not a recording: rollouts differ in length by two orders of
   // magnitude, and a simulated world has a few long recordings, so whole recordings leave a
   // thread idle. A thread with nothing queued loads the next recording and queues its sessions;
   // a recording is freed with its last session. Results land in (recording, session) order, so
-  // they do not depend on the thread count.
+  // they do not depend on the thread count. Threads start as sessions are queued, at most one
+  // per queued session: the number of sessions is known only as recordings load, and threads
+  // beyond it would only idle (--threads 1000 would ask the system for 1000 of them).
   struct Task {
     std::shared_ptr<const Recording> rec;
     std::size_t file = 0;
@@ -637,6 +684,7 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
     std::vector<std::optional<LoopSession>> sessions;
     std::vector<std::vector<ClosedLoopCase>> cases;
     std::size_t left = 0;
+    std::size_t skipped_tracks = 0, skipped_rows = 0;
   };
   std::vector<PerFile> per_file(files.size());
   std::deque<Task> queue;
@@ -648,6 +696,21 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
     std::lock_guard lock(mutex);
     if (!failed) error = std::current_exception();
     failed = true;
+  };
+  std::size_t live = 1;  // workers running, this thread included
+  std::condition_variable all_done;
+  std::function<void()> worker;
+  WorkerThreads pool;  // after everything the workers read: joined before it goes
+  auto grow = [&] {    // under the lock, after queueing
+    for (std::size_t idle = queue.size(); !failed && live < threads && idle > 0; --idle) {
+      try {
+        pool.start(worker);
+        ++live;
+      } catch (...) {
+        if (!failed) error = std::current_exception();
+        failed = true;
+      }
+    }
   };
   auto work = [&] {
     for (;;) {
@@ -676,10 +739,13 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
           f.sessions.resize(sessions.size());
           f.cases.resize(sessions.size());
           f.left = sessions.size();
+          f.skipped_tracks = rec->skipped_tracks;
+          f.skipped_rows = rec->skipped_rows;
           for (std::size_t k = 0; k < sessions.size(); ++k) {
             queue.push_back({rec, file, k, sessions[k]});
           }
           if (sessions.empty() && progress) progress(++files_done, files.size());
+          grow();
         } catch (...) {
           fail();
           return;
@@ -701,16 +767,27 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
       }
     }
   };
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  worker = [&] {
+    work();
+    std::lock_guard lock(mutex);
+    --live;
+    all_done.notify_all();
+  };
+  worker();
+  {
+    // Only a running worker starts another, so none starts once all have finished.
+    std::unique_lock lock(mutex);
+    all_done.wait(lock, [&] { return live == 0; });
+  }
+  pool.join();
   if (error) std::rethrow_exception(error);
 
   ClosedLoopResult result;
   std::vector<ClosedLoopCase> cases;
   for (PerFile& f : per_file) {
     result.sessions_total += f.sessions.size();
+    result.skipped_tracks += f.skipped_tracks;
+    result.skipped_rows += f.skipped_rows;
     for (std::size_t k = 0; k < f.sessions.size(); ++k) {
       if (f.sessions[k]) result.sessions.push_back(std::move(*f.sessions[k]));
       for (auto& c : f.cases[k]) cases.push_back(std::move(c));

@@ -66,7 +66,9 @@ std::string closed_loop_results_json(const ClosedLoopResult& r, const ClosedLoop
                                 {"sessions_total", r.sessions_total},
                                 {"sessions_rolled_out", r.sessions.size()},
                                 {"windows", r.windows},
-                                {"eligible_windows", r.eligible_windows}});
+                                {"eligible_windows", r.eligible_windows},
+                                {"skipped_tracks", r.skipped_tracks},
+                                {"skipped_rows", r.skipped_rows}});
   const VehicleLimits& v = config.vehicle;
   j["protocol"] = {{"seed", rc.seed},
                    {"rho", rc.rho},
@@ -157,6 +159,10 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
     << r.sessions.size() << " sessions (of " << r.sessions_total << ", " << r.recordings
     << " recordings): native (the PDM-style selector) and the intervention rule gated on "
     << statistic_name(config.gate_statistic) << " m̂ ≥ " << format::shortest(config.gate) << ".\n\n";
+  if (r.skipped_tracks) {
+    o << "Skipped as malformed: " << r.skipped_tracks << " tracks (" << r.skipped_rows
+      << " rows).\n\n";
+  }
   o << "Planner fingerprint `" << r.planner_fingerprint << "`; pipelines:";
   for (std::size_t i = 0; i < r.statistics.size(); ++i) {
     o << (i ? "," : "") << " " << r.statistics[i] << " `" << r.fingerprints[i] << "`";
@@ -244,16 +250,14 @@ void write_closed_loop_outputs(const ClosedLoopResult& result, const ClosedLoopC
   const std::string json = closed_loop_results_json(result, config);
   const std::string md = closed_loop_report_markdown(result, config);
   const std::string csv = closed_loop_windows_csv(result, config);
-  std::vector<std::pair<std::string, std::string>> figures;
-  for (const auto& c : result.cases) figures.emplace_back(case_file(c), closed_loop_case_svg(c));
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  require(!ec && std::filesystem::is_directory(out_dir), "out",
-          std::string("cannot create directory ") + out_dir.string());
-  write_atomically(out_dir / "windows.csv", csv);
-  for (const auto& [name, svg] : figures) write_atomically(out_dir / name, svg);
-  write_atomically(out_dir / "report.md", md);
-  write_atomically(out_dir / "results.json", json);
+  std::vector<OutputFile> files{{"windows.csv", csv}};
+  for (const auto& c : result.cases) files.push_back({case_file(c), closed_loop_case_svg(c)});
+  files.push_back({"report.md", md});
+  files.push_back({"results.json", json});
+  // The case figures vary with the data: an earlier run's that this one lacks must go.
+  write_output_set(out_dir, files, [](const std::string& name) {
+    return name.starts_with("case-") && name.ends_with(".svg");
+  });
 }
 
 }  // namespace clearcert::replay

@@ -9,6 +9,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/geometry.hpp"
 #include "clearcert/replay/map_pipeline.hpp"
 #include "config_reader.hpp"
 #include "format.hpp"
@@ -25,69 +26,84 @@ std::string list(const std::vector<double>& values) {
   return out;
 }
 
+std::string indexed(const char* name, std::size_t i) {
+  return std::string(name) + "[" + std::to_string(i) + "]";
+}
+
 }  // namespace
 
 void validate(const ReplayConfig& c) {
   const auto& s = c.scenario;
-  require(s.sessions.session_seconds > 0, "sessions.session_seconds", "must be positive");
-  require(s.sessions.history_seconds >= 0, "sessions.history_seconds", "must be non-negative");
-  require(s.sessions.slot_seconds > 0, "sessions.slot_seconds", "must be positive");
-  require(s.sessions.horizon_seconds > 0, "sessions.horizon_seconds", "must be positive");
+  require(s.sessions.session_seconds > 0, "scenario.sessions.session_seconds", "must be positive");
+  require(s.sessions.history_seconds >= 0, "scenario.sessions.history_seconds",
+          "must be non-negative");
+  require(s.sessions.slot_seconds > 0, "scenario.sessions.slot_seconds", "must be positive");
+  require(s.sessions.horizon_seconds > 0, "scenario.sessions.horizon_seconds", "must be positive");
   // A per-recording session has no set length: a short one merely has no slot.
   if (s.sessions.mode == SessionMode::kFixedLength) {
     require(s.sessions.history_seconds + s.sessions.horizon_seconds < s.sessions.session_seconds,
-            "sessions.session_seconds", "must exceed history + horizon");
+            "scenario.sessions.session_seconds", "must exceed history + horizon");
   }
-  require(s.eligibility.radius > 0, "eligibility.radius", "must be positive");
+  require(s.eligibility.radius > 0, "scenario.eligibility.radius", "must be positive");
   require(s.maps.lane_change_cost >= 0 && std::isfinite(s.maps.lane_change_cost),
-          "maps.lane_change_cost", "must be finite and non-negative");
+          "scenario.maps.lane_change_cost", "must be finite and non-negative");
   require(s.maps.lane_change_length >= 0 && std::isfinite(s.maps.lane_change_length),
-          "maps.lane_change_length", "must be finite and non-negative");
-  require(s.maps.route_length > 0 && std::isfinite(s.maps.route_length), "maps.route_length",
-          "must be positive and finite");
-  require(s.eligibility.min_ego_speed >= 0, "eligibility.min_ego_speed", "must be non-negative");
+          "scenario.maps.lane_change_length", "must be finite and non-negative");
+  require(s.maps.route_length > 0 && std::isfinite(s.maps.route_length),
+          "scenario.maps.route_length", "must be positive and finite");
+  require(s.eligibility.min_ego_speed >= 0, "scenario.eligibility.min_ego_speed",
+          "must be non-negative");
   const auto& p = s.proposals;
-  require(!p.lateral_offsets.empty(), "proposals.lateral_offsets", "must not be empty");
-  require(!p.speed_fractions.empty(), "proposals.speed_fractions", "must not be empty");
+  require(!p.lateral_offsets.empty(), "scenario.proposals.lateral_offsets", "must not be empty");
+  require(!p.speed_fractions.empty(), "scenario.proposals.speed_fractions", "must not be empty");
   for (double f : p.speed_fractions) {
-    require(f > 0 && std::isfinite(f), "proposals.speed_fractions", "must be positive");
+    require(f > 0 && std::isfinite(f), "scenario.proposals.speed_fractions", "must be positive");
   }
   for (double o : p.lateral_offsets) {
-    require(std::isfinite(o), "proposals.lateral_offsets", "must be finite");
+    require(std::isfinite(o), "scenario.proposals.lateral_offsets", "must be finite");
   }
-  require(p.step_seconds == 0.1, "proposals.step_seconds",
+  require(p.step_seconds == 0.1, "scenario.proposals.step_seconds",
           "must equal the recordings' frame period, 0.1 s");
   require(std::abs((p.steps - 1) * p.step_seconds - s.sessions.horizon_seconds) < 1e-9,
-          "proposals.steps", "must equal horizon_seconds / step_seconds + 1");
-  require(p.min_target_speed > 0, "proposals.min_target_speed", "must be positive");
-  require(p.offset_ramp_seconds > 0, "proposals.offset_ramp_seconds", "must be positive");
-  require(p.idm_headway >= 0 && p.idm_min_gap >= 0, "proposals.idm_headway",
+          "scenario.proposals.steps", "must equal horizon_seconds / step_seconds + 1");
+  require(p.min_target_speed > 0, "scenario.proposals.min_target_speed", "must be positive");
+  require(p.offset_ramp_seconds > 0, "scenario.proposals.offset_ramp_seconds", "must be positive");
+  require(p.idm_headway >= 0 && p.idm_min_gap >= 0, "scenario.proposals.idm_headway",
           "headway and minimum gap must be non-negative");
-  require(p.idm_a_max > 0 && p.idm_b > 0 && p.max_deceleration > 0, "proposals.idm_a_max",
+  require(p.idm_a_max > 0 && p.idm_b > 0 && p.max_deceleration > 0, "scenario.proposals.idm_a_max",
           "a_max, b and max_deceleration must be positive");
   const auto& pr = s.predictor;
   // Upper limits: a window holds (1 + samples) × max_agents × steps poses, so a typo such as
   // --samples 100000000 must be an error naming the setting, not an allocation failure.
-  require(pr.max_agents >= 1, "predictor.max_agents", "must be at least 1");
-  require(pr.max_agents <= kMaxPredictedAgents, "predictor.max_agents",
+  require(pr.max_agents >= 1, "scenario.predictor.max_agents", "must be at least 1");
+  require(pr.max_agents <= kMaxPredictedAgents, "scenario.predictor.max_agents",
           "must be at most " + std::to_string(kMaxPredictedAgents));
-  require(pr.samples >= 1, "predictor.samples", "must be at least 1");
-  require(pr.samples <= kMaxSamples, "predictor.samples",
+  require(pr.samples >= 1, "scenario.predictor.samples", "must be at least 1");
+  require(pr.samples <= kMaxSamples, "scenario.predictor.samples",
           "must be at most " + std::to_string(kMaxSamples));
   require(pr.w_constant_velocity >= 0 && pr.w_history_trend >= 0 && pr.w_brake >= 0 &&
               pr.w_turn >= 0 &&
               pr.w_constant_velocity + pr.w_history_trend + pr.w_brake + pr.w_turn > 0,
-          "predictor.w_*", "mode weights must be non-negative with a positive sum");
-  require(pr.brake_min <= pr.brake_max && pr.turn_min <= pr.turn_max, "predictor.brake_min",
-          "ranges must have min ≤ max");
-  validate(c.margin);
+          "scenario.predictor.w_*", "mode weights must be non-negative with a positive sum");
+  require(pr.brake_min <= pr.brake_max && pr.turn_min <= pr.turn_max,
+          "scenario.predictor.brake_min", "ranges must have min ≤ max");
+  validate_at("margin.padding_", "padding.", [&] { validate_padding(c.margin.padding); });
+  validate_at("margin.alpha", "alpha", [&] { validate_alpha(c.margin.alpha); });
   validate(c.selector);
   require(!c.statistics.empty(), "statistics", "must not be empty");
-  for (const auto& st : c.statistics) validate(st);
+  for (std::size_t i = 0; i < c.statistics.size(); ++i) {
+    validate_at(indexed("statistics", i), "statistic", [&] { validate(c.statistics[i]); });
+  }
   require(!c.etas.empty(), "etas", "must not be empty");
-  for (double e : c.etas) validate_eta(e);
-  for (double e : c.curve_etas) validate_eta(e);
+  for (std::size_t i = 0; i < c.etas.size(); ++i) {
+    validate_at(indexed("etas", i), "eta", [&] { validate_eta(c.etas[i]); });
+  }
+  for (std::size_t i = 0; i < c.curve_etas.size(); ++i) {
+    validate_at(indexed("curve_etas", i), "eta", [&] { validate_eta(c.curve_etas[i]); });
+  }
   require(c.rho >= 0 && std::isfinite(c.rho), "rho", "must be finite and non-negative");
+  require(c.repeated_splits <= kMaxRepeatedSplits, "repeated_splits",
+          "must be at most " + std::to_string(kMaxRepeatedSplits));
 }
 
 nlohmann::json read_json_file(const std::filesystem::path& file) {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "clearcert/error.hpp"
@@ -68,12 +69,26 @@ class Reader {
   std::set<std::string> known_;
 };
 
+// Runs `check`, a validator that names its own fields ("alpha", "statistic.beta",
+// "tracking.substeps"), and names what it rejects by the setting the user wrote: `path` in place
+// of the validator's prefix `own` ("margin.alpha", "etas[0]", "closed_loop.vehicle.substeps").
+template <typename F>
+void validate_at(const std::string& path, std::string_view own, F&& check) {
+  try {
+    check();
+  } catch (const InvalidArgument& e) {
+    if (!std::string_view(e.field()).starts_with(own)) throw;
+    throw InvalidArgument(path + e.field().substr(own.size()), e.reason());
+  }
+}
+
 inline void read_statistics(const json& j, std::vector<Statistic>& out, const std::string& where) {
   require(j.is_array() && !j.empty(), where, "must be a non-empty list of names");
   out.clear();
-  for (const auto& s : j) {
-    require(s.is_string(), where, "entries must be names like \"cvar0.30\"");
-    out.push_back(parse_statistic(s.get<std::string>()));
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string at = where + "[" + std::to_string(i) + "]";
+    require(j[i].is_string(), at, "must be a name like \"cvar0.30\"");
+    validate_at(at, "statistic", [&] { out.push_back(parse_statistic(j[i].get<std::string>())); });
   }
 }
 

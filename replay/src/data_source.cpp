@@ -9,7 +9,9 @@ namespace clearcert::replay {
 
 std::string DataSource::describe() const {
   if (!simulated()) return "recorded traffic";
-  return "simulated traffic (SUMO " + sumo_version +
+  // A world.json without a version (written by hand, or truncated) must not print "SUMO )".
+  const std::string version = sumo_version.empty() ? "version unknown" : sumo_version;
+  return "simulated traffic (SUMO " + version +
          (seed ? ", seed " + std::to_string(*seed) : std::string()) + ")";
 }
 

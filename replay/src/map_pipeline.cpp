@@ -30,9 +30,13 @@ ReplayConfig resolve_maps(ReplayConfig config, const std::filesystem::path& data
     maps.mode = MapMode::kOff;
     return config;
   }
+  // With --maps DIR the hint says where the maps were looked for, not to give the option.
+  const std::string hint = maps.dir.empty() ? "give --maps DIR or --no-maps"
+                                            : "put <SITE>.osm or <SITE>.net.xml in " +
+                                                  maps.dir.string() + ", or give --no-maps";
   require(missing.empty(), "maps",
           "no map for site(s) " + missing + " (" + std::to_string(with_map) + " of " +
-              std::to_string(found.size()) + " sites have one): give --maps DIR or --no-maps");
+              std::to_string(found.size()) + " sites have one): " + hint);
   maps.mode = MapMode::kOn;
   return config;
 }

@@ -209,14 +209,10 @@ void write_outputs(const StudyResult& result, const ReplayConfig& config,
   const std::string md = report_markdown(result, config);
   const std::string csv = residuals_csv(result);
   const std::string svg = coverage_svg(result);
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  require(!ec && std::filesystem::is_directory(out_dir), "out",
-          std::string("cannot create directory ") + out_dir.string());
-  write_atomically(out_dir / "residuals.csv", csv);
-  write_atomically(out_dir / "coverage.svg", svg);
-  write_atomically(out_dir / "report.md", md);
-  write_atomically(out_dir / "results.json", json);
+  // Always the same four names: none of an earlier run can be left stale.
+  write_output_set(
+      out_dir,
+      {{"residuals.csv", csv}, {"coverage.svg", svg}, {"report.md", md}, {"results.json", json}});
 }
 
 }  // namespace clearcert::replay

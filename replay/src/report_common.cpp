@@ -1,7 +1,13 @@
 #include "report_common.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "clearcert/error.hpp"
@@ -50,19 +56,93 @@ ordered_json table_json(const std::vector<TableRow>& rows) {
   return out;
 }
 
-void write_atomically(const std::filesystem::path& path, const std::string& content) {
-  std::string name = path.filename().string();
-  name.insert(name.begin(), '.');
-  name += ".tmp";
-  const auto tmp = path.parent_path() / name;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    require(out.good(), "out", std::string("cannot write ") + tmp.string());
-    out << content;
-    out.close();
-    require(!out.fail(), "out", std::string("cannot write ") + tmp.string());
+namespace {
+
+// Removes a directory tree on scope exit unless released.
+struct TreeGuard {
+  std::filesystem::path path;
+  ~TreeGuard() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
   }
-  std::filesystem::rename(tmp, path);
+};
+
+std::string cannot(const char* what, const std::filesystem::path& path, const std::string& why) {
+  return std::string("cannot ") + what + " " + path.string() + ": " + why;
+}
+
+// The deepest part of `path` that exists (`path` itself when it does).
+std::filesystem::path existing_ancestor(std::filesystem::path path) {
+  std::error_code ec;
+  while (!std::filesystem::exists(path, ec) && path.has_relative_path()) path = path.parent_path();
+  return path;
+}
+
+bool inside(const std::filesystem::path& path, const std::filesystem::path& dir) {
+  const auto [d, p] = std::mismatch(dir.begin(), dir.end(), path.begin(), path.end());
+  return d == dir.end();
+}
+
+// Absolute, without "." and "..", without a trailing separator; symbolic links resolved where
+// the path exists.
+std::filesystem::path normal(const std::filesystem::path& path) {
+  std::error_code ec;
+  auto out = std::filesystem::weakly_canonical(std::filesystem::absolute(path), ec);
+  if (ec) out = std::filesystem::absolute(path).lexically_normal();
+  if (!out.has_filename() && out.has_relative_path()) out = out.parent_path();
+  return out;
+}
+
+}  // namespace
+
+void check_output_dir(const std::filesystem::path& out_dir, const std::filesystem::path& data_dir) {
+  const auto out = normal(out_dir);
+  const auto data = normal(data_dir);
+  require(!inside(out, data), "--out",
+          out_dir.string() + " lies inside --data " + data_dir.string() +
+              ": the next run would read its outputs as track files");
+  const auto ancestor = existing_ancestor(out);
+  std::error_code ec;
+  if (ancestor == out) {
+    require(std::filesystem::is_directory(out, ec), "--out",
+            out_dir.string() + " exists and is not a directory");
+  } else {
+    require(std::filesystem::is_directory(ancestor, ec), "--out",
+            cannot("create directory", out_dir, ancestor.string() + " is not a directory"));
+  }
+  require(::access(ancestor.c_str(), W_OK | X_OK) == 0, "--out",
+          cannot(ancestor == out ? "write to" : "create directory", out_dir,
+                 std::string("no permission to write in ") + ancestor.string()));
+}
+
+void write_output_set(const std::filesystem::path& out_dir, const std::vector<OutputFile>& files,
+                      const std::function<bool(const std::string&)>& is_stale) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  require(!ec && std::filesystem::is_directory(out_dir), "--out",
+          cannot("create directory", out_dir, ec ? ec.message() : "not a directory"));
+  // One staging directory per output directory: a run killed while writing leaves it behind,
+  // and the next run removes it here.
+  const auto staging = out_dir / ".clearcert-staging";
+  std::filesystem::remove_all(staging, ec);
+  TreeGuard guard{staging};
+  std::filesystem::create_directory(staging, ec);
+  require(!ec, "--out", cannot("create directory", staging, ec.message()));
+  for (const OutputFile& f : files) {
+    std::ofstream out(staging / f.name, std::ios::binary | std::ios::trunc);
+    out << f.content;
+    out.close();
+    require(!out.fail(), "--out", cannot("write", out_dir / f.name, std::strerror(errno)));
+  }
+  std::set<std::string> names;
+  for (const OutputFile& f : files) names.insert(f.name);
+  for (const auto& entry : std::filesystem::directory_iterator(out_dir)) {
+    const std::string name = entry.path().filename().string();
+    if (is_stale && entry.is_regular_file() && is_stale(name) && !names.count(name)) {
+      std::filesystem::remove(entry.path());
+    }
+  }
+  for (const OutputFile& f : files) std::filesystem::rename(staging / f.name, out_dir / f.name);
 }
 
 ordered_json repeated_splits_json(std::span<const RepeatedSplits> rows) {

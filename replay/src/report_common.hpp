@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
@@ -27,7 +28,16 @@ ordered_json table_json(const std::vector<TableRow>& rows);
 ordered_json repeated_splits_json(std::span<const RepeatedSplits> rows);
 std::string repeated_splits_markdown(std::span<const RepeatedSplits> rows);
 
-// Writes to a hidden temporary beside `path`, then renames it into place.
-void write_atomically(const std::filesystem::path& path, const std::string& content);
+// One output file: its name in the output directory and its bytes.
+struct OutputFile {
+  std::string name;
+  std::string content;
+};
+// Writes `files` into `out_dir` as one set: into a staging directory inside it first, then
+// renamed into place in the given order (results.json last). An earlier run's output that the
+// new set lacks is removed when `is_stale` says the tool writes files of its name; nothing else
+// in `out_dir` is touched. A failure before the renames leaves the previous set as it was.
+void write_output_set(const std::filesystem::path& out_dir, const std::vector<OutputFile>& files,
+                      const std::function<bool(const std::string&)>& is_stale = {});
 
 }  // namespace clearcert::replay

@@ -19,6 +19,7 @@
 #include "clearcert/replay/map_pipeline.hpp"
 #include "clearcert/replay/rng.hpp"
 #include "format.hpp"
+#include "workers.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -418,10 +419,16 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
   };
   std::size_t threads = config.threads ? config.threads : std::thread::hardware_concurrency();
   threads = std::clamp<std::size_t>(threads, 1, files.size());
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  {
+    WorkerThreads pool;
+    try {
+      for (std::size_t t = 1; t < threads; ++t) pool.start(work);
+    } catch (...) {
+      failed = true;  // the threads that started stop at their next file and are joined
+      throw;
+    }
+    work();
+  }
   if (error) std::rethrow_exception(error);
 
   StudyResult result;

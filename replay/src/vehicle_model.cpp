@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "clearcert/error.hpp"
 
@@ -155,6 +156,8 @@ void validate(const VehicleLimits& l) {
   validate_positive(l.lookahead_seconds, "tracking.lookahead_seconds");
   validate_positive(l.min_lookahead, "tracking.min_lookahead");
   require(l.substeps >= 1, "tracking.substeps", "must be at least 1");
+  require(l.substeps <= kMaxSubsteps, "tracking.substeps",
+          "must be at most " + std::to_string(kMaxSubsteps));
 }
 
 VehicleState execute_plan(const VehicleState& start, std::span<const Pose> plan,

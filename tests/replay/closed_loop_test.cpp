@@ -371,7 +371,30 @@ TEST(ClosedLoopConfig, BadSettingsNameTheirField) {
   EXPECT_NE(message(c).find("closed_loop.bootstrap_resamples"), std::string::npos);
   c = {};
   c.vehicle.max_steering = -1;
-  EXPECT_NE(message(c).find("tracking.max_steering"), std::string::npos);
+  EXPECT_NE(message(c).find("closed_loop.vehicle.max_steering"), std::string::npos);
+  // Bounds that keep a typo from running for days or failing after the whole rollout.
+  c = {};
+  c.vehicle.substeps = 100'000'000;
+  EXPECT_EQ(message(c), "closed_loop.vehicle.substeps: must be at most 1000");
+  c = {};
+  c.bootstrap_resamples = 100'000'000'000;
+  EXPECT_EQ(message(c), "closed_loop.bootstrap_resamples: must be at most 100000");
+  c = {};
+  c.rollout_seconds = 1e18;  // rollout / replan overflowed a cast to int64
+  EXPECT_EQ(message(c),
+            "closed_loop.rollout_seconds: must be at most 10000 (the longest recording the loader "
+            "reads)");
+  for (const double bad : {INFINITY, NAN}) {
+    c = {};
+    c.rollout_seconds = bad;
+    EXPECT_EQ(message(c), "closed_loop.rollout_seconds: must be finite");
+    c = {};
+    c.replan_seconds = bad;
+    EXPECT_EQ(message(c), "closed_loop.replan_seconds: must be finite");
+  }
+  c = {};
+  c.gate_statistic = {StatisticKind::kCvar, 2.0};
+  EXPECT_NE(message(c).find("closed_loop.gate_statistic"), std::string::npos) << message(c);
   // A replanning period that is no multiple of the frame period is named at run time.
   c = {};
   c.replan_seconds = 0.15;
@@ -387,6 +410,21 @@ TEST(ClosedLoopConfig, BadSettingsNameTheirField) {
     ADD_FAILURE() << "an unknown key was accepted";
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("config.closed_loop.bogus"), std::string::npos);
+  }
+  // Replay settings the closed loop does not read are refused, not silently fingerprinted.
+  for (const auto& [json, field] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"scenario": {"maps": {"mode": "on"}}})", "config.scenario.maps"},
+           {R"({"scenario": {"sessions": {"every_second": true}}})",
+            "config.scenario.sessions.every_second"},
+           {R"({"selector": {"gate": 1}})", "config.selector.gate"},
+           {R"({"curve_etas": [0.1]})", "config.curve_etas"}}) {
+    try {
+      load_closed_loop_config(dir.write("x.json", json), {});
+      ADD_FAILURE() << json << " was accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_EQ(e.field(), field);
+      EXPECT_NE(e.reason().find("has no effect in closed-loop"), std::string::npos) << e.what();
+    }
   }
   const auto good = dir.write(
       "g.json", R"({"closed_loop": {"rollout_seconds": 5, "tracking": "exact"}, "etas": [0.2]})");

@@ -103,7 +103,7 @@ TEST(Sessions, PerRecordingTooShortForASlotIsASessionWithoutSlots) {
     validate(c);
     FAIL();
   } catch (const InvalidArgument& e) {
-    EXPECT_EQ(e.field(), "sessions.session_seconds");
+    EXPECT_EQ(e.field(), "scenario.sessions.session_seconds");
   }
 }
 

@@ -284,13 +284,33 @@ TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {
     validate(huge);
     FAIL();
   } catch (const InvalidArgument& e) {
-    EXPECT_EQ(std::string(e.what()), "predictor.samples: must be at most 4096");
+    EXPECT_EQ(std::string(e.what()), "scenario.predictor.samples: must be at most 4096");
   }
   huge = defaults;
   huge.scenario.predictor.max_agents = 100000;
   EXPECT_THROW(validate(huge), InvalidArgument);
+  huge = defaults;
+  huge.repeated_splits = 1'000'000'000;  // --splits 1e9 ran for days
+  EXPECT_THROW(validate(huge), InvalidArgument);
   const auto bad_value = dir.write("b.json", R"({"etas": [0.1, 1.5]})");
   EXPECT_THROW(load_config(bad_value, defaults), InvalidArgument);
+  // Errors name the setting as the file writes it, not the validator's own name for it.
+  auto field_of = [&](const char* json) {
+    try {
+      load_config(dir.write("f.json", json), defaults);
+    } catch (const InvalidArgument& e) {
+      return e.field();
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(field_of(R"({"etas": [0.1, 1.5]})"), "etas[1]");
+  EXPECT_EQ(field_of(R"({"curve_etas": [0]})"), "curve_etas[0]");
+  EXPECT_EQ(field_of(R"({"margin": {"alpha": -1}})"), "margin.alpha");
+  EXPECT_EQ(field_of(R"({"margin": {"padding_lateral": -1}})"), "margin.padding_lateral");
+  EXPECT_EQ(field_of(R"({"scenario": {"eligibility": {"radius": 0}}})"),
+            "scenario.eligibility.radius");
+  EXPECT_EQ(field_of(R"({"statistics": ["nominal", "cvar"]})"), "config.statistics[1]");
+  EXPECT_EQ(field_of(R"({"repeated_splits": 20000})"), "repeated_splits");
   const auto good = dir.write(
       "c.json",
       R"({"statistics": ["nominal", "cvar0.2"], "scenario": {"predictor": {"samples": 16}}})");
@@ -304,6 +324,14 @@ TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {
 
 INSTANTIATE_TEST_SUITE_P(Traffic, Study, ::testing::Values(Traffic::kRecorded, Traffic::kSumo),
                          testing::traffic_name);
+
+// A world.json of source sumo without a version printed "simulated traffic (SUMO )".
+TEST(DataSourceOf, AWorldWithoutAVersionSaysItIsUnknown) {
+  TempDir dir;
+  dir.write("world.json", R"({"source": "sumo", "seed": 2})");
+  EXPECT_EQ(describe_data(dir.path()).describe(),
+            "simulated traffic (SUMO version unknown, seed 2)");
+}
 
 }  // namespace
 }  // namespace clearcert::replay

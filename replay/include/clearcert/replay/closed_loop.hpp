@@ -48,6 +48,13 @@ inline ReplayConfig closed_loop_replay_defaults() {
   return c;
 }
 
+// Limits that validate() enforces. A rollout lasts at most one session, and no recording the
+// loader reads is longer (frame ids up to 99 999 at 10 Hz). A bootstrap of 10⁵ resamples puts
+// its 95 % bounds within ≈ 0.1 % of their limit; past it a typo (1e11) only exhausts memory
+// after the whole rollout.
+inline constexpr double kMaxRolloutSeconds = 10'000;
+inline constexpr std::size_t kMaxBootstrapResamples = 100'000;
+
 struct ClosedLoopConfig {
   // Scenario, margin, certificate statistics, η, ρ, seed, threads.
   ReplayConfig replay = closed_loop_replay_defaults();
@@ -57,7 +64,7 @@ struct ClosedLoopConfig {
   VehicleLimits vehicle{};
   Statistic gate_statistic{StatisticKind::kNominal, 1.0};  // the m̂ the intervention gates on
   double gate = 0.0;
-  std::size_t bootstrap_resamples = 2000;  // paired bootstrap over sessions (≥ 1 000)
+  std::size_t bootstrap_resamples = 2000;  // paired bootstrap over sessions, 1 000 to 100 000
 };
 
 // Throws InvalidArgument naming the setting ("closed_loop.<key>", or the replay's names).
@@ -128,6 +135,8 @@ struct ClosedLoopResult {
   std::string planner_fingerprint;
   std::size_t recordings = 0;
   std::size_t sessions_total = 0;
+  std::size_t skipped_tracks = 0;  // dropped as malformed (skip_bad_tracks), and their rows
+  std::size_t skipped_rows = 0;
   std::vector<LoopSession> sessions;  // rolled out, in path order
   // The diagnostic (the paper's Table "Safety clearance diagnostic").
   std::size_t windows = 0;

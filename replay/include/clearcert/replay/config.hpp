@@ -49,6 +49,9 @@ struct ProposalConfig {
 // Limits that validate() enforces: beyond them one window's futures alone take gigabytes.
 inline constexpr std::size_t kMaxSamples = 4096;
 inline constexpr std::size_t kMaxPredictedAgents = 256;
+// 50 times the default: past it the validity table only takes longer (a typo such as
+// --splits 1e9 would run for days).
+inline constexpr std::size_t kMaxRepeatedSplits = 10'000;
 
 // The predictor: nominal constant velocity plus N joint samples from a mode mixture with
 // noise on acceleration and yaw rate (docs/replay.md states the model).

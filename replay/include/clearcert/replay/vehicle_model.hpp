@@ -46,6 +46,10 @@ std::string tracking_model_name(TrackingModel model);
 // nullopt for any other name; the caller names the setting in its error.
 std::optional<TrackingModel> parse_tracking_model(std::string_view name);
 
+// RK4 steps of 0.1 ms at 10 Hz frames, far past any gain in accuracy: a typo such as 1e8 would
+// otherwise run for days, so validate() refuses more.
+inline constexpr std::size_t kMaxSubsteps = 1000;
+
 // A passenger car's limits and the tracker's preview and resolution (kKinematicBicycle only).
 struct VehicleLimits {
   double wheelbase_fraction = 0.6;  // wheelbase / length: 0.58–0.62 for passenger cars
