@@ -2,13 +2,17 @@
 // certificate (docs/closed-loop.md). A thin adapter: the options become a ClosedLoopConfig, the
 // library rolls out both policies and writes the outputs, and the two tables go to stdout.
 #include <chrono>
+#include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 #include "clearcert/replay/closed_loop.hpp"
 #include "clearcert/replay/closed_loop_report.hpp"
 #include "clearcert/replay/progress.hpp"
+#include "clearcert/replay/report.hpp"
 #include "commands.hpp"
+#include "options.hpp"
 
 namespace clearcert::cli {
 namespace {
@@ -25,16 +29,26 @@ struct ClosedLoopOptions {
   bool quiet = false;
 };
 
+// "94.7": one decimal, as the report's shares.
+std::string percent(double share) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(1) << share * 100.0;
+  return o.str();
+}
+
 void run(const ClosedLoopOptions& o, CLI::App& cmd) {
+  check_data_dir(o.data);
   replay::ClosedLoopConfig config;
+  config.replay.threads = o.threads;  // the CLI's default (2), unless the config file sets it
   if (!o.config.empty()) config = replay::load_closed_loop_config(o.config, config);
   // Command-line options override the config file only where given.
   if (cmd.count("--seed")) config.replay.seed = o.seed;
-  if (cmd.count("--threads") || o.config.empty()) config.replay.threads = o.threads;
+  if (cmd.count("--threads")) config.replay.threads = o.threads;
   if (cmd.count("--rollout-seconds")) config.rollout_seconds = o.rollout;
   if (cmd.count("--replan-seconds")) config.replan_seconds = o.replan;
   if (cmd.count("--tracking")) config.tracking = *replay::parse_tracking_model(o.tracking);
   replay::validate(config);
+  replay::check_output_dir(o.out, o.data);
 
   const auto start = std::chrono::steady_clock::now();
   replay::ClosedLoopResult result;
@@ -49,14 +63,19 @@ void run(const ClosedLoopOptions& o, CLI::App& cmd) {
 
   std::cout << "Closed loop on " << result.data.describe() << " — " << result.sessions.size()
             << " sessions, " << result.windows << " replanning windows; native kept in "
-            << result.retained.successes << " (" << result.retained.value * 100.0 << " %), "
+            << result.retained.successes << " (" << percent(result.retained.value) << " %), "
             << result.sessions_without_override << " sessions without override\n\n"
             << replay::format_closed_loop_table(result) << "\nClosed-loop certificate — "
             << result.split.calibration.size() << " calibration / " << result.split.test.size()
             << " test sessions\n\n"
             << replay::format_table_one(result.certificate);
+  if (result.skipped_tracks) {
+    // Said even with --quiet: the rollouts ran on less data than the directory holds.
+    std::cerr << "closed-loop: skipped " << result.skipped_tracks << " malformed tracks ("
+              << result.skipped_rows << " rows)\n";
+  }
   if (!o.quiet) {
-    std::cerr << "closed-loop: wrote " << o.out
+    std::cerr << "closed-loop: " << threads_name(config.replay.threads) << "; wrote " << o.out
               << "/{results.json,report.md,windows.csv,case-*.svg} in " << seconds << " s\n";
   }
 }
@@ -79,14 +98,16 @@ void add_closed_loop_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", options->seed,
                   "Seed of the calibration/test split and of the bootstrap resamples")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_option("--config", options->config,
                   "JSON file overriding study settings: the replay's keys plus a \"closed_loop\" "
                   "object (docs/closed-loop.md); command-line options win over it")
       ->check(CLI::ExistingFile);
   cmd->add_option("--threads", options->threads,
-                  "Worker threads (recordings in parallel; 0 = all cores). Results do not depend "
-                  "on it")
+                  "Worker threads (sessions in parallel; 0 = all cores). Results do not depend on "
+                  "it")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_option("--rollout-seconds", options->rollout,
                   "Rollout length per session in seconds (default 15; changes the fingerprint)");

@@ -13,6 +13,7 @@
 #include "clearcert/replay/study.hpp"
 #include "clearcert/replay/tracks.hpp"
 #include "commands.hpp"
+#include "options.hpp"
 
 namespace clearcert::cli {
 namespace {
@@ -35,13 +36,15 @@ struct ReplayOptions {
 };
 
 void run(const ReplayOptions& o, CLI::App& cmd) {
+  check_data_dir(o.data);
   replay::ReplayConfig config;
   // Maps found → the map-aware planner, unless the config file or a flag says otherwise.
   config.scenario.maps.mode = replay::MapMode::kAuto;
+  config.threads = o.threads;  // the CLI's default (2), unless the config file sets it
   if (!o.config.empty()) config = replay::load_config(o.config, config);
   // Command-line options override the config file only where given.
   if (cmd.count("--seed")) config.seed = o.seed;
-  if (cmd.count("--threads") || o.config.empty()) config.threads = o.threads;
+  if (cmd.count("--threads")) config.threads = o.threads;
   if (cmd.count("--samples")) config.scenario.predictor.samples = o.samples;
   if (cmd.count("--splits")) config.repeated_splits = o.splits;
   if (cmd.count("--rho")) config.rho = o.rho;
@@ -58,6 +61,7 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
     config.scenario.maps.dir = o.maps;
   }
   replay::validate(config);
+  replay::check_output_dir(o.out, o.data);
   config = replay::resolve_maps(config, o.data);
 
   const auto start = std::chrono::steady_clock::now();
@@ -82,7 +86,8 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   }
   if (!o.quiet) {
     std::cerr << "replay: " << result.sessions_eligible << " eligible of " << result.sessions_total
-              << " sessions, maps " << replay::map_mode_name(result.maps);
+              << " sessions, maps " << replay::map_mode_name(result.maps) << ", "
+              << threads_name(config.threads);
     std::cerr << "; wrote " << o.out << "/{results.json,report.md,residuals.csv,coverage.svg} in "
               << seconds << " s\n";
   }
@@ -107,6 +112,7 @@ void add_replay_command(CLI::App& app) {
   cmd->add_option("--seed", options->seed,
                   "Seed of the session-disjoint 50/50 calibration/test split (the repeated "
                   "splits derive their seeds from it)")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_option("--config", options->config,
                   "JSON file overriding study settings (see docs/replay.md); command-line options "
@@ -115,11 +121,15 @@ void add_replay_command(CLI::App& app) {
   cmd->add_option("--threads", options->threads,
                   "Worker threads (recordings in parallel; 0 = all cores). Results do not depend "
                   "on it")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_option("--samples", options->samples,
-                  "Sampled joint futures per query N (default 64; changes the fingerprint)");
+                  "Sampled joint futures per query N (default 64, at most 4096; changes the "
+                  "fingerprint)")
+      ->check(unsigned_up_to());
   cmd->add_option("--splits", options->splits,
-                  "Number of random splits for the validity table (default 200)");
+                  "Number of random splits for the validity table (default 200, at most 10000)")
+      ->check(unsigned_up_to());
   cmd->add_option("--rho", options->rho,
                   "Requested clearance buffer rho >= 0 in metres (default 0)");
   cmd->add_option("--sessions", options->sessions,
@@ -134,11 +144,12 @@ void add_replay_command(CLI::App& app) {
   cmd->add_flag("--skip-bad-tracks", options->skip_bad_tracks,
                 "Drop malformed tracks (and report how many) instead of stopping at the first "
                 "bad row");
-  auto* maps = cmd->add_option("--maps", options->maps,
-                  "Directory of the sites' Lanelet2 maps <SITE>.osm (default: <data>/maps/ or the "
-                  "dataset's maps/ beside recorded_trackfiles/); with maps the planner follows "
-                  "lanelet routes at the speed limit")
-      ->check(CLI::ExistingDirectory);
+  auto* maps =
+      cmd->add_option("--maps", options->maps,
+                      "Directory of the sites' maps, Lanelet2 <SITE>.osm or SUMO <SITE>.net.xml "
+                      "(default: <data>/maps/ or the dataset's maps/ beside recorded_trackfiles/); "
+                      "with maps the planner follows lanelet routes at the speed limit")
+          ->check(CLI::ExistingDirectory);
   cmd->add_flag("--no-maps", options->no_maps,
                 "The map-less planner (the ego's logged path and fastest logged speed) even "
                 "where maps are found")

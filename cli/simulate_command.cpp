@@ -9,6 +9,7 @@
 #include "clearcert/replay/progress.hpp"
 #include "clearcert/sumo/world.hpp"
 #include "commands.hpp"
+#include "options.hpp"
 
 namespace clearcert::cli {
 namespace {
@@ -56,6 +57,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--seed", options->world.seed,
                   "Seed of every SUMO run (the same seed and "
                   "inputs give byte-identical recordings)")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_option("--minutes", options->world.minutes,
                   "Recorded minutes per site (after SUMO's warm-up)")
@@ -67,9 +69,11 @@ void add_simulate_command(CLI::App& app) {
                   "Sites to simulate (default: all shipped sites), comma-separated")
       ->delimiter(',');
   cmd->add_option("--sites-dir", options->sites_dir,
-                  "Directory of site inputs (default: the shipped sumo/sites)");
+                  "Directory of site inputs (default: the shipped sumo/sites)")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--threads", options->world.threads,
                   "SUMO runs in parallel (0 = all cores); the output does not depend on it")
+      ->check(unsigned_up_to())
       ->capture_default_str();
   cmd->add_flag("--force", options->world.force,
                 "Regenerate even when DIR already holds the world of these inputs");

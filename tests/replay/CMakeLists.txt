@@ -9,7 +9,8 @@ clearcert_add_test(NAME replay_tests
 # directory.
 if(TARGET clearcert)
   # `--sessions` through the binary, on track files the test writes itself.
-  clearcert_add_test(NAME replay_cli_test SOURCES sessions_cli_test.cpp test_data.cpp test_map.cpp
+  clearcert_add_test(NAME replay_cli_test
+    SOURCES cli_test.cpp sessions_cli_test.cpp test_data.cpp test_map.cpp
     LIBS clearcert_replay ZLIB::ZLIB)
   target_compile_definitions(replay_cli_test PRIVATE
     CLEARCERT_CLI_BINARY="$<TARGET_FILE:clearcert>")
@@ -34,12 +35,12 @@ if(TARGET clearcert)
   add_test(NAME replay_cli_huge_samples
     COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/huge --samples 100000000
             --quiet)
-  set_tests_properties(replay_cli_huge_samples PROPERTIES
-    PASS_REGULAR_EXPRESSION "invalid argument: predictor.samples: must be at most 4096")
+  set_tests_properties(replay_cli_huge_samples PROPERTIES FIXTURES_REQUIRED sumo_world
+    PASS_REGULAR_EXPRESSION "invalid argument: scenario.predictor.samples: must be at most 4096")
   add_test(NAME replay_cli_bad_data
     COMMAND clearcert replay --data ${replay_out}/no-such-dir --out ${replay_out}/bad --quiet)
   set_tests_properties(replay_cli_bad_data PROPERTIES
-    PASS_REGULAR_EXPRESSION "no-such-dir: not a directory")
+    PASS_REGULAR_EXPRESSION "invalid argument: --data: [^ ]*no-such-dir does not exist")
   # `clearcert closed-loop` on the same site: byte-identical outputs at 1 and 2 threads, the
   # paper's table on stdout, and a bad setting named.
   set(closed_loop_out ${CMAKE_CURRENT_BINARY_DIR}/closed-loop-out)
@@ -64,6 +65,6 @@ if(TARGET clearcert)
   add_test(NAME closed_loop_cli_bad_replan
     COMMAND clearcert closed-loop --data ${replay_site} --out ${closed_loop_out}/bad
             --replan-seconds 0 --quiet)
-  set_tests_properties(closed_loop_cli_bad_replan PROPERTIES
+  set_tests_properties(closed_loop_cli_bad_replan PROPERTIES FIXTURES_REQUIRED sumo_world
     PASS_REGULAR_EXPRESSION "invalid argument: closed_loop.replan_seconds: must be positive")
 endif()

@@ -2,45 +2,22 @@
 // sets the mode, wins over --config, and a bad value is named (on the command line by CLI11,
 // in the config file by its setting).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <string>
 
+#include "cli_run.hpp"
 #include "test_data.hpp"
 #include "test_map.hpp"
 
 namespace clearcert::replay {
 namespace {
 
+using testing::CliRun;
 using testing::TempDir;
 
-struct CliRun {
-  int status = -1;     // exit code
-  std::string output;  // stdout and stderr
-};
+CliRun run(const std::string& args) { return testing::run_clearcert("replay " + args); }
 
-CliRun run(const std::string& args) {
-  const std::string command = std::string(CLEARCERT_CLI_BINARY) + " replay " + args + " 2>&1";
-  CliRun r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  std::size_t n;
-  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string read(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream o;
-  o << in.rdbuf();
-  return o.str();
-}
+std::string read(const std::filesystem::path& p) { return testing::read_text(p); }
 
 // Four 8–15 s scenes: no 30 s session, one session each per recording.
 struct Scenes {
@@ -126,6 +103,12 @@ TEST(ReplayCli, MapsFoundByDefaultNoMapsAndAMissingMap) {
                              (dir.path() / "data" / "S").string());
   EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.output.find("clearcert: invalid argument: maps: no map for site(s) S"),
+            std::string::npos)
+      << missing.output;
+  // --maps was given: the hint says where the maps were looked for, not to give it.
+  EXPECT_EQ(missing.output.find("give --maps"), std::string::npos) << missing.output;
+  EXPECT_NE(missing.output.find("put <SITE>.osm or <SITE>.net.xml in " +
+                                (dir.path() / "data" / "S").string()),
             std::string::npos)
       << missing.output;
   const CliRun both = run(data + " --out " + (dir.path() / "y").string() + " --no-maps --maps " +

@@ -1,0 +1,50 @@
+// What the subcommands' options share: checks CLI11 does not make itself.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <charconv>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <system_error>
+
+#include "clearcert/error.hpp"
+
+namespace clearcert::cli {
+
+// CLI11 reads "-1" into an unsigned option as 2^64 − 1 (strtoull wraps it), so an unsigned
+// option takes this check: digits only, and a value up to `max`.
+inline CLI::Validator unsigned_up_to(
+    std::uint64_t max = std::numeric_limits<std::uint64_t>::max()) {
+  return CLI::Validator(
+      [max](std::string& text) -> std::string {
+        std::uint64_t value = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+        if (text.empty() || ptr != end || ec == std::errc::invalid_argument) {
+          return "must be a non-negative integer, got '" + text + "'";
+        }
+        if (ec == std::errc::result_out_of_range || value > max) {
+          return "must be at most " + std::to_string(max) + ", got " + text;
+        }
+        return {};
+      },
+      "");
+}
+
+// --data must be a directory; said before anything runs, naming the option.
+inline void check_data_dir(const std::filesystem::path& data) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(data, ec);
+  require(std::filesystem::exists(status), "--data", data.string() + " does not exist");
+  require(std::filesystem::is_directory(status), "--data", data.string() + " is not a directory");
+}
+
+// "2 threads", "all cores": how a summary says what --threads (or the config file) chose.
+inline std::string threads_name(std::size_t threads) {
+  return threads == 0 ? "all cores"
+                      : std::to_string(threads) + (threads == 1 ? " thread" : " threads");
+}
+
+}  // namespace clearcert::cli
