@@ -16,6 +16,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <system_error>
 #include <thread>
 
 #include "clearcert/error.hpp"
@@ -88,13 +89,31 @@ std::string tail_of(const std::filesystem::path& log, std::size_t lines = 8) {
   return out;
 }
 
+// The log of a failed tool, copied out of the staging directory (which the failure removes)
+// into the system's temporary directory, where the user can still read it whole.
+std::filesystem::path keep_log(const std::filesystem::path& log, const std::string& what) {
+  std::string name = "clearcert-simulate-" + std::to_string(::getpid()) + "-" + what + "-" +
+                     log.filename().string();
+  for (char& c : name) {
+    if (c == ' ' || c == ',' || c == '/') c = '_';
+  }
+  std::error_code ec;
+  const auto kept = std::filesystem::temp_directory_path(ec) / name;
+  if (!ec) {
+    std::filesystem::copy_file(log, kept, std::filesystem::copy_options::overwrite_existing, ec);
+  }
+  return ec ? std::filesystem::path() : kept;
+}
+
 void run_or_throw(const std::vector<std::string>& argv, const std::filesystem::path& log,
                   const std::string& what,
                   const std::function<void(std::string_view)>& on_output = {}) {
   const int status = run_program(argv, log, on_output);
   if (status != 0) {
+    const auto kept = keep_log(log, what);
     throw std::runtime_error(what + ": " + argv[0] + " failed (exit status " +
-                             std::to_string(status) + "), " + log.string() + ":" + tail_of(log));
+                             std::to_string(status) + "), " +
+                             (kept.empty() ? "its log" : kept.string()) + ":" + tail_of(log));
   }
 }
 
@@ -115,7 +134,7 @@ struct Tools {
   std::string sumo, netconvert, duarouter, python, random_trips;
 };
 
-Tools find_tools() {
+Tools find_tools(bool sumo_home_given) {
   auto need = [](const char* program, const char* package) {
     const auto p = find_program(program);
     if (!p) {
@@ -132,6 +151,12 @@ Tools find_tools() {
   const char* home = std::getenv("SUMO_HOME");
   t.random_trips = (std::filesystem::path(home) / "tools" / "randomTrips.py").string();
   if (!std::filesystem::is_regular_file(t.random_trips)) {
+    // A SUMO_HOME of the user's that points elsewhere is the likelier cause than the package.
+    if (sumo_home_given) {
+      throw std::runtime_error(t.random_trips + ": not found under SUMO_HOME=" + home +
+                               " (set in the environment); point it at SUMO's directory (the " +
+                               "Debian package's is /usr/share/sumo) or unset it");
+    }
     throw std::runtime_error(t.random_trips +
                              ": not found; install the Debian package "
                              "'sumo-tools' (deploy/install-deps.sh does)");
@@ -222,7 +247,14 @@ void parallel_for(std::size_t n, std::size_t threads,
     }
   };
   std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+  try {
+    for (std::size_t t = 1; t < std::min(threads, n); ++t) pool.emplace_back(worker);
+  } catch (const std::system_error& e) {
+    // A joinable std::thread destroyed by the unwinding would terminate the process.
+    failed = true;
+    for (auto& t : pool) t.join();
+    throw std::runtime_error(std::string("cannot start a SUMO worker thread: ") + e.what());
+  }
   worker();
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
@@ -242,7 +274,36 @@ void validate(const WorldOptions& o) {
   }
 }
 
-nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s) {
+// Every file of a world but world.json, by path relative to it, with its size: what world.json
+// lists so that a damaged world (a recording deleted or cut short) is not reused.
+nlohmann::json file_sizes(const std::filesystem::path& world) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(world)) {
+    if (e.is_regular_file() && e.path().filename() != "world.json") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& f : files) {
+    out[f.lexically_relative(world).generic_string()] = std::filesystem::file_size(f);
+  }
+  return out;
+}
+
+// Whether every file world.json lists is there with its size (a world without the list, from
+// before it existed, cannot say, and is made again).
+bool world_intact(const std::filesystem::path& world, const nlohmann::json& manifest) {
+  const auto files = manifest.find("files");
+  if (files == manifest.end() || !files->is_object()) return false;
+  for (const auto& [name, bytes] : files->items()) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(world / name, ec);
+    if (ec || !bytes.is_number_unsigned() || size != bytes.get<std::uintmax_t>()) return false;
+  }
+  return true;
+}
+
+nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s,
+                            const nlohmann::json& files) {
   nlohmann::json sites = nlohmann::json::array();
   for (const auto& site : s.sites) {
     sites.push_back({{"name", site.name},
@@ -260,7 +321,8 @@ nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s) {
           {"recording_minutes", o.recording_minutes},
           {"step_seconds", kStepSeconds},
           {"inputs_sha256", s.inputs_sha256},
-          {"sites", sites}};
+          {"sites", sites},
+          {"files", files}};
 }
 
 WorldSummary summary_from_json(const nlohmann::json& j) {
@@ -278,8 +340,9 @@ WorldSummary summary_from_json(const nlohmann::json& j) {
 
 WorldSummary generate_world(const WorldOptions& options, const WorldProgress& progress) {
   validate(options);
+  const bool sumo_home_given = std::getenv("SUMO_HOME") != nullptr;
   setenv("SUMO_HOME", "/usr/share/sumo", /*overwrite=*/0);  // before any thread starts
-  const Tools tools = find_tools();
+  const Tools tools = find_tools(sumo_home_given);
 
   std::vector<Site> sites =
       load_sites(options.sites_root.empty() ? default_sites_root() : options.sites_root);
@@ -301,7 +364,13 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     sites = chosen;
   }
 
-  const auto out = std::filesystem::absolute(options.out).lexically_normal();
+  // "world/", "." and "a/.." name a directory as well as "world" does, but normalize with an
+  // empty last component: the staging sibling and the rename need the directory's own name.
+  auto out = std::filesystem::absolute(options.out).lexically_normal();
+  if (!out.has_filename() && out.has_relative_path()) out = out.parent_path();
+  if (!out.has_relative_path()) {
+    throw InvalidArgument("out", options.out.string() + " is the root directory: not a world");
+  }
   const auto manifest = out / "world.json";
   const bool out_exists = std::filesystem::exists(out);
   if (out_exists && !std::filesystem::is_directory(out)) {
@@ -346,7 +415,7 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   if (!options.force && std::filesystem::exists(manifest)) {
     try {
       const auto j = nlohmann::json::parse(read_file(manifest));
-      if (j.value("inputs_sha256", "") == summary.inputs_sha256) {
+      if (j.value("inputs_sha256", "") == summary.inputs_sha256 && world_intact(out, j)) {
         WorldSummary reused = summary_from_json(j);
         reused.reused = true;
         return reused;
@@ -499,7 +568,8 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     summary.sites.push_back(site);
   }
   std::filesystem::remove_all(work);
-  std::ofstream(staging / "world.json") << summary_json(options, summary).dump(2) << "\n";
+  std::ofstream(staging / "world.json")
+      << summary_json(options, summary, file_sizes(staging)).dump(2) << "\n";
 
   // Into place: the old world (if any) is moved aside first and removed only once the new one
   // stands where it stood.

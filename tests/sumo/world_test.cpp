@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -170,7 +171,14 @@ TEST(SumoWorld, AFailedRunLeavesTheOutputAsItWas) {
     generate_world(o);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("netconvert failed"), std::string::npos) << e.what();
+    const std::string what = e.what();
+    EXPECT_NE(what.find("netconvert failed"), std::string::npos) << what;
+    // The log it names outlives the staging directory it was written in.
+    const auto at = what.find("), ") + 3;
+    const fs::path log = what.substr(at, what.find(":\n", at) - at);
+    EXPECT_TRUE(fs::is_regular_file(log)) << what;
+    EXPECT_FALSE(bytes(log).empty());
+    fs::remove(log);
   }
   EXPECT_EQ(tree(o.out), before);
   std::size_t entries = 0;
@@ -180,6 +188,58 @@ TEST(SumoWorld, AFailedRunLeavesTheOutputAsItWas) {
   o.out = dir.path / "fresh";
   EXPECT_THROW(generate_world(o), std::runtime_error);
   EXPECT_FALSE(fs::exists(o.out));
+}
+
+// "w/" made the world's name empty: SUMO ran, then the rename failed ("Directory not empty").
+// A world damaged after it was made (a recording deleted or cut short) was still reused.
+TEST(SumoWorld, OneWorldHoweverItsDirectoryIsSpelledAndADamagedOneIsMadeAgain) {
+  TempDir dir;
+  WorldOptions o = small(dir.path.string() + "/w/", {"SUMO_Roundabout"});
+  EXPECT_FALSE(generate_world(o).reused);
+  const fs::path recording = dir.path / "w" / "SUMO_Roundabout" / "vehicle_tracks_000.csv.gz";
+  ASSERT_TRUE(fs::is_regular_file(recording));
+  const std::string made = bytes(recording);
+  o.out = dir.path / "w" / "SUMO_Roundabout" / "..";
+  EXPECT_TRUE(generate_world(o).reused);
+  const auto cwd = fs::current_path();
+  fs::current_path(dir.path / "w");
+  o.out = ".";
+  const bool reused_here = generate_world(o).reused;
+  fs::current_path(cwd);
+  EXPECT_TRUE(reused_here);
+
+  fs::resize_file(recording, made.size() / 2);
+  EXPECT_FALSE(generate_world(o = small(dir.path / "w", {"SUMO_Roundabout"})).reused);
+  EXPECT_EQ(bytes(recording), made);
+  fs::remove(recording);
+  EXPECT_FALSE(generate_world(o).reused);
+  EXPECT_EQ(bytes(recording), made);
+  std::size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path)) ++entries;
+  EXPECT_EQ(entries, 1u);  // w/ alone: no staging directory, no old world left
+}
+
+// A SUMO_HOME of the user's without SUMO's tools was blamed on a missing Debian package.
+TEST(SumoWorld, AWrongSumoHomeIsNamed) {
+  TempDir dir;
+  const char* before = std::getenv("SUMO_HOME");
+  const std::string saved = before ? before : "";
+  setenv("SUMO_HOME", (dir.path / "no-sumo").c_str(), 1);
+  std::string what;
+  try {
+    generate_world(small(dir.path / "w", {"SUMO_Roundabout"}));
+  } catch (const std::runtime_error& e) {
+    what = e.what();
+  }
+  if (before) {
+    setenv("SUMO_HOME", saved.c_str(), 1);
+  } else {
+    unsetenv("SUMO_HOME");
+  }
+  EXPECT_NE(what.find("not found under SUMO_HOME=" + (dir.path / "no-sumo").string()),
+            std::string::npos)
+      << what;
+  EXPECT_EQ(what.find("install the Debian package"), std::string::npos) << what;
 }
 
 TEST(SumoWorld, AKilledRunsStagingIsRemovedByTheNextRun) {
