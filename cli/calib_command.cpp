@@ -17,6 +17,7 @@
 #include "clearcert/calibration/residuals_csv.hpp"
 #include "clearcert/error.hpp"
 #include "commands.hpp"
+#include "options.hpp"
 
 namespace clearcert::cli {
 namespace {
@@ -103,21 +104,6 @@ struct Selection {
     return cal::AllSessions{};
   }
 };
-
-// A whole number of at least `min`. CLI11 reads "-1" into an unsigned option as 2^64 - 1,
-// and its own range check prints the bounds as 300-digit numbers.
-CLI::Validator at_least(std::uint64_t min) {
-  return CLI::Validator(
-      [min](const std::string& text) -> std::string {
-        std::uint64_t v = 0;
-        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-        if (ec != std::errc() || end != text.data() + text.size() || v < min) {
-          return "must be a whole number of at least " + std::to_string(min) + ", not " + text;
-        }
-        return "";
-      },
-      "INT>=" + std::to_string(min));
-}
 
 std::string k_text(const std::optional<std::uint64_t>& k) {
   return k ? std::to_string(*k) : "none";
@@ -404,7 +390,7 @@ void add_calib_command(CLI::App& app) {
   calib->add_flag("--insecure", c.insecure, "plaintext, for a local development server only")
       ->excludes(ca);
   calib->add_option("--deadline-ms", c.deadline_ms, "per-call deadline")
-      ->check(at_least(1))
+      ->check(whole_number(1))
       ->capture_default_str();
 
   // The service's INVALID_ARGUMENT ("field: reason") is invalid input like the CLI's own: exit 2.
@@ -431,7 +417,7 @@ void add_calib_command(CLI::App& app) {
       ->capture_default_str();
   s->add_option("--city", o->city, "city tag when the file has no city column");
   s->add_option("--batch", o->batch, "records per SubmitResiduals call")
-      ->check(at_least(1))
+      ->check(whole_number(1))
       ->capture_default_str();
   s->add_flag("--skip-non-finite", o->skip_non_finite,
               "drop rows with an infinite m_hat, realized_hc or d_star instead of failing");
@@ -450,7 +436,7 @@ void add_calib_command(CLI::App& app) {
   s->add_option("--statistic", o->statistic)->required();
   s->add_option("--eta", o->eta)->required();
   CLI::Option* version = s->add_option("--version", o->version, "version number (default: latest)")
-                             ->check(at_least(1));
+                             ->check(whole_number(1));
   s->add_option("--alias", o->alias, "alias, e.g. production")->excludes(version);
   s->callback(run(get));
 
@@ -462,14 +448,14 @@ void add_calib_command(CLI::App& app) {
   s = calib->add_subcommand("alias", "point an alias at a version (rollback: point it back)");
   fingerprint(s);
   s->add_option("name", o->alias, "alias, e.g. production or canary")->required();
-  s->add_option("version", o->version, "version number")->required()->check(at_least(1));
+  s->add_option("version", o->version, "version number")->required()->check(whole_number(1));
   s->callback(run(alias));
 
   s = calib->add_subcommand("watch", "print the alias's version now and at every change");
   fingerprint(s);
   s->add_option("--alias", o->alias, "alias to follow (\"latest\": every new version)")->required();
   s->add_option("--count", o->count, "exit after this many versions (default: run until killed)")
-      ->check(at_least(1));
+      ->check(whole_number(1));
   s->callback(run(watch));
 
   s = calib->add_subcommand("monitor",
@@ -479,14 +465,14 @@ void add_calib_command(CLI::App& app) {
   s->add_option("--alias", o->alias, "a monitored alias, e.g. production")->required();
   s->add_flag("--watch", o->follow, "print the report again at every change");
   s->add_option("--count", o->count, "with --watch: exit after this many reports")
-      ->check(at_least(1));
+      ->check(whole_number(1));
   s->add_flag("--fail-on-alarm", o->fail_on_alarm, "exit with status 3 when the alarm is raised");
   s->callback(run(monitor));
 
   s = calib->add_subcommand("evaluate",
                             "held-out coverage, certificate rate and unit FC of a version");
   fingerprint(s);
-  s->add_option("--version", o->version)->required()->check(at_least(1));
+  s->add_option("--version", o->version)->required()->check(whole_number(1));
   s->add_option("--eta", o->eta)->required();
   s->add_option("--rho", o->rho, "certification margin")->capture_default_str();
   s->add_flag("--exclude-calibration", o->exclude_calibration,

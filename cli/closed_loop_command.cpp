@@ -98,7 +98,7 @@ void add_closed_loop_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", options->seed,
                   "Seed of the calibration/test split and of the bootstrap resamples")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--config", options->config,
                   "JSON file overriding study settings: the replay's keys plus a \"closed_loop\" "
@@ -107,7 +107,7 @@ void add_closed_loop_command(CLI::App& app) {
   cmd->add_option("--threads", options->threads,
                   "Worker threads (sessions in parallel; 0 = all cores). Results do not depend on "
                   "it")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--rollout-seconds", options->rollout,
                   "Rollout length per session in seconds (default 15; changes the fingerprint)");

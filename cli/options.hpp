@@ -13,17 +13,21 @@
 
 namespace clearcert::cli {
 
-// CLI11 reads "-1" into an unsigned option as 2^64 − 1 (strtoull wraps it), so an unsigned
-// option takes this check: digits only, and a value up to `max`.
-inline CLI::Validator unsigned_up_to(
-    std::uint64_t max = std::numeric_limits<std::uint64_t>::max()) {
+// CLI11 reads "-1" into an unsigned option as 2^64 − 1 (strtoull wraps it), and its own range
+// checks print their bounds as 300-digit numbers: an unsigned option takes this check, digits
+// only and a value in [min, max].
+inline CLI::Validator whole_number(std::uint64_t min = 0,
+                                   std::uint64_t max = std::numeric_limits<std::uint64_t>::max()) {
   return CLI::Validator(
-      [max](std::string& text) -> std::string {
+      [min, max](std::string& text) -> std::string {
         std::uint64_t value = 0;
         const char* end = text.data() + text.size();
         const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-        if (text.empty() || ptr != end || ec == std::errc::invalid_argument) {
-          return "must be a non-negative integer, got '" + text + "'";
+        const bool digits = !text.empty() && ptr == end && ec != std::errc::invalid_argument;
+        if (!digits || value < min) {
+          return (min == 0 ? std::string("must be a non-negative integer")
+                           : "must be a whole number of at least " + std::to_string(min)) +
+                 ", got '" + text + "'";
         }
         if (ec == std::errc::result_out_of_range || value > max) {
           return "must be at most " + std::to_string(max) + ", got " + text;

@@ -112,7 +112,7 @@ void add_replay_command(CLI::App& app) {
   cmd->add_option("--seed", options->seed,
                   "Seed of the session-disjoint 50/50 calibration/test split (the repeated "
                   "splits derive their seeds from it)")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--config", options->config,
                   "JSON file overriding study settings (see docs/replay.md); command-line options "
@@ -121,15 +121,15 @@ void add_replay_command(CLI::App& app) {
   cmd->add_option("--threads", options->threads,
                   "Worker threads (recordings in parallel; 0 = all cores). Results do not depend "
                   "on it")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--samples", options->samples,
                   "Sampled joint futures per query N (default 64, at most 4096; changes the "
                   "fingerprint)")
-      ->check(unsigned_up_to());
+      ->check(whole_number());
   cmd->add_option("--splits", options->splits,
                   "Number of random splits for the validity table (default 200, at most 10000)")
-      ->check(unsigned_up_to());
+      ->check(whole_number());
   cmd->add_option("--rho", options->rho,
                   "Requested clearance buffer rho >= 0 in metres (default 0)");
   cmd->add_option("--sessions", options->sessions,

@@ -57,7 +57,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--seed", options->world.seed,
                   "Seed of every SUMO run (the same seed and "
                   "inputs give byte-identical recordings)")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--minutes", options->world.minutes,
                   "Recorded minutes per site (after SUMO's warm-up)")
@@ -73,7 +73,7 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--threads", options->world.threads,
                   "SUMO runs in parallel (0 = all cores); the output does not depend on it")
-      ->check(unsigned_up_to())
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_flag("--force", options->world.force,
                 "Regenerate even when DIR already holds the world of these inputs");

@@ -73,8 +73,8 @@ TEST_F(CalibCli, TheServicesInvalidArgumentExitsTwoAndNumbersBelowOneAreRefused)
        {" alias --fingerprint " + std::string(kFp) + " production -1",
         " get --fingerprint " + std::string(kFp) + " --statistic nominal --eta 0.1 --version 0"}) {
     const auto [refused, text] = run_shell(calib + args);
-    EXPECT_NE(refused, 0) << args;
-    EXPECT_NE(text.find("must be a whole number of at least 1, not"), std::string::npos) << text;
+    EXPECT_EQ(refused, 2) << args;
+    EXPECT_NE(text.find("must be a whole number of at least 1, got"), std::string::npos) << text;
   }
   EXPECT_EQ(t.versions(), 0);
 }
