@@ -9,6 +9,8 @@ namespace clearcert::config {
 bool present(const YAML::Node& node) { return node.IsDefined() && !node.IsNull(); }
 
 YAML::Node load_yaml_file(const std::filesystem::path& file) {
+  // yaml-cpp says only "bad file" for a file it cannot open.
+  require(std::filesystem::exists(file), "config", file.string() + ": does not exist");
   try {
     return YAML::LoadFile(file.string());
   } catch (const YAML::Exception& e) {

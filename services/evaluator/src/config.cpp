@@ -8,11 +8,13 @@
 #include <initializer_list>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "clearcert/calibration/address_list.hpp"
 #include "clearcert/config/yaml_section.hpp"
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/evaluator/dds.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/risk.hpp"
 #include "clearcert/selection.hpp"
@@ -23,6 +25,32 @@ namespace {
 using config::present;
 using Section = config::YamlSection;
 
+std::string seconds_text(double seconds) {
+  std::ostringstream s;
+  s << seconds;
+  return s.str();
+}
+
+// The service converts these to std::chrono durations: a bound keeps the conversion defined
+// (1e12 s overflowed into a negative time) and a floor keeps a positive value from becoming 0.
+void require_seconds(double value, double min, double max, const std::string& field) {
+  require(std::isfinite(value) && value >= min && value <= max, field,
+          "must be in [" + seconds_text(min) + ", " + seconds_text(max) + "] (seconds)");
+}
+
+// Runs `check`, naming what it throws `field`: the core names its own parameters (`eta`,
+// `selector`), and yaml-cpp none at all.
+template <typename Check>
+void as_field(const std::string& field, Check check) {
+  try {
+    check();
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(field, e.reason());
+  } catch (const YAML::Exception&) {
+    throw InvalidArgument(field, "must be a single value");
+  }
+}
+
 void read_pipeline(Section s, PipelineSettings& out) {
   const YAML::Node statistics = s.lookup("statistics");
   if (present(statistics)) {
@@ -30,11 +58,8 @@ void read_pipeline(Section s, PipelineSettings& out) {
             "must be a non-empty list of statistic names");
     out.statistics.clear();
     for (std::size_t i = 0; i < statistics.size(); ++i) {
-      try {
-        out.statistics.push_back(parse_statistic(statistics[i].as<std::string>()));
-      } catch (const InvalidArgument& e) {
-        throw InvalidArgument(s.field("statistics") + "[" + std::to_string(i) + "]", e.reason());
-      }
+      as_field(s.field("statistics") + "[" + std::to_string(i) + "]",
+               [&] { out.statistics.push_back(parse_statistic(statistics[i].as<std::string>())); });
     }
   }
   s.read("alpha", out.margin.alpha);
@@ -45,7 +70,9 @@ void read_pipeline(Section s, PipelineSettings& out) {
   Section selector = s.section("selector");
   std::string kind;
   selector.read("kind", kind);
-  if (!kind.empty()) out.selector.kind = parse_selector(kind);
+  if (!kind.empty()) {
+    as_field(selector.field("kind"), [&] { out.selector.kind = parse_selector(kind); });
+  }
   selector.read("gate", out.selector.gate);
   selector.read("progress_tolerance", out.selector.progress_tolerance);
   selector.finish();
@@ -58,6 +85,9 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   const YAML::Node root = config::load_yaml_file(file);
   const std::filesystem::path base = file.parent_path();
   EvaluatorConfig c;
+  // The default files live beside the configuration, like the relative paths it names.
+  c.dds.qos_file = base / "qos/clearcert.xml";
+  c.spool.path = base / c.spool.path;
   Section top(root, "config");
   top.read("log_level", c.log_level);
   top.read("metrics_listen", c.metrics_listen);
@@ -95,6 +125,7 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   limits.read("max_agents", c.limits.max_agents);
   limits.read("max_samples", c.limits.max_samples);
   limits.read("max_planners", c.limits.max_planners);
+  limits.read("planner_idle_seconds", c.limits.planner_idle_seconds);
   limits.finish();
 
   Section cal = top.section("calibration");
@@ -154,10 +185,16 @@ void validate(const EvaluatorConfig& c) {
     require(planners.insert(c.planners[i]).second, field, "lists " + c.planners[i] + " twice");
   }
   require(c.limits.max_planners > 0, "config.limits.max_planners", "must be positive");
+  require_seconds(c.limits.planner_idle_seconds, 0.001, 86400,
+                  "config.limits.planner_idle_seconds");
   require(c.planners.size() <= c.limits.max_planners, "config.planners",
           "lists more planners than config.limits.max_planners");
-  require(c.dds.domain_id >= 0 && c.dds.domain_id <= 232, "config.dds.domain_id",
-          "must be in [0, 232]");
+  validate_domain_id(c.dds.domain_id, "config.dds.domain_id");
+  // Every endpoint takes its QoS from the profiles; without them none can be made.
+  require(!c.dds.qos_file.empty(), "config.dds.qos_file",
+          "must name the Fast DDS XML profiles (deploy/qos/clearcert.xml)");
+  require(std::filesystem::exists(c.dds.qos_file), "config.dds.qos_file",
+          c.dds.qos_file.string() + " does not exist");
   const auto& s = c.dds.security;
   if (s.enabled) {
     for (const auto& [name, p] : {std::pair{"identity_ca", s.identity_ca},
@@ -166,31 +203,32 @@ void validate(const EvaluatorConfig& c) {
                                   {"permissions_ca", s.permissions_ca},
                                   {"governance", s.governance},
                                   {"permissions", s.permissions}}) {
-      require(!p.empty(), std::string("config.dds.security.") + name,
-              "is required when security is enabled");
+      const std::string field = std::string("config.dds.security.") + name;
+      require(!p.empty(), field, "is required when security is enabled");
+      require(std::filesystem::exists(p), field, p.string() + " does not exist");
     }
   }
   require(c.limits.max_candidates > 0, "config.limits.max_candidates", "must be positive");
   require(c.limits.max_steps > 0, "config.limits.max_steps", "must be positive");
-  validate_eta(c.calibration.eta);
+  require(c.limits.max_agents > 0, "config.limits.max_agents", "must be positive");
+  require(c.limits.max_samples > 0, "config.limits.max_samples", "must be positive");
+  as_field("config.calibration.eta", [&] { validate_eta(c.calibration.eta); });
   require(std::isfinite(c.calibration.rho) && c.calibration.rho >= 0, "config.calibration.rho",
           "must be finite and non-negative");
-  require(c.calibration.stale_after_seconds > 0, "config.calibration.stale_after_seconds",
-          "must be positive");
-  require(c.calibration.reconnect_seconds > 0, "config.calibration.reconnect_seconds",
-          "must be positive");
+  require_seconds(c.calibration.stale_after_seconds, 0.001, 86400,
+                  "config.calibration.stale_after_seconds");
+  require_seconds(c.calibration.reconnect_seconds, 0.001, 3600,
+                  "config.calibration.reconnect_seconds");
   require(!c.calibration.alias.empty(), "config.calibration.alias", "must not be empty");
   if (c.calibration.enabled) {
     calibration::grpc_target(c.calibration.address, "config.calibration.address");
   }
   require(!c.spool.path.empty(), "config.spool.path", "must not be empty");
   require(c.spool.batch_size > 0, "config.spool.batch_size", "must be positive");
-  require(std::isfinite(c.spool.linger_seconds) && c.spool.linger_seconds >= 0 &&
-              c.spool.linger_seconds <= 3600,
-          "config.spool.linger_seconds", "must be in [0, 3600]");
-  require(c.spool.retry_seconds > 0, "config.spool.retry_seconds", "must be positive");
+  require_seconds(c.spool.linger_seconds, 0, 3600, "config.spool.linger_seconds");
+  require_seconds(c.spool.retry_seconds, 0.001, 3600, "config.spool.retry_seconds");
   require(c.pending.capacity > 0, "config.pending.capacity", "must be positive");
-  require(c.pending.ttl_seconds > 0, "config.pending.ttl_seconds", "must be positive");
+  require_seconds(c.pending.ttl_seconds, 0.001, 86400, "config.pending.ttl_seconds");
   if (!c.metrics_listen.empty()) {
     calibration::check_listen_address(c.metrics_listen, "config.metrics_listen",
                                       /*allow_unix=*/false);

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "clearcert/error.hpp"
 #include "clearcert/evaluator/type_support.hpp"
 #include "clearcert/v2/certificatePubSubTypes.h"
 #include "clearcert/v2/outcomePubSubTypes.h"
@@ -66,6 +67,10 @@ void enable_security(dds::DomainParticipantQos& qos, const SecuritySettings& s) 
 
 }  // namespace
 
+void validate_domain_id(int domain_id, const std::string& field) {
+  require(domain_id >= 0 && domain_id <= 232, field, "must be in [0, 232]");
+}
+
 SecuritySettings make_pki_identity(const std::filesystem::path& dir, const std::string& name) {
   SecuritySettings s;
   s.enabled = true;
@@ -85,7 +90,8 @@ std::string reader_profile(const std::string& short_name) {
   return "clearcert_" + short_name + "_reader";
 }
 
-DdsParticipant::DdsParticipant(const DdsSettings& settings, const std::string& name) : name_(name) {
+DdsParticipant::DdsParticipant(const DdsSettings& settings, const std::string& name)
+    : name_(name), qos_file_(settings.qos_file) {
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos = factory->get_default_participant_qos();
   if (!settings.qos_file.empty()) {
@@ -146,7 +152,19 @@ dds::Topic* DdsParticipant::topic(const std::string& short_name) {
   return it->second;
 }
 
+// Fast DDS logs only "Profile ... not found" and returns no entity; the file that lacks it is
+// what the user has to change.
+void DdsParticipant::require_profile(const std::string& profile, bool found) const {
+  require(found, "qos_file",
+          qos_file_.empty() ? "is not set, so there is no DDS profile '" + profile + "'"
+                            : qos_file_.string() + " has no DDS profile '" + profile + "'");
+}
+
 dds::DataWriter* DdsParticipant::writer(const std::string& short_name) {
+  dds::DataWriterQos qos;
+  require_profile(writer_profile(short_name),
+                  publisher_->get_datawriter_qos_from_profile(writer_profile(short_name), qos) ==
+                      ReturnCode_t::RETCODE_OK);
   dds::DataWriter* w =
       publisher_->create_datawriter_with_profile(topic(short_name), writer_profile(short_name));
   if (w == nullptr)
@@ -156,6 +174,10 @@ dds::DataWriter* DdsParticipant::writer(const std::string& short_name) {
 
 dds::DataReader* DdsParticipant::reader(const std::string& short_name,
                                         dds::DataReaderListener* listener) {
+  dds::DataReaderQos qos;
+  require_profile(reader_profile(short_name),
+                  subscriber_->get_datareader_qos_from_profile(reader_profile(short_name), qos) ==
+                      ReturnCode_t::RETCODE_OK);
   dds::DataReader* r = subscriber_->create_datareader_with_profile(
       topic(short_name), reader_profile(short_name), listener);
   if (r == nullptr)

@@ -8,6 +8,7 @@
 // InvalidArgument("config.<key>", reason).
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <filesystem>
 #include <string>
@@ -32,7 +33,9 @@ struct SecuritySettings {
 
 struct DdsSettings {
   int domain_id = 0;
-  std::filesystem::path qos_file;  // Fast DDS XML profiles (deploy/qos/clearcert.xml)
+  // Fast DDS XML profiles (deploy/qos/clearcert.xml); every endpoint needs them. A loaded
+  // configuration defaults to qos/clearcert.xml beside it.
+  std::filesystem::path qos_file;
   std::string participant_profile = "clearcert_participant";
   SecuritySettings security{};
 };
@@ -44,6 +47,9 @@ struct QueryLimits {
   std::size_t max_agents = 32;
   std::size_t max_samples = 128;
   std::size_t max_planners = 8;  // planner identities served at once (each is watched)
+  // An identity outside `planners` that has not queried for this long frees its slot, and its
+  // pipelines' calibration state and watch streams are released.
+  double planner_idle_seconds = 300.0;
 };
 
 // The evaluator's settings of its pipelines: one pipeline per statistic, all sharing α, μ
@@ -69,7 +75,7 @@ struct CalibrationSettings {
 };
 
 struct SpoolSettings {
-  std::filesystem::path path = "evaluator-spool.sqlite";
+  std::filesystem::path path = "evaluator-spool.sqlite";  // loaded: beside the configuration
   std::size_t batch_size = 500;  // records per SubmitResiduals
   // A shipment waits for batch_size rows at most this long after its first row (0: at once):
   // fewer, fuller batches for the fleet's store (shipper.hpp).
@@ -103,5 +109,13 @@ EvaluatorConfig load_config(const std::filesystem::path& file);
 
 // Throws InvalidArgument naming the offending setting.
 void validate(const EvaluatorConfig& config);
+
+// A validated setting in seconds (finite, within its key's range) as a std::chrono duration,
+// rounded up: a positive setting never becomes 0, and the range keeps the cast from
+// overflowing.
+template <typename Duration>
+Duration to_duration(double seconds) {
+  return std::chrono::ceil<Duration>(std::chrono::duration<double>(seconds));
+}
 
 }  // namespace clearcert::evaluator

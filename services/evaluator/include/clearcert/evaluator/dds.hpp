@@ -28,6 +28,10 @@ inline constexpr const char* kResidualTopic = "clearcert/v2/residual";
 std::string writer_profile(const std::string& topic_short_name);
 std::string reader_profile(const std::string& topic_short_name);
 
+// A DDS domain id Fast DDS can use, [0, 232]; else InvalidArgument(field, …). Fast DDS ends
+// the process itself, with no message of ours, for one whose ports overflow.
+void validate_domain_id(int domain_id, const std::string& field);
+
 // Security enabled with the files deploy/dds-security/make-pki.sh writes into `dir` for the
 // participant `name` (<name>_cert.pem, <name>_key.pem, <name>_permissions.p7s and the shared
 // CAs and governance).
@@ -44,7 +48,8 @@ class DdsParticipant {
   // Registers the four clearcert types and creates their topics.
   void register_clearcert_topics();
 
-  // `short_name` ∈ {query, certificate, outcome, residual}.
+  // `short_name` ∈ {query, certificate, outcome, residual}. An endpoint profile that the QoS
+  // file does not hold is InvalidArgument("qos_file", …).
   eprosima::fastdds::dds::DataWriter* writer(const std::string& short_name);
   eprosima::fastdds::dds::DataReader* reader(const std::string& short_name,
                                              eprosima::fastdds::dds::DataReaderListener* listener);
@@ -56,8 +61,10 @@ class DdsParticipant {
 
  private:
   eprosima::fastdds::dds::Topic* topic(const std::string& short_name);
+  void require_profile(const std::string& profile, bool found) const;
 
   std::string name_;
+  std::filesystem::path qos_file_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
