@@ -75,6 +75,38 @@ TEST(EvaluatorDds, CertificateValuesEqualTheCoreLibrarys) {
   }
 }
 
+// calibration.enabled false: certificates said "no version ... on the watched alias yet" while
+// nothing was watched, and every outcome's residuals piled up in the spool with no shipper.
+TEST(EvaluatorDds, DisabledCalibrationSaysSoAndSpoolsNothing) {
+  TempDir dir;
+  const EvaluatorConfig config = testing::test_config(dir.path);
+  ASSERT_FALSE(config.calibration.enabled);
+  EvaluatorService service(config);
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  const QueryData q = synthetic_query(17, small_size());
+  planner.publish(to_message(q));
+  const auto certificates = planner.certificates(3);
+  ASSERT_EQ(certificates.size(), 3u);
+  for (const auto& c : certificates) {
+    EXPECT_EQ(c.status(), v2::NO_CALIBRATION);
+    EXPECT_EQ(c.reason(),
+              "calibration_version: calibration is disabled on this evaluator (config "
+              "calibration.enabled: false)");
+  }
+  planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 17)));
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (service.stats().outcomes < 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const ServiceStats s = service.stats();
+  EXPECT_EQ(s.outcomes, 1u);
+  EXPECT_EQ(s.unmatched_outcomes, 0u);
+  EXPECT_EQ(s.residuals_spooled, 0u);
+  ResidualSpool spool(config.spool.path);
+  EXPECT_EQ(spool.unshipped_count(), 0u);
+}
+
 TEST(EvaluatorDds, StatisticFieldSelectsOnePipeline) {
   TempDir dir;
   EvaluatorService service(testing::test_config(dir.path));
@@ -219,8 +251,8 @@ TEST(EvaluatorDds, BadInputGetsInvalidQueryNamingTheFieldAndServiceKeepsServing)
   ASSERT_EQ(after.size(), expected + 3);
   const v2::Certificate& none = by_statistic(after, "nominal", 1000);
   EXPECT_EQ(none.status(), v2::NO_CALIBRATION);
-  EXPECT_EQ(none.reason().rfind("calibration_version: no version of fingerprint ", 0), 0u)
-      << none.reason();
+  EXPECT_EQ(none.reason().rfind("calibration_version: calibration is disabled", 0), 0u)
+      << none.reason();  // this evaluator has no calibration service
   EXPECT_EQ(service.stats().invalid_queries, cases.size());
 }
 
@@ -297,6 +329,9 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
   certificates = planner.certificates(window + 3);
   EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).status(), v2::NO_CALIBRATION);
   EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).q_hat(), kInf);
+  EXPECT_EQ(by_statistic(certificates, cvar.statistic_name, window).reason(),
+            "calibration_version: no version of fingerprint " + cvar.fingerprint +
+                " on the watched alias yet");
   EXPECT_EQ(by_statistic(certificates, "nominal", window).status(), v2::OK);
 
   // The service goes away: the last version is kept for stale_after, then nothing certified.
@@ -612,6 +647,38 @@ TEST(EvaluatorDds, AConfiguredAllowListServesOnlyItsPlanners) {
     EXPECT_EQ(served[i].status(), v2::NO_CALIBRATION);
     EXPECT_FALSE(served[i].fingerprint().empty());
   }
+}
+
+// With one slot, the identity that queried first held it for good: a planner restarted with
+// another configuration was refused until the evaluator restarted.
+TEST(EvaluatorDds, AnIdleIdentitysSlotGoesToTheNextPlanner) {
+  TempDir dir;
+  EvaluatorConfig config = testing::test_config(dir.path);
+  config.limits.max_planners = 1;
+  config.limits.planner_idle_seconds = 0.5;
+  EvaluatorService service(config);
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  QueryData q = synthetic_query(43, small_size());
+  q.planner = "00000000000000a1";
+  planner.publish(to_message(q));
+  ASSERT_EQ(planner.certificates(3).back().status(), v2::NO_CALIBRATION);
+  // The same planner restarted with another configuration: refused while the first is fresh,
+  // served once it has been idle for planner_idle_seconds.
+  q.planner = "00000000000000b2";
+  std::size_t seen = 3;
+  v2::Certificate last;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  do {
+    q.window = static_cast<std::uint32_t>(seen);
+    planner.publish(to_message(q));
+    seen += 3;
+    last = planner.certificates(seen).back();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  } while (last.status() == v2::INVALID_QUERY && std::chrono::steady_clock::now() < deadline);
+  EXPECT_EQ(last.status(), v2::NO_CALIBRATION) << last.reason();
+  EXPECT_EQ(last.planner_fingerprint(), "00000000000000b2");
+  EXPECT_FALSE(last.fingerprint().empty());
 }
 
 }  // namespace

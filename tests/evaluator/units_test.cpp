@@ -15,6 +15,7 @@
 #include "clearcert/evaluator/config.hpp"
 #include "clearcert/evaluator/pending_windows.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
+#include "clearcert/evaluator/service.hpp"
 #include "clearcert/evaluator/spool.hpp"
 #include "clearcert/evaluator/type_support.hpp"
 #include "clearcert/fingerprint.hpp"
@@ -36,6 +37,14 @@ std::string field_of(const std::function<void()>& f) {
     return e.field();
   }
   return "<no error>";
+}
+
+// A directory for configuration files, with the QoS profiles where a config's default looks.
+void add_qos_file(const TempDir& dir) {
+  std::filesystem::create_directories(dir.path / "qos");
+  std::filesystem::copy_file(
+      std::filesystem::path(CLEARCERT_SOURCE_DIR) / "deploy/qos/clearcert.xml",
+      dir.path / "qos/clearcert.xml");
 }
 
 TEST(EvaluatorConfig, DeployedConfigLoadsAndGivesTheReplaysFingerprints) {
@@ -61,6 +70,7 @@ TEST(EvaluatorConfig, DeployedConfigLoadsAndGivesTheReplaysFingerprints) {
 
 TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
   TempDir dir;
+  add_qos_file(dir);
   auto write = [&](const std::string& text) {
     const auto p = dir.path / "c.yaml";
     std::ofstream(p) << text;
@@ -68,7 +78,24 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
   };
   EXPECT_EQ(field_of([&] { load_config(write("calibration: {etaa: 0.1}\n")); }),
             "config.calibration.etaa");
-  EXPECT_EQ(field_of([&] { load_config(write("calibration: {eta: 1.5}\n")); }), "eta");
+  // Named by the core's parameter (eta, selector), by yaml-cpp not at all (a bad conversion,
+  // exit 1), by the DDS plugins' file property: each is named by its key now.
+  const std::pair<const char*, const char*> named[] = {
+      {"calibration: {eta: 1.5}\n", "config.calibration.eta"},
+      {"pipeline: {selector: {kind: safety-gate}}\n", "config.pipeline.selector.kind"},
+      {"pipeline: {statistics: [{a: 1}]}\n", "config.pipeline.statistics[0]"},
+      {"dds: {security: {enabled: true, identity_ca: /nope/ca.pem}}\n",
+       "config.dds.security.identity_ca"},
+  };
+  for (const auto& [yaml, field] : named) {
+    EXPECT_EQ(field_of([&] { load_config(write(yaml)); }), field) << yaml;
+  }
+  EXPECT_EQ(field_of([&] { load_config(dir.path / "absent.yaml"); }), "config");
+  try {
+    load_config(dir.path / "absent.yaml");
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(e.reason().find("does not exist"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(field_of([&] {
               load_config(write("calibration: {enabled: true, address: \"127.0.0.1:50051,\"}\n"));
             }),
@@ -82,6 +109,10 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
             "config.pipeline.replay_config");
   EXPECT_EQ(field_of([&] { load_config(write("limits: {max_agents: many}\n")); }),
             "config.limits.max_agents");
+  for (const char* limit : {"max_candidates", "max_steps", "max_agents", "max_samples"}) {
+    EXPECT_EQ(field_of([&] { load_config(write(std::string("limits: {") + limit + ": 0}\n")); }),
+              std::string("config.limits.") + limit);
+  }
   EXPECT_EQ(field_of([&] { load_config(write("dds: {security: {enabled: true}}\n")); }),
             "config.dds.security.identity_ca");
   EXPECT_EQ(field_of([&] { load_config(write("planners: [0123456789abcdef, ABC]\n")); }),
@@ -112,6 +143,78 @@ TEST(EvaluatorConfig, UnknownKeysAndBadValuesNameTheSetting) {
             make_pipelines(planner, PipelineSettings{})[0].fingerprint);
 }
 
+// Each duration becomes a std::chrono type: 1e12 s or .inf overflowed into a negative time
+// ("stale after -9.22337e+09 s"), 1e17 into "retrying every -9223372036854775808 ms", and
+// 0.0001 rounded to 0 ms. Out of its range, each is an error naming the key.
+TEST(EvaluatorConfig, DurationsOutsideTheirRangeNameTheSetting) {
+  TempDir dir;
+  add_qos_file(dir);
+  auto load = [&](const std::string& section, const std::string& key, const std::string& value) {
+    const auto p = dir.path / "c.yaml";
+    std::ofstream(p) << section << ": {" << key << ": " << value << "}\n";
+    return load_config(p);
+  };
+  const std::pair<const char*, const char*> keys[] = {{"calibration", "stale_after_seconds"},
+                                                      {"calibration", "reconnect_seconds"},
+                                                      {"spool", "retry_seconds"},
+                                                      {"pending", "ttl_seconds"}};
+  for (const auto& [section, key] : keys) {
+    const std::string field = std::string("config.") + section + "." + key;
+    for (const char* bad : {"1e12", "1e17", "1e300", ".inf", ".nan", "0", "-1", "0.0001"}) {
+      EXPECT_EQ(field_of([&] { load(section, key, bad); }), field) << bad;
+    }
+    EXPECT_NO_THROW(load(section, key, "0.001")) << field;
+    EXPECT_NO_THROW(load(section, key, "3600")) << field;
+  }
+  EXPECT_EQ(to_duration<std::chrono::milliseconds>(0.001), 1ms);
+  EXPECT_EQ(to_duration<std::chrono::milliseconds>(0.0015), 2ms);  // up, never to 0
+  EXPECT_EQ(to_duration<Clock::duration>(86400), std::chrono::hours(24));
+}
+
+// docs/evaluator.md promised dds.qos_file qos/clearcert.xml while the default was empty, and
+// the evaluator then failed with Fast DDS's "Profile 'clearcert_certificate_writer' not found".
+TEST(EvaluatorConfig, TheDefaultFilesLieBesideTheConfigAndAMissingQosFileIsNamed) {
+  TempDir dir;
+  const auto yaml = dir.path / "evaluator.yaml";
+  std::ofstream(yaml) << "log_level: warn\n";
+  EXPECT_EQ(field_of([&] { load_config(yaml); }), "config.dds.qos_file");
+  add_qos_file(dir);
+  const EvaluatorConfig c = load_config(yaml);
+  EXPECT_EQ(c.dds.qos_file, dir.path / "qos/clearcert.xml");
+  EXPECT_EQ(c.spool.path, dir.path / "evaluator-spool.sqlite");  // not the working directory's
+
+  EvaluatorConfig unset = testing::test_config(dir.path);
+  unset.dds.qos_file.clear();
+  EXPECT_EQ(field_of([&] { EvaluatorService service(unset); }), "config.dds.qos_file");
+}
+
+TEST(EvaluatorConfig, AQosFileWithoutTheEndpointProfilesIsNamed) {
+  TempDir dir;
+  const auto qos = dir.path / "participant-only.xml";
+  std::ofstream(qos) << R"(<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+<participant profile_name="clearcert_participant"><rtps/></participant>
+</profiles></dds>
+)";
+  EvaluatorConfig config = testing::test_config(dir.path);
+  config.dds.qos_file = qos;
+  try {
+    EvaluatorService service(config);
+    ADD_FAILURE() << "started without endpoint profiles";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.dds.qos_file");
+    EXPECT_NE(e.reason().find("clearcert_certificate_writer"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EvaluatorConfig, AnUnusableSpoolPathIsNamedAtStartUp) {
+  TempDir dir;
+  std::ofstream(dir.path / "file") << "not a directory\n";
+  EvaluatorConfig config = testing::test_config(dir.path);
+  config.spool.path = dir.path / "file" / "spool.sqlite";
+  EXPECT_EQ(field_of([&] { EvaluatorService service(config); }), "config.spool.path");
+}
+
 TEST(EvaluatorPlanners, EachIdentityHasItsOwnPipelinesAndTheAllowListIsEnforced) {
   const std::string a = "0123456789abcdef", b = "fedcba9876543210", c = "00000000000000ff";
   PlannerRegistry any(PipelineSettings{}, {}, 2);
@@ -135,6 +238,34 @@ TEST(EvaluatorPlanners, EachIdentityHasItsOwnPipelinesAndTheAllowListIsEnforced)
   EXPECT_TRUE(only_a.pipelines_of(a).added);
   EXPECT_EQ(field_of([&] { only_a.pipelines_of(b); }), "planner_fingerprint");
   for (const Pipeline& p : only_a.unbound()) EXPECT_TRUE(p.fingerprint.empty());
+}
+
+// limits.max_planners is "planner identities served at once": a slot was never freed, so with
+// one slot a planner restarted with another configuration was refused until the evaluator
+// restarted. An identity idle for planner_idle_seconds now frees its slot; allow-listed ones
+// are served for good.
+TEST(EvaluatorPlanners, AnIdleIdentityFreesItsSlotAndAnAllowListedOneNever) {
+  const std::string a = "0123456789abcdef", b = "fedcba9876543210";
+  const auto t0 = PlannerRegistry::Clock::now();
+  PlannerRegistry one(PipelineSettings{}, {}, 1, 10s);
+  const auto first = one.pipelines_of(a, t0);
+  EXPECT_TRUE(first.added);
+  EXPECT_EQ(one.pipelines_of(a, t0 + 8s).pipelines, first.pipelines);  // a queries on
+  EXPECT_EQ(field_of([&] { one.pipelines_of(b, t0 + 17s); }), "planner_fingerprint");
+  const auto restarted = one.pipelines_of(b, t0 + 18s);  // a idle for 10 s
+  EXPECT_TRUE(restarted.added);
+  ASSERT_EQ(restarted.released.size(), 1u);
+  EXPECT_EQ(restarted.released[0].planner, a);
+  EXPECT_EQ(restarted.released[0].pipelines, first.pipelines);  // what the service unwatches
+  EXPECT_EQ(field_of([&] { one.pipelines_of(a, t0 + 19s); }), "planner_fingerprint");
+  EXPECT_TRUE(one.release_idle(t0 + 27s).empty());
+  ASSERT_EQ(one.release_idle(t0 + 28s).size(), 1u);
+  EXPECT_TRUE(one.pipelines_of(a, t0 + 29s).added);  // served anew
+
+  PlannerRegistry pinned(PipelineSettings{}, {a}, 1, 10s);
+  EXPECT_TRUE(pinned.pipelines_of(a, t0).added);
+  EXPECT_TRUE(pinned.release_idle(t0 + 1000s).empty());
+  EXPECT_FALSE(pinned.pipelines_of(a, t0 + 1001s).added);
 }
 
 TEST(EvaluatorMessages, TheViewReadsTheMessageInPlaceAndHoldsItsValues) {

@@ -24,6 +24,16 @@ void CalibrationState::add(const std::string& fingerprint, const std::string& st
   entries_.emplace(fingerprint, std::move(e));
 }
 
+void CalibrationState::remove(const std::string& fingerprint) {
+  std::lock_guard lock(mutex_);
+  entries_.erase(fingerprint);
+}
+
+void CalibrationState::disable() {
+  std::lock_guard lock(mutex_);
+  disabled_ = true;
+}
+
 bool CalibrationState::apply(const std::string& watched, const VersionUpdate& update) {
   std::lock_guard lock(mutex_);
   auto it = entries_.find(watched);
@@ -67,8 +77,10 @@ CalibrationView CalibrationState::view(const std::string& fingerprint,
   }
   const Entry& e = it->second;
   if (!e.version) {
-    v.reason = "calibration_version: no version of fingerprint " + fingerprint +
-               " on the watched alias yet";
+    v.reason = disabled_ ? "calibration_version: calibration is disabled on this evaluator "
+                           "(config calibration.enabled: false)"
+                         : "calibration_version: no version of fingerprint " + fingerprint +
+                               " on the watched alias yet";
     return v;
   }
   v.version = e.version->version;

@@ -70,6 +70,25 @@ v2::ResidualReport to_report(const ResidualRow& r) {
   return out;
 }
 
+// The DDS endpoints take their QoS from the profiles in config.dds.qos_file.
+template <typename Make>
+auto with_profile_of_qos_file(Make make) {
+  try {
+    return make();
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("config.dds.qos_file", e.reason());
+  }
+}
+
+// An unusable path is a configuration error, named as such rather than by the filesystem.
+ResidualSpool open_spool(const std::filesystem::path& path) {
+  try {
+    return ResidualSpool(path);
+  } catch (const std::exception& e) {
+    throw InvalidArgument("config.spool.path", e.what());
+  }
+}
+
 }  // namespace
 
 struct EvaluatorService::Impl : dds::DataReaderListener {
@@ -86,6 +105,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
   dds::DataReader* outcome_reader = nullptr;
   dds::DataWriter* certificate_writer = nullptr;
   dds::DataWriter* residual_writer = nullptr;
+
+  std::mutex identities_mutex;                       // serving an identity and releasing idle ones
+  std::atomic<std::uint64_t> refused_identities{0};  // queries of identities not served
 
   std::mutex outcome_mutex;
   std::condition_variable outcome_wake;
@@ -105,16 +127,21 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     return out;
   }
 
+  // A configuration made in code is checked as a loaded one is: the durations below are only
+  // defined for validated values.
+  static const EvaluatorConfig& validated(const EvaluatorConfig& c) {
+    validate(c);
+    return c;
+  }
+
   explicit Impl(const EvaluatorConfig& c)
-      : config(c),
-        planners(c.pipeline, c.planners, c.limits.max_planners),
-        calibration_state({},
-                          std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(c.calibration.stale_after_seconds)),
+      : config(validated(c)),
+        planners(c.pipeline, c.planners, c.limits.max_planners,
+                 to_duration<Clock::duration>(c.limits.planner_idle_seconds)),
+        calibration_state({}, to_duration<Clock::duration>(c.calibration.stale_after_seconds),
                           c.calibration.eta),
-        pending(c.pending.capacity, std::chrono::duration_cast<Clock::duration>(
-                                        std::chrono::duration<double>(c.pending.ttl_seconds))),
-        spool(c.spool.path) {
+        pending(c.pending.capacity, to_duration<Clock::duration>(c.pending.ttl_seconds)),
+        spool(open_spool(c.spool.path)) {
     if (config.calibration.enabled) {
       calibration::ConnectOptions o;
       o.address = config.calibration.address;
@@ -128,8 +155,12 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       watcher = std::make_unique<CalibrationWatcher>(
           *client, calibration_state, std::map<std::string, std::string>{},
           config.calibration.alias, config.calibration.eta,
-          std::chrono::milliseconds(
-              static_cast<long>(std::lround(config.calibration.reconnect_seconds * 1000))));
+          to_duration<std::chrono::milliseconds>(config.calibration.reconnect_seconds));
+    } else {
+      calibration_state.disable();
+      spdlog::warn(
+          "calibration: disabled (calibration.enabled: false): every certificate is "
+          "NO_CALIBRATION, and outcomes are counted but no residual is computed or spooled");
     }
     // The configured planners are watched from the start: their first query can be certified.
     for (const auto& planner : config.planners) serve(planner);
@@ -139,8 +170,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
     participant = std::make_unique<DdsParticipant>(config.dds, "clearcert-evaluator");
     participant->register_clearcert_topics();
-    certificate_writer = participant->writer("certificate");
-    residual_writer = participant->writer("residual");
+    certificate_writer =
+        with_profile_of_qos_file([&] { return participant->writer("certificate"); });
+    residual_writer = with_profile_of_qos_file([&] { return participant->writer("residual"); });
     if (client) {
       shipper = std::make_unique<ResidualShipper>(
           spool,
@@ -161,37 +193,42 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
             }
           },
           config.spool.batch_size,
-          std::chrono::milliseconds(
-              static_cast<long>(std::lround(config.spool.retry_seconds * 1000))),
+          to_duration<std::chrono::milliseconds>(config.spool.retry_seconds),
           config.spool.keep_shipped,
-          std::chrono::milliseconds(
-              static_cast<long>(std::lround(config.spool.linger_seconds * 1000))));
+          to_duration<std::chrono::milliseconds>(config.spool.linger_seconds));
     }
     if (!config.metrics_listen.empty()) {
       metrics.serve(config.metrics_listen, [this] { return snapshot(); });
     }
-    query_reader = participant->reader("query", this);
-    outcome_reader = participant->reader("outcome", this);
+    query_reader = with_profile_of_qos_file([&] { return participant->reader("query", this); });
+    outcome_reader = with_profile_of_qos_file([&] { return participant->reader("outcome", this); });
     outcome_worker = std::thread([this] { run_outcomes(); });
     started = query_reader && outcome_reader && certificate_writer && residual_writer;
   }
 
   ~Impl() override {
     metrics.stop();
-    // Readers first (no more callbacks), then the workers they feed, then the writers.
+    stop_intake();
+    shipper.reset();
+    watcher.reset();
+    participant.reset();
+  }
+
+  // Readers first (no more callbacks), then the worker they feed; the writers stay for the
+  // shipper's reports.
+  void stop_intake() {
+    started = false;  // not ready any more
     if (participant) {
       participant->remove_reader(query_reader);
       participant->remove_reader(outcome_reader);
+      query_reader = outcome_reader = nullptr;
     }
     {
       std::lock_guard lock(outcome_mutex);
       stop = true;
     }
     outcome_wake.notify_all();
-    outcome_worker.join();
-    shipper.reset();
-    watcher.reset();
-    participant.reset();
+    if (outcome_worker.joinable()) outcome_worker.join();
   }
 
   void on_data_available(dds::DataReader* reader) override {
@@ -222,12 +259,10 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       dds::DataReader* reader,
       const eprosima::fastrtps::RequestedDeadlineMissedStatus& status) override {
     const auto total = static_cast<std::uint64_t>(status.total_count);
-    // Logged at the 1st, 2nd, 4th, 8th ... miss: a paused planner must not flood the log.
     if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0) {
       metrics.deadline_missed(static_cast<std::uint64_t>(status.total_count_change));
     }
-    if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0 &&
-        (total & (total - 1)) == 0) {
+    if (reads_topic(reader, kQueryTopic) && status.total_count_change > 0 && worth_logging(total)) {
       spdlog::warn("dds: a planner missed its query deadline ({} times in total)",
                    status.total_count);
     }
@@ -243,7 +278,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   // The pipelines of `planner`; a new identity's calibrations are watched from now on.
   std::shared_ptr<const std::vector<Pipeline>> serve(const std::string& planner) {
-    PlannerRegistry::Lookup found = planners.pipelines_of(planner);
+    std::lock_guard lock(identities_mutex);
+    PlannerRegistry::Lookup found = planners.pipelines_of(planner, Clock::now());
+    release(found.released);
     if (found.added) {
       for (const auto& p : *found.pipelines) {
         spdlog::info("planner {}: pipeline {} has fingerprint {}", planner, p.statistic_name,
@@ -254,6 +291,26 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
     }
     return found.pipelines;
   }
+
+  void release_idle_planners() {
+    std::lock_guard lock(identities_mutex);
+    release(planners.release_idle(Clock::now()));
+  }
+
+  // Under identities_mutex, so that an identity served again meanwhile keeps its watches.
+  void release(const std::vector<PlannerRegistry::Released>& released) {
+    for (const auto& r : released) {
+      spdlog::info("planner {}: released after {} s without a query", r.planner,
+                   config.limits.planner_idle_seconds);
+      for (const auto& p : *r.pipelines) {
+        if (watcher) watcher->unwatch(p.fingerprint);
+        calibration_state.remove(p.fingerprint);
+      }
+    }
+  }
+
+  // The 1st, 2nd, 4th, 8th ... time: a planner that keeps querying must not flood the log.
+  static bool worth_logging(std::uint64_t total) { return (total & (total - 1)) == 0; }
 
   void handle_query(const v2::PlanningQuery& message) {
     const auto start = Clock::now();
@@ -266,13 +323,22 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       const QueryView query = view_query(message, config.limits);
       CertifiedQuery result =
           certify_query(query, *pipelines, calibration_state, config.calibration, start);
-      remember(query, *pipelines, result, start);
+      // Without calibration no residual is ever shipped: nothing waits for an outcome.
+      if (client) remember(query, *pipelines, result, start);
       certificates = std::move(result.certificates);
     } catch (const InvalidArgument& e) {
       invalid = true;
-      spdlog::warn("query {} {} {} #{}: INVALID_QUERY {}", message.vehicle_id(),
-                   message.planner_fingerprint(), message.session_id(), message.window_id(),
-                   e.what());
+      if (pipelines) {
+        spdlog::warn("query {} {} {} #{}: INVALID_QUERY {}", message.vehicle_id(),
+                     message.planner_fingerprint(), message.session_id(), message.window_id(),
+                     e.what());
+      } else if (const std::uint64_t total = ++refused_identities; worth_logging(total)) {
+        spdlog::warn(
+            "query {} {} {} #{}: INVALID_QUERY {} ({} queries of unserved identities "
+            "in total)",
+            message.vehicle_id(), message.planner_fingerprint(), message.session_id(),
+            message.window_id(), e.what(), total);
+      }
       certificates =
           rejected_query_certificates(message, pipelines ? *pipelines : planners.unbound(),
                                       config.calibration, v2::INVALID_QUERY, e.what());
@@ -336,11 +402,17 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
         spdlog::warn("residual loop: {} windows expired without an outcome ({} in total)", n,
                      pending.expired());
       }
+      release_idle_planners();
       lock.lock();
     }
   }
 
   void handle_outcome(const v2::Outcome& message) {
+    if (!client) {  // calibration disabled: no window waits (see handle_query)
+      std::lock_guard lock(stats_mutex);
+      ++counters.outcomes;
+      return;
+    }
     const std::vector<PendingWindow> windows =
         pending.take(message.vehicle_id(), message.session_id(), message.window_id());
     const auto where = [&message] {
@@ -445,6 +517,8 @@ EvaluatorService::~EvaluatorService() = default;
 std::vector<Pipeline> EvaluatorService::pipelines_of(const std::string& planner) {
   return *impl_->serve(planner);
 }
+
+void EvaluatorService::stop_intake() { impl_->stop_intake(); }
 
 int EvaluatorService::metrics_port() const { return impl_->metrics.port(); }
 

@@ -39,6 +39,18 @@ void CalibrationWatcher::watch(const std::string& fingerprint, const std::string
   wake_.notify_all();
 }
 
+void CalibrationWatcher::unwatch(const std::string& fingerprint) {
+  {
+    std::lock_guard lock(mutex_);
+    if (pipelines_.erase(fingerprint) == 0) return;
+    ended_.erase(fingerprint);
+    quiet_.erase(fingerprint);
+    retired_.push_back(fingerprint);
+    fresh_ = true;
+  }
+  wake_.notify_all();
+}
+
 CalibrationWatcher::~CalibrationWatcher() {
   {
     std::lock_guard lock(mutex_);
@@ -55,11 +67,12 @@ CalibrationWatcher::~CalibrationWatcher() {
 void CalibrationWatcher::start(const std::string& fingerprint) {
   auto on_version = [this, fingerprint](const calibration::VersionInfo& v) {
     const VersionUpdate u = version_update(v, eta_);
-    state_.stream_up(fingerprint);
     {
       std::lock_guard lock(mutex_);
+      if (pipelines_.count(fingerprint) == 0) return;  // unwatched while it arrived
       quiet_[fingerprint] = false;
     }
+    state_.stream_up(fingerprint);
     if (!state_.apply(fingerprint, u)) {
       spdlog::error(
           "calibration: refused version {} of fingerprint {} statistic {} on the "
@@ -75,9 +88,15 @@ void CalibrationWatcher::start(const std::string& fingerprint) {
     state_.stream_lost(fingerprint, Clock::now());
     {
       std::lock_guard lock(mutex_);
+      if (pipelines_.count(fingerprint) == 0) return;  // unwatched: not to be restarted
       ended_[fingerprint] = true;
       // Log a lost stream once, not every reconnect attempt while the service is down.
-      if (code != calibration::StatusCode::kCancelled && !quiet_[fingerprint]) {
+      if (code == calibration::StatusCode::kOk && !quiet_[fingerprint]) {
+        // A clean end is the server closing the stream (it is stopping), not an error of ours.
+        spdlog::warn("calibration: the server closed the watch of {}; reconnecting every {} ms",
+                     fingerprint, reconnect_.count());
+        quiet_[fingerprint] = true;
+      } else if (code != calibration::StatusCode::kCancelled && !quiet_[fingerprint]) {
         spdlog::warn("calibration: watch of {} ended ({}): {}; retrying every {} ms", fingerprint,
                      calibration::status_code_name(code), message, reconnect_.count());
         quiet_[fingerprint] = true;
@@ -91,6 +110,16 @@ void CalibrationWatcher::start(const std::string& fingerprint) {
 void CalibrationWatcher::run() {
   std::unique_lock lock(mutex_);
   while (!stop_) {
+    std::vector<std::string> retired;
+    retired.swap(retired_);
+    lock.unlock();
+    for (const auto& fingerprint : retired) {
+      if (auto it = watches_.find(fingerprint); it != watches_.end()) {
+        if (it->second) it->second->cancel();
+        watches_.erase(it);  // waits for its callbacks, which find it unwatched
+      }
+    }
+    lock.lock();
     std::vector<std::string> restart;
     fresh_ = false;
     for (auto& [fingerprint, ended] : ended_) {
@@ -113,7 +142,7 @@ void CalibrationWatcher::run() {
     lock.lock();
     // Wait for a stream to end; then hold off `reconnect` before restarting it.
     wake_.wait(lock, [this] {
-      if (stop_) return true;
+      if (stop_ || !retired_.empty()) return true;
       for (const auto& [fingerprint, ended] : ended_) {
         if (ended) return true;
       }

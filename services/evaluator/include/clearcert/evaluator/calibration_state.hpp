@@ -50,6 +50,12 @@ class CalibrationState {
   // Serves one more pipeline (a planner identity seen for the first time), with no version
   // yet; a fingerprint served already is left as it is.
   void add(const std::string& fingerprint, const std::string& statistic);
+  // Stops serving a pipeline (its planner identity was released); its version is forgotten.
+  void remove(const std::string& fingerprint);
+
+  // Calibration is off (config calibration.enabled: false): no version will ever come, and
+  // the reason of NO_CALIBRATION says so.
+  void disable();
 
   // Returns false (and changes nothing) for a version of another fingerprint or statistic.
   bool apply(const std::string& watched_fingerprint, const VersionUpdate& update);
@@ -71,6 +77,7 @@ class CalibrationState {
   std::map<std::string, Entry> entries_;
   Clock::duration stale_after_;
   double eta_;
+  bool disabled_ = false;
 };
 
 }  // namespace clearcert::evaluator

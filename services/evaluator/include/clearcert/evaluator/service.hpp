@@ -54,6 +54,9 @@ class EvaluatorService {
   // The pipelines of a planner identity (served from now on, as on its first query); throws
   // InvalidArgument("planner_fingerprint", …) for one this evaluator does not serve.
   std::vector<Pipeline> pipelines_of(const std::string& planner);
+  // The first half of a shutdown: stops reading queries and outcomes, and returns once every
+  // outcome received is in the spool. What is left (the destructor) is shipping. Idempotent.
+  void stop_intake();
   ServiceStats stats() const;
   // The bound port of config.metrics_listen (the ephemeral one for port 0); 0 when off.
   int metrics_port() const;

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "clearcert/calibration/client.hpp"
 #include "clearcert/evaluator/calibration_state.hpp"
@@ -31,6 +32,9 @@ class CalibrationWatcher {
 
   // Starts watching one more pipeline (no-op for one watched already).
   void watch(const std::string& fingerprint, const std::string& statistic);
+  // Stops watching a pipeline: its stream is cancelled and not restarted (no-op for one not
+  // watched).
+  void unwatch(const std::string& fingerprint);
   CalibrationWatcher(const CalibrationWatcher&) = delete;
   CalibrationWatcher& operator=(const CalibrationWatcher&) = delete;
 
@@ -51,6 +55,7 @@ class CalibrationWatcher {
   std::map<std::string, std::unique_ptr<calibration::Watch>> watches_;
   std::map<std::string, bool> ended_;
   std::map<std::string, bool> quiet_;  // the loss was logged already
+  std::vector<std::string> retired_;   // unwatched: their streams are to be cancelled
   std::thread thread_;
 };
 
