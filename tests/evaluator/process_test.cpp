@@ -1,7 +1,13 @@
 // The real clearcert-evaluator binary in its own process: DDS across processes, and the
 // spool's durability under kill -9.
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "clearcert/evaluation.hpp"
@@ -23,6 +29,122 @@ Process start_evaluator(const TempDir& dir, const EvaluatorConfig& config, const
   Process p({CLEARCERT_EVALUATOR_BIN, "--config", yaml.string()}, dir.path / log);
   EXPECT_TRUE(p.wait_for_line("ready", std::chrono::seconds(20)));
   return p;
+}
+
+std::string text_of(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Waits until the spool holds `n` rows waiting to be shipped; returns how many it holds.
+std::size_t wait_for_unshipped(const std::filesystem::path& path, std::size_t n) {
+  ResidualSpool spool(path);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (spool.unshipped_count() < n && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return spool.unshipped_count();
+}
+
+// One window's query and outcome from a planner of its own, against an evaluator whose
+// calibration service does not answer; returns how many rows then wait in the spool (3).
+std::size_t spool_one_window(const EvaluatorConfig& config, std::uint64_t seed) {
+  Planner planner(testing::test_dds_settings());
+  EXPECT_TRUE(planner.wait_matched());
+  const QueryData q = synthetic_query(seed, {6, 21, 4, 16});
+  planner.publish(to_message(q));
+  EXPECT_EQ(planner.certificates(3).size(), 3u);
+  planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, seed)));
+  return wait_for_unshipped(config.spool.path, 3);
+}
+
+// Exit status and output of the evaluator run with `args` (which fail before serving).
+std::pair<int, std::string> run_evaluator(const TempDir& dir, std::vector<std::string> args) {
+  args.insert(args.begin(), CLEARCERT_EVALUATOR_BIN);
+  const auto log = dir.path / "run.log";
+  Process p(args, log);
+  const int status = p.wait();
+  return {status, text_of(log)};
+}
+
+// Every bad option exits 2 with clearcert's message: CLI11's own codes were 104–109, a domain
+// over 232 made Fast DDS end the process without a word, and -3 was silently ignored.
+TEST(EvaluatorProcess, BadArgumentsExitTwoNamingTheOption) {
+  TempDir dir;
+  const auto yaml = testing::write_evaluator_yaml(dir.path, testing::test_config(dir.path));
+  const std::pair<std::vector<std::string>, std::string> cases[] = {
+      {{"--config", yaml.string(), "--domain-id", "500"},
+       "invalid argument: --domain-id: must be in [0, 232]"},
+      {{"--config", yaml.string(), "--domain-id", "-3"},
+       "invalid argument: --domain-id: must be in [0, 232]"},
+      {{"--config", yaml.string(), "--domain-id", "x"}, "invalid argument: "},
+      {{"--config", yaml.string(), "--no-such-option"}, "invalid argument: "},
+      {{"--config"}, "invalid argument: "},
+      {{"--config", yaml.string(), "--print-fingerprints", "XYZ"},
+       "invalid argument: --print-fingerprints: "},
+      {{"--config", yaml.string(), "--metrics-port-file", (dir.path / "port").string()},
+       "invalid argument: --metrics-port-file: metrics_listen is not set"},
+      {{"--config", (dir.path / "absent.yaml").string()},
+       "invalid configuration: config: " + (dir.path / "absent.yaml").string() +
+           ": does not exist"},
+  };
+  for (const auto& [args, message] : cases) {
+    const auto [status, output] = run_evaluator(dir, args);
+    EXPECT_EQ(status, 2) << args.back() << ": " << output;
+    EXPECT_NE(output.find("clearcert-evaluator: " + message), std::string::npos)
+        << args.back() << ": " << output;
+    EXPECT_EQ(output.find("ready"), std::string::npos) << output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path / "port"));
+}
+
+// A calibration service that hangs: the kernel completes the TCP handshake on a listening
+// socket that never accepts, so every call waits out its deadline (10 s for SubmitResiduals).
+class SilentListener {
+ public:
+  SilentListener() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t n = sizeof a;
+    if (fd_ < 0 || bind(fd_, reinterpret_cast<sockaddr*>(&a), n) != 0 || listen(fd_, 16) != 0 ||
+        getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &n) != 0) {
+      throw std::runtime_error("cannot listen on 127.0.0.1");
+    }
+    port_ = ntohs(a.sin_port);
+  }
+  ~SilentListener() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+// A second SIGTERM during a slow shutdown (a shipment in flight to a hung service) exits at
+// once; the residuals it was shipping stay in the spool, unshipped, for the next start.
+TEST(EvaluatorProcess, ASecondSignalEndsASlowShutdownAndTheSpoolKeepsTheResiduals) {
+  TempDir dir;
+  SilentListener hung;
+  const EvaluatorConfig config = testing::test_config(dir.path, hung.port());
+  Process evaluator = start_evaluator(dir, config, "evaluator.log");
+  ASSERT_EQ(spool_one_window(config, 13), 3u);  // and the shipper waits on the hung service
+  ::kill(evaluator.pid(), SIGTERM);
+  // The first half of the shutdown is done (every outcome spooled); the shipper still waits.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (text_of(dir.path / "evaluator.log").find("evaluator: stopping") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(evaluator.pid(), SIGTERM);
+  EXPECT_EQ(evaluator.wait(), 128 + SIGTERM);
+  EXPECT_NE(text_of(dir.path / "evaluator.log").find("second signal: exiting now"),
+            std::string::npos);
+  ResidualSpool spool(config.spool.path);
+  EXPECT_EQ(spool.unshipped_count(), 3u);
+  EXPECT_EQ(spool.shipped_count(), 0u);
 }
 
 TEST(EvaluatorProcess, CertificatesAcrossProcessesEqualTheCoreLibrarys) {
@@ -62,20 +184,8 @@ TEST(EvaluatorProcess, KilledBetweenOutcomeAndShipmentDeliversTheResidualOnce) {
   EvaluatorConfig config = testing::test_config(dir.path, port);
   {
     Process evaluator = start_evaluator(dir, config, "evaluator-1.log");
-    Planner planner(testing::test_dds_settings());
-    ASSERT_TRUE(planner.wait_matched());
-    const QueryData q = synthetic_query(12, {6, 21, 4, 16});
-    planner.publish(to_message(q));
-    ASSERT_EQ(planner.certificates(3).size(), 3u);
-    planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 12)));
-
     // The residuals are spooled (durably) but cannot be shipped: kill -9 right there.
-    ResidualSpool spool(config.spool.path);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (spool.unshipped_count() < 3 && std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    ASSERT_EQ(spool.unshipped_count(), 3u);
+    ASSERT_EQ(spool_one_window(config, 12), 3u);
     evaluator.kill_hard();
   }
 

@@ -1,5 +1,6 @@
 // clearcert-evaluator --config deploy/evaluator.yaml: the on-vehicle certification service.
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <csignal>
@@ -8,20 +9,40 @@
 #include <iostream>
 
 #include "clearcert/error.hpp"
+#include "clearcert/evaluator/command_line.hpp"
 #include "clearcert/evaluator/config.hpp"
+#include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/service.hpp"
 #include "clearcert/fingerprint.hpp"
 
 namespace {
-volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
+volatile std::sig_atomic_t g_signals = 0;  // SIGINT and SIGTERM received
+volatile std::sig_atomic_t g_last_signal = 0;
+volatile std::sig_atomic_t g_intake_stopped = 0;  // every outcome received is in the spool
+
+constexpr char kForcedExit[] =
+    "clearcert-evaluator: second signal: exiting now; unshipped residuals stay in the spool and "
+    "are shipped at the next start\n";
+
+// A second signal ends a slow shutdown (a shipment to a hung calibration service waits out
+// its deadline) at once — but only once every outcome received is in the spool, which is
+// durable and marks a row shipped only after the service acknowledged it. Until then the
+// exit waits for the spool (main, below).
+void on_signal(int signal) {
+  g_signals = g_signals + 1;
+  g_last_signal = signal;
+  if (g_signals > 1 && g_intake_stopped) {
+    (void)!write(STDERR_FILENO, kForcedExit, sizeof kForcedExit - 1);
+    _exit(128 + signal);
+  }
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"clearcert-evaluator: certifies planning queries over DDS and ships residuals"};
   std::string config_path = "deploy/evaluator.yaml";
-  int domain_id = -1;
+  int domain_id = 0;
   std::string print_for;
   std::string metrics_port_file;
   app.add_option("--config", config_path, "YAML configuration (deploy/evaluator.yaml)");
@@ -32,11 +53,20 @@ int main(int argc, char** argv) {
       ->type_name("PLANNER_FINGERPRINT");
   app.add_option("--metrics-port-file", metrics_port_file,
                  "write the bound port of metrics_listen to this file before printing 'ready'");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto stop =
+          clearcert::evaluator::parse_command_line(app, argc, argv, "clearcert-evaluator")) {
+    return *stop;
+  }
 
   try {
     clearcert::evaluator::EvaluatorConfig config = clearcert::evaluator::load_config(config_path);
-    if (domain_id >= 0) config.dds.domain_id = domain_id;
+    if (app.count("--domain-id") > 0) {
+      clearcert::evaluator::validate_domain_id(domain_id, "--domain-id");
+      config.dds.domain_id = domain_id;
+    }
+    if (!metrics_port_file.empty() && config.metrics_listen.empty()) {
+      throw clearcert::InvalidArgument("--metrics-port-file", "metrics_listen is not set");
+    }
     if (!print_for.empty()) {
       clearcert::validate_fingerprint(print_for, "--print-fingerprints");
       for (const auto& p : clearcert::evaluator::make_pipelines(print_for, config.pipeline)) {
@@ -58,7 +88,13 @@ int main(int argc, char** argv) {
       std::filesystem::rename(tmp, metrics_port_file);
     }
     std::cout << "ready" << std::endl;  // for scripts and tests that start us
-    while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    while (g_signals == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    service.stop_intake();
+    g_intake_stopped = 1;
+    if (g_signals > 1) {  // the second came while the last outcomes were being spooled
+      std::cerr << kForcedExit;
+      std::_Exit(128 + g_last_signal);
+    }
     const auto s = service.stats();
     spdlog::info(
         "evaluator: stopping; queries {} (invalid {}), certificates {} (certified {}), outcomes {} "
@@ -68,7 +104,10 @@ int main(int argc, char** argv) {
         s.residuals_spooled, s.residuals_shipped, s.ship_failures, s.pending_expired,
         s.pending_evicted);
   } catch (const clearcert::InvalidArgument& e) {
-    std::cerr << "clearcert-evaluator: invalid configuration: " << e.what() << "\n";
+    // Options are named by their flag (--print-fingerprints), settings by config.<key>.
+    const bool option = e.field().rfind("--", 0) == 0;
+    std::cerr << "clearcert-evaluator: "
+              << (option ? "invalid argument: " : "invalid configuration: ") << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "clearcert-evaluator: " << e.what() << "\n";
