@@ -9,6 +9,7 @@
 // The residual reports that come back become the replay's rows, and Table I is printed with
 // the replay's own formatter, checked against what the certificates carried.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <condition_variable>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -18,8 +19,10 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <tuple>
 
 #include "clearcert/error.hpp"
+#include "clearcert/evaluator/command_line.hpp"
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/report.hpp"
@@ -36,6 +39,41 @@ namespace rp = clearcert::replay;
 namespace planner = clearcert::replay_planner;
 using eprosima::fastrtps::types::ReturnCode_t;
 using Key = std::pair<std::string, std::uint32_t>;  // (session, window)
+
+// A residual report of this run's query: its window, the pipeline's statistic and the
+// fingerprint its certificate carried.
+using ReportKey = std::tuple<std::string, std::uint32_t, std::string, std::string>;
+
+bool rejected(const clearcert::v2::Certificate& c) {
+  return c.status() == clearcert::v2::INVALID_QUERY || c.status() == clearcert::v2::INTERNAL_ERROR;
+}
+
+const char* status_name(clearcert::v2::CertificateStatus s) {
+  switch (s) {
+    case clearcert::v2::OK:
+      return "OK";
+    case clearcert::v2::NO_CALIBRATION:
+      return "NO_CALIBRATION";
+    case clearcert::v2::STALE_CALIBRATION:
+      return "STALE_CALIBRATION";
+    case clearcert::v2::INVALID_QUERY:
+      return "INVALID_QUERY";
+    case clearcert::v2::INTERNAL_ERROR:
+      break;
+  }
+  return "INTERNAL_ERROR";
+}
+
+// "nominal OK; cvar0.30 NO_CALIBRATION (calibration_version: …)"
+std::string describe(const std::vector<clearcert::v2::Certificate>& certificates) {
+  std::string out;
+  for (const auto& c : certificates) {
+    if (!out.empty()) out += "; ";
+    out += c.statistic() + " " + status_name(c.status());
+    if (!c.reason().empty()) out += " (" + c.reason() + ")";
+  }
+  return out.empty() ? "none" : out;
+}
 
 // Collects the certificates of this planner identity per window and its residual reports,
 // from the DDS listener thread (another planner on the same vehicle gets its own).
@@ -59,23 +97,32 @@ class Collector : public dds::DataReaderListener {
       while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data || r.planner_fingerprint() != identity) continue;
         std::lock_guard lock(mutex_);
-        reports_.push_back(r);
+        reports_.insert_or_assign({r.session_id(), r.window_id(), r.statistic(), r.fingerprint()},
+                                  r);
       }
     }
     arrived_.notify_all();
   }
 
-  // The last `n` certificates of a window, once at least `after + n` arrived.
-  std::vector<clearcert::v2::Certificate> wait_certificates(const Key& key, std::size_t after,
-                                                            std::size_t n,
-                                                            std::chrono::seconds timeout) {
+  // The certificates of a window that arrived after the first `after`, once there is one of
+  // every statistic in `expected`, or the evaluator rejected the query, or the timeout passed.
+  std::vector<clearcert::v2::Certificate> wait_certificates(
+      const Key& key, std::size_t after, const std::vector<std::string>& expected,
+      std::chrono::seconds timeout) {
     std::unique_lock lock(mutex_);
-    if (!arrived_.wait_for(lock, timeout, [&] { return by_window_[key].size() >= after + n; })) {
-      throw std::runtime_error("no certificate for " + key.first + " #" +
-                               std::to_string(key.second) + " within the timeout");
-    }
+    const auto answered = [&] {
+      const auto& all = by_window_[key];
+      std::set<std::string> got;
+      for (std::size_t i = after; i < all.size(); ++i) {
+        if (rejected(all[i])) return true;
+        got.insert(all[i].statistic());
+      }
+      return std::all_of(expected.begin(), expected.end(),
+                         [&](const std::string& s) { return got.count(s) != 0; });
+    };
+    arrived_.wait_for(lock, timeout, answered);
     const auto& all = by_window_[key];
-    return {all.end() - static_cast<std::ptrdiff_t>(n), all.end()};
+    return {all.begin() + static_cast<std::ptrdiff_t>(std::min(after, all.size())), all.end()};
   }
 
   std::size_t count(const Key& key) {
@@ -83,24 +130,34 @@ class Collector : public dds::DataReaderListener {
     return by_window_[key].size();
   }
 
-  std::vector<clearcert::v2::ResidualReport> wait_reports(std::size_t n,
-                                                          std::chrono::seconds timeout) {
+  // The reports of `expected` that arrived, once all did or the timeout passed. Reports of
+  // other queries — an earlier run's, which the residual topic (TRANSIENT_LOCAL) hands a new
+  // reader at once, or other statistics the evaluator runs — are never counted.
+  std::map<ReportKey, clearcert::v2::ResidualReport> wait_reports(
+      const std::vector<ReportKey>& expected, std::chrono::seconds timeout) {
     std::unique_lock lock(mutex_);
-    arrived_.wait_for(lock, timeout, [&] { return reports_.size() >= n; });
-    return reports_;
+    arrived_.wait_for(lock, timeout, [&] {
+      return std::all_of(expected.begin(), expected.end(),
+                         [&](const ReportKey& k) { return reports_.count(k) != 0; });
+    });
+    std::map<ReportKey, clearcert::v2::ResidualReport> out;
+    for (const auto& k : expected) {
+      if (auto it = reports_.find(k); it != reports_.end()) out.emplace(k, it->second);
+    }
+    return out;
   }
 
  private:
   std::mutex mutex_;
   std::condition_variable arrived_;
   std::map<Key, std::vector<clearcert::v2::Certificate>> by_window_;
-  std::vector<clearcert::v2::ResidualReport> reports_;
+  std::map<ReportKey, clearcert::v2::ResidualReport> reports_;
 };
 
 struct Options {
   std::string data;
   std::string replay_config;
-  std::uint64_t seed = 1;
+  std::int64_t seed = 1;
   int domain_id = 0;
   std::string qos_file = "deploy/qos/clearcert.xml";
   std::string vehicle = "replay-planner";
@@ -115,6 +172,7 @@ struct Options {
 struct Phase {
   std::size_t windows = 0;
   std::vector<clearcert::v2::Certificate> certificates;  // the final ones, per window
+  std::vector<ReportKey> expected_reports;  // one per certificate: its window's residual
 };
 
 class Planner {
@@ -124,6 +182,7 @@ class Planner {
         config_(config),
         identity_(clearcert::planner_fingerprint(rp::planner_config(config))),
         timeout_(o.timeout_seconds) {
+    for (const auto& s : config.statistics) statistics_.push_back(clearcert::statistic_name(s));
     collector_.identity = identity_;
     ev::DdsSettings settings;
     settings.domain_id = o.domain_id;
@@ -175,7 +234,6 @@ class Planner {
   // One window: its query, its certificates, its outcome. With `until_certified` the window is
   // re-planned until every pipeline's certificate is OK.
   void replay_window(const rp::Window& w, bool until_certified, Phase& phase) {
-    const std::size_t statistics = config_.statistics.size();
     const Key key{w.query.session, w.query.window};
     clearcert::v2::PlanningQuery query =
         ev::to_message(planner::query_data(w.query, options_.vehicle, identity_));
@@ -184,33 +242,89 @@ class Planner {
     for (;;) {
       const std::size_t before = collector_.count(key);
       query_writer_->write(&query);
-      got = collector_.wait_certificates(key, before, statistics, timeout_);
+      got = expected_certificates(key,
+                                  collector_.wait_certificates(key, before, statistics_, timeout_));
       const bool all_ok = std::all_of(
           got.begin(), got.end(), [](const auto& c) { return c.status() == clearcert::v2::OK; });
       if (!until_certified || all_ok) break;
       if (std::chrono::steady_clock::now() - start > timeout_) {
-        throw std::runtime_error("the evaluator did not pick up a calibration version: " +
-                                 got.front().reason());
+        throw std::runtime_error("the evaluator did not pick up a calibration version within " +
+                                 std::to_string(timeout_.count()) + " s: " + describe(got));
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
-    for (auto& c : got) phase.certificates.push_back(std::move(c));
+    for (auto& c : got) {
+      phase.expected_reports.emplace_back(c.session_id(), c.window_id(), c.statistic(),
+                                          c.fingerprint());
+      phase.certificates.push_back(std::move(c));
+    }
     clearcert::v2::Outcome outcome = ev::to_message(
         options_.vehicle, w.query.session, w.query.window, planner::logged_data(w.outcome));
     outcome_writer_->write(&outcome);
     ++phase.windows;
   }
 
-  // Residual rows of the given sessions, once `expected` of them (in total) arrived.
-  std::vector<rp::ResidualRow> rows(const std::set<std::string>& sessions, const std::string& split,
-                                    std::size_t expected_total) {
-    const auto reports = collector_.wait_reports(expected_total, timeout_);
+  // One certificate per statistic of this planner's configuration, in its order; a rejected
+  // query, or a statistic without a certificate, is an error saying what did arrive.
+  std::vector<clearcert::v2::Certificate> expected_certificates(
+      const Key& key, const std::vector<clearcert::v2::Certificate>& arrived) const {
+    const std::string where = key.first + " #" + std::to_string(key.second);
+    if (std::any_of(arrived.begin(), arrived.end(), rejected)) {
+      throw std::runtime_error("the evaluator rejected the query of " + where + ": " +
+                               describe(arrived));
+    }
+    std::vector<clearcert::v2::Certificate> out;
+    std::vector<std::string> missing;
+    for (const auto& statistic : statistics_) {
+      auto it = std::find_if(arrived.rbegin(), arrived.rend(),
+                             [&](const auto& c) { return c.statistic() == statistic; });
+      if (it == arrived.rend()) {
+        missing.push_back(statistic);
+      } else {
+        out.push_back(*it);
+      }
+    }
+    if (!missing.empty()) {
+      std::string names;
+      for (const auto& m : missing) names += (names.empty() ? "" : ", ") + m;
+      throw std::runtime_error(
+          "the query of " + where + " got certificates for " + std::to_string(out.size()) + " of " +
+          std::to_string(statistics_.size()) + " pipelines within " +
+          std::to_string(timeout_.count()) + " s: " + describe(arrived) + "; none for " + names +
+          " (does the evaluator run them? its pipeline.statistics)");
+    }
+    return out;
+  }
+
+  // The residual rows of a phase, as the reports of its own queries came back; `missing`
+  // says which did not, per pipeline (empty when none is missing).
+  std::vector<rp::ResidualRow> rows(const Phase& phase, const std::string& split,
+                                    std::string& missing) {
+    const auto reports = collector_.wait_reports(phase.expected_reports, timeout_);
     std::vector<rp::ResidualRow> out;
-    std::set<std::tuple<std::string, std::uint32_t, std::string>> seen;
-    for (const auto& r : reports) {
-      if (sessions.count(r.session_id()) == 0) continue;
-      if (!seen.insert({r.session_id(), r.window_id(), r.statistic()}).second) continue;
-      out.push_back(planner::residual_row(r, split));
+    std::map<std::string, std::pair<std::size_t, std::size_t>> per_statistic;  // got, expected
+    for (const auto& key : phase.expected_reports) {
+      auto& [got, expected] = per_statistic[std::get<2>(key)];
+      ++expected;
+      if (auto it = reports.find(key); it != reports.end()) {
+        ++got;
+        out.push_back(planner::residual_row(it->second, split));
+      }
+    }
+    missing.clear();
+    if (out.size() < phase.expected_reports.size()) {
+      missing = std::to_string(out.size()) + " of " +
+                std::to_string(phase.expected_reports.size()) + " residuals acknowledged within " +
+                std::to_string(timeout_.count()) + " s (";
+      for (const auto& [statistic, counts] : per_statistic) {
+        missing += statistic + " " + std::to_string(counts.first) + "/" +
+                   std::to_string(counts.second) +
+                   (statistic == per_statistic.rbegin()->first ? "" : ", ");
+      }
+      missing +=
+          "). The evaluator reports a residual once the calibration service acknowledged it: is "
+          "its calibration enabled and the service reachable (its log says)? A window it has "
+          "stored already, from an earlier run of the same sessions, is not shipped again";
     }
     return out;
   }
@@ -219,6 +333,7 @@ class Planner {
   Options options_;
   rp::ReplayConfig config_;
   std::string identity_;
+  std::vector<std::string> statistics_;  // statistic_name of each pipeline this planner expects
   std::chrono::seconds timeout_;
   std::unique_ptr<ev::DdsParticipant> participant_;
   dds::DataWriter* query_writer_ = nullptr;
@@ -256,10 +371,19 @@ bool check_against_certificates(const std::vector<rp::TableRow>& table,
   return ok;
 }
 
+// Every option is checked before any work: a domain over 232 made Fast DDS end the process
+// with no message, and a negative seed wrapped to 2^64 − 1.
+void validate(const Options& o) {
+  ev::validate_domain_id(o.domain_id, "--domain-id");
+  clearcert::require(o.seed >= 0, "--seed", "must be non-negative");
+  clearcert::require(o.timeout_seconds > 0, "--timeout", "must be positive (seconds)");
+}
+
 int run(const Options& o) {
+  validate(o);
   rp::ReplayConfig config;
   if (!o.replay_config.empty()) config = rp::load_config(o.replay_config, config);
-  config.seed = o.seed;
+  config.seed = static_cast<std::uint64_t>(o.seed);
   config.skip_bad_tracks = config.skip_bad_tracks || o.skip_bad_tracks;
   rp::validate(config);
   std::filesystem::create_directories(o.out);
@@ -275,12 +399,16 @@ int run(const Options& o) {
             << clearcert::planner_fingerprint(rp::planner_config(config)) << "\n";
 
   Planner vehicle_planner(o, config);
-  const std::size_t statistics = config.statistics.size();
+  std::string missing;
 
   const Phase cal = vehicle_planner.replay(calibration, false);
-  const auto cal_rows = vehicle_planner.rows(calibration, "calibration", cal.windows * statistics);
+  const auto cal_rows = vehicle_planner.rows(cal, "calibration", missing);
   std::cerr << "replay-planner: calibration phase: " << cal.windows << " windows, "
             << cal_rows.size() << " residuals acknowledged by the calibration service\n";
+  if (!missing.empty()) {  // a version frozen from part of them would not be the replay's
+    std::cerr << "replay-planner: calibration phase: " << missing << "\n";
+    return 3;
+  }
   rp::StudyResult cal_result;
   cal_result.rows = cal_rows;
   write_file(std::filesystem::path(o.out) / "calibration-residuals.csv",
@@ -296,8 +424,7 @@ int run(const Options& o) {
   }
 
   const Phase tst = vehicle_planner.replay(test, !o.continue_file.empty());
-  const auto test_rows =
-      vehicle_planner.rows(test, "test", cal.windows * statistics + tst.windows * statistics);
+  const auto test_rows = vehicle_planner.rows(tst, "test", missing);
   std::cerr << "replay-planner: test phase: " << tst.windows << " windows, " << test_rows.size()
             << " residuals\n";
 
@@ -311,8 +438,8 @@ int run(const Options& o) {
   test_result.rows = test_rows;
   write_file(std::filesystem::path(o.out) / "test-residuals.csv", rp::residuals_csv(test_result));
 
-  if (cal_rows.size() != cal.windows * statistics || test_rows.size() != tst.windows * statistics) {
-    std::cerr << "replay-planner: missing residuals\n";
+  if (!missing.empty()) {
+    std::cerr << "replay-planner: test phase: " << missing << "\n";
     return 3;
   }
   if (!o.continue_file.empty() && !check_against_certificates(table, tst.certificates)) return 3;
@@ -349,7 +476,10 @@ int main(int argc, char** argv) {
   app.add_option("--identity", o.identity, "participant name in --security-dir")
       ->capture_default_str();
   app.add_flag("--skip-bad-tracks", o.skip_bad_tracks, "skip malformed tracks instead of failing");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto stop =
+          clearcert::evaluator::parse_command_line(app, argc, argv, "clearcert-replay-planner")) {
+    return *stop;
+  }
   try {
     return run(o);
   } catch (const clearcert::InvalidArgument& e) {

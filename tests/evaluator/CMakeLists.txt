@@ -47,3 +47,11 @@ clearcert_add_test(NAME evaluator_metrics_test
 target_compile_definitions(evaluator_metrics_test PRIVATE
   CLEARCERT_EVALUATOR_BIN="$<TARGET_FILE:clearcert-evaluator>")
 add_dependencies(evaluator_metrics_test clearcert-evaluator)
+
+# The example planner's process against an in-process evaluator on the SUMO test world.
+clearcert_add_test(NAME evaluator_replay_planner_test
+  SOURCES replay_planner_test.cpp
+  LIBS clearcert_evaluator clearcert_evaluator_test_harness WORLD)
+target_compile_definitions(evaluator_replay_planner_test PRIVATE
+  CLEARCERT_PLANNER_BIN="$<TARGET_FILE:clearcert-replay-planner>")
+add_dependencies(evaluator_replay_planner_test clearcert-replay-planner)
