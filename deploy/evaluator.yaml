@@ -1,5 +1,6 @@
 # clearcert-evaluator configuration (docs/evaluator.md explains every key).
-# Relative paths are resolved against this file's directory.
+# Relative paths are resolved against this file's directory. An unknown or repeated key, and an
+# unknown log level, are errors.
 log_level: info
 
 # Prometheus metrics over HTTP at /metrics, with the readiness gauge clearcert_evaluator_ready
@@ -42,9 +43,10 @@ limits:
   max_agents: 32
   max_samples: 128
   max_planners: 8
+  planner_idle_seconds: 300   # an identity not in planners: that has not queried this long frees its slot
 
 calibration:
-  enabled: true
+  enabled: true             # false: nothing certified (NO_CALIBRATION), no residual spooled
   address: 127.0.0.1:50051
   insecure: true            # loopback development only; use root_certificate + token on vehicles
   # root_certificate: certs/ca.pem
@@ -52,14 +54,14 @@ calibration:
   alias: production
   eta: 0.10
   rho: 0.0
-  stale_after_seconds: 60   # stream lost longer than this ⇒ STALE_CALIBRATION, nothing certified
-  reconnect_seconds: 1
+  stale_after_seconds: 60   # stream lost longer than this ⇒ STALE_CALIBRATION, nothing certified; ≤ 86400
+  reconnect_seconds: 1      # ≤ 3600
 
 spool:
   path: /var/lib/clearcert/evaluator-spool.sqlite
   batch_size: 500
   linger_seconds: 10        # a shipment waits up to this long for batch_size rows (0: at once)
-  retry_seconds: 1
+  retry_seconds: 1          # ≤ 3600
   keep_shipped: 100000
 
 pending:
