@@ -7,5 +7,5 @@ add_executable(clearcert-replay-planner main.cpp replay_planner.cpp)
 target_compile_options(clearcert-replay-planner PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert-replay-planner PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(clearcert-replay-planner
-  PRIVATE clearcert_evaluator_wire clearcert_replay CLI11::CLI11)
+  PRIVATE clearcert_evaluator_wire clearcert_replay clearcert_config CLI11::CLI11)
 install(TARGETS clearcert-replay-planner RUNTIME DESTINATION bin)

@@ -21,8 +21,8 @@
 #include <thread>
 #include <tuple>
 
+#include "clearcert/config/command_line.hpp"
 #include "clearcert/error.hpp"
-#include "clearcert/evaluator/command_line.hpp"
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/fingerprint.hpp"
 #include "clearcert/replay/report.hpp"
@@ -477,7 +477,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--skip-bad-tracks", o.skip_bad_tracks, "skip malformed tracks instead of failing");
   if (const auto stop =
-          clearcert::evaluator::parse_command_line(app, argc, argv, "clearcert-replay-planner")) {
+          clearcert::config::parse_command_line(app, argc, argv, "clearcert-replay-planner")) {
     return *stop;
   }
   try {

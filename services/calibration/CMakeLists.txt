@@ -71,6 +71,6 @@ target_link_libraries(clearcert_calibration_service
 find_package(CLI11 REQUIRED)
 add_executable(clearcert-calibration src/main.cpp)
 target_compile_options(clearcert-calibration PRIVATE ${CLEARCERT_WARNINGS})
-target_link_libraries(clearcert-calibration PRIVATE clearcert_calibration_service CLI11::CLI11
-                                                    spdlog::spdlog)
+target_link_libraries(clearcert-calibration PRIVATE clearcert_calibration_service clearcert_config
+                                                    CLI11::CLI11 spdlog::spdlog)
 install(TARGETS clearcert-calibration RUNTIME DESTINATION bin)

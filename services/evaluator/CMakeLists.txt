@@ -38,5 +38,6 @@ target_link_libraries(clearcert_evaluator
 
 add_executable(clearcert-evaluator src/evaluator_main.cpp)
 target_compile_options(clearcert-evaluator PRIVATE ${CLEARCERT_WARNINGS})
-target_link_libraries(clearcert-evaluator PRIVATE clearcert_evaluator CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(clearcert-evaluator PRIVATE clearcert_evaluator clearcert_config CLI11::CLI11
+                                                  spdlog::spdlog)
 install(TARGETS clearcert-evaluator RUNTIME DESTINATION bin)

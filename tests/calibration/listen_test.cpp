@@ -71,5 +71,13 @@ TEST(CalibrationListen, ASecondServerOnAPortAlreadyServedRefusesToStart) {
       << read_file(log);
 }
 
+TEST(CalibrationListen, TheBinarysUsageErrorsExitTwo) {
+  // CLI11's own codes were 105-109, and a configuration error exits 2 (docs/error-model.md).
+  const auto [code, out] = run_shell(std::string(CLEARCERT_CALIBRATION_BINARY) + " --config");
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_EQ(out.rfind("clearcert-calibration: invalid argument: ", 0), 0u) << out;
+  EXPECT_EQ(run_shell(std::string(CLEARCERT_CALIBRATION_BINARY) + " --help").first, 0);
+}
+
 }  // namespace
 }  // namespace clearcert::calibration::testing

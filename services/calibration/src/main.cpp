@@ -11,6 +11,7 @@
 #include <csignal>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <utility>
 
 #include "clearcert/calibration/config.hpp"
@@ -18,6 +19,7 @@
 #include "clearcert/calibration/open_store.hpp"
 #include "clearcert/calibration/server.hpp"
 #include "clearcert/calibration/sqlite_store.hpp"
+#include "clearcert/config/command_line.hpp"
 #include "clearcert/error.hpp"
 
 int main(int argc, char** argv) {
@@ -40,7 +42,10 @@ int main(int argc, char** argv) {
   app.add_option("--migrate-from", migrate_from,
                  "copy this SQLite store into the configured PostgreSQL database and exit")
       ->excludes(backup_option);
-  CLI11_PARSE(app, argc, argv);
+  if (const std::optional<int> exit_code =
+          clearcert::config::parse_command_line(app, argc, argv, "clearcert-calibration")) {
+    return *exit_code;
+  }
 
   // Block the shutdown signals in every thread (gRPC's included); main waits for them.
   sigset_t signals;

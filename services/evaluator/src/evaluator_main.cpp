@@ -8,8 +8,8 @@
 #include <fstream>
 #include <iostream>
 
+#include "clearcert/config/command_line.hpp"
 #include "clearcert/error.hpp"
-#include "clearcert/evaluator/command_line.hpp"
 #include "clearcert/evaluator/config.hpp"
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option("--metrics-port-file", metrics_port_file,
                  "write the bound port of metrics_listen to this file before printing 'ready'");
   if (const auto stop =
-          clearcert::evaluator::parse_command_line(app, argc, argv, "clearcert-evaluator")) {
+          clearcert::config::parse_command_line(app, argc, argv, "clearcert-evaluator")) {
     return *stop;
   }
 

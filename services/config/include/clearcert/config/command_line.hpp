@@ -1,6 +1,6 @@
-// The command line of the clearcert binaries that talk DDS (the evaluator, the example
-// planner): a CLI11 parse error exits 2 with the program's own message, as every other invalid
-// argument does, instead of CLI11's codes (104–109).
+// The command line of the service binaries (clearcert-calibration, clearcert-evaluator, the
+// example planner): a CLI11 parse error exits 2 with the program's own message, as every other
+// invalid argument does, instead of CLI11's codes (104–109).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-namespace clearcert::evaluator {
+namespace clearcert::config {
 
 // The exit code when the program must stop now (--help: 0; a parse error: 2), else nullopt.
 inline std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv,
@@ -24,4 +24,4 @@ inline std::optional<int> parse_command_line(CLI::App& app, int argc, char** arg
   return std::nullopt;
 }
 
-}  // namespace clearcert::evaluator
+}  // namespace clearcert::config
