@@ -39,6 +39,12 @@ TEST_F(CalibCli, AFileWithABadRowStoresNothingAndNamesItsLine) {
   EXPECT_EQ(code, 2) << out;
   EXPECT_EQ(out, "clearcert: invalid argument: line 2202.m_hat: must be finite\n");
   EXPECT_EQ(t.rows(), 0);
+  const auto [skip_code, skip_out] =
+      run_shell(calib + " submit --skip-non-finite " + (t.dir.path() / "bad.csv").string());
+  EXPECT_EQ(skip_code, 0) << skip_out;
+  EXPECT_EQ(skip_out,
+            "submitted 2499 records: stored 2499, already stored 0, skipped 1 with non-finite "
+            "values\n");
   const auto [ok_code, ok_out] = run_shell(calib + " submit " + write_csv("ok.csv"));
   EXPECT_EQ(ok_code, 0) << ok_out;
   EXPECT_EQ(t.rows(), 2500);

@@ -83,13 +83,18 @@ TEST(ResidualsCsv, FilesASpreadsheetMightWriteAreReadOrRefusedByName) {
 }
 
 TEST(ResidualsCsv, NonFiniteRecordsAreDroppedWithTheirLinesAndSplits) {
-  ResidualsCsv csv = read(std::string("split,").append(kHeader).append("test,") + row("s1", "inf") +
-                          "calibration," + row("s2") + "test," + row("s3", "-inf"));
+  ResidualsCsv csv =
+      read(std::string("split,").append(kHeader).append("test,") + row("s0") + "test," +
+           row("s1", "inf") + "calibration," + row("s2") + "test," + row("s3", "-inf"));
   EXPECT_EQ(erase_non_finite(csv), 2u);
-  ASSERT_EQ(csv.records.size(), 1u);
-  EXPECT_EQ(csv.records[0].session, "s2");
-  EXPECT_EQ(csv.splits, (std::vector<std::string>{"calibration"}));
-  EXPECT_EQ(csv.lines, (std::vector<std::size_t>{3}));
+  ASSERT_EQ(csv.records.size(), 2u);
+  // A record that stays where it is keeps its strings (a self-move emptied them).
+  EXPECT_EQ(csv.records[0].session, "s0");
+  EXPECT_EQ(csv.records[0].fingerprint, "a7f3dab546d09f99");
+  EXPECT_EQ(csv.records[1].session, "s2");
+  EXPECT_EQ(csv.splits, (std::vector<std::string>{"test", "calibration"}));
+  EXPECT_EQ(csv.lines, (std::vector<std::size_t>{2, 4}));
+  validate_for_submit(csv);
 }
 
 }  // namespace

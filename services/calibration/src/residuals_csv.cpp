@@ -114,9 +114,11 @@ std::size_t erase_non_finite(ResidualsCsv& csv) {
         !std::isfinite(r.realized_distance)) {
       continue;
     }
-    csv.records[kept] = std::move(csv.records[i]);
-    csv.splits[kept] = std::move(csv.splits[i]);
-    csv.lines[kept] = csv.lines[i];
+    if (kept != i) {  // a self-move would empty the record's strings
+      csv.records[kept] = std::move(csv.records[i]);
+      csv.splits[kept] = std::move(csv.splits[i]);
+      csv.lines[kept] = csv.lines[i];
+    }
     ++kept;
   }
   const std::size_t erased = csv.records.size() - kept;
