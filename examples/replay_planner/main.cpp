@@ -25,6 +25,8 @@
 #include "clearcert/error.hpp"
 #include "clearcert/evaluator/dds.hpp"
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/replay/map_lookup.hpp"
+#include "clearcert/replay/map_pipeline.hpp"
 #include "clearcert/replay/report.hpp"
 #include "clearcert/replay/sessions.hpp"
 #include "clearcert/replay/tracks.hpp"
@@ -167,6 +169,8 @@ struct Options {
   std::string security_dir;  // make-pki.sh output; identity "planner"
   std::string identity = "planner";
   bool skip_bad_tracks = false;
+  std::string maps;  // as clearcert replay's --maps and --no-maps
+  bool no_maps = false;
 };
 
 struct Phase {
@@ -223,7 +227,10 @@ class Planner {
       const rp::Recording rec = rp::load_recording(file, load);
       for (const rp::Session& session : rp::split_recording(rec, config_.scenario.sessions)) {
         if (sessions.count(session.id) == 0) continue;
-        for (const rp::Window& w : rp::build_session_windows(rec, session, config_.scenario)) {
+        const auto map =
+            config_.scenario.maps.mode == rp::MapMode::kOn ? maps_.get(file, rec.site) : nullptr;
+        for (const rp::Window& w :
+             rp::build_session_windows(rec, session, config_.scenario, map.get())) {
           replay_window(w, until_certified && phase.windows == 0, phase);
         }
       }
@@ -332,6 +339,7 @@ class Planner {
  private:
   Options options_;
   rp::ReplayConfig config_;
+  rp::SiteMaps maps_{config_.scenario.maps.dir};
   std::string identity_;
   std::vector<std::string> statistics_;  // statistic_name of each pipeline this planner expects
   std::chrono::seconds timeout_;
@@ -382,10 +390,18 @@ void validate(const Options& o) {
 int run(const Options& o) {
   validate(o);
   rp::ReplayConfig config;
+  // The planner clearcert replay runs on the same data: map-aware when every site has a map.
+  config.scenario.maps.mode = rp::MapMode::kAuto;
   if (!o.replay_config.empty()) config = rp::load_config(o.replay_config, config);
   config.seed = static_cast<std::uint64_t>(o.seed);
   config.skip_bad_tracks = config.skip_bad_tracks || o.skip_bad_tracks;
+  if (o.no_maps) config.scenario.maps.mode = rp::MapMode::kOff;
+  if (!o.maps.empty()) {
+    config.scenario.maps.mode = rp::MapMode::kOn;
+    config.scenario.maps.dir = o.maps;
+  }
   rp::validate(config);
+  config = rp::resolve_maps(config, o.data);
   std::filesystem::create_directories(o.out);
 
   rp::LoadOptions load;
@@ -395,7 +411,8 @@ int run(const Options& o) {
   const std::set<std::string> calibration(split.calibration.begin(), split.calibration.end());
   const std::set<std::string> test(split.test.begin(), split.test.end());
   std::cerr << "replay-planner: " << calibration.size() << " calibration and " << test.size()
-            << " test sessions (seed " << config.seed << "), planner identity "
+            << " test sessions (seed " << config.seed << "), maps "
+            << rp::map_mode_name(config.scenario.maps.mode) << ", planner identity "
             << clearcert::planner_fingerprint(rp::planner_config(config)) << "\n";
 
   Planner vehicle_planner(o, config);
@@ -476,6 +493,13 @@ int main(int argc, char** argv) {
   app.add_option("--identity", o.identity, "participant name in --security-dir")
       ->capture_default_str();
   app.add_flag("--skip-bad-tracks", o.skip_bad_tracks, "skip malformed tracks instead of failing");
+  auto* maps = app.add_option("--maps", o.maps,
+                              "directory of the sites' maps, as for clearcert replay (default: "
+                              "<data>/maps/); with maps the planner follows lane routes at the "
+                              "speed limit")
+                   ->check(CLI::ExistingDirectory);
+  app.add_flag("--no-maps", o.no_maps, "the map-less planner even where maps are found")
+      ->excludes(maps);
   if (const auto stop =
           clearcert::config::parse_command_line(app, argc, argv, "clearcert-replay-planner")) {
     return *stop;

@@ -62,6 +62,9 @@ TEST(EvaluatorDemo, PrintsTheSameTableOneAsClearcertReplay) {
     std::filesystem::create_symlink(source / file, target);
   }
   std::filesystem::create_symlink(source / "world.json", data / "world.json");
+  // With the sites' maps, as the main job's world has them: both run the map-aware planner
+  // (the example planner ran the map-less one, and the demo printed another table).
+  std::filesystem::create_symlink(source / "maps", data / "maps");
 
   Process replay({CLEARCERT_CLI_BIN, "replay", "--data", data.string(), "--seed", "3", "--out",
                   (dir.path / "replay").string(), "--quiet", "--splits", "10"},
@@ -78,6 +81,9 @@ TEST(EvaluatorDemo, PrintsTheSameTableOneAsClearcertReplay) {
   ASSERT_EQ(status, 0) << (demo_log.empty() ? "" : demo_log.back());
 
   EXPECT_EQ(demo_log.at(0).rfind("demo: data: simulated traffic (SUMO ", 0), 0u) << demo_log.at(0);
+  std::string results;
+  for (const auto& l : lines(dir.path / "replay" / "results.json")) results += l;
+  EXPECT_NE(results.find("\"maps\": \"on\""), std::string::npos);
   const auto expected = table_lines(lines(dir.path / "replay" / "report.md"));
   const auto got = table_lines(lines(dir.path / "demo" / "table1.md"));
   ASSERT_GE(got.size(), 8u);  // header, rule, 3 statistics × 2 η
