@@ -67,6 +67,8 @@ retention_days: 0
 monitor:
   aliases: [production]
   delta: 0.01            # P(a false alarm, ever) <= delta; fixed per version when it starts
+  jump_rate: 0.01        # the test martingale's jump rate J in (0, 1) (Simple Jumper)
+  rho: 0                 # certification margin >= 0 of the certificate-rate counts
   quiet_seconds: 60      # a session becomes a unit once no window came for this long
   interval_seconds: 5
   canary_sessions: 0     # > 0: on an alarm, freeze a candidate from the latest N units -> canary
