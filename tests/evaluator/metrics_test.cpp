@@ -127,6 +127,35 @@ TEST(EvaluatorMetrics, ReadinessAndCountersFollowCalibrationAndQueries) {
             1);
 }
 
+TEST(EvaluatorMetrics, AnEvaluatorWhoseIdentitiesWereReleasedForIdlenessStaysReady) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  const QueryData q = synthetic_query(22, {6, 21, 4, 16});
+  EvaluatorConfig config = one_pipeline(dir.path, server.port(), q.planner);
+  config.planners.clear();  // served from its first query, released 3 s after its last
+  config.limits.planner_idle_seconds = 3;
+  EvaluatorService service(config);
+  const int port = service.metrics_port();
+  const Pipeline nominal = service.pipelines_of(q.planner).at(0);
+  auto op = server.operator_client();
+  op.submit_residuals(records_for(nominal, 19));
+  const auto v =
+      op.freeze_version({nominal.fingerprint, "nominal", {0.10}, calibration::AllSessions{}, ""});
+  op.set_alias(nominal.fingerprint, "production", v.version);
+  ASSERT_TRUE(wait_for(port, "clearcert_evaluator_ready", 1));
+  const std::string usable = "clearcert_calibration_usable{fingerprint=\"" + nominal.fingerprint +
+                             "\",statistic=\"nominal\"}";
+  // Released: its pipeline is gone from the metrics. A parked vehicle's evaluator went not
+  // ready here, which the shipped alert reads as a pipeline without calibration.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (value(port, usable) == 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_NE(value(port, usable), 1);
+  EXPECT_EQ(value(port, "clearcert_evaluator_ready"), 1);
+  EXPECT_TRUE(service.ready());
+}
+
 TEST(EvaluatorMetrics, MetricsListenIsValidated) {
   TempDir dir;
   EvaluatorConfig config = testing::test_config(dir.path);

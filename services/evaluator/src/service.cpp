@@ -108,6 +108,9 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
 
   std::mutex identities_mutex;                       // serving an identity and releasing idle ones
   std::atomic<std::uint64_t> refused_identities{0};  // queries of identities not served
+  // Ready once: an evaluator whose identities were all released for idleness (a parked vehicle)
+  // is as ready as before, not failing.
+  mutable std::atomic<bool> been_ready{false};
 
   std::mutex outcome_mutex;
   std::condition_variable outcome_wake;
@@ -469,9 +472,12 @@ bool EvaluatorService::Impl::ready() const {
   if (!started) return false;
   const auto now = Clock::now();
   const auto served = calibration_state.pipelines();
-  return !served.empty() && std::all_of(served.begin(), served.end(), [&](const auto& p) {
+  if (served.empty()) return been_ready;
+  const bool usable = std::all_of(served.begin(), served.end(), [&](const auto& p) {
     return calibration_state.view(p.first, now).status == CalibrationStatus::kOk;
   });
+  if (usable) been_ready = true;
+  return usable;
 }
 
 MetricsSnapshot EvaluatorService::Impl::snapshot() {
