@@ -99,6 +99,9 @@ class Collector : public dds::DataReaderListener {
       while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data || r.planner_fingerprint() != identity) continue;
         std::lock_guard lock(mutex_);
+        // Only a window this run has queried: the reports the residual topic (TRANSIENT_LOCAL)
+        // hands a new reader come before any query, an earlier run's of the same sessions too.
+        if (queried_.count({r.session_id(), r.window_id()}) == 0) continue;
         reports_.insert_or_assign({r.session_id(), r.window_id(), r.statistic(), r.fingerprint()},
                                   r);
       }
@@ -132,6 +135,12 @@ class Collector : public dds::DataReaderListener {
     return by_window_[key].size();
   }
 
+  // Before the window's first query: its residual reports count from now on.
+  void querying(const Key& key) {
+    std::lock_guard lock(mutex_);
+    queried_.insert(key);
+  }
+
   // The reports of `expected` that arrived, once all did or the timeout passed. Reports of
   // other queries — an earlier run's, which the residual topic (TRANSIENT_LOCAL) hands a new
   // reader at once, or other statistics the evaluator runs — are never counted.
@@ -154,6 +163,7 @@ class Collector : public dds::DataReaderListener {
   std::condition_variable arrived_;
   std::map<Key, std::vector<clearcert::v2::Certificate>> by_window_;
   std::map<ReportKey, clearcert::v2::ResidualReport> reports_;
+  std::set<Key> queried_;
 };
 
 struct Options {
@@ -245,6 +255,7 @@ class Planner {
     clearcert::v2::PlanningQuery query =
         ev::to_message(planner::query_data(w.query, options_.vehicle, identity_));
     std::vector<clearcert::v2::Certificate> got;
+    collector_.querying(key);
     const auto start = std::chrono::steady_clock::now();
     for (;;) {
       const std::size_t before = collector_.count(key);

@@ -97,6 +97,22 @@ TEST(ReplayPlanner, ASecondRunCountsOnlyTheReportsOfItsOwnQueries) {
   EXPECT_EQ(csv.find("Highway"), std::string::npos) << csv.substr(0, 400);
 }
 
+// The same sessions again: the evaluator ships a stored window's residual once, so the run
+// must say that nothing new came (it counted the first run's reports, which the residual
+// topic hands a new reader, and exited 0).
+TEST(ReplayPlanner, ARerunOfTheSameSessionsSaysItGotNoNewReports) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorService service(testing::test_config(dir.path, server.port()));
+  const auto data = data_dir(dir, "a", kHighway);
+  ASSERT_EQ(run_planner(dir, "first", {"--data", data.string()}).status, 0);
+  const PlannerRun again = run_planner(dir, "again", {"--data", data.string(), "--timeout", "5"});
+  EXPECT_EQ(again.status, 3) << again.log;
+  EXPECT_NE(again.log.find("from an earlier run of the same sessions, is not shipped again"),
+            std::string::npos)
+      << again.log;
+}
+
 // The planner's --config lists fewer statistics than the evaluator runs: it waits for the
 // residuals of its own pipelines, not for as many reports of any.
 TEST(ReplayPlanner, FewerStatisticsThanTheEvaluatorRunsAreEachWaitedFor) {
