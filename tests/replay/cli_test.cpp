@@ -146,6 +146,11 @@ TEST(Cli, AConfigFileWithoutThreadsKeepsTheDefaultOfTwo) {
 // start ended the process (std::terminate). 1 GB of address space holds the four this run needs
 // (8 MB of stack each) but not 1000; root is not bound by RLIMIT_NPROC, everyone by RLIMIT_AS.
 TEST(Cli, ClosedLoopThreadsAreCappedAtTheWorkAndOneThatCannotStartIsAnError) {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer reserves terabytes of shadow address space at start: under ulimit -v the
+  // binary cannot start at all.
+  GTEST_SKIP() << "the address-space limit this test sets leaves an ASan binary no shadow memory";
+#endif
   Traffic t;
   const CliRun one = run_clearcert(t.closed_loop("one", "--threads 1 --quiet"));
   ASSERT_EQ(one.status, 0) << one.output;
