@@ -9,6 +9,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -85,6 +86,8 @@ struct Selection {
       std::ifstream in(sessions_csv);
       require(in.good(), "--sessions-from", "cannot read " + sessions_csv);
       const cal::ResidualsCsv csv = cal::read_residuals_csv(in);
+      require(split.empty() || csv.has_split, "--split",
+              sessions_csv + " has no split column to select " + split + " from");
       std::vector<std::string> out;
       for (std::size_t i = 0; i < csv.records.size(); ++i) {
         if (split.empty() || csv.splits[i] == split) out.push_back(csv.records[i].session);
@@ -163,8 +166,19 @@ void submit(const CalibOptions& o) {
   require(in.good(), "residuals.csv", "cannot read " + o.csv);
   cal::ResidualsCsv csv = cal::read_residuals_csv(in, {o.vehicle, o.city});
   const std::size_t skipped = o.skip_non_finite ? cal::erase_non_finite(csv) : 0;
+  require(skipped == 0 || !csv.records.empty(), "residuals.csv",
+          "every one of its " + std::to_string(skipped) +
+              " rows has a non-finite m_hat, realized_hc or d_star (--skip-non-finite)");
   // Every row is checked before the first batch goes: a bad row stores nothing of the file.
-  cal::validate_for_submit(csv);
+  try {
+    cal::validate_for_submit(csv);
+  } catch (const InvalidArgument& e) {
+    // Without the column every record has the option's value.
+    if (e.field() == "vehicle" || e.field() == "city") {
+      throw InvalidArgument("--" + e.field(), e.reason());
+    }
+    throw;
+  }
   const std::vector<cal::ResidualRecord>& records = csv.records;
   cal::Client client = o.connection.connect();
   cal::SubmitResult total;
@@ -175,13 +189,21 @@ void submit(const CalibOptions& o) {
       total.stored += r.stored;
       total.duplicates += r.duplicates;
     } catch (const cal::RpcError& e) {
-      // Batches are all or nothing, and a repeated row is skipped as already stored.
-      throw cal::RpcError(
-          e.code(), e.message() + std::string(i == 0 ? "; nothing of the file was stored"
-                                                     : "; the rows before line " +
-                                                           std::to_string(csv.lines[i]) +
-                                                           " were stored, none from it on (running "
-                                                           "submit again sends the rest)"));
+      // Batches are all or nothing, and a repeated row is skipped as already stored. A call
+      // that timed out or lost its server may still have stored its batch.
+      const bool maybe_stored = e.code() == cal::StatusCode::kDeadlineExceeded ||
+                                e.code() == cal::StatusCode::kUnavailable ||
+                                e.code() == cal::StatusCode::kCancelled ||
+                                e.code() == cal::StatusCode::kUnknown;
+      const std::string from = "line " + std::to_string(csv.lines[i]);
+      const std::string to = "line " + std::to_string(csv.lines[i + n - 1]);
+      std::string what = i == 0 ? "" : "the rows before " + from + " were stored; ";
+      what += maybe_stored ? "the rows from " + from + " to " + to +
+                                 " may or may not have been stored, none after them"
+                           : (i == 0 ? "nothing of the file was stored" : "none from it on");
+      throw cal::RpcError(e.code(), e.message() + "; " + what +
+                                        " (running submit again is safe: what is stored comes "
+                                        "back as already stored)");
     }
   }
   std::cout << "submitted " << records.size() << " records: stored " << total.stored
@@ -390,7 +412,7 @@ void add_calib_command(CLI::App& app) {
   calib->add_flag("--insecure", c.insecure, "plaintext, for a local development server only")
       ->excludes(ca);
   calib->add_option("--deadline-ms", c.deadline_ms, "per-call deadline")
-      ->check(whole_number(1))
+      ->check(whole_number(1, std::numeric_limits<int>::max()))
       ->capture_default_str();
 
   // The service's INVALID_ARGUMENT ("field: reason") is invalid input like the CLI's own: exit 2.
@@ -455,7 +477,7 @@ void add_calib_command(CLI::App& app) {
   fingerprint(s);
   s->add_option("--alias", o->alias, "alias to follow (\"latest\": every new version)")->required();
   s->add_option("--count", o->count, "exit after this many versions (default: run until killed)")
-      ->check(whole_number(1));
+      ->check(whole_number(1, std::numeric_limits<int>::max()));
   s->callback(run(watch));
 
   s = calib->add_subcommand("monitor",
@@ -465,7 +487,7 @@ void add_calib_command(CLI::App& app) {
   s->add_option("--alias", o->alias, "a monitored alias, e.g. production")->required();
   s->add_flag("--watch", o->follow, "print the report again at every change");
   s->add_option("--count", o->count, "with --watch: exit after this many reports")
-      ->check(whole_number(1));
+      ->check(whole_number(1, std::numeric_limits<int>::max()));
   s->add_flag("--fail-on-alarm", o->fail_on_alarm, "exit with status 3 when the alarm is raised");
   s->callback(run(monitor));
 

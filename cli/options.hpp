@@ -5,9 +5,11 @@
 #include <charconv>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <limits>
 #include <string>
 #include <system_error>
+#include <utility>
 
 #include "clearcert/error.hpp"
 
@@ -24,13 +26,14 @@ inline CLI::Validator whole_number(std::uint64_t min = 0,
         const char* end = text.data() + text.size();
         const auto [ptr, ec] = std::from_chars(text.data(), end, value);
         const bool digits = !text.empty() && ptr == end && ec != std::errc::invalid_argument;
+        // Too large first: from_chars leaves `value` at 0 on overflow.
+        if (digits && (ec == std::errc::result_out_of_range || value > max)) {
+          return "must be at most " + std::to_string(max) + ", got " + text;
+        }
         if (!digits || value < min) {
           return (min == 0 ? std::string("must be a non-negative integer")
                            : "must be a whole number of at least " + std::to_string(min)) +
                  ", got '" + text + "'";
-        }
-        if (ec == std::errc::result_out_of_range || value > max) {
-          return "must be at most " + std::to_string(max) + ", got " + text;
         }
         return {};
       },
@@ -43,6 +46,22 @@ inline void check_data_dir(const std::filesystem::path& data) {
   const auto status = std::filesystem::status(data, ec);
   require(std::filesystem::exists(status), "--data", data.string() + " does not exist");
   require(std::filesystem::is_directory(status), "--data", data.string() + " is not a directory");
+}
+
+// Runs `validate`; an error of a setting that an option given on the command line set is named
+// by that option (`--splits`, not `repeated_splits`), which is what the user typed.
+template <typename Validate>
+void naming_options(const CLI::App& cmd,
+                    std::initializer_list<std::pair<const char*, const char*>> settings,
+                    Validate validate) {
+  try {
+    validate();
+  } catch (const InvalidArgument& e) {
+    for (const auto& [setting, option] : settings) {
+      if (e.field() == setting && cmd.count(option) > 0) throw InvalidArgument(option, e.reason());
+    }
+    throw;
+  }
 }
 
 // "2 threads", "all cores": how a summary says what --threads (or the config file) chose.

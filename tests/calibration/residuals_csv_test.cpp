@@ -73,6 +73,10 @@ TEST(ResidualsCsv, FilesASpreadsheetMightWriteAreReadOrRefusedByName) {
             "");  // a byte order mark
   EXPECT_EQ(error_of(kHeader.substr(0, kHeader.size() - 1) + ",m_hat\n" + row("s1")),
             "line 1: column \"m_hat\" appears twice");
+  // Columns that are not read may repeat (a spreadsheet's trailing empty ones, say).
+  EXPECT_EQ(error_of(kHeader.substr(0, kHeader.size() - 1) + ",note,note,,\n" +
+                     row("s1").substr(0, row("s1").size() - 1) + ",a,b,,\n"),
+            "");
   EXPECT_EQ(error_of(kHeader + row("\"s1\"")),
             "line 2.session: has a quote: cells are plain comma-separated text (the replay "
             "writes no quotes)");

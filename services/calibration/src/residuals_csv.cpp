@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <optional>
+#include <set>
 
 #include "clearcert/calibration/validation.hpp"
 #include "clearcert/error.hpp"
@@ -51,20 +52,22 @@ ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
   // A spreadsheet's UTF-8 byte order mark would make the first column's name unknown.
   if (line.starts_with("\xEF\xBB\xBF")) line.erase(0, 3);
   std::map<std::string, std::size_t> column;
+  std::set<std::string> repeated;
   const std::vector<std::string> header = split(line);
   for (std::size_t i = 0; i < header.size(); ++i) {
-    require(column.emplace(header[i], i).second, "line 1",
-            "column \"" + header[i] + "\" appears twice");
+    if (!column.emplace(header[i], i).second) repeated.insert(header[i]);
   }
-  auto required = [&](const char* name) {
-    const auto it = column.find(name);
-    require(it != column.end(), "line 1", std::string("missing column \"") + name + "\"");
-    return it->second;
-  };
+  // A column that is read must be there once; others (ignored) may repeat, empty ones too.
   auto optional = [&](const char* name) -> std::optional<std::size_t> {
     const auto it = column.find(name);
     if (it == column.end()) return std::nullopt;
+    require(repeated.count(name) == 0, "line 1", "column \"" + it->first + "\" appears twice");
     return it->second;
+  };
+  auto required = [&](const char* name) {
+    const std::optional<std::size_t> at = optional(name);
+    require(at.has_value(), "line 1", std::string("missing column \"") + name + "\"");
+    return *at;
   };
   const std::size_t fingerprint = required("fingerprint"), statistic = required("statistic"),
                     session = required("session"), window = required("window"),
@@ -76,6 +79,7 @@ ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults) {
   ResidualsCsv out;
   out.has_vehicle = vehicle.has_value();
   out.has_city = city.has_value();
+  out.has_split = split_column.has_value();
   for (std::size_t number = 2; std::getline(in, line); ++number) {
     if (line.empty() || line == "\r") continue;
     const std::vector<std::string> cells = split(line);

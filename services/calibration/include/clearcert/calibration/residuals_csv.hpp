@@ -26,6 +26,7 @@ struct ResidualsCsv {
   std::vector<std::size_t> lines;   // per record, its line in the file (the header is line 1)
   bool has_vehicle = false;         // the file has a vehicle column (else CsvDefaults::vehicle)
   bool has_city = false;
+  bool has_split = false;
 };
 
 ResidualsCsv read_residuals_csv(std::istream& in, const CsvDefaults& defaults = {});
