@@ -47,7 +47,10 @@ void run(const ClosedLoopOptions& o, CLI::App& cmd) {
   if (cmd.count("--rollout-seconds")) config.rollout_seconds = o.rollout;
   if (cmd.count("--replan-seconds")) config.replan_seconds = o.replan;
   if (cmd.count("--tracking")) config.tracking = *replay::parse_tracking_model(o.tracking);
-  replay::validate(config);
+  naming_options(cmd,
+                 {{"closed_loop.rollout_seconds", "--rollout-seconds"},
+                  {"closed_loop.replan_seconds", "--replan-seconds"}},
+                 [&] { replay::validate(config); });
   replay::check_output_dir(o.out, o.data);
 
   const auto start = std::chrono::steady_clock::now();
@@ -75,7 +78,7 @@ void run(const ClosedLoopOptions& o, CLI::App& cmd) {
               << result.skipped_rows << " rows)\n";
   }
   if (!o.quiet) {
-    std::cerr << "closed-loop: " << threads_name(config.replay.threads) << "; wrote " << o.out
+    std::cerr << "closed-loop: " << threads_name(result.threads) << "; wrote " << o.out
               << "/{results.json,report.md,windows.csv,case-*.svg} in " << seconds << " s\n";
   }
 }

@@ -60,7 +60,11 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
     config.scenario.maps.mode = replay::MapMode::kOn;
     config.scenario.maps.dir = o.maps;
   }
-  replay::validate(config);
+  naming_options(cmd,
+                 {{"repeated_splits", "--splits"},
+                  {"scenario.predictor.samples", "--samples"},
+                  {"rho", "--rho"}},
+                 [&] { replay::validate(config); });
   replay::check_output_dir(o.out, o.data);
   config = replay::resolve_maps(config, o.data);
 
@@ -87,7 +91,7 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   if (!o.quiet) {
     std::cerr << "replay: " << result.sessions_eligible << " eligible of " << result.sessions_total
               << " sessions, maps " << replay::map_mode_name(result.maps) << ", "
-              << threads_name(config.threads);
+              << threads_name(result.threads);
     std::cerr << "; wrote " << o.out << "/{results.json,report.md,residuals.csv,coverage.svg} in "
               << seconds << " s\n";
   }

@@ -698,6 +698,7 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
     failed = true;
   };
   std::size_t live = 1;  // workers running, this thread included
+  std::size_t ran = 1;   // workers started, this thread included
   std::condition_variable all_done;
   std::function<void()> worker;
   WorkerThreads pool;  // after everything the workers read: joined before it goes
@@ -706,6 +707,7 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
       try {
         pool.start(worker);
         ++live;
+        ++ran;
       } catch (...) {
         if (!failed) error = std::current_exception();
         failed = true;
@@ -783,6 +785,7 @@ ClosedLoopResult run_closed_loop(const std::filesystem::path& data_dir,
   if (error) std::rethrow_exception(error);
 
   ClosedLoopResult result;
+  result.threads = ran;
   std::vector<ClosedLoopCase> cases;
   for (PerFile& f : per_file) {
     result.sessions_total += f.sessions.size();

@@ -96,6 +96,7 @@ std::filesystem::path normal(const std::filesystem::path& path) {
 }  // namespace
 
 void check_output_dir(const std::filesystem::path& out_dir, const std::filesystem::path& data_dir) {
+  require(!out_dir.empty(), "--out", "must name a directory");
   const auto out = normal(out_dir);
   const auto data = normal(data_dir);
   require(!inside(out, data), "--out",
@@ -134,6 +135,12 @@ void write_output_set(const std::filesystem::path& out_dir, const std::vector<Ou
     out.close();
     require(!out.fail(), "--out", cannot("write", out_dir / f.name, std::strerror(errno)));
   }
+  // A name taken by something that is not a file would fail its rename after others were done.
+  for (const OutputFile& f : files) {
+    const auto target = out_dir / f.name;
+    require(!std::filesystem::exists(target, ec) || std::filesystem::is_regular_file(target, ec),
+            "--out", cannot("write", target, "it exists and is not a file"));
+  }
   std::set<std::string> names;
   for (const OutputFile& f : files) names.insert(f.name);
   for (const auto& entry : std::filesystem::directory_iterator(out_dir)) {
@@ -142,7 +149,10 @@ void write_output_set(const std::filesystem::path& out_dir, const std::vector<Ou
       std::filesystem::remove(entry.path());
     }
   }
-  for (const OutputFile& f : files) std::filesystem::rename(staging / f.name, out_dir / f.name);
+  for (const OutputFile& f : files) {
+    std::filesystem::rename(staging / f.name, out_dir / f.name, ec);
+    require(!ec, "--out", cannot("write", out_dir / f.name, ec.message()));
+  }
 }
 
 ordered_json repeated_splits_json(std::span<const RepeatedSplits> rows) {

@@ -435,6 +435,7 @@ StudyResult run_study(const std::filesystem::path& data_dir, const ReplayConfig&
   result.data = data;
   result.maps = config.scenario.maps.mode;
   result.recordings = files.size();
+  result.threads = threads;
   for (auto& f : per_file) {
     result.sessions_total += f.sessions;
     result.skipped_tracks += f.skipped_tracks;

@@ -337,8 +337,12 @@ Recording parse_recording(std::string_view text, const std::string& site, const 
 
 std::vector<std::filesystem::path> find_track_files(const std::filesystem::path& given) {
   // A file's site is its parent directory's name, so `--data .` must list /abs/SITE/FILE, not
-  // ./FILE (site "."): absolute and without "." or "..". Symbolic links are kept as they are.
-  auto data_dir = std::filesystem::absolute(given).lexically_normal();
+  // ./FILE (site "."): absolute and without "." or "..". Symbolic links are kept as they are,
+  // except that a ".." is resolved where it is on disk: after a link, LINK/.. is the link
+  // target's parent, not the directory the link is in.
+  const bool up = std::find(given.begin(), given.end(), "..") != given.end();
+  auto data_dir = up ? std::filesystem::weakly_canonical(std::filesystem::absolute(given))
+                     : std::filesystem::absolute(given).lexically_normal();
   if (!data_dir.has_filename() && data_dir.has_relative_path()) data_dir = data_dir.parent_path();
   std::error_code ec;
   if (!std::filesystem::is_directory(data_dir, ec)) {

@@ -36,7 +36,7 @@ if(TARGET clearcert)
     COMMAND clearcert replay --data ${replay_site} --out ${replay_out}/huge --samples 100000000
             --quiet)
   set_tests_properties(replay_cli_huge_samples PROPERTIES FIXTURES_REQUIRED sumo_world
-    PASS_REGULAR_EXPRESSION "invalid argument: scenario.predictor.samples: must be at most 4096")
+    PASS_REGULAR_EXPRESSION "invalid argument: --samples: must be at most 4096")
   add_test(NAME replay_cli_bad_data
     COMMAND clearcert replay --data ${replay_out}/no-such-dir --out ${replay_out}/bad --quiet)
   set_tests_properties(replay_cli_bad_data PROPERTIES
@@ -66,5 +66,5 @@ if(TARGET clearcert)
     COMMAND clearcert closed-loop --data ${replay_site} --out ${closed_loop_out}/bad
             --replan-seconds 0 --quiet)
   set_tests_properties(closed_loop_cli_bad_replan PROPERTIES FIXTURES_REQUIRED sumo_world
-    PASS_REGULAR_EXPRESSION "invalid argument: closed_loop.replan_seconds: must be positive")
+    PASS_REGULAR_EXPRESSION "invalid argument: --replan-seconds: must be positive")
 endif()

@@ -49,6 +49,11 @@ TEST(Cli, UsageErrorsExitTwoWithTheToolsPrefix) {
                   "clearcert: unknown subcommand 'bogus' (subcommands: replay, "
                   "closed-loop, simulate, calib)"))
       << unknown.output;
+  // One level down, past an option's value: it said only "A subcommand is required".
+  const CliRun nested = run_clearcert("calib --address 127.0.0.1:1 sumbit x.csv");
+  EXPECT_EQ(nested.status, 2);
+  EXPECT_TRUE(has(nested, "clearcert: unknown subcommand 'sumbit' of calib (subcommands: submit,"))
+      << nested.output;
   const CliRun missing = run_clearcert("replay");
   EXPECT_EQ(missing.status, 2);
   EXPECT_EQ(missing.output.rfind("clearcert: --data is required", 0), 0u) << missing.output;
@@ -83,8 +88,8 @@ TEST(Cli, NegativeOrOverflowingUnsignedOptionsAreNamed) {
   Traffic t;
   const CliRun splits = run_clearcert(t.replay("r", "--splits 1000000000 --quiet"));
   EXPECT_EQ(splits.status, 2);
-  EXPECT_TRUE(has(splits, "invalid argument: repeated_splits: must be at most 10000"))
-      << splits.output;
+  // Named by the option typed, not by the setting it sets (repeated_splits).
+  EXPECT_TRUE(has(splits, "invalid argument: --splits: must be at most 10000")) << splits.output;
 }
 
 TEST(Cli, DataThatDoesNotExistIsNamed) {

@@ -134,6 +134,7 @@ struct ClosedLoopResult {
   std::vector<std::string> fingerprints;  // closed_loop_fingerprint per statistic
   std::string planner_fingerprint;
   std::size_t recordings = 0;
+  std::size_t threads = 0;  // worker threads that ran (--threads, at most one a queued session)
   std::size_t sessions_total = 0;
   std::size_t skipped_tracks = 0;  // dropped as malformed (skip_bad_tracks), and their rows
   std::size_t skipped_rows = 0;

@@ -145,6 +145,7 @@ struct StudyResult {
   std::vector<std::string> statistics;
   std::vector<std::string> fingerprints;  // per statistic
   std::size_t recordings = 0;
+  std::size_t threads = 0;            // worker threads that ran (--threads, at most one a file)
   std::size_t sessions_total = 0;     // complete 30 s segments, or recordings (per-recording)
   std::size_t sessions_eligible = 0;  // with ≥ 1 eligible window
   std::size_t windows = 0;
