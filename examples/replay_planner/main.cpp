@@ -115,17 +115,24 @@ class Collector : public dds::DataReaderListener {
       const Key& key, std::size_t after, const std::vector<std::string>& expected,
       std::chrono::seconds timeout) {
     std::unique_lock lock(mutex_);
-    const auto answered = [&] {
+    const auto all_answered = [&] {
       const auto& all = by_window_[key];
       std::set<std::string> got;
-      for (std::size_t i = after; i < all.size(); ++i) {
-        if (rejected(all[i])) return true;
-        got.insert(all[i].statistic());
-      }
+      for (std::size_t i = after; i < all.size(); ++i) got.insert(all[i].statistic());
       return std::all_of(expected.begin(), expected.end(),
                          [&](const std::string& s) { return got.count(s) != 0; });
     };
-    arrived_.wait_for(lock, timeout, answered);
+    const auto any_rejected = [&] {
+      const auto& all = by_window_[key];
+      return std::any_of(all.begin() + static_cast<std::ptrdiff_t>(std::min(after, all.size())),
+                         all.end(), rejected);
+    };
+    arrived_.wait_for(lock, timeout, [&] { return all_answered() || any_rejected(); });
+    // A rejected query is answered for every pipeline at once: the others follow within
+    // moments, and the failure message gives each one's reason.
+    if (any_rejected() && !all_answered()) {
+      arrived_.wait_for(lock, std::chrono::seconds(1), all_answered);
+    }
     const auto& all = by_window_[key];
     return {all.begin() + static_cast<std::ptrdiff_t>(std::min(after, all.size())), all.end()};
   }

@@ -98,6 +98,31 @@ TEST(EvaluatorProcess, BadArgumentsExitTwoNamingTheOption) {
     EXPECT_EQ(output.find("ready"), std::string::npos) << output;
   }
   EXPECT_FALSE(std::filesystem::exists(dir.path / "port"));
+  // Found after the evaluator was serving, exit 1 with a filesystem error.
+  EvaluatorConfig with_metrics = testing::test_config(dir.path);
+  with_metrics.metrics_listen = "127.0.0.1:0";
+  const auto metrics_yaml = testing::write_evaluator_yaml(dir.path, with_metrics);
+  const auto [status, output] = run_evaluator(
+      dir, {"--config", metrics_yaml.string(), "--metrics-port-file", "/nonexistent/dir/port"});
+  EXPECT_EQ(status, 2) << output;
+  EXPECT_NE(output.find("invalid argument: --metrics-port-file: cannot write "
+                        "/nonexistent/dir/port.tmp"),
+            std::string::npos)
+      << output;
+}
+
+// --print-fingerprints reads only the pipeline: a copy of the shipped configuration, without
+// the QoS file beside it, prints them (it was refused for the missing qos/clearcert.xml).
+TEST(EvaluatorProcess, FingerprintsPrintFromACopyOfTheConfigAlone) {
+  TempDir dir;
+  std::filesystem::copy_file(std::filesystem::path(CLEARCERT_SOURCE_DIR) / "deploy/evaluator.yaml",
+                             dir.path / "evaluator.yaml");
+  const auto [status, output] =
+      run_evaluator(dir, {"--config", (dir.path / "evaluator.yaml").string(),
+                          "--print-fingerprints", "0123456789abcdef"});
+  EXPECT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("nominal "), std::string::npos) << output;
+  EXPECT_NE(output.find("cvar0.30 "), std::string::npos) << output;
 }
 
 // A calibration service that hangs: the kernel completes the TCP handshake on a listening

@@ -156,6 +156,9 @@ TEST(ReplayPlanner, FailuresSayWhatArrived) {
     EXPECT_NE(run.log.find("the evaluator rejected the query of "), std::string::npos) << run.log;
     EXPECT_NE(run.log.find("nominal INVALID_QUERY (candidate_count: "), std::string::npos)
         << run.log;
+    // Every pipeline's answer, not the first alone.
+    EXPECT_NE(run.log.find("cvar0.10 INVALID_QUERY (candidate_count: "), std::string::npos)
+        << run.log;
   }
   {
     // A port nothing listens on: the calibration service is unreachable.

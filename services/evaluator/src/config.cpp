@@ -81,7 +81,7 @@ void read_pipeline(Section s, PipelineSettings& out) {
 
 }  // namespace
 
-EvaluatorConfig load_config(const std::filesystem::path& file) {
+EvaluatorConfig load_config(const std::filesystem::path& file, Files files) {
   const YAML::Node root = config::load_yaml_file(file);
   const std::filesystem::path base = file.parent_path();
   EvaluatorConfig c;
@@ -155,11 +155,11 @@ EvaluatorConfig load_config(const std::filesystem::path& file) {
   pending.finish();
   top.finish();
 
-  validate(c);
+  validate(c, files);
   return c;
 }
 
-void validate(const EvaluatorConfig& c) {
+void validate(const EvaluatorConfig& c, Files files) {
   config::validate_log_level(c.log_level, "config.log_level");
   require(!c.pipeline.statistics.empty(), "config.pipeline.statistics", "must not be empty");
   std::set<std::string> names;
@@ -193,8 +193,8 @@ void validate(const EvaluatorConfig& c) {
   // Every endpoint takes its QoS from the profiles; without them none can be made.
   require(!c.dds.qos_file.empty(), "config.dds.qos_file",
           "must name the Fast DDS XML profiles (deploy/qos/clearcert.xml)");
-  require(std::filesystem::exists(c.dds.qos_file), "config.dds.qos_file",
-          c.dds.qos_file.string() + " does not exist");
+  require(files == Files::kUnchecked || std::filesystem::exists(c.dds.qos_file),
+          "config.dds.qos_file", c.dds.qos_file.string() + " does not exist");
   const auto& s = c.dds.security;
   if (s.enabled) {
     for (const auto& [name, p] : {std::pair{"identity_ca", s.identity_ca},
@@ -205,7 +205,8 @@ void validate(const EvaluatorConfig& c) {
                                   {"permissions", s.permissions}}) {
       const std::string field = std::string("config.dds.security.") + name;
       require(!p.empty(), field, "is required when security is enabled");
-      require(std::filesystem::exists(p), field, p.string() + " does not exist");
+      require(files == Files::kUnchecked || std::filesystem::exists(p), field,
+              p.string() + " does not exist");
     }
   }
   require(c.limits.max_candidates > 0, "config.limits.max_candidates", "must be positive");

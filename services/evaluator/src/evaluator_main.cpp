@@ -59,13 +59,24 @@ int main(int argc, char** argv) {
   }
 
   try {
-    clearcert::evaluator::EvaluatorConfig config = clearcert::evaluator::load_config(config_path);
+    // Printing fingerprints reads only the pipeline: a copy of the configuration does without
+    // the files a running evaluator opens.
+    clearcert::evaluator::EvaluatorConfig config = clearcert::evaluator::load_config(
+        config_path, print_for.empty() ? clearcert::evaluator::Files::kChecked
+                                       : clearcert::evaluator::Files::kUnchecked);
     if (app.count("--domain-id") > 0) {
       clearcert::evaluator::validate_domain_id(domain_id, "--domain-id");
       config.dds.domain_id = domain_id;
     }
     if (!metrics_port_file.empty() && config.metrics_listen.empty()) {
       throw clearcert::InvalidArgument("--metrics-port-file", "metrics_listen is not set");
+    }
+    if (!metrics_port_file.empty()) {  // tried before anything starts
+      const std::string tmp = metrics_port_file + ".tmp";
+      if (!std::ofstream(tmp)) {
+        throw clearcert::InvalidArgument("--metrics-port-file", "cannot write " + tmp);
+      }
+      std::filesystem::remove(tmp);
     }
     if (!print_for.empty()) {
       clearcert::validate_fingerprint(print_for, "--print-fingerprints");

@@ -105,10 +105,15 @@ struct EvaluatorConfig {
   std::string metrics_listen;
 };
 
-EvaluatorConfig load_config(const std::filesystem::path& file);
+// Whether validation checks that the files a running evaluator opens exist (the QoS profiles,
+// the DDS Security files): not for what only reads the pipeline settings, such as
+// --print-fingerprints on a copy of the configuration.
+enum class Files { kChecked, kUnchecked };
+
+EvaluatorConfig load_config(const std::filesystem::path& file, Files files = Files::kChecked);
 
 // Throws InvalidArgument naming the offending setting.
-void validate(const EvaluatorConfig& config);
+void validate(const EvaluatorConfig& config, Files files = Files::kChecked);
 
 // A validated setting in seconds (finite, within its key's range) as a std::chrono duration,
 // rounded up: a positive setting never becomes 0, and the range keeps the cast from
