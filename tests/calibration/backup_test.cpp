@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <fstream>
 #include <thread>
 
 #include "clearcert/calibration/sqlite_store.hpp"
@@ -67,6 +68,9 @@ TEST(CalibrationBackup, ABackupOfWhatIsNotAStoreIsAnErrorAndWritesNothing) {
   ASSERT_EQ(sqlite3_exec(h, "CREATE TABLE t (x)", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(h);
   EXPECT_EQ(error_of(other), other.string() + " is not a calibration store");
+  const auto text = dir.path() / "text.db";
+  std::ofstream(text) << "hello\n";  // SQLite: "file is not a database", exit 1 before
+  EXPECT_EQ(error_of(text), text.string() + " is not a calibration store");
   EXPECT_FALSE(std::filesystem::exists(copy));
   EXPECT_FALSE(std::filesystem::exists(copy.string() + ".partial"));
 }

@@ -38,6 +38,8 @@ TEST(CalibrationListen, AnOutOfRangeOrMalformedPortIsAConfigurationError) {
   EXPECT_NE(listen_error("::1:50051"), "");
   EXPECT_NE(listen_error("[::1:50051"), "");
   EXPECT_NE(listen_error("[]:50051"), "");
+  EXPECT_EQ(listen_error("[::1]"),
+            "must be HOST:PORT, [IPv6]:PORT or unix:PATH, got \"[::1]\"");  // was "[:" a host
   for (const char* good : {"127.0.0.1:0", "0.0.0.0:65535", "[::1]:50051", "localhost:50051",
                            "unix:/run/clearcert/calibration.sock"}) {
     EXPECT_EQ(listen_error(good), "") << good;

@@ -94,7 +94,8 @@ TEST(YamlSection, PathsAreRelativeToTheGivenBase) {
 
 TEST(LogLevel, OnlySpdlogsNamesAreAccepted) {
   // spdlog turns any other name into "off", which silenced even the error stopping a service.
-  for (const char* good : {"trace", "debug", "info", "warn", "warning", "error", "critical", "off"})
+  for (const char* good :
+       {"trace", "debug", "info", "warn", "warning", "error", "err", "critical", "off"})
     EXPECT_EQ(error_of([&] { validate_log_level(good, "log.level"); }), "") << good;
   EXPECT_EQ(error_of([] { validate_log_level("verbose", "log.level"); }),
             "log.level: must be one of trace, debug, info, warn, error, critical, off (not "

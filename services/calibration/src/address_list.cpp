@@ -175,7 +175,11 @@ void check_listen_address(std::string_view listen, std::string_view field, bool 
     require(listen.size() > 5, at, "unix: needs a socket path");
     return;
   }
-  const std::size_t colon = listen.rfind(':');
+  std::size_t colon = listen.rfind(':');
+  if (listen.starts_with("[")) {  // "[::1]" has colons but no port: the port's follows ']'
+    const std::size_t close = listen.find("]:");
+    colon = close == std::string_view::npos ? std::string_view::npos : close + 1;
+  }
   require(colon != std::string_view::npos && colon > 0, at,
           std::string(allow_unix ? "must be HOST:PORT, [IPv6]:PORT or unix:PATH, got \""
                                  : "must be HOST:PORT or [IPv6]:PORT, got \"")

@@ -117,7 +117,9 @@ int main(int argc, char** argv) {
     spdlog::info("signal {}: shutting down", signal);
     server.shutdown();
   } catch (const clearcert::InvalidArgument& e) {
-    spdlog::error("invalid configuration: {}", e.what());
+    // Options are named by their flag (--port-file), settings by their key.
+    spdlog::error("invalid {}: {}", e.field().starts_with("--") ? "argument" : "configuration",
+                  e.what());
     return 2;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

@@ -961,8 +961,12 @@ void backup_sqlite_database(const std::filesystem::path& database,
   require(std::filesystem::is_regular_file(database), "database",
           database.string() + " does not exist: nothing to back up");
   Connection source(database, 5000);
-  require(schema_version(source) > 0, "database",
-          database.string() + " is not a calibration store");
+  bool store = false;
+  try {
+    store = schema_version(source) > 0;
+  } catch (const StoreError&) {  // "file is not a database"
+  }
+  require(store, "database", database.string() + " is not a calibration store");
   // Into a file beside the destination, renamed once complete: a backup cut short is never
   // taken for one.
   const std::filesystem::path partial = destination.string() + ".partial";

@@ -64,9 +64,9 @@ void YamlSection::finish() const {
 }
 
 void validate_log_level(const std::string& level, const std::string& field) {
-  // spdlog's names, "warning" among them (its own spelling of warn).
-  static constexpr std::array<std::string_view, 8> kLevels = {
-      "trace", "debug", "info", "warn", "warning", "error", "critical", "off"};
+  // spdlog's names, and the short and long forms it also reads ("warning", "err").
+  static constexpr std::array<std::string_view, 9> kLevels = {
+      "trace", "debug", "info", "warn", "warning", "error", "err", "critical", "off"};
   require(std::find(kLevels.begin(), kLevels.end(), level) != kLevels.end(), field,
           "must be one of trace, debug, info, warn, error, critical, off (not \"" + level + "\")");
 }
