@@ -58,6 +58,16 @@ std::vector<calibration::ResidualRecord> records_for(const Pipeline& p, int sess
   return out;
 }
 
+// A version of `p` frozen from 19 sessions, and production pointed at it; its number.
+std::uint64_t freeze_production(const CalibrationService& server, const Pipeline& p) {
+  auto op = server.operator_client();
+  op.submit_residuals(records_for(p, 19));
+  const auto v =
+      op.freeze_version({p.fingerprint, p.statistic_name, {0.10}, calibration::AllSessions{}, ""});
+  op.set_alias(p.fingerprint, "production", v.version);
+  return v.version;
+}
+
 bool wait_for(int port, const std::string& series, double expected) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -92,14 +102,10 @@ TEST(EvaluatorMetrics, ReadinessAndCountersFollowCalibrationAndQueries) {
   EXPECT_TRUE(wait_for(port, certificates_of("no_calibration"), 1));
   EXPECT_TRUE(wait_for(port, "clearcert_query_compute_seconds_count", 1));
 
-  auto op = server.operator_client();
-  op.submit_residuals(records_for(nominal, 19));
-  const auto v =
-      op.freeze_version({nominal.fingerprint, "nominal", {0.10}, calibration::AllSessions{}, ""});
-  op.set_alias(nominal.fingerprint, "production", v.version);
+  const std::uint64_t version = freeze_production(server, nominal);
   ASSERT_TRUE(wait_for(port, "clearcert_evaluator_ready", 1));
   EXPECT_TRUE(service.ready());
-  EXPECT_EQ(value(port, version_series), static_cast<double>(v.version));
+  EXPECT_EQ(value(port, version_series), static_cast<double>(version));
   const double age = value(port, "clearcert_calibration_age_seconds{fingerprint=\"" +
                                      nominal.fingerprint + "\",statistic=\"nominal\"}");
   EXPECT_GE(age, 0);
@@ -137,11 +143,7 @@ TEST(EvaluatorMetrics, AnEvaluatorWhoseIdentitiesWereReleasedForIdlenessStaysRea
   EvaluatorService service(config);
   const int port = service.metrics_port();
   const Pipeline nominal = service.pipelines_of(q.planner).at(0);
-  auto op = server.operator_client();
-  op.submit_residuals(records_for(nominal, 19));
-  const auto v =
-      op.freeze_version({nominal.fingerprint, "nominal", {0.10}, calibration::AllSessions{}, ""});
-  op.set_alias(nominal.fingerprint, "production", v.version);
+  freeze_production(server, nominal);
   ASSERT_TRUE(wait_for(port, "clearcert_evaluator_ready", 1));
   const std::string usable = "clearcert_calibration_usable{fingerprint=\"" + nominal.fingerprint +
                              "\",statistic=\"nominal\"}";
