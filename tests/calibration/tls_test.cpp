@@ -1,7 +1,11 @@
 // TLS with certificates from deploy/certs/make-dev-certs.sh, generated into a temp dir: the
 // right CA connects, a plaintext client or a client trusting another CA does not, and tokens
 // are still checked over TLS.
+#include <grp.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -91,6 +95,57 @@ TEST(CalibrationTls, ABadCertificateOrKeyNamesTheSettingBeforeAnythingStarts) {
             "tls.key: no unencrypted PEM private key in " + p + "certs/server.crt");
   EXPECT_EQ(start_error("certs/server.crt", "other/server.key"),
             "tls.key: " + p + "other/server.key is not the key of " + p + "certs/server.crt");
+}
+
+// The units run as the account clearcert, the keys were root's alone (0600): the service
+// could not read its key. --key-group gives the server key to a group, 0640; the CA key, which
+// no service needs, stays 0600; a group that does not exist is refused before anything is made.
+TEST(CalibrationTls, DevCertsKeyGroupLetsThatGroupReadTheServerKey) {
+  TempDir dir;
+  const group* own = getgrgid(getegid());
+  ASSERT_NE(own, nullptr);
+  const std::string script = std::string(CLEARCERT_SOURCE_DIR) + "/deploy/certs/make-dev-certs.sh";
+  const auto quoted = [](const std::filesystem::path& p) {
+    return std::string("'").append(p.string()).append("'");
+  };
+  const auto run = [&](const std::string& args) {
+    const std::string command =
+        std::string(script).append(" ").append(args).append(" >/dev/null 2>&1");
+    const int status = std::system(command.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  struct stat st {};
+  const auto mode_of = [&](const std::filesystem::path& p) {
+    EXPECT_EQ(stat(p.c_str(), &st), 0) << p;
+    return st.st_mode & 07777;
+  };
+  ASSERT_EQ(run(std::string("--key-group ")
+                    .append(own->gr_name)
+                    .append(" ")
+                    .append(quoted(dir.path() / "group"))
+                    .append(" localhost")),
+            0);
+  EXPECT_EQ(mode_of(dir.path() / "group/server.key"), 0640u);
+  EXPECT_EQ(st.st_gid, own->gr_gid);
+  EXPECT_EQ(mode_of(dir.path() / "group/ca.key"), 0600u);
+  EXPECT_EQ(mode_of(dir.path() / "group/server.crt"), 0644u);
+  ASSERT_EQ(run(quoted(dir.path() / "owner")), 0);  // the behaviour before
+  EXPECT_EQ(mode_of(dir.path() / "owner/server.key"), 0600u);
+  EXPECT_EQ(
+      run(std::string("--key-group no-such-group-clearcert ").append(quoted(dir.path() / "none"))),
+      2);
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "none"));
+  EXPECT_EQ(run("--key-group"), 2);
+
+  ServerConfig config = test_config(dir.path());  // the group's files serve TLS
+  config.insecure = false;
+  config.tls_certificate = dir.path() / "group/server.crt";
+  config.tls_key = dir.path() / "group/server.key";
+  CalibrationServer server(config);
+  EXPECT_EQ(connect_tls(server.port(), read_file(dir.path() / "group/ca.crt"), kVehicleToken)
+                .submit_residuals(make_records("keygroupfinger01", "nominal", 1, 1, 1))
+                .stored,
+            1u);
 }
 
 TEST(CalibrationTls, ConfigRefusesPlaintextUnlessAskedFor) {
