@@ -29,12 +29,14 @@ dds:
   participant_profile: clearcert_participant
   security:
     enabled: false
-    identity_ca: dds-security/out/identity_ca.pem
-    identity_certificate: dds-security/out/evaluator_cert.pem
-    private_key: dds-security/out/evaluator_key.pem
-    permissions_ca: dds-security/out/permissions_ca.pem
-    governance: dds-security/out/governance.p7s
-    permissions: dds-security/out/evaluator_permissions.p7s
+    # The evaluator's bundle from deploy/dds-security/make-pki.sh (OUT/evaluator/: never
+    # OUT/ca/, the CA keys, nor another participant's bundle).
+    identity_ca: dds-security/out/evaluator/identity_ca.pem
+    identity_certificate: dds-security/out/evaluator/evaluator_cert.pem
+    private_key: dds-security/out/evaluator/evaluator_key.pem
+    permissions_ca: dds-security/out/evaluator/permissions_ca.pem
+    governance: dds-security/out/evaluator/governance.p7s
+    permissions: dds-security/out/evaluator/evaluator_permissions.p7s
 
 # A query holding more than this is answered with INVALID_QUERY.
 limits:

@@ -11,14 +11,37 @@
 #                  name is a planner (the reverse).
 # Governance: unauthenticated participants are refused, join access control is on, and
 # discovery, liveliness, RTPS messages and every clearcert topic are encrypted.
+#
+# Which files go where. Whoever holds a CA key can mint identities and permissions for any
+# topic, and a participant's key is that participant: so no host gets more than its own.
+#   OUT_DIR/ca/      the CAs' keys and certificates and the unsigned documents: stay on the
+#                    machine that runs this script (the CA host), never on a vehicle.
+#   OUT_DIR/<name>/  one participant's bundle, copied to that participant's host only:
+#                    identity_ca.pem, permissions_ca.pem, governance.p7s, <name>_cert.pem,
+#                    <name>_key.pem, <name>_permissions.p7s (what deploy/evaluator.yaml and
+#                    clearcert-replay-planner --security-dir read).
+# A second run reuses the CAs and each existing identity, and adds the participants named.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 out=${1:-$here/out}
 shift || true
 participants=("$@")
 ((${#participants[@]})) || participants=(evaluator planner)
-mkdir -p "$out"
-cd "$out"
+# A name is a directory beside ca/ and part of file names: checked before anything is written.
+for name in "${participants[@]}"; do
+  [[ $name =~ ^[A-Za-z0-9_][A-Za-z0-9_.-]*$ && $name != ca ]] ||
+    { echo "make-pki: bad participant name '$name' (letters, digits, _ . -; not ca)" >&2; exit 2; }
+done
+# Before ca/ existed, the CA keys lay beside every participant's files in OUT_DIR itself.
+if [[ -f $out/identity_ca_key.pem || -f $out/permissions_ca_key.pem ]]; then
+  echo "make-pki: $out holds CA keys beside the participants' files (the layout before ca/)." >&2
+  echo "  Keep the CAs: mkdir $out/ca && mv $out/{identity,permissions}_ca{,_key}.pem $out/ca/" >&2
+  echo "  then run again and copy each host its own bundle; or use a new OUT_DIR." >&2
+  exit 1
+fi
+mkdir -p "$out/ca"
+chmod 700 "$out/ca"
+cd "$out/ca"
 days=3650
 subject_base="/C=DE/ST=BY/O=clearcert"
 
@@ -29,6 +52,7 @@ make_ca() {  # name
 }
 [[ -f identity_ca.pem ]] || make_ca identity_ca
 [[ -f permissions_ca.pem ]] || make_ca permissions_ca
+chmod 600 identity_ca_key.pem permissions_ca_key.pem
 
 sign() {  # in out
   openssl smime -sign -in "$1" -text -out "$2" -signer permissions_ca.pem -inkey permissions_ca_key.pem
@@ -78,15 +102,19 @@ topics() {  # publish|subscribe role
 for name in "${participants[@]}"; do
   role=planner
   [[ $name == *evaluator* ]] && role=evaluator
-  if [[ ! -f ${name}_cert.pem ]]; then
-    openssl ecparam -name prime256v1 -genkey -noout -out "${name}_key.pem"
-    openssl req -new -key "${name}_key.pem" -subj "$subject_base/CN=$name" -out "$name.csr" 2>/dev/null
+  bundle=../$name
+  mkdir -p "$bundle"
+  if [[ ! -f $bundle/${name}_cert.pem ]]; then
+    # Created unreadable to others, not made so afterwards.
+    (umask 077; openssl ecparam -name prime256v1 -genkey -noout -out "$bundle/${name}_key.pem")
+    openssl req -new -key "$bundle/${name}_key.pem" -subj "$subject_base/CN=$name" -out "$name.csr" 2>/dev/null
     openssl x509 -req -in "$name.csr" -CA identity_ca.pem -CAkey identity_ca_key.pem -CAcreateserial \
-      -days "$days" -sha256 -out "${name}_cert.pem" 2>/dev/null
+      -days "$days" -sha256 -out "$bundle/${name}_cert.pem" 2>/dev/null
     rm -f "$name.csr"
   fi
+  chmod 600 "$bundle/${name}_key.pem"
   # The subject exactly as Fast DDS compares it (RFC 2253 order).
-  subject=$(openssl x509 -in "${name}_cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
+  subject=$(openssl x509 -in "$bundle/${name}_cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
   cat >"${name}_permissions.xml" <<XML
 <?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
@@ -116,6 +144,12 @@ $(topics subscribe "$role")
   </permissions>
 </dds>
 XML
-  sign "${name}_permissions.xml" "${name}_permissions.p7s"
+  sign "${name}_permissions.xml" "$bundle/${name}_permissions.p7s"
+  # The public half of the trust anchors, and the domain's rules: every participant needs them.
+  cp identity_ca.pem permissions_ca.pem governance.p7s "$bundle/"
 done
-echo "make-pki: wrote $out (identity_ca.pem, permissions_ca.pem, governance.p7s, and per participant <name>_cert.pem, <name>_key.pem, <name>_permissions.p7s)"
+echo "make-pki: wrote $out"
+echo "  $out/ca/: the CA keys; keep them on this machine, never copy them to a vehicle"
+for name in "${participants[@]}"; do
+  echo "  $out/$name/: copy to the host of $name only (${name}_cert.pem, ${name}_key.pem, ${name}_permissions.p7s, identity_ca.pem, permissions_ca.pem, governance.p7s)"
+done

@@ -183,7 +183,7 @@ struct Options {
   std::string out = "demo-out";
   std::string continue_file;
   int timeout_seconds = 120;
-  std::string security_dir;  // make-pki.sh output; identity "planner"
+  std::string security_dir;  // a make-pki.sh bundle, OUT/<identity>; identity "planner"
   std::string identity = "planner";
   bool skip_bad_tracks = false;
   std::string maps;  // as clearcert replay's --maps and --no-maps
@@ -507,7 +507,8 @@ int main(int argc, char** argv) {
                  "residuals")
       ->capture_default_str();
   app.add_option("--security-dir", o.security_dir,
-                 "DDS Security on, with the files deploy/dds-security/make-pki.sh wrote here");
+                 "DDS Security on, with the participant's bundle deploy/dds-security/make-pki.sh "
+                 "wrote (OUT/<identity>)");
   app.add_option("--identity", o.identity, "participant name in --security-dir")
       ->capture_default_str();
   app.add_flag("--skip-bad-tracks", o.skip_bad_tracks, "skip malformed tracks instead of failing");

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "clearcert/evaluator/service.hpp"
@@ -31,14 +34,14 @@ TEST(EvaluatorSecurity, OnlyAParticipantWithValidCredentialsIsServed) {
   make_pki(dir.path / "intruder", {"planner"});  // self-consistent, but another CA
 
   EvaluatorConfig config = testing::test_config(dir.path);
-  config.dds.security = make_pki_identity(dir.path / "fleet", "evaluator");
+  config.dds.security = make_pki_identity(dir.path / "fleet/evaluator", "evaluator");
   EvaluatorService service(config);
 
   DdsSettings plain = testing::test_dds_settings();
   DdsSettings intruder_settings = plain;
-  intruder_settings.security = make_pki_identity(dir.path / "intruder", "planner");
+  intruder_settings.security = make_pki_identity(dir.path / "intruder/planner", "planner");
   DdsSettings fleet_settings = plain;
-  fleet_settings.security = make_pki_identity(dir.path / "fleet", "planner");
+  fleet_settings.security = make_pki_identity(dir.path / "fleet/planner", "planner");
 
   Planner unauthenticated(plain, "no-credentials");
   Planner intruder(intruder_settings, "intruder");
@@ -57,6 +60,51 @@ TEST(EvaluatorSecurity, OnlyAParticipantWithValidCredentialsIsServed) {
   EXPECT_EQ(unauthenticated.certificate_count(), 0u);
   EXPECT_EQ(intruder.certificate_count(), 0u);
   EXPECT_EQ(service.stats().queries, 1u);
+}
+
+std::string text_of(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Files in `dir`, by name (not recursive).
+std::set<std::string> files_in(const std::filesystem::path& dir) {
+  std::set<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    names.insert(e.path().filename().string());
+  }
+  return names;
+}
+
+// The CA keys and every participant's key lay in one directory, the one the evaluator's config
+// pointed at: whoever read a vehicle's copy could mint identities for any topic. Now the CAs
+// are in ca/ and each participant's bundle holds its own files and nothing else.
+TEST(EvaluatorSecurity, MakePkiKeepsTheCaKeysOutOfEachParticipantsBundle) {
+  TempDir dir;
+  make_pki(dir.path / "fleet", {"evaluator", "planner"});
+  const auto out = dir.path / "fleet";
+  EXPECT_EQ(files_in(out), (std::set<std::string>{"ca", "evaluator", "planner"}));
+  const auto ca = files_in(out / "ca");
+  EXPECT_EQ(ca.count("identity_ca_key.pem"), 1u);
+  EXPECT_EQ(ca.count("permissions_ca_key.pem"), 1u);
+  for (const std::string name : {"evaluator", "planner"}) {
+    const SecuritySettings s = make_pki_identity(out / name, name);
+    std::set<std::string> expected;
+    for (const auto& p : {s.identity_ca, s.identity_certificate, s.private_key, s.permissions_ca,
+                          s.governance, s.permissions}) {
+      EXPECT_EQ(p.parent_path(), out / name);
+      expected.insert(p.filename().string());
+    }
+    EXPECT_EQ(files_in(out / name), expected) << name;  // one key: its own
+  }
+  // A second run adds a participant and keeps the CAs and the identities already issued.
+  const std::string evaluator_cert = text_of(out / "evaluator/evaluator_cert.pem");
+  make_pki(out, {"evaluator-2"});
+  EXPECT_EQ(files_in(out), (std::set<std::string>{"ca", "evaluator", "evaluator-2", "planner"}));
+  EXPECT_EQ(text_of(out / "evaluator/evaluator_cert.pem"), evaluator_cert);
+  EXPECT_EQ(text_of(out / "evaluator-2/identity_ca.pem"), text_of(out / "ca/identity_ca.pem"));
 }
 
 }  // namespace

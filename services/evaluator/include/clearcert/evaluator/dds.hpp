@@ -32,9 +32,9 @@ std::string reader_profile(const std::string& topic_short_name);
 // the process itself, with no message of ours, for one whose ports overflow.
 void validate_domain_id(int domain_id, const std::string& field);
 
-// Security enabled with the files deploy/dds-security/make-pki.sh writes into `dir` for the
-// participant `name` (<name>_cert.pem, <name>_key.pem, <name>_permissions.p7s and the shared
-// CAs and governance).
+// Security enabled with the bundle deploy/dds-security/make-pki.sh writes for the participant
+// `name` into `dir` = OUT/<name> (<name>_cert.pem, <name>_key.pem, <name>_permissions.p7s and
+// the CAs' certificates and governance; the CA keys stay in OUT/ca).
 SecuritySettings make_pki_identity(const std::filesystem::path& dir, const std::string& name);
 
 class DdsParticipant {
