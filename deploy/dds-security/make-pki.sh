@@ -4,11 +4,15 @@
 # document per participant, both S/MIME-signed by the permissions CA — what Fast DDS's
 # builtin PKI-DH, Access-Permissions and AES-GCM-GMAC plugins read.
 #
-#   deploy/dds-security/make-pki.sh [OUT_DIR] [PARTICIPANT...]
+#   deploy/dds-security/make-pki.sh [--key-group GROUP] [OUT_DIR] [PARTICIPANT...]
 #     OUT_DIR      default deploy/dds-security/out
 #     PARTICIPANT  default "evaluator planner"; a name containing "evaluator" may publish
 #                  certificates and residual reports and read queries and outcomes, any other
 #                  name is a planner (the reverse).
+#     --key-group  each participant's <name>_key.pem becomes 0640 and group GROUP, so that a
+#                  service running as a member of it (the evaluator unit's clearcert,
+#                  deploy/systemd/clearcert.sysusers) can read it; without it the keys are 0600,
+#                  readable by their owner only. The CA keys stay 0600 either way.
 # Governance: unauthenticated participants are refused, join access control is on, and
 # discovery, liveliness, RTPS messages and every clearcert topic are encrypted.
 #
@@ -23,6 +27,23 @@
 # A second run reuses the CAs and each existing identity, and adds the participants named.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
+usage="usage: make-pki.sh [--key-group GROUP] [OUT_DIR] [PARTICIPANT...]"
+key_group=
+while [[ ${1:-} == -* ]]; do
+  case $1 in
+    --key-group)
+      [[ $# -ge 2 && -n $2 ]] || { echo "make-pki: --key-group needs a group; $usage" >&2; exit 2; }
+      key_group=$2; shift 2 ;;
+    -h | --help) sed -n '2,27p' "$0"; exit 0 ;;
+    --) shift; break ;;
+    *) echo "make-pki: unknown option $1; $usage" >&2; exit 2 ;;
+  esac
+done
+# Checked before anything is written: a typo must not leave keys the service cannot read.
+if [[ -n $key_group ]] && ! getent group "$key_group" >/dev/null; then
+  echo "make-pki: no group $key_group (for clearcert: systemd-sysusers, deploy/systemd/clearcert.sysusers)" >&2
+  exit 2
+fi
 out=${1:-$here/out}
 shift || true
 participants=("$@")
@@ -112,7 +133,13 @@ for name in "${participants[@]}"; do
       -days "$days" -sha256 -out "$bundle/${name}_cert.pem" 2>/dev/null
     rm -f "$name.csr"
   fi
-  chmod 600 "$bundle/${name}_key.pem"
+  # Set on every run, so that a second run with or without --key-group says who reads the key.
+  if [[ -n $key_group ]]; then
+    chgrp "$key_group" "$bundle/${name}_key.pem"
+    chmod 640 "$bundle/${name}_key.pem"
+  else
+    chmod 600 "$bundle/${name}_key.pem"
+  fi
   # The subject exactly as Fast DDS compares it (RFC 2253 order).
   subject=$(openssl x509 -in "$bundle/${name}_cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
   cat >"${name}_permissions.xml" <<XML
@@ -153,3 +180,4 @@ echo "  $out/ca/: the CA keys; keep them on this machine, never copy them to a v
 for name in "${participants[@]}"; do
   echo "  $out/$name/: copy to the host of $name only (${name}_cert.pem, ${name}_key.pem, ${name}_permissions.p7s, identity_ca.pem, permissions_ca.pem, governance.p7s)"
 done
+if [[ -n $key_group ]]; then echo "  each <name>_key.pem: mode 0640, group $key_group"; fi

@@ -1,7 +1,10 @@
 // DDS Security on (PKI-DH, Access-Permissions, AES-GCM-GMAC) with the material that
 // deploy/dds-security/make-pki.sh makes: a planner with valid credentials is served; one
 // without security, and one whose identity another CA signed, get nothing.
+#include <grp.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -20,9 +23,12 @@ using testing::Planner;
 using testing::Process;
 using testing::TempDir;
 
-void make_pki(const std::filesystem::path& out, const std::vector<std::string>& names) {
-  std::vector<std::string> argv{
-      "/bin/bash", CLEARCERT_SOURCE_DIR "/deploy/dds-security/make-pki.sh", out.string()};
+void make_pki(const std::filesystem::path& out, const std::vector<std::string>& names,
+              const std::vector<std::string>& options = {}) {
+  std::vector<std::string> argv{"/bin/bash",
+                                CLEARCERT_SOURCE_DIR "/deploy/dds-security/make-pki.sh"};
+  argv.insert(argv.end(), options.begin(), options.end());
+  argv.push_back(out.string());
   argv.insert(argv.end(), names.begin(), names.end());
   Process p(argv, out.string() + ".log");
   ASSERT_EQ(p.wait(), 0);
@@ -105,6 +111,37 @@ TEST(EvaluatorSecurity, MakePkiKeepsTheCaKeysOutOfEachParticipantsBundle) {
   EXPECT_EQ(files_in(out), (std::set<std::string>{"ca", "evaluator", "evaluator-2", "planner"}));
   EXPECT_EQ(text_of(out / "evaluator/evaluator_cert.pem"), evaluator_cert);
   EXPECT_EQ(text_of(out / "evaluator-2/identity_ca.pem"), text_of(out / "ca/identity_ca.pem"));
+}
+
+// The evaluator unit runs as clearcert and the keys were root's alone (0600): the evaluator
+// could not read its key. --key-group gives each participant's key to a group, 0640; the CA
+// keys stay 0600; a second run without it makes the keys 0600 again.
+TEST(EvaluatorSecurity, MakePkiKeyGroupLetsThatGroupReadTheParticipantsKeys) {
+  TempDir dir;
+  const group* own = getgrgid(getegid());
+  ASSERT_NE(own, nullptr);
+  const auto out = dir.path / "fleet";
+  struct stat st {};
+  const auto mode_of = [&](const std::filesystem::path& p) {
+    EXPECT_EQ(stat(p.c_str(), &st), 0) << p;
+    return st.st_mode & 07777;
+  };
+  make_pki(out, {"evaluator", "planner"}, {"--key-group", own->gr_name});
+  for (const char* key : {"evaluator/evaluator_key.pem", "planner/planner_key.pem"}) {
+    EXPECT_EQ(mode_of(out / key), 0640u) << key;
+    EXPECT_EQ(st.st_gid, own->gr_gid) << key;
+  }
+  EXPECT_EQ(mode_of(out / "ca/identity_ca_key.pem"), 0600u);
+  EXPECT_EQ(mode_of(out / "ca/permissions_ca_key.pem"), 0600u);
+  EXPECT_EQ(mode_of(out / "ca"), 0700u);
+  make_pki(out, {"evaluator"});
+  EXPECT_EQ(mode_of(out / "evaluator/evaluator_key.pem"), 0600u);
+
+  Process unknown({"/bin/bash", CLEARCERT_SOURCE_DIR "/deploy/dds-security/make-pki.sh",
+                   "--key-group", "no-such-group-clearcert", (dir.path / "none").string()},
+                  dir.path / "none.log");
+  EXPECT_EQ(unknown.wait(), 2);
+  EXPECT_FALSE(std::filesystem::exists(dir.path / "none"));
 }
 
 }  // namespace
