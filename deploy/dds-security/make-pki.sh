@@ -142,6 +142,14 @@ for name in "${participants[@]}"; do
   fi
   # The subject exactly as Fast DDS compares it (RFC 2253 order).
   subject=$(openssl x509 -in "$bundle/${name}_cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
+  # The grant is valid as long as the identity it is for: it was fixed to 2020–2035 while
+  # identities got $days days, so a grant could expire years before its identity, or be
+  # expired already when made. Fast DDS reads these times without a zone, in its local time
+  # (mktime): not_before a day early keeps a fresh grant valid in every zone, and the
+  # identity's own notBefore still bounds when it authenticates.
+  cert_date() { openssl x509 -in "$bundle/${name}_cert.pem" -noout "-$1" | cut -d= -f2; }
+  not_before=$(date -u -d "@$(($(date -u -d "$(cert_date startdate)" +%s) - 86400))" +%Y-%m-%dT%H:%M:%S)
+  not_after=$(date -u -d "$(cert_date enddate)" +%Y-%m-%dT%H:%M:%S)
   cat >"${name}_permissions.xml" <<XML
 <?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
@@ -150,8 +158,8 @@ for name in "${participants[@]}"; do
     <grant name="${name}">
       <subject_name>${subject}</subject_name>
       <validity>
-        <not_before>2020-01-01T00:00:00</not_before>
-        <not_after>2035-01-01T00:00:00</not_after>
+        <not_before>${not_before}</not_before>
+        <not_after>${not_after}</not_after>
       </validity>
       <allow_rule>
         <domains><id_range><min>0</min><max>232</max></id_range></domains>

@@ -113,6 +113,32 @@ TEST(EvaluatorSecurity, MakePkiKeepsTheCaKeysOutOfEachParticipantsBundle) {
   EXPECT_EQ(text_of(out / "evaluator-2/identity_ca.pem"), text_of(out / "ca/identity_ca.pem"));
 }
 
+// The grants were valid 2020–2035 whatever the identity: identities of 3650 days outlived their
+// permissions by years, and after 2035 fresh permissions were expired when made. Now a grant
+// ends when its identity certificate does.
+TEST(EvaluatorSecurity, MakePkiGrantsExpireWithTheirIdentity) {
+  TempDir dir;
+  make_pki(dir.path / "fleet", {"evaluator", "planner"});
+  for (const std::string name : {"evaluator", "planner"}) {
+    const auto bundle = dir.path / "fleet" / name;
+    const auto log = dir.path / (name + "-enddate.log");
+    Process openssl(
+        {"/usr/bin/env", "openssl", "x509", "-in", (bundle / (name + "_cert.pem")).string(),
+         "-noout", "-enddate", "-dateopt", "iso_8601"},
+        log);
+    ASSERT_EQ(openssl.wait(), 0);
+    std::string end = text_of(log);  // notAfter=2036-12-22 09:54:25Z
+    ASSERT_EQ(end.rfind("notAfter=", 0), 0u) << end;
+    end = end.substr(9, 19);
+    end[10] = 'T';
+    const std::string permissions = text_of(bundle / (name + "_permissions.p7s"));
+    EXPECT_NE(permissions.find(std::string("<not_after>").append(end).append("</not_after>")),
+              std::string::npos)
+        << name << " ends " << end << ":\n"
+        << permissions;
+  }
+}
+
 // The evaluator unit runs as clearcert and the keys were root's alone (0600): the evaluator
 // could not read its key. --key-group gives each participant's key to a group, 0640; the CA
 // keys stay 0600; a second run without it makes the keys 0600 again.
