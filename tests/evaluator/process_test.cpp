@@ -111,6 +111,40 @@ TEST(EvaluatorProcess, BadArgumentsExitTwoNamingTheOption) {
       << output;
 }
 
+// Configuration problems the evaluator found only while starting, exit 1 naming no key: now
+// exit 2 naming it, before anything runs.
+TEST(EvaluatorProcess, AMissingRootCertificateOrAnUnknownProfileExitsTwoNamingTheKey) {
+  TempDir dir;
+  const std::string qos = CLEARCERT_SOURCE_DIR "/deploy/qos/clearcert.xml";
+  const std::string spool = (dir.path / "spool.sqlite").string();
+  const std::string common = std::string("spool: {path: ").append(spool).append("}\n");
+  const std::pair<std::string, std::string> cases[] = {
+      {std::string("dds: {qos_file: ")
+           .append(qos)
+           .append("}\ncalibration: {address: \"127.0.0.1:1\", insecure: false, "
+                   "root_certificate: certs/ca.pem}\n"),
+       std::string("invalid configuration: config.calibration.root_certificate: ")
+           .append((dir.path / "certs/ca.pem").string())
+           .append(" does not exist")},
+      {std::string("dds: {qos_file: ")
+           .append(qos)
+           .append(", participant_profile: clearcert_participant_tcp}\n"),
+       std::string("invalid configuration: config.dds.participant_profile: no participant profile "
+                   "'clearcert_participant_tcp' in ")
+           .append(qos)},
+  };
+  for (const auto& [yaml, message] : cases) {
+    const auto path = dir.path / "evaluator.yaml";
+    std::ofstream(path) << yaml << common;
+    const auto [status, output] = run_evaluator(dir, {"--config", path.string()});
+    EXPECT_EQ(status, 2) << yaml << output;
+    EXPECT_NE(output.find(std::string("clearcert-evaluator: ").append(message)), std::string::npos)
+        << output;
+    EXPECT_EQ(output.find("ready"), std::string::npos) << output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(spool));  // nothing started
+}
+
 // --print-fingerprints reads only the pipeline: a copy of the shipped configuration, without
 // the QoS file beside it, prints them (it was refused for the missing qos/clearcert.xml).
 TEST(EvaluatorProcess, FingerprintsPrintFromACopyOfTheConfigAlone) {

@@ -207,6 +207,48 @@ TEST(EvaluatorConfig, AQosFileWithoutTheEndpointProfilesIsNamed) {
   }
 }
 
+// Both were found only once the service ran, exit 1 naming no key: the TLS root as "cannot read
+// …/certs/ca.pem" (the template's comment named ca.pem, make-dev-certs.sh writes ca.crt), the
+// profile as "no participant profile 'clearcert_participant_tcp' in …".
+TEST(EvaluatorConfig, AMissingRootCertificateOrAnUnknownParticipantProfileIsNamed) {
+  TempDir dir;
+  add_qos_file(dir);
+  const auto yaml = dir.path / "c.yaml";
+  auto load = [&](const std::string& text) {
+    std::ofstream(yaml) << text;
+    return load_config(yaml);
+  };
+  try {
+    load("calibration: {insecure: false, root_certificate: certs/ca.pem}\n");
+    ADD_FAILURE() << "a missing root certificate was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.calibration.root_certificate");
+    EXPECT_EQ(e.reason(), (dir.path / "certs/ca.pem").string() + " does not exist");
+  }
+  std::filesystem::create_directories(dir.path / "certs");
+  std::ofstream(dir.path / "certs/ca.crt") << "-----BEGIN CERTIFICATE-----\n";
+  EXPECT_EQ(load("calibration: {insecure: false, root_certificate: certs/ca.crt}\n")
+                .calibration.root_certificate,
+            dir.path / "certs/ca.crt");
+  // Not read when calibration is off, nor to print fingerprints.
+  EXPECT_NO_THROW(load("calibration: {enabled: false, root_certificate: certs/ca.pem}\n"));
+  std::ofstream(yaml) << "calibration: {root_certificate: certs/ca.pem}\n";
+  EXPECT_NO_THROW(load_config(yaml, Files::kUnchecked));
+
+  try {
+    load("dds: {participant_profile: clearcert_participant_tcp}\n");
+    ADD_FAILURE() << "an unknown participant profile was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.dds.participant_profile");
+    EXPECT_EQ(e.reason(), std::string("no participant profile 'clearcert_participant_tcp' in ")
+                              .append((dir.path / "qos/clearcert.xml").string()));
+  }
+  EXPECT_EQ(load("dds: {participant_profile: clearcert_participant_udp}\n").dds.participant_profile,
+            "clearcert_participant_udp");
+  std::ofstream(yaml) << "dds: {participant_profile: clearcert_participant_tcp}\n";
+  EXPECT_NO_THROW(load_config(yaml, Files::kUnchecked));
+}
+
 TEST(EvaluatorConfig, AnUnusableSpoolPathIsNamedAtStartUp) {
   TempDir dir;
   std::ofstream(dir.path / "file") << "not a directory\n";

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <functional>
 #include <initializer_list>
 #include <map>
@@ -195,6 +196,11 @@ void validate(const EvaluatorConfig& c, Files files) {
           "must name the Fast DDS XML profiles (deploy/qos/clearcert.xml)");
   require(files == Files::kUnchecked || std::filesystem::exists(c.dds.qos_file),
           "config.dds.qos_file", c.dds.qos_file.string() + " does not exist");
+  // A profile the file does not hold stopped the participant later, exit 1 naming no key.
+  if (files == Files::kChecked) {
+    check_participant_profile(c.dds.qos_file, c.dds.participant_profile, "config.dds.qos_file",
+                              "config.dds.participant_profile");
+  }
   const auto& s = c.dds.security;
   if (s.enabled) {
     for (const auto& [name, p] : {std::pair{"identity_ca", s.identity_ca},
@@ -223,6 +229,15 @@ void validate(const EvaluatorConfig& c, Files files) {
   require(!c.calibration.alias.empty(), "config.calibration.alias", "must not be empty");
   if (c.calibration.enabled) {
     calibration::grpc_target(c.calibration.address, "config.calibration.address");
+    // The service reads it before it connects: a missing or unreadable file stopped it with
+    // "cannot read …", exit 1, naming no key.
+    const auto& root = c.calibration.root_certificate;
+    if (files == Files::kChecked && !root.empty()) {
+      require(std::filesystem::exists(root), "config.calibration.root_certificate",
+              root.string() + " does not exist");
+      require(std::ifstream(root).good(), "config.calibration.root_certificate",
+              std::string("cannot read ").append(root.string()));
+    }
   }
   require(!c.spool.path.empty(), "config.spool.path", "must not be empty");
   require(c.spool.batch_size > 0, "config.spool.batch_size", "must be positive");

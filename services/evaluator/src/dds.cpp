@@ -71,6 +71,20 @@ void validate_domain_id(int domain_id, const std::string& field) {
   require(domain_id >= 0 && domain_id <= 232, field, "must be in [0, 232]");
 }
 
+void check_participant_profile(const std::filesystem::path& qos_file, const std::string& profile,
+                               const std::string& qos_field, const std::string& profile_field) {
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  require(factory->load_XML_profiles_file(qos_file.string()) == ReturnCode_t::RETCODE_OK, qos_field,
+          std::string("cannot load the DDS QoS profiles in ").append(qos_file.string()));
+  dds::DomainParticipantQos qos;
+  require(factory->get_participant_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK,
+          profile_field,
+          std::string("no participant profile '")
+              .append(profile)
+              .append("' in ")
+              .append(qos_file.string()));
+}
+
 SecuritySettings make_pki_identity(const std::filesystem::path& dir, const std::string& name) {
   SecuritySettings s;
   s.enabled = true;

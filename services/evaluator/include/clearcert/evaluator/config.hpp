@@ -105,9 +105,10 @@ struct EvaluatorConfig {
   std::string metrics_listen;
 };
 
-// Whether validation checks that the files a running evaluator opens exist (the QoS profiles,
-// the DDS Security files): not for what only reads the pipeline settings, such as
-// --print-fingerprints on a copy of the configuration.
+// Whether validation checks the files a running evaluator opens (the QoS profiles and the
+// participant profile in them, the DDS Security files, the calibration service's root
+// certificate): not for what only reads the pipeline settings, such as --print-fingerprints on
+// a copy of the configuration.
 enum class Files { kChecked, kUnchecked };
 
 EvaluatorConfig load_config(const std::filesystem::path& file, Files files = Files::kChecked);

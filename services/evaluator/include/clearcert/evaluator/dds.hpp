@@ -32,6 +32,13 @@ std::string reader_profile(const std::string& topic_short_name);
 // the process itself, with no message of ours, for one whose ports overflow.
 void validate_domain_id(int domain_id, const std::string& field);
 
+// Loads the Fast DDS XML profiles of `qos_file` and checks that they hold the participant
+// profile `profile`: InvalidArgument(qos_field, …) for a file Fast DDS cannot load,
+// InvalidArgument(profile_field, …) for a profile it does not hold. What DdsParticipant would
+// fail on later, found while the configuration is checked.
+void check_participant_profile(const std::filesystem::path& qos_file, const std::string& profile,
+                               const std::string& qos_field, const std::string& profile_field);
+
 // Security enabled with the bundle deploy/dds-security/make-pki.sh writes for the participant
 // `name` into `dir` = OUT/<name> (<name>_cert.pem, <name>_key.pem, <name>_permissions.p7s and
 // the CAs' certificates and governance; the CA keys stay in OUT/ca).
