@@ -3,6 +3,13 @@
 # Relative paths are resolved against this file's directory.
 # Every key is checked: a key this file does not document, a key set twice or a section written
 # as a single value stops the server with an error naming it (exit 2).
+#
+# Edit it together with the evaluators' deploy/evaluator.yaml. This template serves TLS; the
+# shipped evaluator.yaml talks plaintext to a loopback development service. TLS on both or on
+# neither: with TLS here every evaluator sets calibration.insecure: false and
+# calibration.root_certificate (the CA of tls.certificate: make-dev-certs.sh's ca.crt), and each
+# vehicle's calibration.token is a token whose SHA-256 is listed under tokens with role vehicle.
+# Otherwise the evaluators' watches fail and they certify nothing.
 
 # host:port to listen on; port 0 picks an ephemeral port (see --port-file).
 listen: "0.0.0.0:50051"

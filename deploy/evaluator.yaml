@@ -1,6 +1,14 @@
-# clearcert-evaluator configuration (docs/evaluator.md explains every key).
+# clearcert-evaluator configuration (docs/evaluator.md explains every key; its "Installing on a
+# vehicle" says where each file named here goes).
 # Relative paths are resolved against this file's directory. An unknown or repeated key, and an
 # unknown log level, are errors.
+#
+# Edit it together with the calibration service's deploy/calibration.yaml. This copy talks
+# plaintext to a development service on loopback; that template serves TLS. TLS on both or on
+# neither: against a TLS service set calibration.insecure: false, calibration.root_certificate
+# (the CA that signed the service's certificate) and calibration.token (a token whose SHA-256 is
+# listed in calibration.yaml's tokens with role vehicle). Otherwise the watch fails, nothing is
+# certified (STALE/NO_CALIBRATION) and nothing ships.
 log_level: info
 
 # Prometheus metrics over HTTP at /metrics, with the readiness gauge clearcert_evaluator_ready
@@ -51,7 +59,9 @@ calibration:
   enabled: true             # false: nothing certified (NO_CALIBRATION), no residual spooled
   address: 127.0.0.1:50051
   insecure: true            # loopback development only; use root_certificate + token on vehicles
-  # root_certificate: certs/ca.pem
+  # The CA of the service's certificate: ca.crt of deploy/certs/make-dev-certs.sh, installed as
+  # /etc/clearcert/certs/ca.crt. Missing or unreadable: an invalid configuration (exit 2).
+  # root_certificate: certs/ca.crt
   token: ""
   alias: production
   eta: 0.10
