@@ -1,7 +1,11 @@
 # Example Prometheus alert rules for clearcert (docs/calibration-service.md and
 # docs/evaluator.md, "Metrics"). Job names are examples: scrape clearcert-calibration's
 # metrics_listen as job "clearcert-calibration" and each evaluator's as "clearcert-evaluator".
-# Thresholds are starting points; tune them to the fleet.
+# Thresholds are starting points; tune them to the fleet. alerts_test.yml tests each rule, with
+# Prometheus' promtool (Debian package prometheus), from the checkout:
+#   promtool check rules deploy/prometheus/alerts.yml
+#   promtool test rules deploy/prometheus/alerts_test.yml
+# Run both again after changing a rule.
 groups:
   - name: clearcert-calibration
     rules:
@@ -49,14 +53,23 @@ groups:
         annotations:
           summary: "evaluator {{ $labels.instance }} is not ready (a pipeline has no usable calibration)"
       - alert: ClearcertSpoolBackingUp
-        # A residual waiting for more than 30 min, or shipments failing.
-        expr: |
-          clearcert_spool_oldest_unshipped_age_seconds > 1800
-            or rate(clearcert_shipping_errors_total[10m]) > 0
-        for: 30m
+        # The oldest residual not shipped has waited more than 30 min, and still does 5 min on
+        # (one scrape cannot fire it): fires at 35 min of backlog. The age carries its own
+        # threshold, so `for` only rides out a stray sample; a `for` of 30 min on top of
+        # `> 1800` fired only at 60 min.
+        expr: clearcert_spool_oldest_unshipped_age_seconds > 1800
+        for: 5m
         labels: {severity: warning}
         annotations:
           summary: "evaluator {{ $labels.instance }}: residuals are not reaching the calibration service"
+      - alert: ClearcertShippingFailing
+        # Shipments have failed in every 10-min window for 30 min, whether or not some rows
+        # got through meanwhile (a failed shipment is retried; docs/evaluator.md, "Metrics").
+        expr: rate(clearcert_shipping_errors_total[10m]) > 0
+        for: 30m
+        labels: {severity: warning}
+        annotations:
+          summary: "evaluator {{ $labels.instance }}: shipments to the calibration service keep failing"
       - alert: ClearcertCalibrationStale
         # The certificates of a pipeline are NO/STALE_CALIBRATION: nothing is certified.
         expr: clearcert_calibration_usable == 0
