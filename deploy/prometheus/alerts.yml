@@ -47,11 +47,18 @@ groups:
         annotations:
           summary: "evaluator {{ $labels.instance }} is not scraped"
       - alert: ClearcertEvaluatorNotReady
-        expr: clearcert_evaluator_ready == 0
+        # Not ready while planners query it. With planners: [] (the shipped evaluator.yaml) an
+        # evaluator turns ready only after a planner's first query (docs/evaluator.md,
+        # "Readiness"), so a parked vehicle, or one whose evaluator started before its planner,
+        # is not ready and is not a fault: only one that has been queried in the last 10 min
+        # counts. Queried and still not ready after 5 min: its calibration did not arrive.
+        expr: |
+          clearcert_evaluator_ready == 0
+            and on (job, instance) increase(clearcert_queries_total[10m]) > 0
         for: 5m
         labels: {severity: warning}
         annotations:
-          summary: "evaluator {{ $labels.instance }} is not ready (a pipeline has no usable calibration)"
+          summary: "evaluator {{ $labels.instance }} is queried but not ready (a pipeline has no usable calibration)"
       - alert: ClearcertSpoolBackingUp
         # The oldest residual not shipped has waited more than 30 min, and still does 5 min on
         # (one scrape cannot fire it): fires at 35 min of backlog. The age carries its own

@@ -50,6 +50,40 @@ tests:
         alertname: ClearcertSpoolBackingUp
         exp_alerts: []
 
+  # ClearcertEvaluatorNotReady, four evaluators with planners: [] (never ready before a query):
+  # parked: never queried, never ready: no alert;
+  # late-planner: started before its planner; the planner queries from 20 min on and the
+  #   version arrives within a minute: no alert;
+  # no-calibration: queried from the start, never ready (no version for its pipelines): alerts;
+  # gone-planner: queried for 10 min, never ready, then its planner stopped: the alert ends
+  #   10 min after the last query.
+  - interval: 1m
+    input_series:
+      - {series: 'clearcert_evaluator_ready{job="clearcert-evaluator",instance="parked"}', values: '0x60'}
+      - {series: 'clearcert_queries_total{job="clearcert-evaluator",instance="parked"}', values: '0x60'}
+      - {series: 'clearcert_evaluator_ready{job="clearcert-evaluator",instance="late-planner"}', values: '0x22 1x37'}
+      - {series: 'clearcert_queries_total{job="clearcert-evaluator",instance="late-planner"}', values: '0x19 0+10x40'}
+      - {series: 'clearcert_evaluator_ready{job="clearcert-evaluator",instance="no-calibration"}', values: '0x60'}
+      - {series: 'clearcert_queries_total{job="clearcert-evaluator",instance="no-calibration"}', values: '0+10x60'}
+      - {series: 'clearcert_evaluator_ready{job="clearcert-evaluator",instance="gone-planner"}', values: '0x60'}
+      - {series: 'clearcert_queries_total{job="clearcert-evaluator",instance="gone-planner"}', values: '0+10x10 100x50'}
+    alert_rule_test:
+      - eval_time: 4m
+        alertname: ClearcertEvaluatorNotReady
+        exp_alerts: []
+      - eval_time: 8m
+        alertname: ClearcertEvaluatorNotReady
+        exp_alerts:
+          - exp_labels: {job: clearcert-evaluator, instance: no-calibration, severity: warning}
+            exp_annotations: {summary: "evaluator no-calibration is queried but not ready (a pipeline has no usable calibration)"}
+          - exp_labels: {job: clearcert-evaluator, instance: gone-planner, severity: warning}
+            exp_annotations: {summary: "evaluator gone-planner is queried but not ready (a pipeline has no usable calibration)"}
+      - eval_time: 40m
+        alertname: ClearcertEvaluatorNotReady
+        exp_alerts:
+          - exp_labels: {job: clearcert-evaluator, instance: no-calibration, severity: warning}
+            exp_annotations: {summary: "evaluator no-calibration is queried but not ready (a pipeline has no usable calibration)"}
+
   # The other rules' labels and annotations.
   - interval: 1m
     input_series:
