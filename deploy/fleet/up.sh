@@ -147,8 +147,15 @@ if [[ -n $check ]]; then
     done
   } >"$residuals"
   calib --address "$all" submit "$residuals"
-  # The versions this check freezes: a --dir used before already holds some.
-  freeze() { calib "$@" | tee /dev/stderr | awk 'NR == 1 { print $2 }'; }
+  # The versions this check freezes: a --dir used before already holds some. The freeze's
+  # output goes to stderr from a variable, not through `tee /dev/stderr`: tee opens that with
+  # O_TRUNC, which wiped a log file stderr was redirected to (2>log, CI, systemd).
+  freeze() {
+    local out
+    out=$(calib "$@") || return
+    printf '%s\n' "$out" >&2
+    awk 'NR == 1 { print $2 }' <<<"$out"
+  }
   first=$(freeze --address "$a" freeze --fingerprint fleetcheck --statistic nominal --eta 0.1 \
     --note "fleet check")
   calib --address "$b" alias --fingerprint fleetcheck production "$first"
