@@ -16,10 +16,9 @@
 # Without --check it stays in the foreground until Ctrl-C, then stops the replicas and
 # PostgreSQL. Plaintext gRPC on 127.0.0.1: for a machine of your own; production replicas use
 # TLS and the systemd unit deploy/systemd/clearcert-calibration@.service.
-# Environment: CLEARCERT_BUILD_DIR (default build/release).
+# Environment: CLEARCERT_BUILD_DIR (default build/release in the checkout).
+# A relative --dir or CLEARCERT_BUILD_DIR is relative to the directory the script is run from.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-build=${CLEARCERT_BUILD_DIR:-build/release}
 dir=/tmp/clearcert-fleet pg_port=55432 ports=50061,50062 check=
 while (($#)); do
   case $1 in
@@ -27,10 +26,16 @@ while (($#)); do
     --pg-port) pg_port=$2; shift 2 ;;
     --ports) ports=$2; shift 2 ;;
     --check) check=1; shift ;;
-    -h | --help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "fleet: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+# The caller's paths are made absolute before the script moves to the checkout: `--dir fleet`
+# made a cluster and its tokens inside the checkout, not in the caller's directory.
+dir=$(realpath -m -- "$dir")
+build=build/release
+[[ -z ${CLEARCERT_BUILD_DIR:-} ]] || build=$(realpath -m -- "$CLEARCERT_BUILD_DIR")
+cd "$(dirname "$0")/../.."
 IFS=, read -r -a replica_ports <<<"$ports"
 pg_bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1)
 # Exit code 77 (what test runners read as "skipped") when PostgreSQL is not installed.

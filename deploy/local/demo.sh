@@ -12,8 +12,18 @@
 # ../shared/data/interaction when present, else the SUMO world generated into
 # $CLEARCERT_BUILD_DIR/world, see data-source.sh), CLEARCERT_SEED (1), CLEARCERT_DEMO_OUT (default
 # $CLEARCERT_BUILD_DIR/demo), CLEARCERT_DDS_DOMAIN (default: derived from the pid),
-# CLEARCERT_DEMO_NO_BUILD (set: do not build, the binaries must exist).
+# CLEARCERT_DEMO_NO_BUILD (set: do not build, the binaries must exist). A relative path in
+# CLEARCERT_BUILD_DIR, CLEARCERT_DATA or CLEARCERT_DEMO_OUT is relative to the directory the
+# script is run from; the defaults are in the checkout.
 set -euo pipefail
+# Made absolute before the script moves to the checkout, where a relative CLEARCERT_DATA was
+# looked up ("interaction: not a directory") and a relative CLEARCERT_DEMO_OUT written.
+for var in CLEARCERT_BUILD_DIR CLEARCERT_DATA CLEARCERT_DEMO_OUT; do
+  if [[ -n ${!var:-} ]]; then
+    printf -v "$var" %s "$(realpath -m -- "${!var}")"
+    export "$var"
+  fi
+done
 cd "$(dirname "$0")/../.."
 root=$PWD
 build=${CLEARCERT_BUILD_DIR:-build/release}
@@ -28,7 +38,7 @@ bins=("$build/services/calibration/clearcert-calibration" "$build/services/evalu
 if [[ -z ${CLEARCERT_DEMO_NO_BUILD:-} ]]; then
   if [[ ! -f $build/CMakeCache.txt ]]; then
     echo "demo: configuring $build"
-    if [[ $build == build/release ]]; then
+    if [[ $build == build/release || $build == "$root/build/release" ]]; then
       deploy/install-deps.sh
       cmake --preset release >/dev/null
     else
