@@ -186,10 +186,11 @@ if [[ -n $check ]]; then
   echo "fleet: check passed"
   exit 0
 fi
+# An absolute path: the other shell need not be in the checkout, as build/release/... needed.
 cat <<EOF
 fleet: try, in another shell:
   source $tokens
-  $clearcert_bin calib --insecure --address $all --token \$CLEARCERT_OPERATOR_TOKEN versions --fingerprint F
+  $(realpath -- "$clearcert_bin") calib --insecure --address $all --token \$CLEARCERT_OPERATOR_TOKEN versions --fingerprint F
 fleet: Ctrl-C stops the replicas and PostgreSQL
 EOF
 wait
