@@ -22,9 +22,15 @@ set -euo pipefail
 dir=/tmp/clearcert-fleet pg_port=55432 ports=50061,50062 check=
 while (($#)); do
   case $1 in
-    --dir) dir=$2; shift 2 ;;
-    --pg-port) pg_port=$2; shift 2 ;;
-    --ports) ports=$2; shift 2 ;;
+    --dir | --pg-port | --ports)
+      # A missing value was "$2: unbound variable", exit 1.
+      (($# >= 2)) && [[ -n $2 ]] || { echo "fleet: $1 needs a value (see --help)" >&2; exit 2; }
+      case $1 in
+        --dir) dir=$2 ;;
+        --pg-port) pg_port=$2 ;;
+        --ports) ports=$2 ;;
+      esac
+      shift 2 ;;
     --check) check=1; shift ;;
     -h | --help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "fleet: unknown option $1 (see --help)" >&2; exit 2 ;;
