@@ -74,7 +74,10 @@ cleanup() {
 }
 trap cleanup EXIT
 mkdir -p "$out"
-rm -f "$out"/calibration-residuals.csv "$out"/test-residuals.csv "$out"/table1.md
+# This run's outputs only: versions.txt is appended to below, and kept the versions of stores
+# that earlier runs' temporary databases held.
+rm -f "$out"/calibration-residuals.csv "$out"/test-residuals.csv "$out"/table1.md \
+  "$out"/versions.txt
 
 # Tokens for this run only; the service stores their SHA-256.
 vehicle_token=$(openssl rand -hex 16)
