@@ -45,7 +45,8 @@ insecure: false
 # Bearer tokens, stored only as SHA-256 hex of the token:
 #   printf %s "$TOKEN" | sha256sum
 # role vehicle: SubmitResiduals, GetCalibration, ListVersions, WatchCalibration
-# role operator: all of those, and FreezeVersion, SetAlias, EvaluateVersion
+# role operator: all of those, and FreezeVersion, SetAlias, EvaluateVersion, GetMonitor,
+#   WatchMonitor
 # Rotation: add the new hash, roll the token out, remove the old hash, restart.
 tokens:
   - name: fleet-vehicles
@@ -64,7 +65,8 @@ limits:
 # Raw residual windows of a session are deleted this many days after the UTC day its first
 # window arrived (0: never). Versions, their q̂ and session sets, and the per-session summaries
 # stay, so freezes and GetCalibration are unaffected (docs/calibration-service.md, "Retention").
-# SQLite deletes the rows; PostgreSQL drops the day's partition of `residuals`.
+# SQLite deletes the rows; PostgreSQL drops the day's partition of `residual_windows` (the
+# table under the `residuals` view).
 retention_days: 0
 
 # The coverage monitor and its drift alarm (docs/calibration-service.md, "Coverage monitor"):
