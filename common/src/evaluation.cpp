@@ -1,10 +1,12 @@
 #include "clearcert/evaluation.hpp"
 
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "shape.hpp"
 
 namespace clearcert {
 
@@ -12,7 +14,15 @@ CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginP
   CandidateMargins out;
   out.candidates = problem.candidates.count;
   out.futures = problem.predicted.futures;
-  out.margins.resize(out.candidates * out.futures);
+  const std::optional<std::size_t> count = detail::product({out.candidates, out.futures});
+  if (!count) {
+    // Sized before the kernel checks anything: name a candidate count that its poses belie
+    // first, else the futures (2^63 futures of no agent are a valid shape).
+    validate(problem.candidates);
+    throw InvalidArgument("predicted.futures",
+                          "too large: candidates x futures margins overflow a size_t");
+  }
+  out.margins.resize(*count);
   certified_margins(problem.candidates, problem.predicted, margin, out.margins);
   return out;
 }

@@ -4,8 +4,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
+#include <new>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -13,6 +16,7 @@
 
 #include "clearcert/error.hpp"
 #include "pack.hpp"
+#include "shape.hpp"
 
 namespace clearcert {
 namespace {
@@ -26,11 +30,11 @@ bool present(const AgentFutures& a, std::size_t j, std::size_t k) {
 // validate(AgentFutures) without the per-pose checks.
 void validate_shape(const AgentFutures& a) {
   require(a.futures > 0, "futures", "must not be empty");
-  require(a.poses.size() == a.futures * a.agents * a.steps, "agents.poses",
+  require(detail::is_product(a.poses.size(), {a.futures, a.agents, a.steps}), "agents.poses",
           "must hold futures x agents x steps poses");
   require(a.boxes.size() == a.agents, "agents.boxes", "must hold one box per agent");
-  require(a.valid.empty() || a.valid.size() == a.agents * a.steps, "agents.valid",
-          "must be empty or hold agents x steps flags");
+  require(a.valid.empty() || detail::is_product(a.valid.size(), {a.agents, a.steps}),
+          "agents.valid", "must be empty or hold agents x steps flags");
   for (std::size_t j = 0; j < a.agents; ++j) {
     validate_box(a.boxes[j], "agents[" + std::to_string(j) + "].box");
   }
@@ -230,14 +234,23 @@ struct SelectedPair {
 // (candidate, future): each agent's lowest h_sat per pack lane in double, and the exact gaps
 // and h_sat per [agent][padded step] (or per selected pair).
 struct Scratch {
+  // The size of an array over two inputs' dimensions (agents × candidates): each input is in
+  // memory, their product need not fit a std::size_t, and a wrapped size would be written far
+  // past its end. No allocation can be that large.
+  static std::size_t pairing(std::initializer_list<std::size_t> dimensions) {
+    const std::optional<std::size_t> n = detail::product(dimensions);
+    if (!n) throw std::bad_alloc();
+    return *n;
+  }
+
   std::vector<float> lowest_f, threshold;
   std::vector<SelectedPair> selected;
   std::vector<std::size_t> selected_count;
   std::vector<double> lowest_sat, h_s, h_d, h_sat;
   explicit Scratch(const KernelInput& in)
-      : lowest_f(in.agents * in.candidate_stride, 0.0f),
+      : lowest_f(pairing({in.agents, in.candidate_stride}), 0.0f),
         threshold(in.candidate_stride, 0.0f),
-        selected(in.candidates_in_lanes ? in.candidates * in.agents * in.steps : 0),
+        selected(in.candidates_in_lanes ? pairing({in.candidates, in.agents, in.steps}) : 0),
         selected_count(in.candidates, 0),
         lowest_sat(in.agents * detail::kRowAlign),
         h_s(in.agents * in.padded_steps),
@@ -850,7 +863,7 @@ void set_float_error(KernelInput& in, double agent_extent) {
 void validate(const EgoCandidates& ego) {
   require(ego.count > 0, "candidates", "must not be empty");
   require(ego.steps > 0, "candidates.steps", "must be > 0");
-  require(ego.poses.size() == ego.count * ego.steps, "candidates.poses",
+  require(detail::is_product(ego.poses.size(), {ego.count, ego.steps}), "candidates.poses",
           "must hold count x steps poses");
   validate_box(ego.box, "ego_box");
   for (std::size_t i = 0; i < ego.poses.size(); ++i) {
@@ -886,7 +899,8 @@ void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
   validate_shape(agents);  // the poses are checked as they are read, before `out` is written
   validate(params);
   require(agents.steps == ego.steps, "agents.steps", "must equal the candidates' steps");
-  require(out.size() == ego.count * agents.futures, "out", "must hold candidates x futures values");
+  require(detail::is_product(out.size(), {ego.count, agents.futures}), "out",
+          "must hold candidates x futures values");
 
   KernelInput in = kernel_input(ego, agents, params);
   const PackedLoops& loops = packed_loops();

@@ -132,6 +132,18 @@ TEST(SelectFromMargins, InvalidArguments) {
   EXPECT_INVALID(evaluate_query(fx.problem, s), "alpha");
 }
 
+// Audit3 D3: candidate_margins sized its result as candidates × futures before any check, so
+// 2 × 2^63 wrapped to an empty vector that the kernel's own check then accepted.
+TEST(CandidateMargins, MoreMarginsThanASizeTHoldsAreRejected) {
+  const std::vector<Pose> ego(4, Pose{0, 0, 0});
+  PlanningProblem p;
+  p.candidates = {2, 2, ego, kCar};
+  p.predicted = {std::size_t{1} << 63, 0, 2, {}, {}, {}};  // no agents: a valid shape
+  EXPECT_INVALID(candidate_margins(p, {}), "predicted.futures");
+  p.candidates.count = std::size_t{1} << 63;  // the candidates are the first thing wrong
+  EXPECT_INVALID(candidate_margins(p, {}), "candidates.poses");
+}
+
 TEST(RealizedMargins, CertifiedMarginDistanceAndResidual) {
   const Fixture fx;
   const std::span<const Pose> selected = std::span(fx.ego).subspan(1 * kK, kK);

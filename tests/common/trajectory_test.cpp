@@ -384,5 +384,23 @@ TEST(TrajectoryValidation, NamesTheOffendingElement) {
                  "agents.futures");
 }
 
+// Audit3 D3: in std::size_t, count × steps = 2^63 · 2 wraps to 0, so an empty span passed the
+// shape check and the kernel read the first pose of it (a segmentation fault). Each product a
+// shape check forms must fail, naming the span, when it overflows.
+TEST(TrajectoryValidation, ShapesWhoseElementCountOverflowsAreRejected) {
+  constexpr std::size_t kHalf = std::size_t{1} << 63;
+  const std::vector<Pose> ego(4, Pose{0, 0, 0});
+  const std::vector<Box> one_box = {kCar};
+  std::vector<double> out;
+  const AgentFutures no_agents{2, 0, 2, {}, {}, {}};
+  EXPECT_INVALID(certified_margins({kHalf, 2, {}, kCar}, no_agents, {}, out), "candidates.poses");
+  // futures × agents × steps = 2^63 · 1 · 2 poses.
+  const AgentFutures wrapped_futures{kHalf, 1, 2, {}, one_box, {}};
+  EXPECT_INVALID(certified_margins({2, 2, ego, kCar}, wrapped_futures, {}, out), "agents.poses");
+  // No agents in 2^63 futures is a valid shape, but 2 candidates × 2^63 futures is no `out`.
+  const AgentFutures many_futures{kHalf, 0, 2, {}, {}, {}};
+  EXPECT_INVALID(certified_margins({2, 2, ego, kCar}, many_futures, {}, out), "out");
+}
+
 }  // namespace
 }  // namespace clearcert
