@@ -29,6 +29,9 @@ CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginP
 
 std::vector<double> plan_time_margins(const CandidateMargins& margins, const Statistic& statistic) {
   validate(statistic);
+  require(margins.futures >= 1, "margins.futures", "must be >= 1 (future 0 is the nominal one)");
+  require(detail::is_product(margins.margins.size(), {margins.candidates, margins.futures}),
+          "margins.margins", "must hold candidates x futures values");
   if (statistic.kind == StatisticKind::kCvar) {
     require(margins.futures >= 2, "predicted.futures",
             "a CVaR statistic needs at least one sampled future besides the nominal one");
@@ -44,8 +47,12 @@ std::vector<double> plan_time_margins(const CandidateMargins& margins, const Sta
 
 QueryEvaluation select_from_margins(const PlanningProblem& problem, const CandidateMargins& margins,
                                     const EvaluationSettings& settings) {
+  // Each candidate's features are read from a subspan of the poses: their shape must be right.
+  validate(problem.candidates);
   const std::size_t count = problem.candidates.count;
   require(margins.candidates == count, "margins", "must come from the same candidates");
+  require(margins.futures == problem.predicted.futures, "margins",
+          "must come from the same futures");
   require(problem.native_scores.empty() || problem.native_scores.size() == count, "native_scores",
           "must be empty or hold one score per candidate");
   QueryEvaluation q;

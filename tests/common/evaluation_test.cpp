@@ -132,6 +132,30 @@ TEST(SelectFromMargins, InvalidArguments) {
   EXPECT_INVALID(evaluate_query(fx.problem, s), "alpha");
 }
 
+// Audit3 D2: margins of another shape than they claim were read past their end, and the
+// garbage became m̂ (which drives the selection and the certificate).
+TEST(PlanTimeMargins, MarginsOfAnotherShapeAreRejected) {
+  const CandidateMargins short_rows{2, 3, {1.0, 2.0}};
+  EXPECT_INVALID(plan_time_margins(short_rows, {StatisticKind::kCvar, 0.5}), "margins.margins");
+  EXPECT_INVALID(plan_time_margins(short_rows, {}), "margins.margins");
+  const CandidateMargins no_futures{2, 0, {1.0, 2.0}};  // the nominal m̂ would be row[0]
+  EXPECT_INVALID(plan_time_margins(no_futures, {}), "margins.futures");
+}
+
+// Audit3 D2: select_from_margins checked the margins' candidates only; it took each
+// candidate's poses as a subspan of whatever span it was given, and margins of other futures.
+TEST(SelectFromMargins, ProblemAndMarginsOfAnotherShapeAreRejected) {
+  const Fixture fx;
+  const CandidateMargins cm = candidate_margins(fx.problem, {});
+  PlanningProblem one_pose = fx.problem;
+  one_pose.candidates.poses = std::span(fx.ego).first(1);
+  EXPECT_INVALID(select_from_margins(one_pose, cm, {}), "candidates.poses");
+  CandidateMargins fewer_futures = cm;
+  fewer_futures.futures = kF - 1;
+  fewer_futures.margins.resize(kC * (kF - 1));
+  EXPECT_INVALID(select_from_margins(fx.problem, fewer_futures, {}), "margins");
+}
+
 // Audit3 D3: candidate_margins sized its result as candidates × futures before any check, so
 // 2 × 2^63 wrapped to an empty vector that the kernel's own check then accepted.
 TEST(CandidateMargins, MoreMarginsThanASizeTHoldsAreRejected) {

@@ -44,7 +44,7 @@ struct CandidateMargins {
 CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginParams& margin);
 
 // m̂ of every candidate for one statistic (nominal: future 0; CVaR: futures 1..N, which must
-// exist).
+// exist). Throws InvalidArgument unless `margins` holds candidates × futures values, F ≥ 1.
 std::vector<double> plan_time_margins(const CandidateMargins& margins, const Statistic& statistic);
 
 struct QueryEvaluation {
@@ -53,7 +53,8 @@ struct QueryEvaluation {
   Selection selection;
 };
 
-// Selection from precomputed margins (to share one kernel call across statistics).
+// Selection from precomputed margins (to share one kernel call across statistics), which must
+// be those of `problem`: its candidates (validated) and its futures.
 QueryEvaluation select_from_margins(const PlanningProblem& problem, const CandidateMargins& margins,
                                     const EvaluationSettings& settings);
 
