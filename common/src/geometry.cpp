@@ -27,17 +27,22 @@ struct Projection {
   double reach_s, reach_d;  // R_B,s, R_B,d
 };
 
+// The relative rotation is formed from each pose's own cos/sin, as the batched kernel and
+// corners() do, not as cos(ψ_B − ψ_A): that difference rounds (by ~0.1 rad at |ψ| ≈ 1e15), so
+// h_sat measured other boxes than those at the poses and could exceed their exact d*; and for
+// finite yaws of ±1.5e308 it is ∞ − ∞.
 [[gnu::noinline]] Projection project(const Pose& ego, const Pose& agent, const Box& agent_box) {
   const double c = std::cos(ego.yaw);
   const double s = std::sin(ego.yaw);
+  const double c_b = std::cos(agent.yaw);
+  const double s_b = std::sin(agent.yaw);
   const double dx = agent.x - ego.x;
   const double dy = agent.y - ego.y;
   Projection p;
   p.u_s = dx * c + dy * s;
   p.u_d = -dx * s + dy * c;
-  const double rel = agent.yaw - ego.yaw;
-  p.cos_rel = std::cos(rel);
-  p.sin_rel = std::sin(rel);
+  p.cos_rel = c_b * c + s_b * s;  // cos(ψ_B − ψ_A)
+  p.sin_rel = s_b * c - c_b * s;  // sin(ψ_B − ψ_A)
   const double half_l = 0.5 * agent_box.length;
   const double half_w = 0.5 * agent_box.width;
   p.reach_s = half_l * std::abs(p.cos_rel) + half_w * std::abs(p.sin_rel);

@@ -302,7 +302,10 @@ std::array<std::array<double, 2>, 4> corners(const Pose& p, const Box& b) {
   return out;
 }
 
-TEST(SignedDistance, MatchesBoostGeometryOnSeparatedPairs) {
+// Boost.Geometry's distance between the two rectangles, each placed by cos/sin of its own yaw
+// (0 when they overlap).
+double boost_distance(const Pose& ego, const Box& ego_box, const Pose& agent,
+                      const Box& agent_box) {
   namespace bg = boost::geometry;
   using Point = bg::model::d2::point_xy<double>;
   using Polygon = bg::model::polygon<Point>;
@@ -312,15 +315,53 @@ TEST(SignedDistance, MatchesBoostGeometryOnSeparatedPairs) {
     bg::correct(poly);
     return poly;
   };
+  return bg::distance(polygon(ego, ego_box), polygon(agent, agent_box));
+}
+
+TEST(SignedDistance, MatchesBoostGeometryOnSeparatedPairs) {
   std::size_t compared = 0;
   for (const RandomPair& p : random_pairs(8000, 3)) {
     const double d = signed_distance(p.ego, p.ego_box, p.agent, p.agent_box);
     if (d <= 1e-6) continue;
-    const double reference = bg::distance(polygon(p.ego, p.ego_box), polygon(p.agent, p.agent_box));
+    const double reference = boost_distance(p.ego, p.ego_box, p.agent, p.agent_box);
     EXPECT_NEAR(d, reference, 1e-9);
     ++compared;
   }
   EXPECT_GE(compared, 2000u);
+}
+
+// Audit3 D4: the scalar functions rotated by Δψ = ψ_B − ψ_A, rounded, while the boxes lie at
+// their own yaws: from |ψ| ≈ 1e9 on, h_sat (and the d* built on it) exceeded the exact
+// distance (by 0.12 m in the first pair below), and finite yaws of ±1.5e308 gave ∞ − ∞ = NaN.
+TEST(Lemma1, HoldsAgainstTheExactDistanceForYawsFarFromZero) {
+  const Pose ego{0, 0, 1000000000000040}, agent{5, 1, -333333333333373.31};
+  const double exact = boost_distance(ego, kCar, agent, kCar);
+  EXPECT_NEAR(exact, 2.351887367, 1e-9);  // the audit's __float128 reference
+  EXPECT_LE(sat_margin(ego, kCar, agent, kCar), exact);
+  EXPECT_NEAR(signed_distance(ego, kCar, agent, kCar), exact, 1e-9);
+
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  std::size_t compared = 0;
+  for (const double scale : {1e9, 1e12, 1e15, 1e17}) {
+    for (RandomPair p : random_pairs(3000, 12)) {
+      p.ego.yaw += scale * unit(rng);
+      p.agent.yaw += scale * unit(rng);
+      const double reference = boost_distance(p.ego, p.ego_box, p.agent, p.agent_box);
+      if (reference <= 1e-3) continue;  // Boost gives 0 for overlapping boxes
+      const double h_sat = sat_margin(p.ego, p.ego_box, p.agent, p.agent_box);
+      EXPECT_LE(h_sat, reference + 1e-9) << "scale " << scale;
+      EXPECT_NEAR(signed_distance(p.ego, p.ego_box, p.agent, p.agent_box), reference, 1e-9)
+          << "scale " << scale;
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 4000u);
+
+  const Pose most_negative{0, 0, -1.5e308}, most_positive{10, 0, 1.5e308};
+  EXPECT_TRUE(std::isfinite(sat_margin(most_negative, kCar, most_positive, kCar)));
+  EXPECT_TRUE(std::isfinite(certified_margin(most_negative, kCar, most_positive, kCar, {}, 10)));
+  EXPECT_TRUE(std::isfinite(signed_distance(most_negative, kCar, most_positive, kCar)));
 }
 
 TEST(SignedDistance, MatchesBox2DWithinSinglePrecision) {

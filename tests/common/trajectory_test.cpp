@@ -184,9 +184,9 @@ TEST(CertifiedMargins, YawsOutsideThePackedTrigonometryRange) {
     if (!std::isnan(p.yaw)) p.yaw += 2e6 * std::numbers::pi;  // same heading, huge angle
   }
   for (Pose& p : s.ego_poses) p.yaw -= 4e5;
-  // The scalar reference forms Δψ = ψ_B − ψ_A, which at |ψ| ≈ 6e6 rounds by ~1e-9 rad, i.e.
-  // ~1e-8 m on boxes of this size: that, not the kernel, sets the tolerance here.
-  expect_kernel_matches_definition(s, {{}, 10.0}, 1e-7);
+  // The scalar reference rotates by each pose's own cos/sin, as the kernel does (it once formed
+  // Δψ = ψ_B − ψ_A, which at |ψ| ≈ 6e6 rounds by ~1e-9 rad and needed a tolerance of 1e-7).
+  expect_kernel_matches_definition(s, {{}, 10.0});
 }
 
 TEST(CertifiedMargins, ReportsTheInstructionSetItRuns) {

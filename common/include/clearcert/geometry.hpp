@@ -4,8 +4,12 @@
 // heading. axis_gaps are the signed projection gaps h_s, h_d on the ego axes (eq. 1);
 // sat_margin is h_sat = max(h_s, h_d); certified_margin is the smooth lower bound
 // h_c = log(e^{αh_s} + e^{αh_d})/α − log 2/α; signed_distance is the exact signed distance d*.
-// Lemma 1, h_c ≤ h_sat ≤ d*, holds for every valid pair in floating point, not only in exact
-// arithmetic: the functions share the gap computation and round toward the bound.
+// Lemma 1, h_c ≤ h_sat ≤ d*, holds for every valid pair between the values these functions
+// return, after rounding: smooth_margin clamps its shortfall to [0, log 2] (h_c ≤ h_sat), and
+// signed_distance takes its ego-axis gaps from the computation sat_margin uses and never returns
+// less than the largest gap (h_sat ≤ d*). Nothing rounds toward the exact distance of the two
+// boxes, though: h_sat can exceed it by a few ulps of the coordinates (~1e-14 m near the origin,
+// ~1e-9 m at ±1e9 m).
 //
 // All lengths in metres, angles in radians. Every function validates its arguments and
 // throws InvalidArgument (error.hpp): a pose whose x or y is not in [−kMaxCoordinate,
