@@ -137,6 +137,10 @@ void validate_padding(const Padding& padding) {
 
 void validate_alpha(double alpha) {
   require(std::isfinite(alpha) && alpha > 0, "alpha", "must be finite and > 0");
+  // log 2/α bounds h_sat − h_c, and the kernel prunes with h_sat − log 2/α: for α below
+  // ≈ 3.86e-309 it is +∞, and an absent pair's +∞ − ∞ is NaN, which no pruning test rejects.
+  require(std::isfinite(std::numbers::ln2 / alpha), "alpha",
+          "must be finite and > 0, with log(2)/alpha finite (alpha of about 3.86e-309 or more)");
 }
 
 AxisGaps axis_gaps(const Pose& ego, const Box& ego_box, const Pose& agent, const Box& agent_box,

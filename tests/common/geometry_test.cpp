@@ -416,6 +416,18 @@ TEST(GeometryBounds, LemmaOneHoldsForTheLargestBoxesAtTheLargestCoordinates) {
 
 // ---- invalid arguments ----------------------------------------------------------------------
 
+// Audit3 D5: below α ≈ 3.86e-309, log 2/α is +∞: h_c = max − shortfall/α is no number to
+// compare, and the batched kernel's pruning test h_sat − log 2/α ≥ best became ∞ − ∞ = NaN for
+// absent agents, which it then counted (trajectory_test.cpp). Such an α is an invalid argument.
+TEST(GeometryValidation, AlphaWhoseLog2OverAlphaOverflowsIsRejected) {
+  const Pose ego{0, 0, 0}, agent{10, 0, 0};
+  EXPECT_INVALID(certified_margin(ego, kCar, agent, kCar, {}, 3.8e-309), "alpha");
+  EXPECT_INVALID(certified_margin(ego, kCar, agent, kCar, {}, 1e-320), "alpha");
+  EXPECT_INVALID(certified_margin_gradient(ego, kCar, agent, kCar, {}, 1e-309), "alpha");
+  // log 2/4e-309 ≈ 1.7e308 is finite: accepted, and h_c tends to the mean of the gaps (6, −2).
+  EXPECT_DOUBLE_EQ(certified_margin(ego, kCar, agent, kCar, {}, 4e-309), 2.0);
+}
+
 TEST(GeometryValidation, NamesTheOffendingField) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const Pose ok{0, 0, 0}, far{10, 0, 0};

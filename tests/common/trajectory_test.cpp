@@ -384,6 +384,23 @@ TEST(TrajectoryValidation, NamesTheOffendingElement) {
                  "agents.futures");
 }
 
+// Audit3 D5: with α = 1e-309 the kernel counted an absent step (and the padding steps) at the
+// neutral pose they hold, h_c = −3 against the scalar minimum over present pairs, 22. At the
+// smallest α it accepts, the two agree.
+TEST(TrajectoryValidation, AlphaWhoseLog2OverAlphaOverflowsIsRejected) {
+  const std::vector<Pose> ego = {{100, 0, 0}, {101, 0, 0}, {102, 0, 0}};
+  const std::vector<Pose> agent = {{150, 0, 0}, {151, 0, 0}, {152, 0, 0}};
+  const std::vector<Box> boxes = {kCar};
+  const std::vector<std::uint8_t> valid = {1, 0, 1};
+  const AgentFutures futures{1, 1, 3, agent, boxes, valid};
+  double h_c = 0;
+  EXPECT_INVALID(certified_margins({1, 3, ego, kCar}, futures, {{}, 1e-309}, {&h_c, 1}), "alpha");
+  EXPECT_INVALID(trajectory_certified_margin(ego, kCar, futures, {{}, 1e-309}), "alpha");
+  certified_margins({1, 3, ego, kCar}, futures, {{}, 4e-309}, {&h_c, 1});
+  EXPECT_EQ(h_c, trajectory_certified_margin(ego, kCar, futures, {{}, 4e-309}));
+  EXPECT_DOUBLE_EQ(h_c, 22.0);  // the mean of h_s = 46 and h_d = −2 at steps 0 and 2
+}
+
 // Audit3 D3: in std::size_t, count × steps = 2^63 · 2 wraps to 0, so an empty span passed the
 // shape check and the kernel read the first pose of it (a segmentation fault). Each product a
 // shape check forms must fail, naming the span, when it overflows.

@@ -14,7 +14,7 @@
 // All lengths in metres, angles in radians. Every function validates its arguments and
 // throws InvalidArgument (error.hpp): a pose whose x or y is not in [−kMaxCoordinate,
 // kMaxCoordinate] or whose yaw is not finite, a size not in (0, kMaxBoxSize], a padding not in
-// [0, kMaxBoxSize], α ≤ 0 or non-finite.
+// [0, kMaxBoxSize], α ≤ 0 or non-finite, or an α so small that log 2/α overflows (≈ 3.86e-309).
 #pragma once
 
 #include <string_view>
