@@ -35,10 +35,24 @@ double lower_cvar(std::span<const double> samples, double beta) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   if (lowest[0] == -kInf) return -kInf;
   if (lowest[used - 1] == kInf) return kInf;
+  // β·N < 1: the tail lies within the lowest sample, which is its mean. (Weighting it by β·N
+  // and dividing again rounds in subnormals for a tiny β.)
+  if (whole == 0) return lowest[0];
+  // Summed at a power-of-two scale that brings the largest |sample| of the tail below 2, so
+  // that no partial sum overflows: finite samples whose plain sum overflows would have a mean
+  // of ±∞, beyond every sample. Scaling by 2^±e is exact (down to normal numbers), so for
+  // samples of any realistic size this is bit for bit the plain sum / tail.
+  double largest = 0;
+  for (std::size_t i = 0; i < used; ++i) largest = std::max(largest, std::abs(lowest[i]));
+  const int e = largest < 1 ? 0 : std::ilogb(largest);
+  const double down = std::ldexp(1.0, -e);
   double sum = 0;
-  for (std::size_t i = 0; i < whole; ++i) sum += lowest[i];
-  if (fraction > 0) sum += fraction * lowest[whole];
-  return sum / tail;
+  for (std::size_t i = 0; i < whole; ++i) sum += lowest[i] * down;
+  if (fraction > 0) sum += fraction * (lowest[whole] * down);
+  const double mean = sum / tail * std::ldexp(1.0, e);
+  // Samples within a few ulps of the largest double: rounding can carry their mean to ±∞.
+  if (std::isinf(mean)) return mean > 0 ? lowest[used - 1] : lowest[0];
+  return mean;
 }
 
 std::string statistic_name(const Statistic& statistic) {

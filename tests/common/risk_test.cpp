@@ -68,7 +68,23 @@ TEST(LowerCvar, MinusInfinityInTheTailIsMinusInfinityEvenBesidePlusInfinity) {
   ten[0] = ten[1] = -kHuge;
   EXPECT_EQ(lower_cvar(ten, 0.3), kInf);  // β·N = 3: −1.7e308, −1.7e308, +∞
   ten[2] = -kHuge;
-  EXPECT_EQ(lower_cvar(ten, 0.3), -kInf);  // the sum overflows: −∞, the rounding of the mean
+  EXPECT_DOUBLE_EQ(lower_cvar(ten, 0.3), -kHuge);  // their sum overflows, their mean does not
+}
+
+// Audit3 D6: with β·N < 1 the tail is part of the lowest sample, but (β·N)·x / (β·N) was
+// formed in subnormals (0.708 and 0.667 below for a minimum of 0.7); and finite samples whose
+// sum overflows had a mean of ±∞, beyond every sample (+∞ is not conservative).
+TEST(LowerCvar, TinyTailsAndHugeSamplesStayWithinTheSamples) {
+  const std::vector<double> m = {2, 0.7, 1};
+  EXPECT_EQ(lower_cvar(m, 4e-323), 0.7);
+  EXPECT_EQ(lower_cvar(m, 5e-324), 0.7);  // the smallest β
+  constexpr double kMax = std::numeric_limits<double>::max();
+  EXPECT_EQ(lower_cvar(std::vector<double>{1e308, 1e308}, 1.0), 1e308);
+  EXPECT_EQ(lower_cvar(std::vector<double>{kMax, kMax, kMax}, 1.0), kMax);
+  EXPECT_EQ(lower_cvar(std::vector<double>(4, kMax), 0.3), kMax);  // rounds up to 2^1024
+  EXPECT_EQ(lower_cvar(std::vector<double>(4, -kMax), 0.3), -kMax);
+  EXPECT_EQ(lower_cvar(std::vector<double>{-kMax, 5, -kMax}, 0.5), -kMax);  // β·N = 1.5
+  EXPECT_EQ(lower_cvar(std::vector<double>{kMax, -kMax}, 1.0), 0.0);
 }
 
 // (1/β) ∫_0^β F⁻¹(u) du for the empirical distribution, integrated numerically on a fine

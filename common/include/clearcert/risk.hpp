@@ -8,7 +8,8 @@
 namespace clearcert {
 
 // Empirical lower-tail CVaR_β: the mean of the lowest β·N samples, the sample at the boundary
-// weighted by the fractional part of β·N. CVaR_1 is the mean; as β → 0 it tends to the min.
+// weighted by the fractional part of β·N. CVaR_1 is the mean; for β·N < 1 it is the minimum.
+// Finite samples give a finite mean, within rounding of the tail's lowest and highest sample.
 // Throws InvalidArgument for no samples, a NaN sample, or β outside (0, 1]. +∞ samples (no
 // agent present) are allowed, and so is −∞: a tail holding an infinity has it as its mean
 // (−∞ before +∞), never NaN.
