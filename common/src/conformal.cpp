@@ -75,8 +75,10 @@ Certificate certify(double plan_time_margin, double q_hat, double rho) {
   require(!std::isnan(plan_time_margin), "plan_time_margin", "must not be NaN");
   require(!std::isnan(q_hat), "q_hat", "must not be NaN");
   require(std::isfinite(rho) && rho >= 0, "rho", "must be finite and >= 0");
-  const double bound = q_hat == kInf ? -kInf : plan_time_margin - q_hat;
-  return {bound, q_hat != kInf && plan_time_margin >= q_hat + rho};
+  // No calibrated window has a non-finite m̂: m̂ = +∞ (no predicted agent) has a residual of
+  // +∞, which no calibration keeps, so no q̂ covers it. Fail closed, with no bound.
+  if (!std::isfinite(plan_time_margin) || q_hat == kInf) return {-kInf, false};
+  return {plan_time_margin - q_hat, plan_time_margin >= q_hat + rho};
 }
 
 Proportion wilson_interval(std::size_t successes, std::size_t trials, double z) {

@@ -144,6 +144,20 @@ TEST(Certify, LowerBoundAndAcceptanceRule) {
   EXPECT_INVALID(certify(1, std::nan("")), "q_hat");
 }
 
+// Audit3 D1: a query with no predicted agent has m̂ = +∞, and certify gave it ĉ = +∞, certified:
+// a sure coverage failure (d* ≥ +∞ is false), and a false certification whenever d* < ρ. No
+// calibration window has m̂ = +∞ (their residuals are dropped), so no q̂ covers one: a
+// non-finite m̂ is never certified, and has no bound.
+TEST(Certify, NeverCertifiesANonFinitePlanTimeMargin) {
+  for (const double m : {kInf, -kInf}) {
+    for (const double q : {-kInf, -1.0, 0.0, 2.5, kInf}) {
+      const Certificate c = certify(m, q, 0.5);
+      EXPECT_EQ(c.lower_bound, -kInf) << "m=" << m << " q=" << q;
+      EXPECT_FALSE(c.certified) << "m=" << m << " q=" << q;
+    }
+  }
+}
+
 TEST(WilsonInterval, KnownValues) {
   // 8 of 10 at 95 %: centre (0.8 + z²/20)/(1 + z²/10), the textbook [0.4902, 0.9433].
   const Proportion p = wilson_interval(8, 10);
@@ -189,6 +203,16 @@ TEST(EvaluateCertificates, CoverageRateAndFalseCertificationPerUnit) {
   EXPECT_EQ(infinite.certificate_rate.successes, 0u);
   EXPECT_INVALID(evaluate_certificates(std::vector<TestWindow>{{1, 1.0, std::nan("")}}, q, rho),
                  "windows.realized_distance");
+}
+
+// Audit3 D1, as the metrics count it: a window without a predicted agent (m̂ = +∞) is not
+// certified, and its bound of −∞ is no coverage failure, whatever its d*.
+TEST(EvaluateCertificates, AWindowWithoutAPredictedAgentIsNotCertified) {
+  const std::vector<TestWindow> w = {{1, 3.0, 2.5}, {2, kInf, 0.1}, {2, 2.0, 1.5}};
+  const CertificateMetrics m = evaluate_certificates(w, 1.0, 0.5);
+  EXPECT_EQ(m.certificate_rate.successes, 2u);  // windows 0 and 2
+  EXPECT_EQ(m.coverage.successes, 2u);          // d* ≥ ĉ in both units
+  EXPECT_EQ(m.false_certification.successes, 0u);
 }
 
 }  // namespace

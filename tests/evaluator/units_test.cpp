@@ -504,6 +504,40 @@ TEST(EvaluatorCertifier, CvarWithoutSampledFuturesNamesTheMessagesField) {
   EXPECT_EQ(certify("cvar0.10"), "sample_count");
 }
 
+// Audit3 D1: a query with no predicted agent has m̂ = +∞ for every candidate. It was certified
+// with a lower bound of +∞, though no calibration window has an m̂ of +∞ (the residual loop
+// drops them). It keeps its calibration status, is not certified, has no bound (−∞), and its
+// reason says why.
+TEST(EvaluatorCertifier, NoPredictedAgentIsNotCertifiedAndTheReasonSaysWhy) {
+  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
+  std::map<std::string, std::string> served;
+  for (const Pipeline& p : pipelines) served.emplace(p.fingerprint, p.statistic_name);
+  CalibrationState state(served, 10s, 0.1);
+  for (const Pipeline& p : pipelines) {
+    state.stream_up(p.fingerprint);
+    ASSERT_TRUE(state.apply(p.fingerprint, {p.fingerprint, p.statistic_name, 1, 0.5}));
+  }
+  QueryData q = synthetic_query(4, {5, 11, 0, 0});  // no agents
+  q.statistic = "nominal";
+  const v2::PlanningQuery m = to_message(q);
+  const QueryView view = view_query(m, QueryLimits{});
+  const auto t0 = Clock::now();
+  const CertifiedQuery ok = certify_query(view, pipelines, state, {}, t0);
+  ASSERT_EQ(ok.certificates.size(), 1u);
+  const v2::Certificate& c = ok.certificates[0];
+  EXPECT_EQ(c.plan_time_margin(), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(c.status(), v2::OK);
+  EXPECT_FALSE(c.certified());
+  EXPECT_EQ(c.lower_bound(), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(c.reason().rfind("plan_time_margin: is +inf", 0), 0u) << c.reason();
+  // Stale: the calibration's reason, and still no bound.
+  for (const Pipeline& p : pipelines) state.stream_lost(p.fingerprint, t0);
+  const CertifiedQuery stale = certify_query(view, pipelines, state, {}, t0 + 11s);
+  EXPECT_EQ(stale.certificates[0].status(), v2::STALE_CALIBRATION);
+  EXPECT_EQ(stale.certificates[0].lower_bound(), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(stale.certificates[0].reason().rfind("calibration_version:", 0), 0u);
+}
+
 TEST(EvaluatorCalibrationState, FailsClosed) {
   CalibrationState state({{"fpA", "nominal"}, {"fpB", "cvar0.30"}}, 10s, 0.1);
   const auto t0 = Clock::now();

@@ -43,9 +43,10 @@ struct UnitResidual {
 std::vector<double> unit_scores(std::span<const UnitResidual> residuals);
 
 struct Certificate {
-  double lower_bound;  // ĉ = m̂ − q̂ (−∞ when q̂ = +∞)
-  bool certified;      // m̂ ≥ q̂ + ρ
+  double lower_bound;  // ĉ = m̂ − q̂ (−∞, no bound, when q̂ = +∞ or m̂ is not finite)
+  bool certified;      // m̂ ≥ q̂ + ρ, for a finite m̂ and q̂ < +∞
 };
+// A non-finite m̂ (+∞: no predicted agent) is never certified: no calibration window has one.
 // Throws InvalidArgument for ρ < 0 or NaN inputs.
 Certificate certify(double plan_time_margin, double q_hat, double rho = 0.0);
 

@@ -97,14 +97,13 @@ CertifiedQuery certify_query(const QueryView& query, std::span<const Pipeline> p
     c.q_hat(view.q_hat);
     c.status(wire_status(view.status));
     c.reason(view.reason);
-    if (view.status == CalibrationStatus::kOk) {
-      const Certificate cert = certify(m_hat, view.q_hat, settings.rho);
-      c.lower_bound(cert.lower_bound);
-      c.certified(cert.certified);
-    } else {
-      // Fail closed: report the bound for information, certify nothing.
-      c.lower_bound(view.q_hat == kInf ? -kInf : m_hat - view.q_hat);
-      c.certified(false);
+    // Without an OK calibration the bound is for information only, and nothing is certified.
+    const Certificate cert = certify(m_hat, view.q_hat, settings.rho);
+    c.lower_bound(cert.lower_bound);
+    c.certified(view.status == CalibrationStatus::kOk && cert.certified);
+    if (view.status == CalibrationStatus::kOk && m_hat == kInf) {
+      c.reason(
+          "plan_time_margin: is +inf: no predicted agent, and no calibration covers that window");
     }
     out.certificates.push_back(std::move(c));
     out.selections.push_back({index, selected, m_hat});

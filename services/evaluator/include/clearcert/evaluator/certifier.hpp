@@ -2,8 +2,10 @@
 //
 // Every requested pipeline shares one batched margin kernel call (candidate_margins), then
 // selects with the core's select_from_margins — the same calls `clearcert replay` makes — and
-// applies its own calibration view: certify(m̂, q̂, ρ) only when the view is OK; otherwise the
-// certificate carries NO_CALIBRATION or STALE_CALIBRATION and certified = false.
+// applies its own calibration view: certify(m̂, q̂, ρ), which certifies only when the view is
+// OK; otherwise the certificate carries NO_CALIBRATION or STALE_CALIBRATION and certified =
+// false. A query with no predicted agent (m̂ = +∞) is never certified either: it keeps its
+// status, its lower bound is −∞ and, when OK, its reason names plan_time_margin.
 #pragma once
 
 #include <cstddef>
