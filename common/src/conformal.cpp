@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 #include <string>
+#include <string_view>
 
 #include "clearcert/error.hpp"
 #include "decimal.hpp"
@@ -13,6 +14,18 @@ namespace clearcert {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Throws for a pair whose difference m̂ − h_c is NaN: naming the input that is NaN, or else the
+// plan-time one, for the same infinity on both sides (no predicted and no realized agent). A
+// window with m̂ = +∞ is neither calibrated nor certified, so that is the side named.
+[[noreturn]] void reject_residual(double plan_time_margin, double realized_certified_margin,
+                                  std::string_view plan_field, std::string_view realized_field) {
+  require(!std::isnan(plan_time_margin), plan_field, "must not be NaN");
+  require(!std::isnan(realized_certified_margin), realized_field, "must not be NaN");
+  throw InvalidArgument(std::string(plan_field), std::string("must not be the same infinity as ")
+                                                     .append(realized_field)
+                                                     .append(": their difference is no residual"));
+}
 
 }  // namespace
 
@@ -41,9 +54,12 @@ double conformal_quantile(std::span<const double> unit_scores, double eta) {
 }
 
 double window_residual(double plan_time_margin, double realized_certified_margin) {
-  require(!std::isnan(plan_time_margin), "plan_time_margin", "must not be NaN");
-  require(!std::isnan(realized_certified_margin), "realized_certified_margin", "must not be NaN");
-  return plan_time_margin - realized_certified_margin;
+  const double s = plan_time_margin - realized_certified_margin;
+  if (std::isnan(s)) {
+    reject_residual(plan_time_margin, realized_certified_margin, "plan_time_margin",
+                    "realized_certified_margin");
+  }
+  return s;
 }
 
 double simultaneous_window_score(std::span<const double> plan_time_margins,

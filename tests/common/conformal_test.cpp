@@ -121,6 +121,19 @@ TEST(WindowResidual, IsPlanTimeMinusRealized) {
   EXPECT_INVALID(window_residual(1, std::nan("")), "realized_certified_margin");
 }
 
+// Audit3 D7: with no predicted and no realized agent, m̂ = h_c = +∞ and the residual was
+// +∞ − ∞ = NaN, returned without an error (a later call then blamed `residuals`). The same
+// infinity on both sides is no residual; one infinity is a legitimate one.
+TEST(WindowResidual, TheSameInfinityOnBothSidesIsNoResidual) {
+  EXPECT_INVALID(window_residual(kInf, kInf), "plan_time_margin");
+  EXPECT_INVALID(window_residual(-kInf, -kInf), "plan_time_margin");
+  EXPECT_EQ(window_residual(kInf, 1.0), kInf);
+  EXPECT_EQ(window_residual(-kInf, kInf), -kInf);
+  EXPECT_INVALID(
+      simultaneous_window_score(std::vector<double>{1, kInf}, std::vector<double>{0, kInf}),
+      "plan_time_margin");
+}
+
 TEST(SimultaneousWindowScore, IsTheLargestResidualOverCandidates) {
   EXPECT_EQ(
       simultaneous_window_score(std::vector<double>{3, 2, 5}, std::vector<double>{2.5, 0.5, 4.0}),
@@ -156,6 +169,19 @@ TEST(Certify, NeverCertifiesANonFinitePlanTimeMargin) {
       EXPECT_FALSE(c.certified) << "m=" << m << " q=" << q;
     }
   }
+}
+
+// Audit3 D7: certify(−∞, −∞) gave a NaN bound, certified. q̂ = −∞ only when at least k unit
+// scores are −∞, i.e. no realized agent in those units; Theorem 1 then says the next unit has
+// none either, with probability ≥ 1 − η: a finite m̂ is certified with a bound of +∞. A
+// non-finite m̂ is not (NeverCertifiesANonFinitePlanTimeMargin above).
+TEST(Certify, AQHatOfMinusInfinityGivesADefinedBound) {
+  const Certificate c = certify(-3.0, -kInf, 0.5);
+  EXPECT_EQ(c.lower_bound, kInf);
+  EXPECT_TRUE(c.certified);
+  const Certificate none = certify(-kInf, -kInf);
+  EXPECT_EQ(none.lower_bound, -kInf);
+  EXPECT_FALSE(none.certified);
 }
 
 TEST(WilsonInterval, KnownValues) {

@@ -408,6 +408,33 @@ TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
   EXPECT_EQ(s.unmatched_outcomes, 1u);  // the second copy found no pending window
 }
 
+// A query with no predicted agent (m̂ = +∞) is never certified, and its window is not scored:
+// with no logged agent either, m̂ − h_c would be +∞ − ∞, which the core refuses (audit3 D7).
+// The outcome is counted as unscorable, not as invalid, and nothing is spooled.
+TEST(EvaluatorDds, AWindowWithoutPredictedAgentsIsUnscorableNotInvalid) {
+  TempDir dir;
+  CalibrationService server(dir.path / "calibration.sqlite");
+  EvaluatorService service(testing::test_config(dir.path, server.port()));
+  Planner planner(testing::test_dds_settings());
+  ASSERT_TRUE(planner.wait_matched());
+  QueryData q = synthetic_query(23, {6, 21, 0, 0});  // no agents, no samples
+  q.statistic = "nominal";
+  planner.publish(to_message(q));
+  const auto certificates = planner.certificates(1);
+  ASSERT_EQ(certificates.size(), 1u);
+  EXPECT_FALSE(certificates[0].certified());
+  planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 23, 0)));
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (service.stats().outcomes < 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const ServiceStats s = service.stats();
+  EXPECT_EQ(s.outcomes, 1u);
+  EXPECT_EQ(s.invalid_outcomes, 0u);
+  EXPECT_EQ(s.unscorable, 1u);
+  EXPECT_EQ(s.residuals_spooled, 0u);
+}
+
 // A vehicle's shipper lingers (spool.linger_seconds): rows wait for a full batch, which ships
 // at once when it fills, and a clean stop ships what still lingers.
 TEST(EvaluatorDds, ResidualsLingerForAFullBatchAndAStopShipsTheRest) {

@@ -25,7 +25,9 @@ std::optional<std::size_t> conformal_rank(std::size_t n, double eta);
 // Throws InvalidArgument for a NaN score or η outside (0, 1).
 double conformal_quantile(std::span<const double> unit_scores, double eta);
 
-// s = m̂ − h_c(τ, O*).
+// s = m̂ − h_c(τ, O*); +∞ for m̂ = +∞ (no predicted agent), −∞ for h_c = +∞ (no realized
+// agent). Throws InvalidArgument for a NaN input, and for the same infinity on both sides
+// (naming plan_time_margin), whose difference is no residual.
 double window_residual(double plan_time_margin, double realized_certified_margin);
 
 // The simultaneous-all-candidates variant: the window score is the largest residual over every
@@ -47,7 +49,8 @@ struct Certificate {
   bool certified;      // m̂ ≥ q̂ + ρ, for a finite m̂ and q̂ < +∞
 };
 // A non-finite m̂ (+∞: no predicted agent) is never certified: no calibration window has one.
-// Throws InvalidArgument for ρ < 0 or NaN inputs.
+// q̂ = −∞ (at least k unit scores of −∞: units with no realized agent) certifies a finite m̂
+// with ĉ = +∞. Throws InvalidArgument for ρ < 0 or NaN inputs.
 Certificate certify(double plan_time_margin, double q_hat, double rho = 0.0);
 
 // Binomial proportion with its Wilson score interval (default 95 %).

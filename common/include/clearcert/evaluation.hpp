@@ -61,7 +61,8 @@ QueryEvaluation select_from_margins(const PlanningProblem& problem, const Candid
 QueryEvaluation evaluate_query(const PlanningProblem& problem, const EvaluationSettings& settings);
 
 // The realized side of a window: h_c and d* of the executed trajectory against every logged
-// agent (F = 1), and the residual s = m̂ − h_c.
+// agent (F = 1), and the residual s = m̂ − h_c (window_residual: it throws when m̂ and h_c are
+// the same infinity, no predicted and no realized agent).
 struct RealizedMargins {
   double certified_margin;
   double signed_distance;

@@ -435,6 +435,10 @@ struct EvaluatorService::Impl : dds::DataReaderListener {
       for (const PendingWindow& window : windows) {
         const LoggedData logged = outcome_from_message(message, window.steps, config.limits);
         for (const auto& s : window.selections) {
+          if (!std::isfinite(s.plan_time_margin)) {
+            ++unscorable;  // no predicted agent: never certified, and no residual to calibrate
+            continue;
+          }
           const RealizedMargins r = realized_margins(s.poses, window.ego_box, logged.futures(),
                                                      config.pipeline.margin, s.plan_time_margin);
           if (!std::isfinite(r.residual) || !std::isfinite(r.signed_distance)) {

@@ -36,7 +36,7 @@ struct ServiceStats {
   std::uint64_t unmatched_outcomes = 0;  // no pending window (expired, evicted or unknown)
   std::uint64_t invalid_outcomes = 0;
   std::uint64_t residuals_spooled = 0;
-  std::uint64_t unscorable = 0;  // non-finite residual (no agent on one side): not shipped
+  std::uint64_t unscorable = 0;  // non-finite m̂ or residual (no agent on one side): not shipped
   std::uint64_t residuals_shipped = 0;
   std::uint64_t ship_failures = 0;
   std::uint64_t pending_expired = 0;
