@@ -15,6 +15,11 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// "name[i]", the field of an element (docs/error-model.md: the dotted path of the input).
+std::string element(std::string_view name, std::size_t i) {
+  return std::string(name).append("[").append(std::to_string(i)).append("]");
+}
+
 // Throws for a pair whose difference m̂ − h_c is NaN: naming the input that is NaN, or else the
 // plan-time one, for the same infinity on both sides (no predicted and no realized agent). A
 // window with m̂ = +∞ is neither calibrated nor certified, so that is the side named.
@@ -25,6 +30,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
   throw InvalidArgument(std::string(plan_field), std::string("must not be the same infinity as ")
                                                      .append(realized_field)
                                                      .append(": their difference is no residual"));
+}
+
+// The arguments of a certificate besides m̂, checked once for many windows.
+void validate_certificate_settings(double q_hat, double rho) {
+  require(!std::isnan(q_hat), "q_hat", "must not be NaN");
+  require(std::isfinite(rho) && rho >= 0, "rho", "must be finite and >= 0");
 }
 
 }  // namespace
@@ -44,7 +55,11 @@ std::optional<std::size_t> conformal_rank(std::size_t n, double eta) {
 
 double conformal_quantile(std::span<const double> unit_scores, double eta) {
   validate_eta(eta);
-  for (double s : unit_scores) require(!std::isnan(s), "unit_scores", "must not contain NaN");
+  for (std::size_t i = 0; i < unit_scores.size(); ++i) {
+    if (std::isnan(unit_scores[i])) {
+      throw InvalidArgument(element("unit_scores", i), "must not be NaN");
+    }
+  }
   const std::optional<std::size_t> k = conformal_rank(unit_scores.size(), eta);
   if (!k) return kInf;
   std::vector<double> sorted(unit_scores.begin(), unit_scores.end());
@@ -69,15 +84,23 @@ double simultaneous_window_score(std::span<const double> plan_time_margins,
           "realized_certified_margins", "must have one entry per candidate");
   double score = -kInf;
   for (std::size_t i = 0; i < plan_time_margins.size(); ++i) {
-    score = std::max(score, window_residual(plan_time_margins[i], realized_certified_margins[i]));
+    const double s = plan_time_margins[i] - realized_certified_margins[i];
+    if (std::isnan(s)) {
+      reject_residual(plan_time_margins[i], realized_certified_margins[i],
+                      element("plan_time_margins", i), element("realized_certified_margins", i));
+    }
+    score = std::max(score, s);
   }
   return score;
 }
 
 std::vector<double> unit_scores(std::span<const UnitResidual> residuals) {
   std::map<std::size_t, double> by_unit;
-  for (const UnitResidual& r : residuals) {
-    require(!std::isnan(r.residual), "residuals", "must not contain NaN");
+  for (std::size_t i = 0; i < residuals.size(); ++i) {
+    const UnitResidual& r = residuals[i];
+    if (std::isnan(r.residual)) {
+      throw InvalidArgument(element("residuals", i).append(".residual"), "must not be NaN");
+    }
     auto [it, inserted] = by_unit.emplace(r.unit, r.residual);
     if (!inserted) it->second = std::max(it->second, r.residual);
   }
@@ -89,8 +112,7 @@ std::vector<double> unit_scores(std::span<const UnitResidual> residuals) {
 
 Certificate certify(double plan_time_margin, double q_hat, double rho) {
   require(!std::isnan(plan_time_margin), "plan_time_margin", "must not be NaN");
-  require(!std::isnan(q_hat), "q_hat", "must not be NaN");
-  require(std::isfinite(rho) && rho >= 0, "rho", "must be finite and >= 0");
+  validate_certificate_settings(q_hat, rho);
   // No calibrated window has a non-finite m̂: m̂ = +∞ (no predicted agent) has a residual of
   // +∞, which no calibration keeps, so no q̂ covers it. Fail closed, with no bound.
   if (!std::isfinite(plan_time_margin) || q_hat == kInf) return {-kInf, false};
@@ -120,10 +142,16 @@ CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, do
     bool covered = true;
     bool falsely_certified = false;
   };
+  validate_certificate_settings(q_hat, rho);  // also when there is no window
   std::map<std::size_t, UnitState> units;
   std::size_t certified = 0;
-  for (const TestWindow& w : windows) {
-    require(!std::isnan(w.realized_distance), "windows.realized_distance", "must not be NaN");
+  for (std::size_t i = 0; i < windows.size(); ++i) {
+    const TestWindow& w = windows[i];
+    if (std::isnan(w.plan_time_margin) || std::isnan(w.realized_distance)) {
+      const std::string field = element("windows", i);
+      require(!std::isnan(w.plan_time_margin), field + ".plan_time_margin", "must not be NaN");
+      require(!std::isnan(w.realized_distance), field + ".realized_distance", "must not be NaN");
+    }
     const Certificate c = certify(w.plan_time_margin, q_hat, rho);
     UnitState& u = units[w.unit];
     if (w.realized_distance < c.lower_bound) u.covered = false;

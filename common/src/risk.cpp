@@ -15,7 +15,12 @@ namespace clearcert {
 double lower_cvar(std::span<const double> samples, double beta) {
   require(!samples.empty(), "samples", "must not be empty");
   require(std::isfinite(beta) && beta > 0 && beta <= 1, "beta", "must be in (0, 1]");
-  for (double v : samples) require(!std::isnan(v), "samples", "must not contain NaN");
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (std::isnan(samples[i])) {
+      throw InvalidArgument(std::string("samples[").append(std::to_string(i)).append("]"),
+                            "must not be NaN");
+    }
+  }
 
   // β·N split exactly into whole samples and the fractional one, for β as written (β = 0.3 of
   // 10 samples is 3 whole samples, not 3.0000000000000004).

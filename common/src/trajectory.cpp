@@ -40,8 +40,14 @@ void validate_shape(const AgentFutures& a) {
   }
 }
 
+// The single-trajectory functions' own argument names: `ego`, `ego[k]`, not the batched
+// kernel's `candidates[0].poses[k]`.
 void validate_single(std::span<const Pose> ego, const Box& ego_box, const AgentFutures& agents) {
-  validate(EgoCandidates{1, ego.size(), ego, ego_box});
+  require(!ego.empty(), "ego", "must not be empty");
+  validate_box(ego_box, "ego_box");
+  for (std::size_t k = 0; k < ego.size(); ++k) {
+    if (!is_valid(ego[k])) validate_pose(ego[k], "ego[" + std::to_string(k) + "]");
+  }
   validate(agents);
   require(agents.futures == 1, "agents.futures", "must be 1 for a single trajectory");
   require(agents.steps == ego.size(), "agents.steps", "must equal the ego trajectory's steps");

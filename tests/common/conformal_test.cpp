@@ -16,6 +16,7 @@ namespace clearcert {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 TEST(ConformalRank, DecimalEtaBehavesExactly) {
   // (n+1)(1−η) = 9 and 19 exactly: float rounding of 10·0.9 must not push k to 10 or 20.
@@ -71,7 +72,8 @@ TEST(ConformalQuantile, IsTheKthSmallestScore) {
   EXPECT_EQ(conformal_quantile({}, 0.5), kInf);
   scores.push_back(-kInf);
   EXPECT_EQ(conformal_quantile(scores, 0.2), 0.8);  // n = 10, k = ⌈8.8⌉ = 9
-  EXPECT_INVALID(conformal_quantile(std::vector<double>{1, std::nan("")}, 0.1), "unit_scores");
+  EXPECT_INVALID(conformal_quantile(std::vector<double>{1, std::nan("")}, 0.1),
+                 "unit_scores[1]");  // audit3 D8: the index is named
   EXPECT_INVALID(conformal_quantile(scores, 1.2), "eta");
 }
 
@@ -111,7 +113,8 @@ TEST(UnitScores, AreTheMaxOverEachUnitsWindowsInUnitOrder) {
   const std::vector<UnitResidual> r = {{7, 0.5}, {2, -1.0}, {7, 1.5}, {2, -0.5}, {4, 0.0}};
   EXPECT_EQ(unit_scores(r), (std::vector<double>{-0.5, 0.0, 1.5}));
   EXPECT_TRUE(unit_scores({}).empty());
-  EXPECT_INVALID(unit_scores(std::vector<UnitResidual>{{1, std::nan("")}}), "residuals");
+  EXPECT_INVALID(unit_scores(std::vector<UnitResidual>{{1, 0.5}, {1, std::nan("")}}),
+                 "residuals[1].residual");  // audit3 D8: the index is named
 }
 
 TEST(WindowResidual, IsPlanTimeMinusRealized) {
@@ -131,7 +134,7 @@ TEST(WindowResidual, TheSameInfinityOnBothSidesIsNoResidual) {
   EXPECT_EQ(window_residual(-kInf, kInf), -kInf);
   EXPECT_INVALID(
       simultaneous_window_score(std::vector<double>{1, kInf}, std::vector<double>{0, kInf}),
-      "plan_time_margin");
+      "plan_time_margins[1]");
 }
 
 TEST(SimultaneousWindowScore, IsTheLargestResidualOverCandidates) {
@@ -141,6 +144,13 @@ TEST(SimultaneousWindowScore, IsTheLargestResidualOverCandidates) {
   EXPECT_INVALID(simultaneous_window_score({}, {}), "plan_time_margins");
   EXPECT_INVALID(simultaneous_window_score(std::vector<double>{1, 2}, std::vector<double>{1}),
                  "realized_certified_margins");
+  // Audit3 D8: an element is named by its index.
+  EXPECT_INVALID(simultaneous_window_score(std::vector<double>{1, 2, std::nan("")},
+                                           std::vector<double>{0, 0, 0}),
+                 "plan_time_margins[2]");
+  EXPECT_INVALID(
+      simultaneous_window_score(std::vector<double>{1, 2}, std::vector<double>{0, -kNaN}),
+      "realized_certified_margins[1]");
 }
 
 TEST(Certify, LowerBoundAndAcceptanceRule) {
@@ -228,7 +238,19 @@ TEST(EvaluateCertificates, CoverageRateAndFalseCertificationPerUnit) {
   EXPECT_EQ(infinite.coverage.successes, 4u);  // ĉ = −∞ covers everything
   EXPECT_EQ(infinite.certificate_rate.successes, 0u);
   EXPECT_INVALID(evaluate_certificates(std::vector<TestWindow>{{1, 1.0, std::nan("")}}, q, rho),
-                 "windows.realized_distance");
+                 "windows[0].realized_distance");
+}
+
+// Audit3 D8: q̂ and ρ were checked only inside the loop over the windows, so an empty set of
+// windows accepted any; and a bad window was named without its index.
+TEST(EvaluateCertificates, ValidatesQHatAndRhoFirstAndNamesTheWindow) {
+  EXPECT_INVALID(evaluate_certificates({}, std::nan(""), 0.0), "q_hat");
+  EXPECT_INVALID(evaluate_certificates({}, 1.0, -1.0), "rho");
+  EXPECT_INVALID(evaluate_certificates({}, 1.0, kInf), "rho");
+  const std::vector<TestWindow> w = {{1, 3.0, 2.5}, {1, 2.0, std::nan("")}, {2, std::nan(""), 1}};
+  EXPECT_INVALID(evaluate_certificates(w, 1.0, 0.0), "windows[1].realized_distance");
+  EXPECT_INVALID(evaluate_certificates(std::span(w).subspan(2), 1.0, 0.0),
+                 "windows[0].plan_time_margin");
 }
 
 // Audit3 D1, as the metrics count it: a window without a predicted agent (m̂ = +∞) is not

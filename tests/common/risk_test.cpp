@@ -118,7 +118,8 @@ TEST(LowerCvar, MatchesTheQuantileIntegralDefinition) {
 TEST(LowerCvar, InvalidArguments) {
   const std::vector<double> m = {1, 2};
   EXPECT_INVALID(lower_cvar(std::vector<double>{}, 0.5), "samples");
-  EXPECT_INVALID(lower_cvar(std::vector<double>{1, std::nan("")}, 0.5), "samples");
+  EXPECT_INVALID(lower_cvar(std::vector<double>{1, std::nan("")}, 0.5),
+                 "samples[1]");  // audit3 D8: the index is named
   EXPECT_INVALID(lower_cvar(m, 0.0), "beta");
   EXPECT_INVALID(lower_cvar(m, -0.1), "beta");
   EXPECT_INVALID(lower_cvar(m, 1.5), "beta");

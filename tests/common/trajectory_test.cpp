@@ -384,6 +384,21 @@ TEST(TrajectoryValidation, NamesTheOffendingElement) {
                  "agents.futures");
 }
 
+// Audit3 D8: the single-trajectory functions named the fields of the batched kernel's input
+// (candidates.steps for an empty trajectory, candidates[0].poses[k] for a bad pose), which
+// their callers do not have.
+TEST(TrajectoryValidation, TheSingleTrajectoryFormsNameTheirOwnArguments) {
+  const Scene s = random_scene(9, 1, 1, 3, 4);
+  const AgentFutures none{1, 0, 0, {}, {}, {}};
+  EXPECT_INVALID(trajectory_signed_distance({}, kCar, none), "ego");
+  EXPECT_INVALID(trajectory_certified_margin({}, kCar, none, {}), "ego");
+  std::vector<Pose> ego = s.ego_poses;
+  ego[2].yaw = kNaN;
+  EXPECT_INVALID(trajectory_sat_margin(ego, kCar, s.futures_view()), "ego[2].yaw");
+  EXPECT_INVALID(trajectory_certified_margin(s.ego_poses, {4, 0}, s.futures_view(), {}),
+                 "ego_box.width");
+}
+
 // Audit3 D5: with α = 1e-309 the kernel counted an absent step (and the padding steps) at the
 // neutral pose they hold, h_c = −3 against the scalar minimum over present pairs, 22. At the
 // smallest α it accepts, the two agree.

@@ -76,6 +76,8 @@ struct CertificateMetrics {
   Proportion certificate_rate;   // windows with m̂ ≥ q̂ + ρ
   Proportion false_certification;  // units with a certified window whose d* < ρ
 };
+// Throws InvalidArgument for a NaN q̂ or a ρ that is not finite and ≥ 0 (with or without
+// windows), and for a NaN in a window (`windows[i].plan_time_margin`, `.realized_distance`).
 CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
                                          double rho = 0.0);
 
