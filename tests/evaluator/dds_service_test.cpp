@@ -39,6 +39,23 @@ const v2::Certificate& by_statistic(const std::vector<v2::Certificate>& all,
 
 SyntheticSize small_size() { return {6, 21, 4, 16}; }
 
+// An evaluator that calibrates with a real calibration service, and a planner for it.
+struct CalibratedEvaluator {
+  TempDir dir;
+  CalibrationService server{dir.path / "calibration.sqlite"};
+  EvaluatorService service{testing::test_config(dir.path, server.port())};
+  Planner planner{testing::test_dds_settings()};
+};
+
+// The service's counters once it has handled `outcomes` outcomes (or after 20 s).
+ServiceStats stats_after_outcomes(const EvaluatorService& service, std::uint64_t outcomes) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (service.stats().outcomes < outcomes && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return service.stats();
+}
+
 TEST(EvaluatorDds, CertificateValuesEqualTheCoreLibrarys) {
   TempDir dir;
   EvaluatorService service(testing::test_config(dir.path));
@@ -95,11 +112,7 @@ TEST(EvaluatorDds, DisabledCalibrationSaysSoAndSpoolsNothing) {
               "calibration.enabled: false)");
   }
   planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 17)));
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (service.stats().outcomes < 1 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  const ServiceStats s = service.stats();
+  const ServiceStats s = stats_after_outcomes(service, 1);
   EXPECT_EQ(s.outcomes, 1u);
   EXPECT_EQ(s.unmatched_outcomes, 0u);
   EXPECT_EQ(s.residuals_spooled, 0u);
@@ -359,25 +372,22 @@ TEST(EvaluatorDds, AppliesOnlyItsOwnFingerprintsVersionAndFailsClosedWhenStale) 
 }
 
 TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
-  TempDir dir;
-  CalibrationService server(dir.path / "calibration.sqlite");
-  EvaluatorService service(testing::test_config(dir.path, server.port()));
-  Planner planner(testing::test_dds_settings());
-  ASSERT_TRUE(planner.wait_matched());
+  CalibratedEvaluator e;
+  ASSERT_TRUE(e.planner.wait_matched());
 
   const QueryData q = synthetic_query(21, small_size());
   const LoggedData logged = synthetic_outcome(q, 21, 3);
-  planner.publish(to_message(q));
-  const auto certificates = planner.certificates(3);
+  e.planner.publish(to_message(q));
+  const auto certificates = e.planner.certificates(3);
   ASSERT_EQ(certificates.size(), 3u);
   const v2::Outcome outcome = to_message(q.vehicle, q.session, q.window, logged);
-  planner.publish(outcome);
-  planner.publish(outcome);  // re-delivered: still stored once
-  const auto reports = planner.residuals(3);
+  e.planner.publish(outcome);
+  e.planner.publish(outcome);  // re-delivered: still stored once
+  const auto reports = e.planner.residuals(3);
   ASSERT_EQ(reports.size(), 3u);
 
-  auto op = server.operator_client();
-  for (const Pipeline& p : service.pipelines_of(q.planner)) {
+  auto op = e.server.operator_client();
+  for (const Pipeline& p : e.service.pipelines_of(q.planner)) {
     const v2::Certificate& c = by_statistic(certificates, p.statistic_name);
     const std::span<const Pose> selected(q.candidates.data() + c.selected_index() * q.steps,
                                          q.steps);
@@ -402,7 +412,7 @@ TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
     EXPECT_EQ(v.windows, 1u);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the duplicate's processing
-  const ServiceStats s = service.stats();
+  const ServiceStats s = e.service.stats();
   EXPECT_EQ(s.residuals_spooled, 3u);
   EXPECT_EQ(s.residuals_shipped, 3u);
   EXPECT_EQ(s.unmatched_outcomes, 1u);  // the second copy found no pending window
@@ -412,23 +422,16 @@ TEST(EvaluatorDds, ResidualLoopShipsEachResidualOnceWithTheCoresValues) {
 // with no logged agent either, m̂ − h_c would be +∞ − ∞, which the core refuses (audit3 D7).
 // The outcome is counted as unscorable, not as invalid, and nothing is spooled.
 TEST(EvaluatorDds, AWindowWithoutPredictedAgentsIsUnscorableNotInvalid) {
-  TempDir dir;
-  CalibrationService server(dir.path / "calibration.sqlite");
-  EvaluatorService service(testing::test_config(dir.path, server.port()));
-  Planner planner(testing::test_dds_settings());
-  ASSERT_TRUE(planner.wait_matched());
+  CalibratedEvaluator e;
+  ASSERT_TRUE(e.planner.wait_matched());
   QueryData q = synthetic_query(23, {6, 21, 0, 0});  // no agents, no samples
   q.statistic = "nominal";
-  planner.publish(to_message(q));
-  const auto certificates = planner.certificates(1);
+  e.planner.publish(to_message(q));
+  const auto certificates = e.planner.certificates(1);
   ASSERT_EQ(certificates.size(), 1u);
   EXPECT_FALSE(certificates[0].certified());
-  planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 23, 0)));
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (service.stats().outcomes < 1 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  const ServiceStats s = service.stats();
+  e.planner.publish(to_message(q.vehicle, q.session, q.window, synthetic_outcome(q, 23, 0)));
+  const ServiceStats s = stats_after_outcomes(e.service, 1);
   EXPECT_EQ(s.outcomes, 1u);
   EXPECT_EQ(s.invalid_outcomes, 0u);
   EXPECT_EQ(s.unscorable, 1u);
