@@ -1,6 +1,7 @@
 // Statistics of the closed-loop clearance diagnostic (the paper's "Safety clearance diagnostic"
 // table): per-rollout clearance summaries and a paired, session-clustered bootstrap of the
-// native-vs-proposed difference.
+// native-vs-proposed difference; and the interval of a rate over windows when a session has
+// several (window_rate), by the same bootstrap over sessions.
 //
 // A clearance trace holds, per executed frame, the exact OBB signed distance d* of the ego to
 // its closest agent; +inf marks a frame with no agent. Such frames carry no clearance
@@ -20,9 +21,16 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
+#include "clearcert/conformal.hpp"
+
 namespace clearcert::replay {
+
+// Resamples of a session bootstrap where no setting chooses them: the open-loop replay's, and
+// the default of closed_loop.bootstrap_resamples.
+inline constexpr std::size_t kDefaultBootstrapResamples = 2000;
 
 struct ClearanceSummary {
   double minimum = 0;      // min d* over frames with an agent
@@ -65,5 +73,41 @@ std::vector<double> paired_bootstrap_differences(std::span<const double> native,
 // Throws as paired_bootstrap_differences does, and names "level" unless 0 < level < 1.
 PairedDifference paired_bootstrap(std::span<const double> native, std::span<const double> proposed,
                                   std::size_t resamples, std::uint64_t seed, double level = 0.95);
+
+// Which 95 % interval a rate carries.
+enum class IntervalKind {
+  kWilson,              // binomial: the trials are independent (one window per session)
+  kSessionBootstrap,    // percentile bootstrap over sessions (several dependent windows each)
+  kWilsonOverSessions,  // binomial over sessions, each one trial: see window_rate
+};
+// "wilson", "session_bootstrap", "wilson_over_sessions": the names results.json writes.
+std::string_view interval_name(IntervalKind kind);
+
+struct RateInterval {
+  IntervalKind kind = IntervalKind::kWilson;
+  std::size_t sessions = 0;   // the bootstrap's units
+  std::size_t resamples = 0;  // 0 for Wilson
+};
+
+// A rate over windows: `rate` holds the counts, the value and the bounds of `interval`.
+struct WindowRate {
+  Proportion rate;
+  RateInterval interval;
+};
+
+// Σ successes / Σ windows over sessions, where session i has windows[i] ≥ 1 windows of which
+// successes[i] count. When every session has one window the windows are the sessions, which
+// are exchangeable, and the interval is Wilson's. Otherwise the windows of a session share its
+// traffic and its ego, so they are not independent trials and Wilson's interval over windows
+// would be too narrow; the interval is then the percentile interval (as paired_bootstrap's) of
+// the rate over `resamples` resamples of sessions drawn with replacement by Rng(seed), each
+// session with all its windows. With no success, or nothing but, every resample has the same
+// rate and that interval would be a point; it is then Wilson's over the sessions (0 or all of
+// them), as if each session were one trial: the interval of windows that agree within each
+// session, the most dependence can cost. Deterministic in the inputs and the seed. Throws
+// InvalidArgument naming "successes" (length differs from windows', or exceeds a session's
+// windows), "windows" (empty, or a session without windows) or "resamples" (zero).
+WindowRate window_rate(std::span<const std::size_t> successes, std::span<const std::size_t> windows,
+                       std::size_t resamples, std::uint64_t seed);
 
 }  // namespace clearcert::replay
