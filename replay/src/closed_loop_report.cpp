@@ -203,6 +203,9 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
     << r.split.test.size() << " test sessions (" << r.eligible_windows
     << " eligible windows in all); rho = " << format::shortest(rc.rho) << ".\n\n";
   o << format_table_one(r.certificate);
+  o << "\nChecks on this split (Theorem 1 bounds the coverage in expectation over splits, not on "
+       "each):\n\n"
+    << coverage_checks_markdown(r.certificate);
   o << "\n### Validity over " << rc.repeated_splits << " random session splits\n\n";
   o << repeated_splits_markdown(r.repeated);
   o << "\n## Illustrated cases\n\n";

@@ -133,17 +133,7 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   o << ".\n\n## Table I\n\n" << format_table_one(r.table) << "\n";
 
   // What the Must-show asks, stated from the numbers rather than asserted.
-  o << "Checks on this split:\n\n";
-  for (const auto& row : r.table) {
-    const bool ok = row.metrics.coverage.upper >= 1.0 - row.eta;
-    o << "- " << row.statistic << ", η = " << format::fixed(row.eta, 2) << ": exact coverage "
-      << format::fixed(row.metrics.coverage.value, 3)
-      << (row.metrics.coverage.value >= 1.0 - row.eta
-              ? " ≥ 1 − η"
-              : (ok ? " < 1 − η but within its sampling error (Wilson upper bound ≥ 1 − η)"
-                    : " BELOW 1 − η beyond its sampling error"))
-      << ".\n";
-  }
+  o << "Checks on this split:\n\n" << coverage_checks_markdown(r.table);
   for (double eta : config.etas) {
     const TableRow* nominal = nullptr;
     for (const auto& row : r.table) {

@@ -187,4 +187,19 @@ std::string repeated_splits_markdown(std::span<const RepeatedSplits> rows) {
   return o.str();
 }
 
+std::string coverage_checks_markdown(std::span<const TableRow> rows) {
+  std::ostringstream o;
+  for (const auto& row : rows) {
+    const bool ok = row.metrics.coverage.upper >= 1.0 - row.eta;
+    o << "- " << row.statistic << ", η = " << format::fixed(row.eta, 2) << ": exact coverage "
+      << format::fixed(row.metrics.coverage.value, 3)
+      << (row.metrics.coverage.value >= 1.0 - row.eta
+              ? " ≥ 1 − η"
+              : (ok ? " < 1 − η but within its sampling error (Wilson upper bound ≥ 1 − η)"
+                    : " BELOW 1 − η beyond its sampling error"))
+      << ".\n";
+  }
+  return o.str();
+}
+
 }  // namespace clearcert::replay

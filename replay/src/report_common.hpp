@@ -27,6 +27,9 @@ ordered_json proportion(const Proportion& p);
 ordered_json table_json(const std::vector<TableRow>& rows);
 ordered_json repeated_splits_json(std::span<const RepeatedSplits> rows);
 std::string repeated_splits_markdown(std::span<const RepeatedSplits> rows);
+// Per row of Table I, whether the exact coverage meets 1 − η, falls short within its sampling
+// error (the Wilson upper bound reaches 1 − η), or falls short beyond it.
+std::string coverage_checks_markdown(std::span<const TableRow> rows);
 
 // One output file: its name in the output directory and its bytes.
 struct OutputFile {

@@ -11,9 +11,11 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "clearcert/replay/closed_loop_report.hpp"
 #include "clearcert/replay/mission_route.hpp"
 #include "clearcert/replay/native.hpp"
 #include "clearcert/replay/rng.hpp"
@@ -221,6 +223,32 @@ TEST(ClosedLoop, UnitScoreIsTheMaximumOverTheSessionsWindowsAndSplitsAreDisjoint
     above += score > sum / static_cast<double>(n);
   }
   EXPECT_GT(above, 0u);
+}
+
+// The closed-loop report stated no per-row check, so a row below 1 − η went unflagged while
+// the prose said every row met it. Coverage 381 of 425 against 0.90 is below it within its
+// sampling error; 370 of 425 is below it beyond.
+TEST(ClosedLoopReport, ChecksEveryRowOfTheCertificateOnThisSplit) {
+  ClosedLoopResult r;
+  for (const auto& [eta, covered] : {std::pair{0.10, 381u}, {0.10, 370u}, {0.05, 410u}}) {
+    TableRow row;
+    row.statistic = "nominal";
+    row.eta = eta;
+    row.metrics.coverage = wilson_interval(covered, 425);
+    r.certificate.push_back(row);
+  }
+  const std::string md = closed_loop_report_markdown(r, ClosedLoopConfig{});
+  EXPECT_NE(md.find("Checks on this split"), std::string::npos) << md;
+  EXPECT_NE(md.find("- nominal, η = 0.10: exact coverage 0.896 < 1 − η but within its sampling "
+                    "error (Wilson upper bound ≥ 1 − η).\n"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("- nominal, η = 0.10: exact coverage 0.871 BELOW 1 − η beyond its sampling "
+                    "error.\n"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("- nominal, η = 0.05: exact coverage 0.965 ≥ 1 − η.\n"), std::string::npos)
+      << md;
 }
 
 // Theorem (docs/math.md, "Closed-loop certificate") on synthetic sessions: exchangeable
