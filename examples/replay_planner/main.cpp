@@ -465,7 +465,9 @@ int run(const Options& o) {
 
   std::vector<std::string> names;
   for (const auto& s : config.statistics) names.push_back(clearcert::statistic_name(s));
-  const auto table = rp::table_one(cal_rows, test_rows, names, config.etas, config.rho);
+  // The replay's own session bootstrap, so that the table is `clearcert replay`'s.
+  const auto table = rp::table_one(cal_rows, test_rows, names, config.etas, config.rho,
+                                   rp::session_bootstrap(config));
   const std::string text = rp::format_table_one(table);
   std::cout << text;
   write_file(std::filesystem::path(o.out) / "table1.md", text);

@@ -552,6 +552,14 @@ ClosedLoopResult::Metric metric(const char* name, const std::vector<LoopSession>
   return m;
 }
 
+// The rates over windows resample sessions as the diagnostic's differences do: as many times,
+// from the same study seed.
+SessionBootstrap closed_loop_bootstrap(const ClosedLoopConfig& config) {
+  SessionBootstrap b = session_bootstrap(config.replay);
+  b.resamples = config.bootstrap_resamples;
+  return b;
+}
+
 void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
              std::vector<ClosedLoopCase> candidates) {
   const ReplayConfig& rc = config.replay;
@@ -564,18 +572,23 @@ void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
   r.planner_fingerprint = planner_fingerprint(closed_loop_planner_config(config));
 
   // The diagnostic.
-  std::size_t retained = 0;
+  std::vector<std::size_t> retained, windows;  // per session with windows
   r.windows = r.fallback_windows = r.sessions_without_override = 0;
   r.collisions_native = r.collisions_proposed = r.progress_sessions = r.clearance_sessions = 0;
   r.at_fault_native = r.at_fault_proposed = 0;
   double progress_native = 0, progress_proposed = 0;
   for (const LoopSession& s : r.sessions) {
     bool overridden = false;
+    std::size_t kept = 0;
     for (const LoopWindow& w : s.windows) {
       ++r.windows;
-      retained += w.selected == w.native;
+      kept += w.selected == w.native;
       overridden |= w.selected != w.native;
       r.fallback_windows += w.fallback;
+    }
+    if (!s.windows.empty()) {
+      retained.push_back(kept);
+      windows.push_back(s.windows.size());
     }
     r.sessions_without_override += !overridden;
     if (s.native_summary && s.proposed_summary) {
@@ -591,7 +604,12 @@ void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
       progress_proposed += s.proposed.progress / s.logged_progress;
     }
   }
-  r.retained = wilson_interval(retained, r.windows);
+  const SessionBootstrap bootstrap = closed_loop_bootstrap(config);
+  if (!windows.empty()) {
+    const WindowRate rate = window_rate(retained, windows, bootstrap.resamples, bootstrap.seed);
+    r.retained = rate.rate;
+    r.retained_interval = rate.interval;
+  }
   if (r.progress_sessions) {
     r.progress_native = progress_native / r.progress_sessions;
     r.progress_proposed = progress_proposed / r.progress_sessions;
@@ -642,7 +660,7 @@ void analyse(ClosedLoopResult& r, const ClosedLoopConfig& config,
     row.split = cal.count(row.session) ? "calibration" : "test";
     (cal.count(row.session) ? cal_rows : test_rows).push_back(row);
   }
-  r.certificate = table_one(cal_rows, test_rows, r.statistics, rc.etas, rc.rho);
+  r.certificate = table_one(cal_rows, test_rows, r.statistics, rc.etas, rc.rho, bootstrap);
   std::sort(ids.begin(), ids.end());
   r.repeated = repeated_splits(r.rows, r.statistics, ids, rc);
 

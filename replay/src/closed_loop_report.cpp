@@ -111,7 +111,7 @@ std::string closed_loop_results_json(const ClosedLoopResult& r, const ClosedLoop
                      {"resamples", d.resamples}});
   }
   j["diagnostic"] = {{"windows", r.windows},
-                     {"retained", proportion(r.retained)},
+                     {"retained", proportion(r.retained, r.retained_interval)},
                      {"fallback_windows", r.fallback_windows},
                      {"sessions", r.sessions.size()},
                      {"sessions_without_override", r.sessions_without_override},
@@ -176,8 +176,10 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
     << config.bootstrap_resamples << " resamples).\n\n";
   o << format_closed_loop_table(r) << "\n";
   o << "| | Native | Proposed |\n|---|---|---|\n";
-  o << "| Windows where the native proposal is kept | — | " << r.retained.successes << " / "
-    << r.retained.trials << " (" << format::fixed(100.0 * r.retained.value, 1) << " %) |\n";
+  o << "| Windows where the native proposal is kept [95 % CI] | — | " << r.retained.successes
+    << " / " << r.retained.trials << " (" << format::fixed(100.0 * r.retained.value, 1) << " % ["
+    << format::fixed(100.0 * r.retained.lower, 1) << ", "
+    << format::fixed(100.0 * r.retained.upper, 1) << "]) |\n";
   o << "| Sessions without override | — | " << r.sessions_without_override << " / "
     << r.sessions.size() << " |\n";
   o << "| Windows where no candidate passed the gate (violation recorded) | — | "
@@ -190,7 +192,8 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
   o << "| Progress along the route relative to the log (mean over " << r.progress_sessions
     << " sessions) | " << format::fixed(r.progress_native, 3) << " | "
     << format::fixed(r.progress_proposed, 3) << " |\n\n";
-  o << "These are descriptive integration diagnostics, as in the paper: the intervention's "
+  o << "The interval of the windows kept: " << intervals_markdown({&r.retained_interval, 1})
+    << " These are descriptive integration diagnostics, as in the paper: the intervention's "
        "zero-margin gate is uncalibrated.\n\n";
 
   o << "## Closed-loop certificate\n\n";
@@ -202,7 +205,7 @@ std::string closed_loop_report_markdown(const ClosedLoopResult& r, const ClosedL
        "Metrics on the "
     << r.split.test.size() << " test sessions (" << r.eligible_windows
     << " eligible windows in all); rho = " << format::shortest(rc.rho) << ".\n\n";
-  o << format_table_one(r.certificate);
+  o << format_table_one(r.certificate) << "\n" << table_one_intervals_markdown(r.certificate);
   o << "\nChecks on this split (Theorem 1 bounds the coverage in expectation over splits, not on "
        "each):\n\n"
     << coverage_checks_markdown(r.certificate);

@@ -65,12 +65,13 @@ std::string results_json(const StudyResult& r, const ReplayConfig& config) {
   j["per_site"] = sites;
   ordered_json dis = ordered_json::array();
   for (const auto& d : r.disagreement) {
-    dis.push_back({{"statistic", d.statistic},
-                   {"site", d.site.empty() ? "all" : d.site},
-                   {"rate", d.rate.value},
-                   {"differ", d.rate.successes},
-                   {"windows", d.rate.trials},
-                   {"wilson95", {d.rate.lower, d.rate.upper}}});
+    ordered_json row = {{"statistic", d.statistic},
+                        {"site", d.site.empty() ? "all" : d.site},
+                        {"rate", d.rate.value},
+                        {"differ", d.rate.successes},
+                        {"windows", d.rate.trials}};
+    row.update(interval_json(d.rate, d.interval));
+    dis.push_back(row);
   }
   j["disagreement"] = dis;
   j["repeated_splits"] = repeated_splits_json(r.repeated);
@@ -132,6 +133,7 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   }
   o << ".\n\n## Table I\n\n" << format_table_one(r.table) << "\n";
 
+  o << table_one_intervals_markdown(r.table) << "\n";
   // What the Must-show asks, stated from the numbers rather than asserted.
   o << "Checks on this split:\n\n" << coverage_checks_markdown(r.table);
   for (double eta : config.etas) {
@@ -151,6 +153,7 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   }
 
   o << "\n## Within-site (each site calibrated and tested on its own sessions)\n\n";
+  o << "Intervals as in Table I, over each site's test sessions.\n\n";
   o << "| Site | Statistic | η | q̂ [m] | Exact cov. | Cert. rate | Unit FC | n cal / test |\n";
   o << "|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : r.sites) {
@@ -164,6 +167,9 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   }
 
   o << "\n## Disagreement with the PDM-style native selector (all windows)\n\n";
+  std::vector<RateInterval> intervals;
+  for (const auto& d : r.disagreement) intervals.push_back(d.interval);
+  o << "95 % intervals, over each row's sessions: " << intervals_markdown(intervals) << "\n\n";
   o << "| Statistic | Site | Differ / windows | Rate [95 % CI] |\n|---|---|---|---|\n";
   for (const auto& d : r.disagreement) {
     o << "| " << d.statistic << " | " << (d.site.empty() ? "all" : d.site) << " | "

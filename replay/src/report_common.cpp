@@ -26,16 +26,24 @@ ordered_json data_source_json(const DataSource& data) {
 
 ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
 
-ordered_json proportion(const Proportion& p) {
-  return {{"value", p.value},
-          {"successes", p.successes},
-          {"trials", p.trials},
-          {"wilson95", {p.lower, p.upper}}};
+ordered_json interval_json(const Proportion& p, const RateInterval& interval) {
+  ordered_json j = {{"interval", interval_name(interval.kind)}};
+  if (interval.kind != IntervalKind::kWilson) j["sessions"] = interval.sessions;
+  if (interval.kind == IntervalKind::kSessionBootstrap) j["resamples"] = interval.resamples;
+  j["ci95"] = {p.lower, p.upper};
+  return j;
+}
+
+ordered_json proportion(const Proportion& p, const RateInterval& interval) {
+  ordered_json j = {{"value", p.value}, {"successes", p.successes}, {"trials", p.trials}};
+  j.update(interval_json(p, interval));
+  return j;
 }
 
 ordered_json table_json(const std::vector<TableRow>& rows) {
   ordered_json out = ordered_json::array();
   for (const auto& r : rows) {
+    const ordered_json cert_rate = proportion(r.metrics.certificate_rate, r.cert_rate_interval);
     out.push_back({{"statistic", r.statistic},
                    {"eta", r.eta},
                    {"q_hat", number(r.q_hat)},
@@ -50,7 +58,7 @@ ordered_json table_json(const std::vector<TableRow>& rows) {
                    {"n_test", r.n_test},
                    {"test_windows", r.test_windows},
                    {"coverage_detail", proportion(r.metrics.coverage)},
-                   {"cert_rate_detail", proportion(r.metrics.certificate_rate)},
+                   {"cert_rate_detail", cert_rate},
                    {"unit_fc_detail", proportion(r.metrics.false_certification)}});
   }
   return out;
@@ -185,6 +193,45 @@ std::string repeated_splits_markdown(std::span<const RepeatedSplits> rows) {
   }
 
   return o.str();
+}
+
+std::string interval_markdown(const RateInterval& interval) {
+  switch (interval.kind) {
+    case IntervalKind::kWilson:
+      return "Wilson";
+    case IntervalKind::kSessionBootstrap:
+      return "a percentile bootstrap over sessions (" + std::to_string(interval.resamples) +
+             " resamples), each session with all its windows";
+    case IntervalKind::kWilsonOverSessions:
+      return "Wilson over the sessions, each one trial (resampled sessions could not vary)";
+  }
+  return {};
+}
+
+std::string intervals_markdown(std::span<const RateInterval> intervals) {
+  const RateInterval* bootstrap = nullptr;
+  bool over_sessions = false;
+  for (const RateInterval& i : intervals) {
+    if (i.kind == IntervalKind::kSessionBootstrap && !bootstrap) bootstrap = &i;
+    over_sessions |= i.kind == IntervalKind::kWilsonOverSessions;
+  }
+  if (!bootstrap && !over_sessions) return "Wilson, as each session has one window.";
+  std::string out = bootstrap ? interval_markdown(*bootstrap) : "";
+  if (over_sessions) {
+    out += bootstrap ? "; where no window counts, or every one does, " : "";
+    out += interval_markdown({IntervalKind::kWilsonOverSessions});
+  }
+  return out.append(
+      ". A session's windows share its traffic and its ego: they are not "
+      "independent trials, and Wilson's interval over windows would be too narrow.");
+}
+
+std::string table_one_intervals_markdown(std::span<const TableRow> rows) {
+  std::vector<RateInterval> intervals;
+  for (const TableRow& r : rows) intervals.push_back(r.cert_rate_interval);
+  return "Intervals are 95 %. Exact coverage and unit FC count test sessions: Wilson. The "
+         "certificate rate counts windows: " +
+         intervals_markdown(intervals) + "\n";
 }
 
 std::string coverage_checks_markdown(std::span<const TableRow> rows) {

@@ -21,12 +21,25 @@ using nlohmann::ordered_json;
 ordered_json data_source_json(const DataSource& data);
 // +∞ (no conformal rank) has no JSON number; it is written as null and flagged.
 ordered_json number(double v);
-ordered_json proportion(const Proportion& p);
+// {"value", "successes", "trials", "interval", "ci95"}: the counts, and the 95 % interval with
+// the name of its method (one over sessions adds their number, "sessions", and a bootstrap its
+// "resamples"). Without an interval, the proportion's own Wilson interval.
+ordered_json proportion(const Proportion& p, const RateInterval& interval = {});
+// The "interval" and "ci95" keys alone, with "sessions" and "resamples" where they apply.
+ordered_json interval_json(const Proportion& p, const RateInterval& interval);
 // The rows of Table I: statistic, eta, q_hat, coverage, cert_rate, unit_fc, n_calibration, n_test
 // and their details.
 ordered_json table_json(const std::vector<TableRow>& rows);
 ordered_json repeated_splits_json(std::span<const RepeatedSplits> rows);
 std::string repeated_splits_markdown(std::span<const RepeatedSplits> rows);
+
+// "Wilson", or "a percentile bootstrap over sessions (R resamples), …": an interval's method
+// for report.md.
+std::string interval_markdown(const RateInterval& interval);
+// The methods of a set of rates over windows, and why, as sentences for report.md.
+std::string intervals_markdown(std::span<const RateInterval> intervals);
+// Which 95 % interval Table I's rates carry, as a paragraph for report.md.
+std::string table_one_intervals_markdown(std::span<const TableRow> rows);
 // Per row of Table I, whether the exact coverage meets 1 − η, falls short within its sampling
 // error (the Wilson upper bound reaches 1 − η), or falls short beyond it.
 std::string coverage_checks_markdown(std::span<const TableRow> rows);

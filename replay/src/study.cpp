@@ -177,10 +177,15 @@ CertificateMetrics test_metrics(std::span<const ResidualRow> test, const std::st
   return evaluate_certificates(u.windows, q_hat, rho);
 }
 
+SessionBootstrap session_bootstrap(const ReplayConfig& config) {
+  return {kDefaultBootstrapResamples, mix_seed(config.seed, stable_hash("session_bootstrap"))};
+}
+
 std::vector<TableRow> table_one(std::span<const ResidualRow> calibration,
                                 std::span<const ResidualRow> test,
                                 std::span<const std::string> statistics,
-                                std::span<const double> etas, double rho) {
+                                std::span<const double> etas, double rho,
+                                const SessionBootstrap& bootstrap) {
   std::vector<TableRow> out;
   for (double eta : etas) {
     for (const auto& st : statistics) {
@@ -193,6 +198,17 @@ std::vector<TableRow> table_one(std::span<const ResidualRow> calibration,
       row.n_test = t.units;
       row.test_windows = t.windows.size();
       row.metrics = evaluate_certificates(t.windows, row.q_hat, rho);
+      if (t.units > 0) {
+        std::vector<std::size_t> certified(t.units, 0), windows(t.units, 0);
+        for (const TestWindow& w : t.windows) {
+          ++windows[w.unit];
+          certified[w.unit] += certify(w.plan_time_margin, row.q_hat, rho).certified;
+        }
+        const WindowRate rate =
+            window_rate(certified, windows, bootstrap.resamples, bootstrap.seed);
+        row.metrics.certificate_rate = rate.rate;
+        row.cert_rate_interval = rate.interval;
+      }
       out.push_back(row);
     }
   }
@@ -217,8 +233,8 @@ std::string format_table_one(std::span<const TableRow> rows) {
 std::string format_table_one(std::span<const ResidualRow> calibration,
                              std::span<const ResidualRow> test,
                              std::span<const std::string> statistics, std::span<const double> etas,
-                             double rho) {
-  return format_table_one(table_one(calibration, test, statistics, etas, rho));
+                             double rho, const SessionBootstrap& bootstrap) {
+  return format_table_one(table_one(calibration, test, statistics, etas, rho, bootstrap));
 }
 
 std::vector<RepeatedSplits> repeated_splits(std::span<const ResidualRow> rows,
@@ -306,7 +322,8 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
   const auto cal = rows_of(result.rows, cal_set);
   const auto test = rows_of(
       result.rows, std::set<std::string>(result.split.test.begin(), result.split.test.end()));
-  result.table = table_one(cal, test, result.statistics, config.etas, config.rho);
+  const SessionBootstrap bootstrap = session_bootstrap(config);
+  result.table = table_one(cal, test, result.statistics, config.etas, config.rho, bootstrap);
 
   // Within-site: each site split, calibrated and tested on its own sessions.
   result.sites.clear();
@@ -314,22 +331,31 @@ void analyse(StudyResult& result, const ReplayConfig& config) {
     const Split s = split_sessions(site_ids, config.seed);
     const auto c = rows_of(result.rows, {s.calibration.begin(), s.calibration.end()});
     const auto t = rows_of(result.rows, {s.test.begin(), s.test.end()});
-    result.sites.push_back({site, table_one(c, t, result.statistics, config.etas, config.rho)});
+    result.sites.push_back(
+        {site, table_one(c, t, result.statistics, config.etas, config.rho, bootstrap)});
   }
 
   // Disagreement with the native selector over every window, all sites and per site.
   result.disagreement.clear();
   for (const auto& st : result.statistics) {
-    std::map<std::string, std::pair<std::size_t, std::size_t>> count;  // site → (differ, all)
+    // site → session → (differ, windows)
+    std::map<std::string, std::map<std::string, std::pair<std::size_t, std::size_t>>> count;
     for (const auto& r : result.rows) {
       if (r.statistic != st || !r.native) continue;
       for (const std::string& key : {std::string(), r.site}) {
-        count[key].second += 1;
-        count[key].first += r.selected != *r.native ? 1 : 0;
+        auto& c = count[key][r.session];
+        c.first += r.selected != *r.native ? 1 : 0;
+        c.second += 1;
       }
     }
-    for (const auto& [site, c] : count) {
-      result.disagreement.push_back({st, site, wilson_interval(c.first, c.second)});
+    for (const auto& [site, sessions] : count) {
+      std::vector<std::size_t> differ, windows;
+      for (const auto& [session, c] : sessions) {
+        differ.push_back(c.first);
+        windows.push_back(c.second);
+      }
+      const WindowRate rate = window_rate(differ, windows, bootstrap.resamples, bootstrap.seed);
+      result.disagreement.push_back({st, site, rate.rate, rate.interval});
     }
   }
 

@@ -1,8 +1,9 @@
 find_package(ZLIB REQUIRED)
+find_package(nlohmann_json REQUIRED)
 clearcert_add_test(NAME replay_tests
   SOURCES clearance_stats_test.cpp closed_loop_svg_test.cpp closed_loop_test.cpp lane_map_test.cpp loader_test.cpp map_pipeline_test.cpp scenario_test.cpp
           sessions_test.cpp study_test.cpp test_data.cpp test_map.cpp vehicle_model_test.cpp
-  LIBS clearcert_replay ZLIB::ZLIB WORLD)
+  LIBS clearcert_replay ZLIB::ZLIB nlohmann_json::nlohmann_json WORLD)
 
 # The real `clearcert replay` binary on one site of the SUMO test world (2 recordings): it
 # prints Table I, writes the same results.json at 1 and 2 threads, and names a bad data

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -249,6 +250,38 @@ TEST(ClosedLoopReport, ChecksEveryRowOfTheCertificateOnThisSplit) {
       << md;
   EXPECT_NE(md.find("- nominal, η = 0.05: exact coverage 0.965 ≥ 1 − η.\n"), std::string::npos)
       << md;
+}
+
+// A session's windows are dependent, so the rates over windows (native kept, certificate rate)
+// resample sessions; Wilson's interval over the windows was several times too narrow.
+TEST(ClosedLoop, RatesOverWindowsResampleSessions) {
+  testing::TempDir dir;
+  const auto data =
+      testing::link_recordings(dir, testing::few_recordings(Traffic::kSumo, 2), Traffic::kSumo);
+  ClosedLoopConfig config;
+  config.rollout_seconds = 4.0;
+  config.replay.repeated_splits = 0;
+  config.replay.threads = 2;
+  const ClosedLoopResult r = run_closed_loop(data, config);
+  ASSERT_GT(r.windows, r.sessions.size());
+  EXPECT_EQ(r.retained_interval.kind, IntervalKind::kSessionBootstrap);
+  EXPECT_EQ(r.retained_interval.sessions, r.sessions.size());
+  EXPECT_EQ(r.retained_interval.resamples, config.bootstrap_resamples);
+  EXPECT_EQ(r.retained.trials, r.windows);
+  EXPECT_LE(r.retained.lower, r.retained.value);
+  EXPECT_GE(r.retained.upper, r.retained.value);
+  // With no window certified (q̂ = +∞ on so few sessions) the interval is Wilson's over the
+  // sessions; either way it counts sessions, not windows.
+  for (const TableRow& t : r.certificate) {
+    EXPECT_NE(t.cert_rate_interval.kind, IntervalKind::kWilson);
+    EXPECT_EQ(t.cert_rate_interval.sessions, t.n_test);
+  }
+  // results.json names each rate's interval.
+  const auto json = nlohmann::json::parse(closed_loop_results_json(r, config));
+  EXPECT_EQ(json["diagnostic"]["retained"]["interval"], "session_bootstrap");
+  EXPECT_EQ(json["certificate"][0]["cert_rate_detail"]["interval"],
+            interval_name(r.certificate[0].cert_rate_interval.kind));
+  EXPECT_EQ(json["certificate"][0]["coverage_detail"]["interval"], "wilson");
 }
 
 // Theorem (docs/math.md, "Closed-loop certificate") on synthetic sessions: exchangeable

@@ -247,7 +247,7 @@ TEST_P(Study, OutputsAreWrittenWithTheSchema) {
   std::vector<ResidualRow> cal, test;
   for (const auto& row : study().rows) (row.split == "calibration" ? cal : test).push_back(row);
   const ReplayConfig c = small_config();
-  EXPECT_EQ(format_table_one(cal, test, study().statistics, c.etas, c.rho),
+  EXPECT_EQ(format_table_one(cal, test, study().statistics, c.etas, c.rho, session_bootstrap(c)),
             format_table_one(study().table));
 }
 
@@ -265,6 +265,57 @@ TEST_P(Study, ForEachWindowVisitsWhatTheStudyEvaluates) {
   c.repeated_splits = 0;
   c.etas = {0.5};
   EXPECT_EQ(run_study(data, c).windows, windows);
+}
+
+// Rows of `sessions` sessions with `windows` windows each; in every fourth session m̂ = 5 m,
+// elsewhere −1 m, in every window: the windows of a session agree.
+std::vector<ResidualRow> agreeing_rows(std::size_t sessions, std::size_t windows,
+                                       const std::string& prefix) {
+  std::vector<ResidualRow> rows;
+  ResidualRow base;
+  base.site = "S";
+  base.statistic = "nominal";
+  for (std::size_t s = 0; s < sessions; ++s) {
+    for (std::size_t w = 0; w < windows; ++w) {
+      ResidualRow row = base;
+      row.session = std::string(prefix).append(std::to_string(s));
+      row.window = static_cast<std::uint32_t>(w);
+      row.m_hat = s % 4 == 0 ? 5.0 : -1.0;
+      row.realized_hc = row.m_hat;  // residual 0: q̂ = 0
+      row.d_star = 10.0;
+      row.native = w % 2;
+      rows.push_back(row);
+    }
+  }
+  return rows;
+}
+
+// Wilson's interval over 800 windows of 40 sessions whose windows agree claimed the precision
+// of 800 independent trials (±0.03); they carry that of 40 (±0.13).
+TEST(TableOne, TheCertificateRateOverDependentWindowsResamplesSessions) {
+  const std::vector<std::string> statistics = {"nominal"};
+  const std::vector<double> etas = {0.1};
+  const SessionBootstrap bootstrap{2000, 1};
+  const auto cal = agreeing_rows(40, 1, "c");
+  const auto several = table_one(cal, agreeing_rows(40, 20, "t"), statistics, etas, 0, bootstrap);
+  ASSERT_EQ(several.size(), 1u);
+  const Proportion& rate = several[0].metrics.certificate_rate;
+  EXPECT_EQ(rate.successes, 200u);
+  EXPECT_EQ(rate.trials, 800u);
+  EXPECT_EQ(several[0].cert_rate_interval.kind, IntervalKind::kSessionBootstrap);
+  EXPECT_EQ(several[0].cert_rate_interval.sessions, 40u);
+  const Proportion over_windows = wilson_interval(200, 800);
+  EXPECT_GT(rate.upper - rate.lower, 3 * (over_windows.upper - over_windows.lower))
+      << rate.lower << " " << rate.upper;
+  // Coverage and unit false certification count sessions: Wilson over the 40.
+  EXPECT_EQ(several[0].metrics.coverage.trials, 40u);
+  EXPECT_EQ(several[0].metrics.coverage.lower, wilson_interval(40, 40).lower);
+
+  // One window per session: the windows are the sessions, and Wilson's interval is exact in kind.
+  const auto one = table_one(cal, agreeing_rows(40, 1, "t"), statistics, etas, 0, bootstrap);
+  EXPECT_EQ(one[0].cert_rate_interval.kind, IntervalKind::kWilson);
+  EXPECT_EQ(one[0].metrics.certificate_rate.lower, wilson_interval(10, 40).lower);
+  EXPECT_EQ(one[0].metrics.certificate_rate.upper, wilson_interval(10, 40).upper);
 }
 
 TEST(StudyConfig, ConfigFileErrorsNameTheSetting) {

@@ -64,7 +64,9 @@ struct ClosedLoopConfig {
   VehicleLimits vehicle{};
   Statistic gate_statistic{StatisticKind::kNominal, 1.0};  // the m̂ the intervention gates on
   double gate = 0.0;
-  std::size_t bootstrap_resamples = 2000;  // paired bootstrap over sessions, 1 000 to 100 000
+  // Of every bootstrap over sessions (the diagnostic's paired differences, the rates over
+  // windows), 1 000 to 100 000.
+  std::size_t bootstrap_resamples = kDefaultBootstrapResamples;
 };
 
 // Throws InvalidArgument naming the setting ("closed_loop.<key>", or the replay's names).
@@ -142,6 +144,7 @@ struct ClosedLoopResult {
   // The diagnostic (the paper's Table "Safety clearance diagnostic").
   std::size_t windows = 0;
   Proportion retained;  // windows whose intervention choice is the native one
+  RateInterval retained_interval;  // of retained's bounds: the session bootstrap (window_rate)
   std::size_t sessions_without_override = 0;
   std::size_t fallback_windows = 0;
   std::size_t collisions_native = 0, collisions_proposed = 0;  // sessions with d* < 0

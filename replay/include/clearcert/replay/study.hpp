@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "clearcert/conformal.hpp"
+#include "clearcert/replay/clearance_stats.hpp"
 #include "clearcert/replay/config.hpp"
 #include "clearcert/replay/data_source.hpp"
 #include "clearcert/replay/scenario.hpp"
@@ -68,6 +69,14 @@ double calibrate(std::span<const ResidualRow> calibration, const std::string& st
 CertificateMetrics test_metrics(std::span<const ResidualRow> test, const std::string& statistic,
                                 double q_hat, double rho);
 
+// How a rate over windows resamples sessions when a session has several windows (window_rate).
+struct SessionBootstrap {
+  std::size_t resamples = kDefaultBootstrapResamples;
+  std::uint64_t seed = 0;
+};
+// The open-loop study's: the default resamples, a seed derived from the study's.
+SessionBootstrap session_bootstrap(const ReplayConfig& config);
+
 // One line of Table I.
 struct TableRow {
   std::string statistic;
@@ -76,19 +85,24 @@ struct TableRow {
   std::size_t n_calibration = 0;  // units
   std::size_t n_test = 0;         // units
   std::size_t test_windows = 0;
+  // Coverage and unit false certification count test units, with Wilson intervals. The
+  // certificate rate counts windows; its bounds are those of cert_rate_interval: Wilson's with
+  // one window per unit, the session bootstrap's with several (window_rate).
   CertificateMetrics metrics;
+  RateInterval cert_rate_interval;
 };
 std::vector<TableRow> table_one(std::span<const ResidualRow> calibration,
                                 std::span<const ResidualRow> test,
                                 std::span<const std::string> statistics,
-                                std::span<const double> etas, double rho);
-// Markdown: statistic × η, q̂, exact coverage, certificate rate, unit FC with Wilson 95 %.
+                                std::span<const double> etas, double rho,
+                                const SessionBootstrap& bootstrap);
+// Markdown: statistic × η, q̂, exact coverage, certificate rate, unit FC with 95 % intervals.
 std::string format_table_one(std::span<const TableRow> rows);
 // The same from raw rows, so a demo can print the identical table from rows it received.
 std::string format_table_one(std::span<const ResidualRow> calibration,
                              std::span<const ResidualRow> test,
                              std::span<const std::string> statistics, std::span<const double> etas,
-                             double rho);
+                             double rho, const SessionBootstrap& bootstrap);
 
 struct SiteTable {
   std::string site;
@@ -99,6 +113,7 @@ struct Disagreement {
   std::string statistic;
   std::string site;  // empty = all sites
   Proportion rate;   // windows whose selected index differs from the native index
+  RateInterval interval;  // of rate's bounds (window_rate)
 };
 
 struct RepeatedSplits {
