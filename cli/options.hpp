@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "clearcert/error.hpp"
+#include "clearcert/replay/tracks.hpp"
 
 namespace clearcert::cli {
 
@@ -40,12 +41,19 @@ inline CLI::Validator whole_number(std::uint64_t min = 0,
       "");
 }
 
-// --data must be a directory; said before anything runs, naming the option.
+// --data must be a directory that holds track files; said before anything runs, naming the
+// option. The loader's own error for a directory it cannot read (TrackFileError, exit 1) is
+// right for a library caller, but here the directory is what the user typed: a usage error.
 inline void check_data_dir(const std::filesystem::path& data) {
   std::error_code ec;
   const auto status = std::filesystem::status(data, ec);
   require(std::filesystem::exists(status), "--data", data.string() + " does not exist");
   require(std::filesystem::is_directory(status), "--data", data.string() + " is not a directory");
+  try {
+    replay::find_track_files(data);
+  } catch (const replay::TrackFileError& e) {
+    throw InvalidArgument("--data", std::string(e.file()).append(" ").append(e.reason()));
+  }
 }
 
 // Runs `validate`; an error of a setting that an option given on the command line set is named

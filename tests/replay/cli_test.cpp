@@ -104,6 +104,25 @@ TEST(Cli, DataThatDoesNotExistIsNamed) {
   }
 }
 
+// An empty --data exited 1 with the loader's message, which did not name the option, while a
+// missing one exited 2 naming it.
+TEST(Cli, DataWithoutTrackFilesIsNamed) {
+  TempDir dir;
+  const auto empty = dir.path() / "empty";
+  std::filesystem::create_directories(empty);
+  dir.write("empty/notes.txt", "no track file here");
+  for (const std::string command : {"replay", "closed-loop"}) {
+    const auto out = dir.path() / ("out-" + command);
+    const CliRun r = run_clearcert(command + " --data " + empty.string() + " --out " +
+                                   out.string() + " --quiet");
+    EXPECT_EQ(r.status, 2) << command;
+    EXPECT_TRUE(has(r, "clearcert: invalid argument: --data: " + empty.string() +
+                           " holds no .csv or .csv.gz file"))
+        << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out)) << command;
+  }
+}
+
 // A bad --out was found only after the whole computation, and said no reason.
 TEST(Cli, ABadOutIsRefusedAtEntryWithItsReason) {
   Traffic t;
