@@ -421,6 +421,14 @@ void validate(const ClosedLoopConfig& c) {
               " (the longest recording the loader reads)");
   require_finite(c.replan_seconds, "closed_loop.replan_seconds");
   require(c.replan_seconds > 0, "closed_loop.replan_seconds", "must be positive");
+  // Every recording the loader reads is at 10 Hz, so a period off that grid runs on none of
+  // them: said here, before any data loads, rather than by the first rollout. roll_out still
+  // checks each recording's own period (one built in memory may have another).
+  require(std::abs(std::round(c.replan_seconds / kFrameSeconds) * kFrameSeconds -
+                   c.replan_seconds) < 1e-9,
+          "closed_loop.replan_seconds",
+          "must be a multiple of " + format::shortest(kFrameSeconds) +
+              " s (the recordings' frame period)");
   require(c.replan_seconds < c.replay.scenario.sessions.horizon_seconds,
           "closed_loop.replan_seconds", "must be shorter than the horizon");
   require(c.replan_seconds <= c.rollout_seconds, "closed_loop.replan_seconds",

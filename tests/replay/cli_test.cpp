@@ -123,6 +123,30 @@ TEST(Cli, DataWithoutTrackFilesIsNamed) {
   }
 }
 
+// --replan-seconds 0.15 was refused only by the first rollout, after its recording had loaded,
+// naming the config key closed_loop.replan_seconds; a malformed track loaded first made it exit
+// 1 with the loader's error instead. Now nothing loads: the malformed track is never read.
+TEST(Cli, AReplanningPeriodOffTheFrameGridIsNamedBeforeTheDataLoads) {
+  Traffic t;
+  t.dir.write("data/S/vehicle_tracks_009.csv", "track_id,frame_id\n1,1\n");
+  const CliRun flag = run_clearcert(t.closed_loop("o1", "--replan-seconds 0.15 --quiet"));
+  EXPECT_EQ(flag.status, 2);
+  EXPECT_TRUE(has(flag,
+                  "clearcert: invalid argument: --replan-seconds: must be a multiple of 0.1 s "
+                  "(the recordings' frame period)"))
+      << flag.output;
+  // Set in a config file, the setting is named by its key.
+  const auto config = t.dir.write("c.json", R"({"closed_loop": {"replan_seconds": 0.15}})");
+  const CliRun key = run_clearcert(t.closed_loop("o2", "--quiet --config " + config.string()));
+  EXPECT_EQ(key.status, 2);
+  EXPECT_TRUE(has(key,
+                  "clearcert: invalid argument: closed_loop.replan_seconds: must be a "
+                  "multiple of 0.1 s"))
+      << key.output;
+  EXPECT_FALSE(std::filesystem::exists(t.dir.path() / "o1"));
+  EXPECT_FALSE(std::filesystem::exists(t.dir.path() / "o2"));
+}
+
 // A bad --out was found only after the whole computation, and said no reason.
 TEST(Cli, ABadOutIsRefusedAtEntryWithItsReason) {
   Traffic t;

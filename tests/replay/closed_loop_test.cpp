@@ -456,11 +456,24 @@ TEST(ClosedLoopConfig, BadSettingsNameTheirField) {
   c = {};
   c.gate_statistic = {StatisticKind::kCvar, 2.0};
   EXPECT_NE(message(c).find("closed_loop.gate_statistic"), std::string::npos) << message(c);
-  // A replanning period that is no multiple of the frame period is named at run time.
-  c = {};
-  c.replan_seconds = 0.15;
+  // A replanning period off the recordings' 0.1 s grid is named up front: it was named only by
+  // the first rollout, after the data had loaded.
+  for (const double off_grid : {0.15, 0.05, 0.04}) {
+    c = {};
+    c.replan_seconds = off_grid;
+    EXPECT_EQ(message(c),
+              "closed_loop.replan_seconds: must be a multiple of 0.1 s (the recordings' frame "
+              "period)")
+        << off_grid;
+  }
+  for (const double on_grid : {0.1, 0.2, 0.3, 1.5}) {
+    c = {};
+    c.replan_seconds = on_grid;
+    EXPECT_EQ(message(c), "") << on_grid;
+  }
   const Recording rec = parked_car_pulls_out();
   const auto sessions = split_recording(rec, c.replay.scenario.sessions);
+  c.replan_seconds = 0.15;
   EXPECT_THROW(roll_out_session(rec, sessions[0], c), InvalidArgument);
 
   testing::TempDir dir;

@@ -58,6 +58,10 @@ struct Track {
   const TrackState* at_frame(std::int64_t frame) const;
 };
 
+// The frame period of every recording the loader reads (10 Hz: it rejects a row whose
+// timestamp is off that grid).
+inline constexpr double kFrameSeconds = 0.1;
+
 // A recording: one track file. Tracks are sorted by id; `frames[f - first_frame]` lists the
 // indices (into `tracks`) of the tracks present at frame f.
 struct Recording {
@@ -66,7 +70,7 @@ struct Recording {
   std::vector<Track> tracks;
   std::int64_t first_frame = 0;
   std::int64_t last_frame = -1;
-  double frame_seconds = 0.1;
+  double frame_seconds = kFrameSeconds;
   std::vector<std::vector<std::uint32_t>> frames;
   std::size_t rows = 0;            // data rows kept
   std::size_t skipped_tracks = 0;  // tracks dropped as malformed (skip_bad_tracks)
