@@ -20,14 +20,24 @@ struct SimulateOptions {
   bool quiet = false;
 };
 
-void run(SimulateOptions& o) {
+void run(SimulateOptions& o, const CLI::App& cmd) {
   o.world.sites_root = o.sites_dir;
   const auto start = std::chrono::steady_clock::now();
   sumo::WorldSummary summary;
   {
     replay::ProgressBar bar("simulate", !o.quiet);
-    summary = sumo::generate_world(
-        o.world, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    // The library names WorldOptions' fields; the user typed the flags.
+    naming_options(cmd,
+                   {{"out", "--out"},
+                    {"minutes", "--minutes"},
+                    {"recording_minutes", "--recording-minutes"},
+                    {"sites", "--sites"},
+                    {"sites_root", "--sites-dir"}},
+                   [&] {
+                     summary = sumo::generate_world(
+                         o.world,
+                         [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+                   });
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -78,7 +88,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_flag("--force", options->world.force,
                 "Regenerate even when DIR already holds the world of these inputs");
   cmd->add_flag("--quiet", options->quiet, "No progress bar or timing on stderr");
-  cmd->callback([options] { run(*options); });
+  cmd->callback([options, cmd] { run(*options, *cmd); });
 }
 
 }  // namespace clearcert::cli

@@ -72,7 +72,7 @@ Site load_site(const std::filesystem::path& directory) {
 
 std::vector<Site> load_sites(const std::filesystem::path& sites_root) {
   if (!std::filesystem::is_directory(sites_root)) {
-    throw InvalidArgument("sites", sites_root.string() + " is not a directory");
+    throw InvalidArgument("sites_root", sites_root.string() + " is not a directory");
   }
   std::vector<std::filesystem::path> dirs;
   for (const auto& entry : std::filesystem::directory_iterator(sites_root)) {
@@ -83,7 +83,9 @@ std::vector<Site> load_sites(const std::filesystem::path& sites_root) {
   std::sort(dirs.begin(), dirs.end());
   std::vector<Site> sites;
   for (const auto& d : dirs) sites.push_back(load_site(d));
-  if (sites.empty()) throw InvalidArgument("sites", sites_root.string() + " holds no site.yaml");
+  if (sites.empty()) {
+    throw InvalidArgument("sites_root", sites_root.string() + " holds no site.yaml");
+  }
   return sites;
 }
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <regex>
 #include <string>
+#include <utility>
 
 #include "cli_run.hpp"
 #include "test_data.hpp"
@@ -145,6 +146,31 @@ TEST(Cli, AReplanningPeriodOffTheFrameGridIsNamedBeforeTheDataLoads) {
       << key.output;
   EXPECT_FALSE(std::filesystem::exists(t.dir.path() / "o1"));
   EXPECT_FALSE(std::filesystem::exists(t.dir.path() / "o2"));
+}
+
+// simulate named WorldOptions' fields (`minutes: …`, `out: …`) where replay and closed-loop
+// name the flag the user typed.
+TEST(Cli, SimulateNamesTheFlagsTyped) {
+  TempDir dir;
+  const auto file = dir.write("afile", "not a directory");
+  const auto empty_sites = dir.path() / "no-sites";
+  std::filesystem::create_directories(empty_sites);
+  const std::string world = " --quiet --out " + (dir.path() / "w").string();
+  const std::pair<std::string, std::string> cases[] = {
+      {"simulate --minutes 0" + world, "--minutes: must be a positive number of minutes"},
+      {"simulate --recording-minutes 500" + world, "--recording-minutes: must be in [0.5, 120]"},
+      {"simulate --minutes 1 --sites SUMO_Nowhere" + world, "--sites: unknown site 'SUMO_Nowhere'"},
+      {"simulate --minutes 1 --sites-dir " + empty_sites.string() + world,
+       "--sites-dir: " + empty_sites.string() + " holds no site.yaml"},
+      {"simulate --minutes 1 --quiet --out " + file.string(),
+       "--out: " + file.string() + " exists and is not a directory"},
+  };
+  for (const auto& [command, message] : cases) {
+    const CliRun r = run_clearcert(command);
+    EXPECT_EQ(r.status, 2) << command;
+    EXPECT_TRUE(has(r, "clearcert: invalid argument: " + message)) << command << "\n" << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "w"));
 }
 
 // A bad --out was found only after the whole computation, and said no reason.

@@ -18,7 +18,7 @@ if(TARGET clearcert)
   add_test(NAME simulate_cli_bad_minutes
     COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --minutes -3 --quiet)
   set_tests_properties(simulate_cli_bad_minutes PROPERTIES
-    PASS_REGULAR_EXPRESSION "invalid argument: minutes: must be a positive number of minutes")
+    PASS_REGULAR_EXPRESSION "invalid argument: --minutes: must be a positive number of minutes")
   add_test(NAME simulate_cli_missing_sites_dir
     COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --sites-dir
             ${CMAKE_CURRENT_BINARY_DIR}/no-such-sites --quiet)
