@@ -269,6 +269,7 @@ ClosedLoopCase snapshot(const RolloutPlan& plan, const LoopSession& s, const cha
   c.proposed_path = rollout_path(s.proposed);
   c.native_clearance = s.native.clearance;
   c.proposed_clearance = s.proposed.clearance;
+  c.compared_frames = s.compared_frames;
   c.closest_agent = s.proposed.closest[at] >= 0 ? s.proposed.closest[at] : s.native.closest[at];
   const std::int64_t frame = plan.start + static_cast<std::int64_t>(at);
   for (const std::uint32_t idx : plan.rec->present(frame)) {

@@ -293,6 +293,24 @@ void draw_traces(std::ostringstream& o, const ClosedLoopCase& c, double dt) {
   text(o, tx(t_frame) + (label_left ? -4 : 4), kPlotTop + 14,
        label_left ? "text-anchor=\"end\" font-size=\"11\"" : "font-size=\"11\"",
        "t = " + fixed(t_frame, 1) + " s");
+  // Where the shorter rollout ended (its route ran out): the diagnostic compares the policies
+  // up to there only, so what the other trace does after it is no outcome of the intervention.
+  const std::size_t native_frames = c.native_clearance.size();
+  const std::size_t proposed_frames = c.proposed_clearance.size();
+  if (c.compared_frames > 0 && native_frames != proposed_frames &&
+      c.compared_frames == std::min(native_frames, proposed_frames)) {
+    const double t_end = static_cast<double>(c.compared_frames - 1) * dt;
+    o << "<rect class=\"not-compared\" x=\"" << f(tx(t_end)) << "\" y=\"" << f(kPlotTop)
+      << "\" width=\"" << f(kPlotRight - tx(t_end)) << "\" height=\"" << f(kPlotBottom - kPlotTop)
+      << "\" fill=\"#000\" fill-opacity=\"0.06\"/>\n";
+    line(o, tx(t_end), kPlotTop, tx(t_end), kPlotBottom,
+         "class=\"compared-end\" stroke=\"#444\" stroke-dasharray=\"2,3\"");
+    const bool ended_left = tx(t_end) > (kPlotLeft + kPlotRight) / 2;
+    text(o, tx(t_end) + (ended_left ? -4 : 4), kPlotTop + 28,
+         ended_left ? "text-anchor=\"end\" font-size=\"11\"" : "font-size=\"11\"",
+         std::string(native_frames < proposed_frames ? "native" : "intervention")
+             .append(" rollout ends: not compared after"));
+  }
   // Traces and legend.
   for (int policy = 0; policy < 2; ++policy) {
     const std::vector<double>& trace = policy == 0 ? c.native_clearance : c.proposed_clearance;

@@ -96,6 +96,32 @@ TEST(ClosedLoopSvg, StraightCase) {
   EXPECT_EQ(svg, closed_loop_case_svg(straight_case()));
 }
 
+// The intervention rollout drove on after the native one ended: its trace after that frame
+// is compared with nothing, and the figure says where the compared span ends. The audit read
+// the longer trace crossing 0 m after it as the intervention's outcome.
+TEST(ClosedLoopSvg, MarksWhereTheComparedSpanEnds) {
+  ClosedLoopCase c = straight_case();
+  c.native_clearance.resize(30);
+  c.compared_frames = 30;
+  const std::string svg = closed_loop_case_svg(c);
+  expect_well_formed(svg);
+  EXPECT_EQ(count(svg, "class=\"compared-end\""), 1u);
+  EXPECT_EQ(count(svg, "class=\"not-compared\""), 1u);
+  EXPECT_NE(svg.find(">native rollout ends: not compared after</text>"), std::string::npos);
+  // At t = 2.9 s of 3.9 s: x = 70 + 2.9 / 3.9 · 630.
+  EXPECT_NE(svg.find("x1=\"538.5\" y1=\"500.0\" x2=\"538.5\""), std::string::npos) << svg;
+
+  c.proposed_clearance.resize(25);
+  c.native_clearance.assign(40, 3.0);
+  c.compared_frames = 25;
+  EXPECT_NE(closed_loop_case_svg(c).find(">intervention rollout ends: not compared after</text>"),
+            std::string::npos);
+  // Both drove every frame: nothing to mark.
+  c = straight_case();
+  c.compared_frames = 40;
+  EXPECT_EQ(closed_loop_case_svg(c).find("compared-end"), std::string::npos);
+}
+
 TEST(ClosedLoopSvg, NoClipNoteWhenTracesStayBelow15m) {
   ClosedLoopCase c = straight_case();
   c.proposed_clearance[2] = 4.0;

@@ -21,6 +21,9 @@ struct ClosedLoopCase {
   Box ego_box{};
   std::vector<Pose> native_path, proposed_path;  // the whole executed rollouts
   std::vector<double> native_clearance, proposed_clearance;
+  // Frames both policies drove, the only ones the diagnostic compares; the longer rollout's
+  // trace goes on past them. 0: not given.
+  std::size_t compared_frames = 0;
   std::vector<Pose> agent_poses;  // agents logged at the frame
   std::vector<Box> agent_boxes;
   std::vector<std::int64_t> agent_ids;
