@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "clearcert/error.hpp"
 #include "clearcert/replay/map_pipeline.hpp"
@@ -153,7 +154,9 @@ std::string report_markdown(const StudyResult& r, const ReplayConfig& config) {
   }
 
   o << "\n## Within-site (each site calibrated and tested on its own sessions)\n\n";
-  o << "Intervals as in Table I, over each site's test sessions.\n\n";
+  std::vector<TableRow> site_rows;
+  for (const auto& s : r.sites) site_rows.insert(site_rows.end(), s.rows.begin(), s.rows.end());
+  o << "Over each site's own test sessions. " << table_one_intervals_markdown(site_rows) << "\n";
   o << "| Site | Statistic | η | q̂ [m] | Exact cov. | Cert. rate | Unit FC | n cal / test |\n";
   o << "|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : r.sites) {

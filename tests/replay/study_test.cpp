@@ -240,6 +240,11 @@ TEST_P(Study, OutputsAreWrittenWithTheSchema) {
   EXPECT_NE(svg.find("cvar0.10"), std::string::npos);
   const std::string report = read(out.path() / "o" / "report.md");
   EXPECT_NE(report.find("## Table I"), std::string::npos);
+  // One window per session: every rate says it carries Wilson's interval, Table I's and the
+  // per-site table's alike.
+  const std::string wilson =
+      "The certificate rate counts windows: Wilson, as each session has one window.";
+  EXPECT_NE(report.find(wilson), report.rfind(wilson)) << report;
   EXPECT_EQ(report.substr(0, report.find('\n')),
             std::string("# clearcert replay — the paper's Table I on ") +
                 (sumo ? "simulated traffic (SUMO 1.15.0, seed 7)" : "recorded traffic"));
