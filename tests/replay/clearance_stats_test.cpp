@@ -12,6 +12,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "clearcert/error.hpp"
@@ -249,18 +250,24 @@ TEST(ClearanceStats, TenThousandResamplesOfAThousandSessionsIsFast) {
   EXPECT_LT(elapsed.count(), 1.0);
 }
 
+// The method and the counts of a window_rate result.
+void expect_rate(const WindowRate& r, std::string_view interval, std::size_t sessions,
+                 std::size_t resamples, std::size_t successes, std::size_t trials) {
+  EXPECT_EQ(interval_name(r.interval.kind), interval);
+  EXPECT_EQ(r.interval.sessions, sessions);
+  EXPECT_EQ(r.interval.resamples, resamples);
+  EXPECT_EQ(r.rate.successes, successes);
+  EXPECT_EQ(r.rate.trials, trials);
+  EXPECT_EQ(r.rate.value, static_cast<double>(successes) / static_cast<double>(trials));
+}
+
 TEST(WindowRate, OneWindowPerSessionIsWilsonsInterval) {
   const std::vector<std::size_t> successes = {1, 0, 1, 1, 0, 1, 1, 1, 0, 1};
   const std::vector<std::size_t> windows(successes.size(), 1);
   const WindowRate r = window_rate(successes, windows, 2000, 1);
   const Proportion wilson = wilson_interval(7, 10);
   EXPECT_EQ(r.interval.kind, IntervalKind::kWilson);
-  EXPECT_EQ(interval_name(r.interval.kind), "wilson");
-  EXPECT_EQ(r.interval.sessions, 10u);
-  EXPECT_EQ(r.interval.resamples, 0u);
-  EXPECT_EQ(r.rate.successes, 7u);
-  EXPECT_EQ(r.rate.trials, 10u);
-  EXPECT_EQ(r.rate.value, wilson.value);
+  expect_rate(r, "wilson", 10, 0, 7, 10);
   EXPECT_EQ(r.rate.lower, wilson.lower);
   EXPECT_EQ(r.rate.upper, wilson.upper);
 }
@@ -276,12 +283,7 @@ TEST(WindowRate, AgreeingWindowsOfASessionCountAsOneTrial) {
   }
   const WindowRate r = window_rate(successes, windows, 2000, 1);
   EXPECT_EQ(r.interval.kind, IntervalKind::kSessionBootstrap);
-  EXPECT_EQ(interval_name(r.interval.kind), "session_bootstrap");
-  EXPECT_EQ(r.interval.sessions, 40u);
-  EXPECT_EQ(r.interval.resamples, 2000u);
-  EXPECT_EQ(r.rate.successes, 200u);
-  EXPECT_EQ(r.rate.trials, 800u);
-  EXPECT_EQ(r.rate.value, 0.25);
+  expect_rate(r, "session_bootstrap", 40, 2000, 200, 800);
   const Proportion over_windows = wilson_interval(200, 800);
   const Proportion over_sessions = wilson_interval(10, 40);
   const double width = r.rate.upper - r.rate.lower;
@@ -325,14 +327,11 @@ TEST(WindowRate, NoSuccessOrOnlySuccessesIsWilsonOverSessions) {
   const std::vector<std::size_t> none(windows.size(), 0);
   const WindowRate zero = window_rate(none, windows, 2000, 1);
   EXPECT_EQ(zero.interval.kind, IntervalKind::kWilsonOverSessions);
-  EXPECT_EQ(interval_name(zero.interval.kind), "wilson_over_sessions");
-  EXPECT_EQ(zero.rate.value, 0.0);
-  EXPECT_EQ(zero.rate.trials, 386u);
+  expect_rate(zero, "wilson_over_sessions", 8, 0, 0, 386);
   EXPECT_EQ(zero.rate.lower, 0.0);
   EXPECT_EQ(zero.rate.upper, wilson_interval(0, 8).upper);
   const WindowRate all = window_rate(windows, windows, 2000, 1);
-  EXPECT_EQ(all.interval.kind, IntervalKind::kWilsonOverSessions);
-  EXPECT_EQ(all.rate.value, 1.0);
+  expect_rate(all, "wilson_over_sessions", 8, 0, 386, 386);
   EXPECT_EQ(all.rate.lower, wilson_interval(8, 8).lower);
   EXPECT_EQ(all.rate.upper, 1.0);
 }

@@ -85,7 +85,7 @@ std::string_view interval_name(IntervalKind kind);
 
 struct RateInterval {
   IntervalKind kind = IntervalKind::kWilson;
-  std::size_t sessions = 0;   // the bootstrap's units
+  std::size_t sessions = 0;   // that the rate's windows come from
   std::size_t resamples = 0;  // 0 for Wilson
 };
 

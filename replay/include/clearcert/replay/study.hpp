@@ -86,8 +86,8 @@ struct TableRow {
   std::size_t n_test = 0;         // units
   std::size_t test_windows = 0;
   // Coverage and unit false certification count test units, with Wilson intervals. The
-  // certificate rate counts windows; its bounds are those of cert_rate_interval: Wilson's with
-  // one window per unit, the session bootstrap's with several (window_rate).
+  // certificate rate counts windows; its bounds are those of cert_rate_interval (window_rate:
+  // Wilson's with one window per unit, otherwise over units).
   CertificateMetrics metrics;
   RateInterval cert_rate_interval;
 };
