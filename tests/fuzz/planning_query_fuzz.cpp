@@ -493,15 +493,20 @@ void check_certificates(const v2::PlanningQuery& m, const ev::CertifiedQuery& re
                                          : p.statistic_name == "cvar0.10" ? v2::STALE_CALIBRATION
                                                                           : v2::OK;
     expect(c.status() == status, "unexpected calibration status");
-    expect((status == v2::OK) == c.reason().empty(), "reason empty iff OK");
+    // m̂ = +∞ (no predicted agent) is never certified, and an OK certificate says why.
+    const bool finite_margin = std::isfinite(c.plan_time_margin());
+    expect((status == v2::OK && finite_margin) == c.reason().empty(),
+           "reason empty iff OK with a finite m̂");
     if (status == v2::OK) {
       expect(c.q_hat() == kNominalQHat && c.calibration_version() == 7, "q̂ not applied");
-      expect(c.certified() == (c.plan_time_margin() >= kNominalQHat + settings.rho),
-             "certified although m̂ < q̂ + ρ, or not although m̂ ≥ q̂ + ρ");
+      expect(
+          c.certified() == (finite_margin && c.plan_time_margin() >= kNominalQHat + settings.rho),
+          "certified although m̂ < q̂ + ρ or m̂ = +inf, or not although m̂ ≥ q̂ + ρ");
     } else {
       expect(!c.certified(), "certified without a calibration");
     }
     if (c.q_hat() == kInf) expect(c.lower_bound() == -kInf, "a lower bound without q̂");
+    if (!finite_margin) expect(c.lower_bound() == -kInf, "a lower bound for m̂ = +inf");
   }
 }
 
