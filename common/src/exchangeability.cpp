@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "clearcert/error.hpp"
+#include "field.hpp"
 
 namespace clearcert {
 
@@ -19,7 +20,9 @@ ConformalTestMartingale::ConformalTestMartingale(std::span<const double> calibra
                                                  double jump_rate)
     : bag_(calibration_scores.begin(), calibration_scores.end()), jump_rate_(jump_rate) {
   require(jump_rate >= 0 && jump_rate <= 1, "jump_rate", "must be in [0, 1]");
-  for (double s : bag_) require(!std::isnan(s), "calibration_scores", "must not contain NaN");
+  for (std::size_t i = 0; i < bag_.size(); ++i) {
+    require(!std::isnan(bag_[i]), detail::element("calibration_scores", i), "must not be NaN");
+  }
   std::sort(bag_.begin(), bag_.end());
   capital_.shares.fill(1.0 / static_cast<double>(kBettingExponents.size()));
 }
@@ -52,9 +55,9 @@ double ConformalTestMartingale::update(double score, double theta) {
 
 void ConformalTestMartingale::restore(std::span<const double> added_scores,
                                       const Capital& capital) {
-  for (double s : added_scores) {
-    require(!std::isnan(s), "added_scores", "must not contain NaN");
-    insert(s);
+  for (std::size_t i = 0; i < added_scores.size(); ++i) {
+    require(!std::isnan(added_scores[i]), detail::element("added_scores", i), "must not be NaN");
+    insert(added_scores[i]);
   }
   capital_ = capital;
 }

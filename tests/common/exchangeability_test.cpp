@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "clearcert/error.hpp"
+#include "test_util.hpp"
 
 namespace clearcert {
 namespace {
@@ -62,6 +63,16 @@ TEST(ConformalPValue, CountsGreaterAndATiedShare) {
   EXPECT_THROW(conformal_p_value(3, 2, 4, 0.5), InvalidArgument);
   EXPECT_THROW(conformal_p_value(0, 1, 4, 0.0), InvalidArgument);
   EXPECT_THROW(conformal_p_value(0, 1, 4, 1.0), InvalidArgument);
+}
+
+// A NaN score is named with its index, as the rest of the core names an element.
+TEST(ConformalTestMartingale, NamesTheNaNScoreByItsIndex) {
+  const std::vector<double> calibration = {0.5, 1.0, std::nan(""), 2.0};
+  EXPECT_INVALID(ConformalTestMartingale(calibration, kJumpRate), "calibration_scores[2]");
+  const std::vector<double> two = {0.5, 1.0};
+  ConformalTestMartingale m(two, kJumpRate);
+  const std::vector<double> added = {0.25, 0.75, 1.5, std::nan("")};
+  EXPECT_INVALID(m.restore(added, m.capital()), "added_scores[3]");
 }
 
 TEST(ConformalTestMartingale, RejectsBadInput) {

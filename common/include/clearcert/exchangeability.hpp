@@ -36,15 +36,16 @@ class ConformalTestMartingale {
     std::array<double, kBettingExponents.size()> shares{};
   };
 
-  // `calibration_scores` may be in any order and may be empty; NaN is an InvalidArgument.
-  // jump_rate J ∈ [0, 1].
+  // `calibration_scores` may be in any order and may be empty; a NaN is an InvalidArgument
+  // naming it (`calibration_scores[i]`). jump_rate J ∈ [0, 1] (`jump_rate`).
   ConformalTestMartingale(std::span<const double> calibration_scores, double jump_rate);
 
   // Adds one new unit score with its tie-breaking θ ∈ (0, 1); returns its p-value.
   double update(double score, double theta);
 
   // Restores a state saved as (scores added so far in order, capital): the p-values are not
-  // recomputed, only the bag is rebuilt, so a restart needs no θ.
+  // recomputed, only the bag is rebuilt, so a restart needs no θ. A NaN score is an
+  // InvalidArgument naming it (`added_scores[i]`).
   void restore(std::span<const double> added_scores, const Capital& capital);
 
   double value() const;  // M_n (+inf once log M_n exceeds what a double holds)
