@@ -11,7 +11,8 @@ namespace clearcert {
 double conformal_p_value(std::size_t greater, std::size_t equal, std::size_t size, double theta) {
   require(theta > 0 && theta < 1, "theta", "must be in (0, 1)");
   require(equal >= 1, "equal", "must count the score itself");
-  require(greater + equal <= size, "size", "must be at least greater + equal");
+  // Compared without the sum, which wraps around for counts near SIZE_MAX.
+  require(greater <= size && equal <= size - greater, "size", "must be at least greater + equal");
   return (static_cast<double>(greater) + theta * static_cast<double>(equal)) /
          static_cast<double>(size);
 }
@@ -34,6 +35,7 @@ void ConformalTestMartingale::insert(double score) {
 
 double ConformalTestMartingale::update(double score, double theta) {
   require(!std::isnan(score), "score", "must not be NaN");
+  require(theta > 0 && theta < 1, "theta", "must be in (0, 1)");  // before the bag changes
   insert(score);
   const auto [first, last] = std::equal_range(bag_.begin(), bag_.end(), score);
   const double p = conformal_p_value(static_cast<std::size_t>(bag_.end() - last),
@@ -55,10 +57,20 @@ double ConformalTestMartingale::update(double score, double theta) {
 
 void ConformalTestMartingale::restore(std::span<const double> added_scores,
                                       const Capital& capital) {
+  // Everything is checked before the bag changes: a rejected state leaves the martingale as it
+  // was.
   for (std::size_t i = 0; i < added_scores.size(); ++i) {
     require(!std::isnan(added_scores[i]), detail::element("added_scores", i), "must not be NaN");
-    insert(added_scores[i]);
   }
+  require(!std::isnan(capital.log_value), "capital.log_value", "must not be NaN");
+  double total = 0;
+  for (std::size_t k = 0; k < capital.shares.size(); ++k) {
+    require(std::isfinite(capital.shares[k]) && capital.shares[k] >= 0,
+            detail::element("capital.shares", k), "must be finite and >= 0");
+    total += capital.shares[k];
+  }
+  require(total > 0, "capital.shares", "must not all be 0");
+  for (double s : added_scores) insert(s);
   capital_ = capital;
 }
 

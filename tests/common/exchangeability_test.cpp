@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -65,6 +67,13 @@ TEST(ConformalPValue, CountsGreaterAndATiedShare) {
   EXPECT_THROW(conformal_p_value(0, 1, 4, 1.0), InvalidArgument);
 }
 
+// greater + equal wrapped around for counts near SIZE_MAX, so a p-value far above 1 passed.
+TEST(ConformalPValue, CountsWhoseSumOverflowsAreRejected) {
+  EXPECT_INVALID(conformal_p_value(SIZE_MAX, 2, 5, 0.5), "size");
+  EXPECT_INVALID(conformal_p_value(2, SIZE_MAX, 5, 0.5), "size");
+  EXPECT_DOUBLE_EQ(conformal_p_value(SIZE_MAX - 1, 1, SIZE_MAX, 0.5), 1.0);
+}
+
 // A NaN score is named with its index, as the rest of the core names an element.
 TEST(ConformalTestMartingale, NamesTheNaNScoreByItsIndex) {
   const std::vector<double> calibration = {0.5, 1.0, std::nan(""), 2.0};
@@ -73,6 +82,44 @@ TEST(ConformalTestMartingale, NamesTheNaNScoreByItsIndex) {
   ConformalTestMartingale m(two, kJumpRate);
   const std::vector<double> added = {0.25, 0.75, 1.5, std::nan("")};
   EXPECT_INVALID(m.restore(added, m.capital()), "added_scores[3]");
+}
+
+// update inserted the score before checking θ, and restore inserted the scores before the NaN:
+// a rejected call changed the bag. Both now leave the martingale as it was.
+TEST(ConformalTestMartingale, ARejectedCallLeavesTheStateAsItWas) {
+  const std::vector<double> two = {0.5, 1.0};
+  ConformalTestMartingale m(two, kJumpRate);
+  EXPECT_INVALID(m.update(1.0, 1.5), "theta");
+  EXPECT_INVALID(m.update(1.0, std::nan("")), "theta");
+  EXPECT_EQ(m.bag_size(), 2u);
+  EXPECT_EQ(m.added(), 0u);
+  const std::vector<double> added = {0.25, std::nan("")};
+  EXPECT_INVALID(m.restore(added, m.capital()), "added_scores[1]");
+  EXPECT_EQ(m.bag_size(), 2u);
+  EXPECT_EQ(m.added(), 0u);
+}
+
+// A restored capital is checked like the scores: a NaN or all-zero state would make every later
+// log M_n NaN.
+TEST(ConformalTestMartingale, RestoreRejectsACapitalNoUpdateCanProduce) {
+  const std::vector<double> two = {0.5, 1.0};
+  ConformalTestMartingale m(two, 0.0);
+  const std::vector<double> added = {0.25};
+  ConformalTestMartingale::Capital nan_log = m.capital();
+  nan_log.log_value = std::nan("");
+  EXPECT_INVALID(m.restore(added, nan_log), "capital.log_value");
+  ConformalTestMartingale::Capital bad_share = m.capital();
+  bad_share.shares[1] = -0.5;
+  EXPECT_INVALID(m.restore(added, bad_share), "capital.shares[1]");
+  bad_share.shares[1] = std::numeric_limits<double>::infinity();
+  EXPECT_INVALID(m.restore(added, bad_share), "capital.shares[1]");
+  ConformalTestMartingale::Capital zero = m.capital();
+  zero.shares.fill(0);
+  EXPECT_INVALID(m.restore(added, zero), "capital.shares");
+  EXPECT_EQ(m.bag_size(), 2u);
+  m.restore(added, m.capital());
+  EXPECT_EQ(m.bag_size(), 3u);
+  EXPECT_TRUE(std::isfinite(m.log_value()));
 }
 
 TEST(ConformalTestMartingale, RejectsBadInput) {

@@ -23,8 +23,9 @@ namespace clearcert {
 // κ = 1 is the "no bet" state (f ≡ 1); smaller κ bet harder on small p-values.
 inline constexpr std::array<double, 4> kBettingExponents = {1.0, 0.75, 0.5, 0.25};
 
-// p = (greater + θ · equal) / size; throws InvalidArgument unless θ ∈ (0, 1) and
-// equal ≥ 1 (the bag includes the score itself), greater + equal ≤ size.
+// p = (greater + θ · equal) / size; throws InvalidArgument unless θ ∈ (0, 1) (`theta`),
+// equal ≥ 1 (`equal`: the bag includes the score itself) and greater + equal ≤ size (`size`,
+// also where greater + equal would overflow a std::size_t).
 double conformal_p_value(std::size_t greater, std::size_t equal, std::size_t size, double theta);
 
 class ConformalTestMartingale {
@@ -40,12 +41,15 @@ class ConformalTestMartingale {
   // naming it (`calibration_scores[i]`). jump_rate J ∈ [0, 1] (`jump_rate`).
   ConformalTestMartingale(std::span<const double> calibration_scores, double jump_rate);
 
-  // Adds one new unit score with its tie-breaking θ ∈ (0, 1); returns its p-value.
+  // Adds one new unit score with its tie-breaking θ ∈ (0, 1); returns its p-value. Throws
+  // InvalidArgument for a NaN `score` or a `theta` outside (0, 1), leaving the state as it was.
   double update(double score, double theta);
 
   // Restores a state saved as (scores added so far in order, capital): the p-values are not
-  // recomputed, only the bag is rebuilt, so a restart needs no θ. A NaN score is an
-  // InvalidArgument naming it (`added_scores[i]`).
+  // recomputed, only the bag is rebuilt, so a restart needs no θ. Throws InvalidArgument, leaving
+  // the state as it was, for a NaN score (`added_scores[i]`), a NaN `capital.log_value`, a share
+  // that is not finite and >= 0 (`capital.shares[k]`), or shares that are all 0
+  // (`capital.shares`).
   void restore(std::span<const double> added_scores, const Capital& capital);
 
   double value() const;  // M_n (+inf once log M_n exceeds what a double holds)
