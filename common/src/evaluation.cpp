@@ -6,6 +6,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "kernel.hpp"
 #include "shape.hpp"
 
 namespace clearcert {
@@ -14,16 +15,22 @@ CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginP
   CandidateMargins out;
   out.candidates = problem.candidates.count;
   out.futures = problem.predicted.futures;
+  // The kernel's checks come before the result is sized, so that a shape it rejects is named
+  // rather than allocated for (2^40 futures of one agent and no poses asked for 8 TiB).
+  detail::validate_margin_inputs(problem.candidates, problem.predicted, margin);
+  // The futures of no agent are a valid shape of any size, which no pose bounds: a result of
+  // more margins than a std::vector can hold (max_size, 2^60 − 1 doubles on 64-bit targets)
+  // describes no array, like a product that overflows a std::size_t. (Fewer that do not fit in
+  // memory are std::bad_alloc, as any allocation; docs/error-model.md.)
   const std::optional<std::size_t> count = detail::product({out.candidates, out.futures});
-  if (!count) {
-    // Sized before the kernel checks anything: name a candidate count that its poses belie
-    // first, else the futures (2^63 futures of no agent are a valid shape).
-    validate(problem.candidates);
+  if (!count || *count > out.margins.max_size()) {
     throw InvalidArgument("predicted.futures",
-                          "too large: candidates x futures margins overflow a size_t");
+                          std::string("too large: candidates x futures margins exceed the ")
+                              .append(std::to_string(out.margins.max_size()))
+                              .append(" a std::vector holds"));
   }
   out.margins.resize(*count);
-  certified_margins(problem.candidates, problem.predicted, margin, out.margins);
+  detail::checked_certified_margins(problem.candidates, problem.predicted, margin, out.margins);
   return out;
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "clearcert/error.hpp"
+#include "kernel.hpp"
 #include "pack.hpp"
 #include "shape.hpp"
 
@@ -901,13 +902,22 @@ void validate(const MarginParams& params) {
 
 void certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
                        const MarginParams& params, std::span<double> out) {
+  detail::validate_margin_inputs(ego, agents, params);
+  require(detail::is_product(out.size(), {ego.count, agents.futures}), "out",
+          "must hold candidates x futures values");
+  detail::checked_certified_margins(ego, agents, params, out);
+}
+
+void detail::validate_margin_inputs(const EgoCandidates& ego, const AgentFutures& agents,
+                                    const MarginParams& params) {
   validate(ego);
   validate_shape(agents);  // the poses are checked as they are read, before `out` is written
   validate(params);
   require(agents.steps == ego.steps, "agents.steps", "must equal the candidates' steps");
-  require(detail::is_product(out.size(), {ego.count, agents.futures}), "out",
-          "must hold candidates x futures values");
+}
 
+void detail::checked_certified_margins(const EgoCandidates& ego, const AgentFutures& agents,
+                                       const MarginParams& params, std::span<double> out) {
   KernelInput in = kernel_input(ego, agents, params);
   const PackedLoops& loops = packed_loops();
   const std::size_t per_future = in.agents * in.steps;

@@ -168,6 +168,41 @@ TEST(CandidateMargins, MoreMarginsThanASizeTHoldsAreRejected) {
   EXPECT_INVALID(candidate_margins(p, {}), "candidates.poses");
 }
 
+// Fewer margins than a size_t overflows, but more than a std::vector holds: resize threw
+// std::length_error (2^62 futures of no agent), or std::bad_alloc below max_size.
+TEST(CandidateMargins, MoreMarginsThanAVectorHoldsAreRejected) {
+  const std::vector<Pose> ego(2, Pose{0, 0, 0});
+  PlanningProblem p;
+  p.candidates = {1, 2, ego, kCar};
+  const std::size_t max = std::vector<double>().max_size();
+  for (const std::size_t futures : {std::size_t{1} << 62, max + 1}) {
+    p.predicted = {futures, 0, 2, {}, {}, {}};  // no agents: a valid shape
+    EXPECT_INVALID(candidate_margins(p, {}), "predicted.futures");
+    EXPECT_INVALID(evaluate_query(p, {}), "predicted.futures");
+  }
+  p.candidates = {2, 1, ego, kCar};  // 2 × (max / 2 + 1) margins
+  p.predicted = {max / 2 + 1, 0, 1, {}, {}, {}};
+  EXPECT_INVALID(candidate_margins(p, {}), "predicted.futures");
+}
+
+// The result was sized before the kernel checked anything, so an input it rejects asked for
+// terabytes first (std::bad_alloc) instead of being named: 2^40 futures of an agent with no
+// poses, a bad α, or steps that differ from the candidates'.
+TEST(CandidateMargins, TheKernelsChecksComeBeforeTheResultIsAllocated) {
+  const std::vector<Pose> ego(2, Pose{0, 0, 0});
+  const std::vector<Box> boxes = {kCar};
+  PlanningProblem p;
+  p.candidates = {1, 2, ego, kCar};
+  constexpr std::size_t kMany = std::size_t{1} << 40;
+  p.predicted = {kMany, 1, 2, {}, boxes, {}};
+  EXPECT_INVALID(candidate_margins(p, {}), "agents.poses");
+  p.predicted = {kMany, 0, 2, {}, {}, {}};
+  EXPECT_INVALID(candidate_margins(p, {{}, std::nan("")}), "alpha");
+  EXPECT_INVALID(candidate_margins(p, {{-1, 0}, 10}), "padding.longitudinal");
+  p.predicted = {kMany, 0, 3, {}, {}, {}};
+  EXPECT_INVALID(candidate_margins(p, {}), "agents.steps");
+}
+
 TEST(RealizedMargins, CertifiedMarginDistanceAndResidual) {
   const Fixture fx;
   const std::span<const Pose> selected = std::span(fx.ego).subspan(1 * kK, kK);

@@ -35,7 +35,9 @@ struct EvaluationSettings {
 };
 
 // margins[c * futures + f] = h_c(candidate c, future f): one batched kernel call serves every
-// statistic.
+// statistic. Throws what certified_margins throws, checked before the result is allocated, and
+// InvalidArgument naming `predicted.futures` when candidates × futures margins are more than a
+// std::vector holds (its max_size; futures of no agent are a valid shape of any size).
 struct CandidateMargins {
   std::size_t candidates = 0;
   std::size_t futures = 0;
