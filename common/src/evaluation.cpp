@@ -6,6 +6,7 @@
 
 #include "clearcert/conformal.hpp"
 #include "clearcert/error.hpp"
+#include "field.hpp"
 #include "kernel.hpp"
 #include "shape.hpp"
 
@@ -42,6 +43,13 @@ std::vector<double> plan_time_margins(const CandidateMargins& margins, const Sta
   if (statistic.kind == StatisticKind::kCvar) {
     require(margins.futures >= 2, "predicted.futures",
             "a CVaR statistic needs at least one sampled future besides the nominal one");
+  }
+  // Named here, by the index in `margins.margins`: plan_time_statistic would name its own
+  // arguments (`nominal_margin`, `samples[i]` of one candidate's row), which no caller has.
+  for (std::size_t i = 0; i < margins.margins.size(); ++i) {
+    if (std::isnan(margins.margins[i])) {
+      throw InvalidArgument(detail::element("margins.margins", i), "must not be NaN");
+    }
   }
   std::vector<double> out(margins.candidates);
   for (std::size_t c = 0; c < margins.candidates; ++c) {

@@ -168,6 +168,19 @@ TEST(CandidateMargins, MoreMarginsThanASizeTHoldsAreRejected) {
   EXPECT_INVALID(candidate_margins(p, {}), "candidates.poses");
 }
 
+// A NaN margin was named by plan_time_statistic's own arguments: `samples[0]` (its index in one
+// candidate's samples) or `nominal_margin`, neither of them a field of the caller's input.
+TEST(PlanTimeMargins, ANaNMarginIsNamedByItsIndexInTheMargins) {
+  const double nan = std::nan("");
+  const CandidateMargins sample_nan{2, 3, {1, 2, 3, 4, nan, 6}};  // candidate 1, future 1
+  EXPECT_INVALID(plan_time_margins(sample_nan, {StatisticKind::kCvar, 0.5}), "margins.margins[4]");
+  const CandidateMargins nominal_nan{2, 3, {1, 2, 3, nan, 5, 6}};  // candidate 1, future 0
+  EXPECT_INVALID(plan_time_margins(nominal_nan, {}), "margins.margins[3]");
+  // Every margin is checked, not only those the statistic reads: margins with a NaN came from
+  // no kernel call.
+  EXPECT_INVALID(plan_time_margins(nominal_nan, {StatisticKind::kCvar, 0.5}), "margins.margins[3]");
+}
+
 // Fewer margins than a size_t overflows, but more than a std::vector holds: resize threw
 // std::length_error (2^62 futures of no agent), or std::bad_alloc below max_size.
 TEST(CandidateMargins, MoreMarginsThanAVectorHoldsAreRejected) {

@@ -46,7 +46,8 @@ struct CandidateMargins {
 CandidateMargins candidate_margins(const PlanningProblem& problem, const MarginParams& margin);
 
 // m̂ of every candidate for one statistic (nominal: future 0; CVaR: futures 1..N, which must
-// exist). Throws InvalidArgument unless `margins` holds candidates × futures values, F ≥ 1.
+// exist). Throws InvalidArgument unless `margins` holds candidates × futures values, F ≥ 1, and
+// for a NaN margin, named by its index (`margins.margins[c * futures + f]`).
 std::vector<double> plan_time_margins(const CandidateMargins& margins, const Statistic& statistic);
 
 struct QueryEvaluation {
