@@ -19,25 +19,29 @@ std::string number(double v) {
   return std::string(buf, end);
 }
 
-// Sorted "key=value\n" lines; keys and values are checked so that the text parses back.
+// Sorted "key=value\n" lines; keys and values are checked so that the text parses back. An
+// extra setting is named as the field it came from (`extra.<key>`), a built-in one by its key.
 class CanonicalText {
  public:
   explicit CanonicalText(std::map<std::string, std::string> extra = {})
-      : fields_(std::move(extra)) {}
+      : fields_(std::move(extra)) {
+    for (const auto& [key, value] : fields_) {
+      const std::string field = std::string("extra.").append(key);
+      require(key.find_first_of("=\n") == std::string::npos, field,
+              "keys may not contain '=' or newlines");
+      require(value.find('\n') == std::string::npos, field, "values may not contain newlines");
+    }
+  }
 
   void put(const std::string& key, std::string value) {
+    require(value.find('\n') == std::string::npos, key, "values may not contain newlines");
     require(fields_.emplace(key, std::move(value)).second, "extra." + key,
             "collides with a built-in setting");
   }
 
   std::string str() const {
     std::string out;
-    for (const auto& [key, value] : fields_) {
-      require(key.find_first_of("=\n") == std::string::npos, "extra." + key,
-              "keys may not contain '=' or newlines");
-      require(value.find('\n') == std::string::npos, key, "values may not contain newlines");
-      out += key + "=" + value + "\n";
-    }
+    for (const auto& [key, value] : fields_) out += key + "=" + value + "\n";
     return out;
   }
 

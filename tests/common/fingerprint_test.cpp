@@ -137,6 +137,12 @@ TEST(Fingerprint, InvalidPlannerSettings) {
   c = paper_planner();
   c.predictor = "two\nlines";
   EXPECT_INVALID(planner_fingerprint(c), "predictor");
+  // An extra setting's value is named as the field it came from, as its key is: not by the
+  // bare key, which no field of PlannerConfig is.
+  c = paper_planner();
+  c.extra.emplace("map", "two\nlines");
+  EXPECT_INVALID(planner_fingerprint(c), "extra.map");
+  EXPECT_INVALID(canonical_serialization(c), "extra.map");
   c = paper_planner();
   c.step_seconds = 0;
   EXPECT_INVALID(planner_fingerprint(c), "step_seconds");

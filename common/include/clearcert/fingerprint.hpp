@@ -37,6 +37,10 @@ struct PlannerConfig {
   std::map<std::string, std::string> extra;
 };
 
+// Throws InvalidArgument for horizon_steps = 0, a step_seconds that is not finite and > 0, a
+// string setting with a newline (named by its key: `predictor`), and an extra setting whose key
+// holds '=' or a newline, whose value holds a newline, or whose key is a built-in one
+// (`extra.<key>`).
 std::string canonical_serialization(const PlannerConfig& planner);
 std::string planner_fingerprint(const PlannerConfig& planner);
 
