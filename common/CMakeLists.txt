@@ -8,8 +8,11 @@ add_library(clearcert_core
   src/features.cpp
   src/fingerprint.cpp
   src/geometry.cpp
+  src/held_out.cpp
+  src/percentile.cpp
   src/risk.cpp
   src/selection.cpp
+  src/session_rate.cpp
   src/trajectory.cpp
 )
 add_library(clearcert::core ALIAS clearcert_core)

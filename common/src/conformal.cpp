@@ -9,16 +9,14 @@
 
 #include "clearcert/error.hpp"
 #include "decimal.hpp"
+#include "field.hpp"
 
 namespace clearcert {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// "name[i]", the field of an element (docs/error-model.md: the dotted path of the input).
-std::string element(std::string_view name, std::size_t i) {
-  return std::string(name).append("[").append(std::to_string(i)).append("]");
-}
+using detail::element;
 
 // Throws for a pair whose difference m̂ − h_c is NaN: naming the input that is NaN, or else the
 // plan-time one, for the same infinity on both sides (no predicted and no realized agent). A
@@ -136,15 +134,10 @@ Proportion wilson_interval(std::size_t successes, std::size_t trials, double z) 
   return p;
 }
 
-CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
-                                         double rho) {
-  struct UnitState {
-    bool covered = true;
-    bool falsely_certified = false;
-  };
+std::vector<UnitCertificates> certify_units(std::span<const TestWindow> windows, double q_hat,
+                                            double rho) {
   validate_certificate_settings(q_hat, rho);  // also when there is no window
-  std::map<std::size_t, UnitState> units;
-  std::size_t certified = 0;
+  std::map<std::size_t, UnitCertificates> units;
   for (std::size_t i = 0; i < windows.size(); ++i) {
     const TestWindow& w = windows[i];
     if (std::isnan(w.plan_time_margin) || std::isnan(w.realized_distance)) {
@@ -153,21 +146,36 @@ CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, do
       require(!std::isnan(w.realized_distance), field + ".realized_distance", "must not be NaN");
     }
     const Certificate c = certify(w.plan_time_margin, q_hat, rho);
-    UnitState& u = units[w.unit];
+    UnitCertificates& u = units[w.unit];
+    u.unit = w.unit;
+    ++u.windows;
     if (w.realized_distance < c.lower_bound) u.covered = false;
     if (c.certified) {
-      ++certified;
+      ++u.certified;
       if (w.realized_distance < rho) u.falsely_certified = true;
     }
   }
-  std::size_t covered = 0;
-  std::size_t false_units = 0;
-  for (const auto& [unit, state] : units) {
-    covered += state.covered ? 1 : 0;
-    false_units += state.falsely_certified ? 1 : 0;
+  std::vector<UnitCertificates> out;
+  out.reserve(units.size());
+  for (const auto& [unit, state] : units) out.push_back(state);
+  return out;
+}
+
+CertificateMetrics tally_certificates(std::span<const UnitCertificates> units) {
+  std::size_t covered = 0, false_units = 0, certified = 0, windows = 0;
+  for (const UnitCertificates& u : units) {
+    covered += u.covered ? 1 : 0;
+    false_units += u.falsely_certified ? 1 : 0;
+    certified += u.certified;
+    windows += u.windows;
   }
-  return {wilson_interval(covered, units.size()), wilson_interval(certified, windows.size()),
+  return {wilson_interval(covered, units.size()), wilson_interval(certified, windows),
           wilson_interval(false_units, units.size())};
+}
+
+CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
+                                         double rho) {
+  return tally_certificates(certify_units(windows, q_hat, rho));
 }
 
 }  // namespace clearcert

@@ -6,8 +6,8 @@
 #include <optional>
 
 #include "clearcert/replay/lane_route.hpp"
-#include "clearcert/replay/rng.hpp"
 #include "clearcert/replay/route.hpp"
+#include "clearcert/rng.hpp"
 
 namespace clearcert::replay {
 namespace {

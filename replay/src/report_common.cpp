@@ -204,6 +204,8 @@ std::string interval_markdown(const RateInterval& interval) {
              " resamples), each session with all its windows";
     case IntervalKind::kWilsonOverSessions:
       return "Wilson over the sessions, each one trial (resampled sessions could not vary)";
+    case IntervalKind::kSessionLinearized:  // the calibration monitor's; no report has it
+      return "a normal interval with the cluster-robust variance over sessions";
   }
   return {};
 }

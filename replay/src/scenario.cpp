@@ -9,8 +9,8 @@
 #include "clearcert/replay/native.hpp"
 #include "clearcert/replay/predictor.hpp"
 #include "clearcert/replay/proposals.hpp"
-#include "clearcert/replay/rng.hpp"
 #include "clearcert/replay/route.hpp"
+#include "clearcert/rng.hpp"
 
 namespace clearcert::replay {
 namespace {

@@ -15,9 +15,10 @@
 #include "clearcert/error.hpp"
 #include "clearcert/evaluation.hpp"
 #include "clearcert/fingerprint.hpp"
+#include "clearcert/held_out.hpp"
 #include "clearcert/replay/map_lookup.hpp"
 #include "clearcert/replay/map_pipeline.hpp"
-#include "clearcert/replay/rng.hpp"
+#include "clearcert/rng.hpp"
 #include "format.hpp"
 #include "workers.hpp"
 
@@ -197,18 +198,10 @@ std::vector<TableRow> table_one(std::span<const ResidualRow> calibration,
       const UnitRows t = unit_rows(test, st);
       row.n_test = t.units;
       row.test_windows = t.windows.size();
-      row.metrics = evaluate_certificates(t.windows, row.q_hat, rho);
-      if (t.units > 0) {
-        std::vector<std::size_t> certified(t.units, 0), windows(t.units, 0);
-        for (const TestWindow& w : t.windows) {
-          ++windows[w.unit];
-          certified[w.unit] += certify(w.plan_time_margin, row.q_hat, rho).certified;
-        }
-        const WindowRate rate =
-            window_rate(certified, windows, bootstrap.resamples, bootstrap.seed);
-        row.metrics.certificate_rate = rate.rate;
-        row.cert_rate_interval = rate.interval;
-      }
+      const HeldOutCertificates h =
+          evaluate_held_out_certificates(t.windows, row.q_hat, rho, bootstrap);
+      row.metrics = {h.coverage, h.certificate_rate.rate, h.false_certification};
+      row.cert_rate_interval = h.certificate_rate.interval;
       out.push_back(row);
     }
   }

@@ -11,8 +11,12 @@ clearcert_add_test(NAME common_tests
     features_test.cpp
     fingerprint_test.cpp
     geometry_test.cpp
+    held_out_test.cpp
+    percentile_test.cpp
     risk_test.cpp
+    rng_test.cpp
     selection_test.cpp
+    session_rate_test.cpp
     trajectory_test.cpp
   LIBS clearcert::core box2d::box2d Boost::headers)
 

@@ -1,7 +1,7 @@
-// The clearance diagnostic's statistics: a hand-computed trace summary, numpy type-7
-// percentiles, and the paired bootstrap against its exact distribution (all 4^4 resamples of a
-// 4-session case enumerated), its determinism, pairing and errors; the interval of a rate over
-// windows (Wilson with one window per session, the session bootstrap with several).
+// The clearance diagnostic's statistics: a hand-computed trace summary, and the paired bootstrap
+// against its exact distribution (all 4^4 resamples of a 4-session case enumerated), its
+// determinism, pairing and errors. The percentiles and the interval of a rate over windows are
+// the core's (tests/common/percentile_test.cpp, session_rate_test.cpp).
 #include "clearcert/replay/clearance_stats.hpp"
 
 #include <gtest/gtest.h>
@@ -12,11 +12,10 @@
 #include <limits>
 #include <numeric>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "clearcert/error.hpp"
-#include "clearcert/replay/rng.hpp"
+#include "clearcert/rng.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -68,28 +67,6 @@ TEST(ClearanceStats, NoAgentGivesNullopt) {
 TEST(ClearanceStats, InvalidTraceEntriesThrow) {
   EXPECT_EQ(field_of([] { summarize_clearance(std::vector<double>{1.0, kNaN}); }), "trace[1]");
   EXPECT_EQ(field_of([] { summarize_clearance(std::vector<double>{-kInf, 1.0}); }), "trace[0]");
-}
-
-TEST(ClearanceStats, PercentileMatchesNumpyType7) {
-  // numpy.percentile([1, 2, 3, 4], q): h = 3 q / 100, interpolated between order statistics.
-  const std::vector<double> v = {4, 1, 3, 2};
-  EXPECT_NEAR(percentile(v, 5), 1.15, 1e-12);
-  EXPECT_DOUBLE_EQ(percentile(v, 50), 2.5);
-  EXPECT_NEAR(percentile(v, 95), 3.85, 1e-12);
-  EXPECT_DOUBLE_EQ(percentile(v, 25), 1.75);
-  EXPECT_EQ(percentile(v, 0), 1.0);
-  EXPECT_EQ(percentile(v, 100), 4.0);
-  EXPECT_EQ(percentile({7.0}, 37), 7.0);
-  // h = 4 * 0.1 = 0.4 into {10, 20, 30, 40, 50}.
-  EXPECT_NEAR(percentile({50, 10, 40, 20, 30}, 10), 14.0, 1e-12);
-}
-
-TEST(ClearanceStats, PercentileRejectsBadInput) {
-  EXPECT_EQ(field_of([] { percentile({}, 50); }), "values");
-  EXPECT_EQ(field_of([] { percentile({1.0, kNaN}, 50); }), "values[1]");
-  EXPECT_EQ(field_of([] { percentile({1.0}, -0.1); }), "p");
-  EXPECT_EQ(field_of([] { percentile({1.0}, 100.1); }), "p");
-  EXPECT_EQ(field_of([] { percentile({1.0}, kNaN); }), "p");
 }
 
 // Per-session differences {0.5, -1, 2, 2.5}: dyadic, so every resample mean is exact. The exact
@@ -248,122 +225,6 @@ TEST(ClearanceStats, TenThousandResamplesOfAThousandSessionsIsFast) {
   EXPECT_GT(r.upper, r.difference);
   // Generous for a loaded CI machine; it takes tens of milliseconds in a release build.
   EXPECT_LT(elapsed.count(), 1.0);
-}
-
-// The method and the counts of a window_rate result.
-void expect_rate(const WindowRate& r, std::string_view interval, std::size_t sessions,
-                 std::size_t resamples, std::size_t successes, std::size_t trials) {
-  EXPECT_EQ(interval_name(r.interval.kind), interval);
-  EXPECT_EQ(r.interval.sessions, sessions);
-  EXPECT_EQ(r.interval.resamples, resamples);
-  EXPECT_EQ(r.rate.successes, successes);
-  EXPECT_EQ(r.rate.trials, trials);
-  EXPECT_EQ(r.rate.value, static_cast<double>(successes) / static_cast<double>(trials));
-}
-
-TEST(WindowRate, OneWindowPerSessionIsWilsonsInterval) {
-  const std::vector<std::size_t> successes = {1, 0, 1, 1, 0, 1, 1, 1, 0, 1};
-  const std::vector<std::size_t> windows(successes.size(), 1);
-  const WindowRate r = window_rate(successes, windows, 2000, 1);
-  const Proportion wilson = wilson_interval(7, 10);
-  EXPECT_EQ(r.interval.kind, IntervalKind::kWilson);
-  expect_rate(r, "wilson", 10, 0, 7, 10);
-  EXPECT_EQ(r.rate.lower, wilson.lower);
-  EXPECT_EQ(r.rate.upper, wilson.upper);
-}
-
-// 40 sessions of 20 windows whose windows all agree: 10 sessions certified throughout, 30 never.
-// The 800 windows carry the information of 40 trials, so the interval must be about as wide as
-// a binomial one over 40 sessions (±0.13), not Wilson's over 800 windows (±0.03).
-TEST(WindowRate, AgreeingWindowsOfASessionCountAsOneTrial) {
-  std::vector<std::size_t> successes, windows;
-  for (int i = 0; i < 40; ++i) {
-    successes.push_back(i % 4 == 0 ? 20 : 0);
-    windows.push_back(20);
-  }
-  const WindowRate r = window_rate(successes, windows, 2000, 1);
-  EXPECT_EQ(r.interval.kind, IntervalKind::kSessionBootstrap);
-  expect_rate(r, "session_bootstrap", 40, 2000, 200, 800);
-  const Proportion over_windows = wilson_interval(200, 800);
-  const Proportion over_sessions = wilson_interval(10, 40);
-  const double width = r.rate.upper - r.rate.lower;
-  EXPECT_GT(width, 3 * (over_windows.upper - over_windows.lower));
-  EXPECT_NEAR(width, over_sessions.upper - over_sessions.lower, 0.06);
-  EXPECT_LT(r.rate.lower, 0.25);
-  EXPECT_GT(r.rate.upper, 0.25);
-}
-
-// Four sessions (2 of 2, 0 of 3, 1 of 1, 3 of 4 windows): all 4^4 resamples enumerated. The
-// rate of a resample is its successes over its windows, so sessions weigh by their windows. The
-// 2.5 and 97.5 percentiles lie inside one atom each (2/11, of mass [0.020, 0.035], and 1, of
-// [0.94, 1]), so a correct sampler's Monte-Carlo quantiles equal the exact ones.
-TEST(WindowRate, BootstrapMatchesExactEnumeration) {
-  const std::vector<std::size_t> successes = {2, 0, 1, 3};
-  const std::vector<std::size_t> windows = {2, 3, 1, 4};
-  std::vector<double> exact;
-  for (std::size_t a = 0; a < 4; ++a)
-    for (std::size_t b = 0; b < 4; ++b)
-      for (std::size_t c = 0; c < 4; ++c)
-        for (std::size_t d = 0; d < 4; ++d) {
-          double top = 0, bottom = 0;
-          for (std::size_t i : {a, b, c, d}) {
-            top += static_cast<double>(successes[i]);
-            bottom += static_cast<double>(windows[i]);
-          }
-          exact.push_back(top / bottom);
-        }
-  EXPECT_EQ(percentile(exact, 2.5), 2.0 / 11.0);
-  EXPECT_EQ(percentile(exact, 97.5), 1.0);
-  const WindowRate r = window_rate(successes, windows, 200000, 12345);
-  EXPECT_EQ(r.rate.value, 0.6);
-  EXPECT_NEAR(r.rate.lower, 2.0 / 11.0, 1e-9);
-  EXPECT_NEAR(r.rate.upper, 1.0, 1e-9);
-}
-
-// No window of 8 sessions certified: every resample has rate 0, and the percentile interval
-// was [0, 0], as if 386 windows had settled it. It is Wilson's for 0 of 8 sessions.
-TEST(WindowRate, NoSuccessOrOnlySuccessesIsWilsonOverSessions) {
-  const std::vector<std::size_t> windows = {40, 55, 12, 60, 48, 51, 70, 50};
-  const std::vector<std::size_t> none(windows.size(), 0);
-  const WindowRate zero = window_rate(none, windows, 2000, 1);
-  EXPECT_EQ(zero.interval.kind, IntervalKind::kWilsonOverSessions);
-  expect_rate(zero, "wilson_over_sessions", 8, 0, 0, 386);
-  EXPECT_EQ(zero.rate.lower, 0.0);
-  EXPECT_EQ(zero.rate.upper, wilson_interval(0, 8).upper);
-  const WindowRate all = window_rate(windows, windows, 2000, 1);
-  expect_rate(all, "wilson_over_sessions", 8, 0, 386, 386);
-  EXPECT_EQ(all.rate.lower, wilson_interval(8, 8).lower);
-  EXPECT_EQ(all.rate.upper, 1.0);
-}
-
-TEST(WindowRate, SeedDeterminesTheInterval) {
-  std::vector<std::size_t> successes, windows;
-  Rng data(7);
-  for (int i = 0; i < 60; ++i) {
-    windows.push_back(1 + data.below(30));
-    successes.push_back(data.below(windows.back() + 1));
-  }
-  const WindowRate a = window_rate(successes, windows, 1000, 1);
-  const WindowRate b = window_rate(successes, windows, 1000, 1);
-  const WindowRate c = window_rate(successes, windows, 1000, 2);
-  EXPECT_EQ(a.rate.lower, b.rate.lower);
-  EXPECT_EQ(a.rate.upper, b.rate.upper);
-  EXPECT_TRUE(a.rate.lower != c.rate.lower || a.rate.upper != c.rate.upper);
-  EXPECT_EQ(a.rate.value, c.rate.value);
-}
-
-TEST(WindowRate, RejectsBadInput) {
-  const std::vector<std::size_t> two = {1, 2};
-  const std::vector<std::size_t> three = {1, 2, 3};
-  const std::vector<std::size_t> none;
-  const std::vector<std::size_t> with_zero = {1, 0, 3};
-  const std::vector<std::size_t> too_many = {1, 3, 3};
-  EXPECT_EQ(field_of([&] { window_rate(two, three, 10, 1); }), "successes");
-  EXPECT_EQ(field_of([&] { window_rate(none, none, 10, 1); }), "windows");
-  const std::vector<std::size_t> zeros = {0, 0, 0};
-  EXPECT_EQ(field_of([&] { window_rate(zeros, with_zero, 10, 1); }), "windows[1]");
-  EXPECT_EQ(field_of([&] { window_rate(too_many, three, 10, 1); }), "successes[1]");
-  EXPECT_EQ(field_of([&] { window_rate(three, three, 0, 1); }), "resamples");
 }
 
 }  // namespace

@@ -19,7 +19,7 @@
 #include "clearcert/replay/closed_loop_report.hpp"
 #include "clearcert/replay/mission_route.hpp"
 #include "clearcert/replay/native.hpp"
-#include "clearcert/replay/rng.hpp"
+#include "clearcert/rng.hpp"
 #include "test_data.hpp"
 
 namespace clearcert::replay {

@@ -71,13 +71,31 @@ struct TestWindow {
   double realized_distance;
 };
 
+// One held-out unit's certificates.
+struct UnitCertificates {
+  std::size_t unit = 0;
+  std::size_t windows = 0;
+  std::size_t certified = 0;       // windows with m̂ ≥ q̂ + ρ
+  bool covered = true;             // every window has d* ≥ m̂ − q̂
+  bool falsely_certified = false;  // a certified window with d* < ρ
+};
+// One entry per distinct unit of `windows`, in increasing unit order. Throws InvalidArgument
+// for a NaN q̂ or a ρ that is not finite and ≥ 0 (with or without windows), and for a NaN in a
+// window (`windows[i].plan_time_margin`, `.realized_distance`).
+std::vector<UnitCertificates> certify_units(std::span<const TestWindow> windows, double q_hat,
+                                            double rho = 0.0);
+
 struct CertificateMetrics {
   Proportion coverage;           // units whose every window has d* ≥ m̂ − q̂
   Proportion certificate_rate;   // windows with m̂ ≥ q̂ + ρ
   Proportion false_certification;  // units with a certified window whose d* < ρ
 };
-// Throws InvalidArgument for a NaN q̂ or a ρ that is not finite and ≥ 0 (with or without
-// windows), and for a NaN in a window (`windows[i].plan_time_margin`, `.realized_distance`).
+// The metrics of certify_units' units, each with Wilson's interval over its trials. For the
+// certificate rate, whose trials are windows, that interval is right only when every unit has
+// one window: with several it is too narrow (they are not independent), and
+// evaluate_held_out_certificates (held_out.hpp) gives the session-aware one.
+CertificateMetrics tally_certificates(std::span<const UnitCertificates> units);
+// tally_certificates(certify_units(windows, q_hat, rho)); throws as certify_units does.
 CertificateMetrics evaluate_certificates(std::span<const TestWindow> windows, double q_hat,
                                          double rho = 0.0);
 

@@ -1,7 +1,7 @@
 // Statistics of the closed-loop clearance diagnostic (the paper's "Safety clearance diagnostic"
 // table): per-rollout clearance summaries and a paired, session-clustered bootstrap of the
-// native-vs-proposed difference; and the interval of a rate over windows when a session has
-// several (window_rate), by the same bootstrap over sessions.
+// native-vs-proposed difference. The interval of a rate over windows when a session has several
+// (window_rate), and the percentiles, are the core's (clearcert/session_rate.hpp, percentile.hpp).
 //
 // A clearance trace holds, per executed frame, the exact OBB signed distance d* of the ego to
 // its closest agent; +inf marks a frame with no agent. Such frames carry no clearance
@@ -13,24 +13,20 @@
 // The bootstrap resamples sessions (the exchangeability units), not frames, and keeps each
 // session's native and proposed values together, so session-to-session variation common to both
 // arms cancels. Draws come from the project's portable Rng: the same inputs and seed give the
-// same interval on every platform. Invalid input throws InvalidArgument (error.hpp) before any
-// work is done.
+// same interval on every platform (the core's session_ratio_draws). Invalid input throws
+// InvalidArgument (error.hpp) before any work is done.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
-#include <string_view>
 #include <vector>
 
-#include "clearcert/conformal.hpp"
+#include "clearcert/percentile.hpp"
+#include "clearcert/session_rate.hpp"
 
 namespace clearcert::replay {
-
-// Resamples of a session bootstrap where no setting chooses them: the open-loop replay's, and
-// the default of closed_loop.bootstrap_resamples.
-inline constexpr std::size_t kDefaultBootstrapResamples = 2000;
 
 struct ClearanceSummary {
   double minimum = 0;      // min d* over frames with an agent
@@ -43,11 +39,6 @@ struct ClearanceSummary {
 
 // nullopt when no frame has an agent. Throws InvalidArgument ("trace[i]") for NaN or -inf.
 std::optional<ClearanceSummary> summarize_clearance(std::span<const double> trace);
-
-// The p-th percentile, p in [0, 100], by linear interpolation between order statistics
-// (Hyndman–Fan type 7, numpy's default, with numpy's interpolation arithmetic). Throws
-// InvalidArgument for empty `values`, a non-finite value or p outside [0, 100].
-double percentile(std::vector<double> values, double p);
 
 struct PairedDifference {
   double native_mean = 0;
@@ -73,41 +64,5 @@ std::vector<double> paired_bootstrap_differences(std::span<const double> native,
 // Throws as paired_bootstrap_differences does, and names "level" unless 0 < level < 1.
 PairedDifference paired_bootstrap(std::span<const double> native, std::span<const double> proposed,
                                   std::size_t resamples, std::uint64_t seed, double level = 0.95);
-
-// Which 95 % interval a rate carries.
-enum class IntervalKind {
-  kWilson,              // binomial: the trials are independent (one window per session)
-  kSessionBootstrap,    // percentile bootstrap over sessions (several dependent windows each)
-  kWilsonOverSessions,  // binomial over sessions, each one trial: see window_rate
-};
-// "wilson", "session_bootstrap", "wilson_over_sessions": the names results.json writes.
-std::string_view interval_name(IntervalKind kind);
-
-struct RateInterval {
-  IntervalKind kind = IntervalKind::kWilson;
-  std::size_t sessions = 0;   // that the rate's windows come from
-  std::size_t resamples = 0;  // 0 for Wilson
-};
-
-// A rate over windows: `rate` holds the counts, the value and the bounds of `interval`.
-struct WindowRate {
-  Proportion rate;
-  RateInterval interval;
-};
-
-// Σ successes / Σ windows over sessions, where session i has windows[i] ≥ 1 windows of which
-// successes[i] count. When every session has one window the windows are the sessions, which
-// are exchangeable, and the interval is Wilson's. Otherwise the windows of a session share its
-// traffic and its ego, so they are not independent trials and Wilson's interval over windows
-// would be too narrow; the interval is then the percentile interval (as paired_bootstrap's) of
-// the rate over `resamples` resamples of sessions drawn with replacement by Rng(seed), each
-// session with all its windows. With no success, or nothing but, every resample has the same
-// rate and that interval would be a point; it is then Wilson's over the sessions (0 or all of
-// them), as if each session were one trial: the interval of windows that agree within each
-// session, the most dependence can cost. Deterministic in the inputs and the seed. Throws
-// InvalidArgument naming "successes" (length differs from windows', or exceeds a session's
-// windows), "windows" (empty, or a session without windows) or "resamples" (zero).
-WindowRate window_rate(std::span<const std::size_t> successes, std::span<const std::size_t> windows,
-                       std::size_t resamples, std::uint64_t seed);
 
 }  // namespace clearcert::replay

@@ -69,12 +69,8 @@ double calibrate(std::span<const ResidualRow> calibration, const std::string& st
 CertificateMetrics test_metrics(std::span<const ResidualRow> test, const std::string& statistic,
                                 double q_hat, double rho);
 
-// How a rate over windows resamples sessions when a session has several windows (window_rate).
-struct SessionBootstrap {
-  std::size_t resamples = kDefaultBootstrapResamples;
-  std::uint64_t seed = 0;
-};
-// The open-loop study's: the default resamples, a seed derived from the study's.
+// The open-loop study's session bootstrap (clearcert::SessionBootstrap, session_rate.hpp): the
+// default resamples, a seed derived from the study's.
 SessionBootstrap session_bootstrap(const ReplayConfig& config);
 
 // One line of Table I.

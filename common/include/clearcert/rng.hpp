@@ -1,14 +1,15 @@
 // Reproducible randomness: a portable generator (xoshiro256**, seeded through splitmix64) and
 // a normal deviate by Box–Muller, so the same seed gives the same numbers with every compiler
 // and standard library. Seeds derive from stable ids (FNV-1a of the session id, the slot, the
-// agent id), never from thread or time, so runs are thread-independent.
+// agent id), never from thread or time, so runs are thread-independent. Pure: no I/O, no state
+// beyond the generator object.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <string_view>
 
-namespace clearcert::replay {
+namespace clearcert {
 
 inline std::uint64_t splitmix64(std::uint64_t& state) {
   std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
@@ -18,7 +19,7 @@ inline std::uint64_t splitmix64(std::uint64_t& state) {
 }
 
 // FNV-1a, 64 bit: a stable hash of an id string.
-inline std::uint64_t stable_hash(std::string_view text) {
+constexpr std::uint64_t stable_hash(std::string_view text) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : text) {
     h ^= c;
@@ -77,4 +78,4 @@ class Rng {
   bool has_spare_ = false;
 };
 
-}  // namespace clearcert::replay
+}  // namespace clearcert
