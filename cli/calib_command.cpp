@@ -132,9 +132,16 @@ void print_version(const cal::VersionInfo& v) {
   for (const std::string& s : v.sessions) std::cout << "  session " << s << "\n";
 }
 
+// The interval's kind after its bounds: "wilson", or e.g. "session_bootstrap over 40 sessions,
+// 2000 resamples" (docs/calibration-service.md, "Which interval each rate carries").
 void print_proportion(const char* name, const cal::Proportion& p) {
   std::cout << name << " " << p.value << "  (" << p.successes << "/" << p.trials << ", 95% CI ["
-            << p.lower << ", " << p.upper << "])\n";
+            << p.lower << ", " << p.upper << "] " << clearcert::interval_name(p.interval.kind);
+  if (p.interval.kind != clearcert::IntervalKind::kWilson) {
+    std::cout << " over " << p.interval.sessions << " sessions";
+  }
+  if (p.interval.resamples > 0) std::cout << ", " << p.interval.resamples << " resamples";
+  std::cout << ")\n";
 }
 
 // Owns the options of every subcommand; the callbacks read them after parsing.

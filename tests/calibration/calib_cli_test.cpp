@@ -4,7 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
+#include <vector>
 
+#include "clearcert/conformal.hpp"
+#include "clearcert/rng.hpp"
+#include "clearcert/session_rate.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration::testing {
@@ -83,6 +88,56 @@ TEST_F(CalibCli, TheServicesInvalidArgumentExitsTwoAndNumbersBelowOneAreRefused)
     EXPECT_NE(text.find("must be a whole number of at least 1, got"), std::string::npos) << text;
   }
   EXPECT_EQ(t.versions(), 0);
+}
+
+// `calib evaluate` prints which interval each rate carries. The 50 test sessions of 10 windows
+// agree within the session (every window of every third one certified, none of the others'),
+// so the certificate rate carries the session bootstrap, printed with its sessions and
+// resamples, and its bounds are the core's window_rate on the sessions' counts with the
+// service's documented seed; coverage and false certification are Wilson's over the sessions.
+TEST_F(CalibCli, EvaluatePrintsTheIntervalOfEachRate) {
+  const auto path = t.dir.path() / "mixed.csv";
+  std::vector<std::size_t> certified, windows;
+  {
+    std::ofstream out(path);
+    out << "fingerprint,statistic,session,window,m_hat,realized_hc,d_star,split\n";
+    for (int s = 0; s < 250; ++s) {
+      const bool test = s >= 200;
+      const bool all = test && s % 3 == 0;
+      for (int w = 0; w < 10; ++w) {
+        const char* m_hat = !test || all ? "1.5" : "0.1";  // q̂ = 0.25
+        out << kFp << ",nominal,s" << s << "," << w << "," << m_hat << ","
+            << (!test || all ? "1.25" : "-0.15") << ",1.75," << (test ? "test" : "calibration")
+            << "\n";
+      }
+      if (test) {
+        certified.push_back(all ? 10 : 0);
+        windows.push_back(10);
+      }
+    }
+  }
+  ASSERT_EQ(run_shell(calib + " submit " + path.string()).first, 0);
+  ASSERT_EQ(run_shell(calib + " freeze --fingerprint " + kFp +
+                      " --statistic nominal --eta 0.1 --split calibration --sessions-from " +
+                      path.string())
+                .first,
+            0);
+  const auto [code, out] =
+      run_shell(calib + " evaluate --fingerprint " + kFp +
+                " --version 1 --eta 0.1 --split test --sessions-from " + path.string());
+  ASSERT_EQ(code, 0) << out;
+  // The test sessions s200..s249 in name order, as the service resamples them.
+  const WindowRate rate =
+      window_rate(certified, windows, 2000, stable_hash("clearcert.v1.EvaluateVersion"));
+  std::ostringstream line;
+  line << "certificate_rate " << rate.rate.value << "  (" << rate.rate.successes << "/500, 95% CI ["
+       << rate.rate.lower << ", " << rate.rate.upper
+       << "] session_bootstrap over 50 sessions, 2000 resamples)\n";
+  EXPECT_NE(out.find(line.str()), std::string::npos) << out << "expected: " << line.str();
+  const clearcert::Proportion coverage = wilson_interval(50, 50);
+  std::ostringstream cov;
+  cov << "coverage 1  (50/50, 95% CI [" << coverage.lower << ", 1] wilson)\n";
+  EXPECT_NE(out.find(cov.str()), std::string::npos) << out << "expected: " << cov.str();
 }
 
 TEST_F(CalibCli, ACaCertThatHoldsNoCertificateIsNamed) {

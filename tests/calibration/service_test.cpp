@@ -13,10 +13,13 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <sstream>
 
 #include "clearcert/calibration/residuals_csv.hpp"
 #include "clearcert/conformal.hpp"
+#include "clearcert/rng.hpp"
+#include "clearcert/session_rate.hpp"
 #include "support.hpp"
 
 namespace clearcert::calibration::testing {
@@ -439,6 +442,76 @@ TEST(CalibrationService, EvaluateVersionOnHeldOutSessions) {
         t.op.evaluate_version({kFp, 7, 0.1, 0, SessionList{held_out}, false});
       },
       StatusCode::kNotFound);
+}
+
+// 40 held-out sessions of 5..17 windows (434) whose windows agree: every window of every third
+// session is certified (m̂ = 4 ≥ q̂ + ρ), no window of the others (m̂ = 0.1 < q̂). The windows carry
+// the information of 40 trials, not of 434: the certificate rate's interval is the session
+// bootstrap, equal to the core's window_rate on the sessions' counts (in name order) with the
+// documented resamples and seed, and far wider than Wilson's over the windows, which the
+// service gave before. Coverage and false certification keep Wilson's over the sessions.
+TEST(CalibrationService, EvaluateVersionGivesTheSessionBootstrapOfManyCorrelatedWindows) {
+  TestServer t;
+  const auto calibration_records = make_records(kFp, kStat, 30, 3, 21, "cal");
+  t.vehicle.submit_residuals(calibration_records);
+  t.op.freeze_version({kFp, kStat, {0.1}, AllSessions{}, ""});
+  const double q_hat = expected_q_hat(calibration_records, 0.1);
+  ASSERT_LT(q_hat, 1.0);
+  ASSERT_GT(q_hat, 0.1);
+  std::vector<ResidualRecord> held_out;
+  std::vector<std::size_t> certified, windows;  // per session, in name order
+  for (int s = 0; s < 40; ++s) {
+    const int n = 5 + s % 13;
+    const bool all = s % 3 == 0;
+    for (int w = 0; w < n; ++w) {
+      ResidualRecord r = calibration_records[0];
+      char id[16];
+      std::snprintf(id, sizeof id, "test%02d", s);
+      r.session = id;
+      r.window = static_cast<std::uint32_t>(w);
+      r.plan_time_margin = all ? 4.0 : 0.1;
+      r.realized_certified_margin = r.plan_time_margin - 0.05;
+      r.realized_distance = r.realized_certified_margin + 0.1;
+      held_out.push_back(r);
+    }
+    certified.push_back(all ? n : 0);
+    windows.push_back(n);
+  }
+  t.vehicle.submit_residuals(held_out);
+  const HeldOutMetrics m = t.op.evaluate_version({kFp, 1, 0.1, 0.0, AllSessions{}, true});
+  ASSERT_EQ(m.units, 40u);
+  const std::size_t total = std::accumulate(windows.begin(), windows.end(), std::size_t{0});
+  ASSERT_EQ(total, 434u);
+  ASSERT_EQ(m.windows, total);
+  const WindowRate expected =
+      window_rate(certified, windows, 2000, stable_hash("clearcert.v1.EvaluateVersion"));
+  const Proportion& rate = m.certificate_rate;
+  EXPECT_EQ(rate.interval.kind, IntervalKind::kSessionBootstrap);
+  EXPECT_EQ(rate.interval.sessions, 40u);
+  EXPECT_EQ(rate.interval.resamples, 2000u);
+  EXPECT_EQ(rate.successes, expected.rate.successes);
+  EXPECT_EQ(rate.trials, total);
+  EXPECT_EQ(rate.value, expected.rate.value);
+  EXPECT_EQ(rate.lower, expected.rate.lower);
+  EXPECT_EQ(rate.upper, expected.rate.upper);
+  const clearcert::Proportion over_windows = wilson_interval(rate.successes, rate.trials);
+  EXPECT_GT(rate.upper - rate.lower, 2.5 * (over_windows.upper - over_windows.lower));
+  EXPECT_LT(rate.lower, over_windows.lower);
+  EXPECT_GT(rate.upper, over_windows.upper);
+  for (const Proportion* p : {&m.coverage, &m.false_certification}) {
+    EXPECT_EQ(p->interval.kind, IntervalKind::kWilson);
+    EXPECT_EQ(p->interval.sessions, 40u);
+    EXPECT_EQ(p->lower, wilson_interval(p->successes, 40).lower);
+  }
+  // The same request, the same interval.
+  const HeldOutMetrics again = t.op.evaluate_version({kFp, 1, 0.1, 0.0, AllSessions{}, true});
+  EXPECT_EQ(again.certificate_rate.lower, rate.lower);
+  EXPECT_EQ(again.certificate_rate.upper, rate.upper);
+  // No window certified (ρ too large): Wilson's over the 40 sessions, not over 434 windows.
+  const HeldOutMetrics none = t.op.evaluate_version({kFp, 1, 0.1, 10.0, AllSessions{}, true});
+  EXPECT_EQ(none.certificate_rate.successes, 0u);
+  EXPECT_EQ(none.certificate_rate.interval.kind, IntervalKind::kWilsonOverSessions);
+  EXPECT_EQ(none.certificate_rate.upper, wilson_interval(0, 40).upper);
 }
 
 TEST(CalibrationService, TokensAndRoles) {

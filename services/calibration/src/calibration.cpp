@@ -1,12 +1,23 @@
 #include "calibration.hpp"
 
 #include "clearcert/conformal.hpp"
+#include "clearcert/held_out.hpp"
 
 namespace clearcert::calibration {
 namespace {
 
+// A proportion over units: Wilson's interval over them.
 Proportion to_proportion(const clearcert::Proportion& p) {
-  return {p.successes, p.trials, p.value, p.lower, p.upper};
+  return {p.successes, p.trials, p.value, p.lower, p.upper, {IntervalKind::kWilson, p.trials, 0}};
+}
+
+std::vector<TestWindow> test_windows(std::span<const StoredWindow> windows) {
+  std::vector<TestWindow> test;
+  test.reserve(windows.size());
+  for (const StoredWindow& w : windows) {
+    test.push_back({w.unit, w.plan_time_margin, w.realized_distance});
+  }
+  return test;
 }
 
 // n, k and q̂ per η from the unit scores.
@@ -53,21 +64,27 @@ Proportion wilson_proportion(std::uint64_t successes, std::uint64_t trials) {
   return to_proportion(wilson_interval(successes, trials));
 }
 
+Proportion window_proportion(const WindowRate& r) {
+  const clearcert::Proportion& p = r.rate;
+  return {p.successes, p.trials, p.value, p.lower, p.upper, r.interval};
+}
+
 HeldOutMetrics evaluate_held_out(std::span<const StoredWindow> windows, double q_hat, double rho) {
-  std::vector<TestWindow> test;
-  test.reserve(windows.size());
-  for (const StoredWindow& w : windows) {
-    test.push_back({w.unit, w.plan_time_margin, w.realized_distance});
-  }
-  const CertificateMetrics m = evaluate_certificates(test, q_hat, rho);
+  const HeldOutCertificates m =
+      evaluate_held_out_certificates(test_windows(windows), q_hat, rho, kEvaluateBootstrap);
   HeldOutMetrics out;
   out.q_hat = q_hat;
   out.units = m.coverage.trials;
   out.windows = windows.size();
   out.coverage = to_proportion(m.coverage);
-  out.certificate_rate = to_proportion(m.certificate_rate);
+  out.certificate_rate = window_proportion(m.certificate_rate);
   out.false_certification = to_proportion(m.false_certification);
   return out;
+}
+
+std::vector<UnitCertificates> certify_stored_units(std::span<const StoredWindow> windows,
+                                                   double q_hat, double rho) {
+  return certify_units(test_windows(windows), q_hat, rho);
 }
 
 }  // namespace clearcert::calibration

@@ -119,16 +119,54 @@ VersionInfo from_proto(const v1::CalibrationVersion& in) {
   return v;
 }
 
+namespace {
+
+v1::IntervalKind to_proto(IntervalKind kind) {
+  switch (kind) {
+    case IntervalKind::kWilson:
+      return v1::INTERVAL_WILSON;
+    case IntervalKind::kSessionBootstrap:
+      return v1::INTERVAL_SESSION_BOOTSTRAP;
+    case IntervalKind::kWilsonOverSessions:
+      return v1::INTERVAL_WILSON_OVER_SESSIONS;
+    case IntervalKind::kSessionLinearized:
+      return v1::INTERVAL_SESSION_LINEARIZED;
+  }
+  return v1::INTERVAL_WILSON;
+}
+
+// Unset (a server before the field) and values of a newer server: Wilson's over the trials,
+// the only interval an older server gave.
+IntervalKind from_proto(v1::IntervalKind kind) {
+  switch (kind) {
+    case v1::INTERVAL_SESSION_BOOTSTRAP:
+      return IntervalKind::kSessionBootstrap;
+    case v1::INTERVAL_WILSON_OVER_SESSIONS:
+      return IntervalKind::kWilsonOverSessions;
+    case v1::INTERVAL_SESSION_LINEARIZED:
+      return IntervalKind::kSessionLinearized;
+    default:
+      return IntervalKind::kWilson;
+  }
+}
+
+}  // namespace
+
 void to_proto(const Proportion& in, v1::Proportion* out) {
   out->set_successes(in.successes);
   out->set_trials(in.trials);
   out->set_value(in.value);
   out->set_lower(in.lower);
   out->set_upper(in.upper);
+  out->set_interval(to_proto(in.interval.kind));
+  out->set_interval_sessions(in.interval.sessions);
+  out->set_resamples(in.interval.resamples);
 }
 
 Proportion from_proto(const v1::Proportion& in) {
-  return {in.successes(), in.trials(), in.value(), in.lower(), in.upper()};
+  return {in.successes(), in.trials(),
+          in.value(),     in.lower(),
+          in.upper(),     {from_proto(in.interval()), in.interval_sessions(), in.resamples()}};
 }
 
 void to_proto(const MonitorReport& in, v1::MonitorReport* out) {

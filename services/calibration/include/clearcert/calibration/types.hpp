@@ -10,6 +10,8 @@
 #include <variant>
 #include <vector>
 
+#include "clearcert/session_rate.hpp"
+
 namespace clearcert::calibration {
 
 // One window of one session; the idempotency key is (fingerprint, statistic, session, window).
@@ -102,8 +104,12 @@ struct Proportion {
   std::uint64_t successes = 0;
   std::uint64_t trials = 0;
   double value = 0;
-  double lower = 0;
+  double lower = 0;  // the 95 % interval `interval` says
   double upper = 1;
+  // Wilson's over the units for coverage and false certification; for a certificate rate, the
+  // session-aware one of the core (docs/calibration-service.md, "Which interval each rate
+  // carries"). From a server that predates the field: Wilson's over the trials.
+  RateInterval interval;
 };
 
 struct EvaluateRequest {
