@@ -197,7 +197,7 @@ TEST_P(MonitorTest, TakesQuietSessionsAfterTheFreezeOnce) {
   for (std::size_t e = 0; e < 2; ++e) {
     const HeldOutMetrics m = evaluate_held_out(windows.windows, v.quantiles[e].q_hat, 0);
     EXPECT_EQ(view->state.etas[e].covered_units, m.coverage.successes);
-    EXPECT_EQ(view->state.etas[e].certified_windows, m.certificate_rate.successes);
+    EXPECT_EQ(view->state.etas[e].certified.successes, m.certificate_rate.successes);
     EXPECT_EQ(view->state.etas[e].falsely_certified_units, m.false_certification.successes);
   }
   EXPECT_FALSE(view->state.alarm) << "M = " << std::exp(view->state.capital.log_value);
@@ -391,7 +391,8 @@ TEST(MonitorState, RoundTripsBitForBit) {
   s.rho = 0.1;
   s.units = 3;
   s.windows = 60;
-  s.etas = {{0.1, 0.1 + 1e-17, 2, 50, 1}, {0.05, INFINITY, 3, 0, 0}};
+  s.etas = {{0.1, 0.1 + 1e-17, 2, {3, 60, 50, 900, 1000, 1300}, 1},
+            {0.05, INFINITY, 3, {3, 60, 0, 0, 0, 1300}, 0}};
   s.capital.log_value = -std::log(3.0);
   s.capital.shares = {0.1, 0.2, 0.3, 0.4};
   s.alarm = true;
@@ -403,7 +404,21 @@ TEST(MonitorState, RoundTripsBitForBit) {
   EXPECT_EQ(back.capital.log_value, s.capital.log_value);
   EXPECT_EQ(back.capital.shares, s.capital.shares);
   EXPECT_EQ(back.alarm_session, s.alarm_session);
+  EXPECT_TRUE(back.session_sums);
+  const SessionRateSums& sums = back.etas[0].certified;
+  EXPECT_EQ(sums.sessions, 3u);
+  EXPECT_EQ(sums.windows, 60u);
+  EXPECT_EQ(sums.successes, 50u);
+  EXPECT_EQ(sums.successes_squared, 900u);
+  EXPECT_EQ(sums.successes_windows, 1000u);
+  EXPECT_EQ(sums.windows_squared, 1300u);
   EXPECT_EQ(encode_monitor_state(back), encode_monitor_state(s));
+  // Sums no sessions give (Σn_i² < N) are a store error, not a report's InvalidArgument.
+  std::string corrupt = encode_monitor_state(s);
+  const std::size_t at = corrupt.find("\"windows_squared\":1300");
+  ASSERT_NE(at, std::string::npos) << corrupt;
+  corrupt.replace(at, 22, "\"windows_squared\":10");
+  EXPECT_THROW(decode_monitor_state(corrupt, "test"), StoreError);
   const std::vector<double> scores = {0, -0.0, 1.0 / 3, 1e-300};
   EXPECT_EQ(decode_scores(encode_scores(scores), "test"), scores);
   try {
@@ -413,6 +428,90 @@ TEST(MonitorState, RoundTripsBitForBit) {
     EXPECT_NE(std::string(e.what()).find("record x"), std::string::npos) << e.what();
   }
   EXPECT_THROW(decode_scores("0x1p+0 nope", "test"), StoreError);
+}
+
+// A state as the build before the per-session sums wrote it (certified_windows, no
+// certified_squared): it decodes, keeps its counts, is written back without sums it does not
+// have, and its certificate rate keeps Wilson's interval over the windows.
+TEST(MonitorState, AStateWithoutTheSessionSumsStillDecodes) {
+  const std::string old_state =
+      R"({"format":1,"statistic":"nominal","frozen_at_unix_ms":1700000000000,)"
+      R"("calibration_units":100,"delta":"0x1.47ae147ae147bp-7","jump_rate":"0x1.47ae147ae147bp-7",)"
+      R"("rho":"0x0p+0","units":40,"windows":800,"etas":[{"eta":"0x1.999999999999ap-4",)"
+      R"("q_hat":"0x1p-1","covered_units":38,"certified_windows":600,"falsely_certified_units":0}],)"
+      R"("log_value":"0x0p+0","shares":["0x1p-2","0x1p-2","0x1p-2","0x1p-2"],)"
+      R"("max_log_value":"0x0p+0","alarm":false,"alarm_unit":0,"alarm_session":"",)"
+      R"("alarm_at_unix_ms":0,"canary_version":0})";
+  const MonitorState s = decode_monitor_state(old_state, "old record");
+  EXPECT_FALSE(s.session_sums);
+  ASSERT_EQ(s.etas.size(), 1u);
+  EXPECT_EQ(s.etas[0].covered_units, 38u);
+  EXPECT_EQ(s.etas[0].certified.successes, 600u);
+  EXPECT_EQ(s.etas[0].certified.sessions, 40u);
+  EXPECT_EQ(s.etas[0].certified.windows, 800u);
+  EXPECT_EQ(encode_monitor_state(s).find("certified_squared"), std::string::npos);
+  const MonitorReport r = report_of(kFp, "production", MonitorView{1, 1, 0, s});
+  const Proportion& rate = r.etas[0].certificate_rate;
+  EXPECT_EQ(rate.interval.kind, IntervalKind::kWilson);
+  EXPECT_EQ(rate.lower, wilson_interval(600, 800).lower);
+  EXPECT_EQ(rate.upper, wilson_interval(600, 800).upper);
+}
+
+// A real server's GetMonitor on 45 sessions of 10..18 windows that agree within the session:
+// every window of every third session is certified, none of the others. The certificate rate
+// carries the linearized session interval of the core on the sessions' counts, far wider than
+// Wilson's over the windows, which the monitor reported before.
+TEST(MonitorService, TheCertificateRateOfCorrelatedWindowsHasASessionInterval) {
+  TempDir dir;
+  ServerConfig config = testing::test_config(dir.path());
+  config.monitor = quiet_config();
+  config.monitor.quiet_seconds = 0.2;
+  config.monitor.interval_seconds = 0.05;
+  {
+    std::unique_ptr<ResidualStore> store = open_sqlite_store(config.database);
+    freeze_production(*store);
+  }
+  CalibrationServer server(config);
+  Client op = testing::connect_insecure(server.port(), testing::kOperatorToken);
+  Client vehicle = testing::connect_insecure(server.port(), testing::kVehicleToken);
+  std::mt19937_64 rng(4);
+  SessionRateSums expected;
+  std::uint64_t windows = 0;
+  for (int i = 0; i < 45; ++i) {
+    const int n = 10 + i % 9;
+    std::vector<ResidualRecord> records =
+        session(name("veh", i), kFrozenAtMs / 1000.0 + 100.0 * i, 1, rng, n);
+    const bool certified = i % 3 == 0;
+    for (ResidualRecord& r : records) {
+      r.plan_time_margin = certified ? 3.0 : -1.0;  // q̂ ≥ 0: certified, or never
+      r.realized_certified_margin = r.plan_time_margin;
+      r.realized_distance = r.realized_certified_margin + 0.1;
+    }
+    vehicle.submit_residuals(records);
+    expected.add(certified ? n : 0, n);
+    windows += n;
+  }
+  MonitorReport r;
+  for (int attempt = 0; attempt < 200; ++attempt) {
+    r = op.get_monitor(kFp, "production");
+    if (r.units == 45) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(r.units, 45u);
+  ASSERT_EQ(r.windows, windows);
+  const WindowRate core = linearized_window_rate(expected);
+  for (const MonitorEtaReport& e : r.etas) {
+    const Proportion& rate = e.certificate_rate;
+    EXPECT_EQ(rate.interval.kind, IntervalKind::kSessionLinearized) << "eta " << e.eta;
+    EXPECT_EQ(rate.interval.sessions, 45u);
+    EXPECT_EQ(rate.successes, core.rate.successes);
+    EXPECT_EQ(rate.trials, windows);
+    EXPECT_EQ(rate.lower, core.rate.lower);
+    EXPECT_EQ(rate.upper, core.rate.upper);
+    const clearcert::Proportion over_windows = wilson_interval(rate.successes, rate.trials);
+    EXPECT_GT(rate.upper - rate.lower, 2.5 * (over_windows.upper - over_windows.lower));
+    EXPECT_EQ(e.coverage.interval.kind, IntervalKind::kWilson);
+  }
 }
 
 TEST(MonitorConfig, KeysAreValidated) {

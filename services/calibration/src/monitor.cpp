@@ -44,7 +44,7 @@ MonitorState start_state(const VersionInfo& v, std::size_t calibration_units,
   s.delta = config.delta;
   s.jump_rate = config.jump_rate;
   s.rho = config.rho;
-  for (const Quantile& q : v.quantiles) s.etas.push_back({q.eta, q.q_hat, 0, 0, 0});
+  for (const Quantile& q : v.quantiles) s.etas.push_back({q.eta, q.q_hat, 0, {}, 0});
   s.capital.shares.fill(1.0 / static_cast<double>(s.capital.shares.size()));
   return s;
 }
@@ -75,8 +75,12 @@ MonitorReport report_of(const std::string& fingerprint, const std::string& alias
   r.windows = s.windows;
   r.rho = s.rho;
   for (const MonitorEtaCounts& e : s.etas) {
-    r.etas.push_back({e.eta, e.q_hat, wilson_proportion(e.covered_units, s.units),
-                      wilson_proportion(e.certified_windows, s.windows),
+    // The sessions' sums give the rate over windows its session-aware interval; a state kept
+    // before them has only the counts, and Wilson's interval over the windows.
+    const Proportion certified = s.session_sums
+                                     ? window_proportion(linearized_window_rate(e.certified))
+                                     : wilson_proportion(e.certified.successes, s.windows);
+    r.etas.push_back({e.eta, e.q_hat, wilson_proportion(e.covered_units, s.units), certified,
                       wilson_proportion(e.falsely_certified_units, s.units)});
   }
   r.martingale = std::exp(s.capital.log_value);
@@ -288,10 +292,11 @@ std::size_t CoverageMonitor::follow(const std::string& fingerprint, const std::s
   }
   // Every count is a sum over units, so one evaluation of the pass's windows adds them all.
   for (MonitorEtaCounts& e : next.etas) {
-    const HeldOutMetrics m = evaluate_held_out(windows.windows, e.q_hat, next.rho);
-    e.covered_units += m.coverage.successes;
-    e.certified_windows += m.certificate_rate.successes;
-    e.falsely_certified_units += m.false_certification.successes;
+    for (const UnitCertificates& u : certify_stored_units(windows.windows, e.q_hat, next.rho)) {
+      e.covered_units += u.covered ? 1 : 0;
+      e.certified.add(u.certified, u.windows);
+      e.falsely_certified_units += u.falsely_certified ? 1 : 0;
+    }
   }
   for (const std::uint64_t id : retired) f.pending.erase(id);
   if (units.empty()) return 0;

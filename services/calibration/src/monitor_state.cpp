@@ -3,8 +3,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "clearcert/calibration/store.hpp"
+#include "clearcert/error.hpp"
 
 namespace clearcert::calibration {
 namespace {
@@ -32,11 +34,17 @@ double unhex(const std::string& text, const std::string& source) {
 std::string encode_monitor_state(const MonitorState& s) {
   json etas = json::array();
   for (const MonitorEtaCounts& e : s.etas) {
-    etas.push_back({{"eta", hex(e.eta)},
-                    {"q_hat", hex(e.q_hat)},
-                    {"covered_units", e.covered_units},
-                    {"certified_windows", e.certified_windows},
-                    {"falsely_certified_units", e.falsely_certified_units}});
+    json eta = {{"eta", hex(e.eta)},
+                {"q_hat", hex(e.q_hat)},
+                {"covered_units", e.covered_units},
+                {"certified_windows", e.certified.successes},
+                {"falsely_certified_units", e.falsely_certified_units}};
+    if (s.session_sums) {
+      eta["certified_squared"] = e.certified.successes_squared;
+      eta["certified_by_windows"] = e.certified.successes_windows;
+      eta["windows_squared"] = e.certified.windows_squared;
+    }
+    etas.push_back(std::move(eta));
   }
   json shares = json::array();
   for (double share : s.capital.shares) shares.push_back(hex(share));
@@ -79,10 +87,29 @@ MonitorState decode_monitor_state(const std::string& text, const std::string& so
     s.units = in.at("units").get<std::uint64_t>();
     s.windows = in.at("windows").get<std::uint64_t>();
     for (const json& e : in.at("etas")) {
-      s.etas.push_back({real(e.at("eta")), real(e.at("q_hat")),
-                        e.at("covered_units").get<std::uint64_t>(),
-                        e.at("certified_windows").get<std::uint64_t>(),
-                        e.at("falsely_certified_units").get<std::uint64_t>()});
+      MonitorEtaCounts counts;
+      counts.eta = real(e.at("eta"));
+      counts.q_hat = real(e.at("q_hat"));
+      counts.covered_units = e.at("covered_units").get<std::uint64_t>();
+      counts.certified.sessions = s.units;
+      counts.certified.windows = s.windows;
+      counts.certified.successes = e.at("certified_windows").get<std::uint64_t>();
+      counts.falsely_certified_units = e.at("falsely_certified_units").get<std::uint64_t>();
+      // Absent in a state of a build before the sums (docs/calibration-service.md).
+      if (e.contains("certified_squared")) {
+        counts.certified.successes_squared = e.at("certified_squared").get<std::uint64_t>();
+        counts.certified.successes_windows = e.at("certified_by_windows").get<std::uint64_t>();
+        counts.certified.windows_squared = e.at("windows_squared").get<std::uint64_t>();
+        try {
+          linearized_window_rate(counts.certified);  // sums that sessions can give
+        } catch (const InvalidArgument& bad) {
+          throw StoreError(
+              source + ": monitor state's certificate-rate sums are not sessions': " + bad.what());
+        }
+      } else {
+        s.session_sums = false;
+      }
+      s.etas.push_back(counts);
     }
     s.capital.log_value = real(in.at("log_value"));
     const json& shares = in.at("shares");
