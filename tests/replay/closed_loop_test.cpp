@@ -208,11 +208,14 @@ TEST(ClosedLoop, UnitScoreIsTheMaximumOverTheSessionsWindowsAndSplitsAreDisjoint
     if (cal.count(session)) cal_scores.push_back(score);
   }
   // q̂ of the table is the conformal quantile of the calibration sessions' maxima.
+  std::size_t nominal_rows = 0;
   for (const TableRow& t : r.certificate) {
     if (t.statistic != nominal) continue;
+    ++nominal_rows;
     EXPECT_EQ(t.q_hat, conformal_quantile(cal_scores, t.eta)) << t.eta;
     EXPECT_EQ(t.n_calibration, cal_scores.size());
   }
+  EXPECT_EQ(nominal_rows, config.replay.etas.size());  // one nominal row per η, each checked
   // A session's windows are dependent: its maximum exceeds its typical window residual.
   std::size_t above = 0;
   for (const auto& [session, score] : unit_max) {
