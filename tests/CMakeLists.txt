@@ -36,6 +36,17 @@ function(clearcert_add_test)
   endif()
 endfunction()
 
+# clearcert_add_cli_test(NAME name STATUS status OUTPUT regex ARGS ...): one run of the
+# clearcert binary with ARGS that must exit with STATUS and print something matching OUTPUT
+# (stdout and stderr together). PASS_REGULAR_EXPRESSION alone would ignore the exit status.
+function(clearcert_add_cli_test)
+  cmake_parse_arguments(T "" "NAME;STATUS;OUTPUT" "ARGS" ${ARGN})
+  add_test(NAME ${T_NAME}
+    COMMAND ${CMAKE_COMMAND} -DEXPECT_STATUS=${T_STATUS} "-DEXPECT_OUTPUT=${T_OUTPUT}"
+            -P ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/support/expect_output.cmake
+            -- $<TARGET_FILE:clearcert> ${T_ARGS})
+endfunction()
+
 if(CLEARCERT_BUILD_SERVICES)
   add_test(NAME sumo_world
     COMMAND clearcert simulate --out ${CLEARCERT_TEST_WORLD} --minutes 8 --recording-minutes 4

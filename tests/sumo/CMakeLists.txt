@@ -10,18 +10,16 @@ target_compile_definitions(sumo_tests PRIVATE
 
 # A machine without SUMO gets an error naming the program and the package.
 if(TARGET clearcert)
-  add_test(NAME simulate_cli_without_sumo
-    COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/no-sumo --minutes 1 --quiet)
+  clearcert_add_cli_test(NAME simulate_cli_without_sumo STATUS 1
+    OUTPUT "sumo: not found on PATH; install the Debian package 'sumo'"
+    ARGS simulate --out ${CMAKE_CURRENT_BINARY_DIR}/no-sumo --minutes 1 --quiet)
   set_tests_properties(simulate_cli_without_sumo PROPERTIES
-    ENVIRONMENT "PATH=${CMAKE_CURRENT_BINARY_DIR}/empty-path"
-    PASS_REGULAR_EXPRESSION "sumo: not found on PATH; install the Debian package 'sumo'")
-  add_test(NAME simulate_cli_bad_minutes
-    COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --minutes -3 --quiet)
-  set_tests_properties(simulate_cli_bad_minutes PROPERTIES
-    PASS_REGULAR_EXPRESSION "invalid argument: --minutes: must be a positive number of minutes")
-  add_test(NAME simulate_cli_missing_sites_dir
-    COMMAND clearcert simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --sites-dir
-            ${CMAKE_CURRENT_BINARY_DIR}/no-such-sites --quiet)
-  set_tests_properties(simulate_cli_missing_sites_dir PROPERTIES
-    PASS_REGULAR_EXPRESSION "clearcert: --sites-dir: Directory does not exist")
+    ENVIRONMENT "PATH=${CMAKE_CURRENT_BINARY_DIR}/empty-path")
+  clearcert_add_cli_test(NAME simulate_cli_bad_minutes STATUS 2
+    OUTPUT "invalid argument: --minutes: must be a positive number of minutes"
+    ARGS simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --minutes -3 --quiet)
+  clearcert_add_cli_test(NAME simulate_cli_missing_sites_dir STATUS 2
+    OUTPUT "clearcert: --sites-dir: Directory does not exist"
+    ARGS simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --sites-dir
+         ${CMAKE_CURRENT_BINARY_DIR}/no-such-sites --quiet)
 endif()
