@@ -1,5 +1,6 @@
-// Stages of `clearcert replay`, timed one by one on a real recording, and the whole default
-// replay of the bundled data at 1 and 2 threads. Numbers go into docs/benchmarks.md.
+// Stages of `clearcert replay`, timed one by one on a real recording, the parse of every
+// recorded site's Lanelet2 map, and the whole default replay of the bundled data at 1 and 2
+// threads. Numbers go into docs/benchmarks.md.
 //
 //   bench_replay [--benchmark_filter=...]   (data: CLEARCERT_DATA_DIR/interaction, or
 //                                            $CLEARCERT_DATA_DIR/interaction when set)
@@ -7,8 +8,11 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "clearcert/evaluation.hpp"
+#include "clearcert/replay/lanelet2_reader.hpp"
 #include "clearcert/replay/scenario.hpp"
 #include "clearcert/replay/study.hpp"
 
@@ -105,6 +109,22 @@ void BM_Realized(benchmark::State& state) {
   state.SetLabel("per window: one trajectory vs every logged agent, h_c and d*");
 }
 BENCHMARK(BM_Realized)->Unit(benchmark::kMicrosecond);
+
+// Every recorded site's Lanelet2 map, parsed as a map-aware replay does once per site.
+void BM_ParseRecordedMaps(benchmark::State& state) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(data_dir() / "maps")) {
+    if (entry.path().extension() == ".osm") files.push_back(entry.path());
+  }
+  std::size_t lanelets = 0;
+  for (auto _ : state) {
+    lanelets = 0;
+    for (const auto& f : files) lanelets += read_lanelet2_map(f).lanelets().size();
+  }
+  state.SetLabel(std::to_string(files.size()) + " maps, " + std::to_string(lanelets) + " lanelets");
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(files.size()));
+}
+BENCHMARK(BM_ParseRecordedMaps)->Unit(benchmark::kMillisecond);
 
 void BM_WholeReplay(benchmark::State& state) {
   ReplayConfig config;

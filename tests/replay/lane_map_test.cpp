@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -405,29 +404,29 @@ TEST(SumoNets, MalformedNetworksNameFileElementAndReason) {
   EXPECT_NEAR(two.lanelet(0).speed_limit, 13.9, 1e-12);
 }
 
-TEST(RecordedMaps, EveryMapParsesWellUnderASecond) {
+// Every recorded site's map parses into lanelets with speed limits (its parse time is
+// bench_replay's BM_ParseRecordedMaps, docs/benchmarks.md).
+TEST(RecordedMaps, EveryMapParses) {
   const auto maps = interaction_dir() / "maps";
   if (!std::filesystem::is_directory(maps)) {
     GTEST_SKIP() << "no maps at " << maps << " (set CLEARCERT_DATA_DIR to a copy of the dataset)";
   }
-  const auto start = std::chrono::steady_clock::now();
-  std::size_t lanelets = 0, files = 0;
+  std::size_t files = 0;
   for (const auto& entry : std::filesystem::directory_iterator(maps)) {
     if (entry.path().extension() != ".osm") continue;
     const LaneMap map = read_lanelet2_map(entry.path());
-    lanelets += map.lanelets().size();
     ++files;
+    EXPECT_FALSE(map.lanelets().empty()) << entry.path();
     std::map<long, std::size_t> mph;  // speed limit (mph) → lanelets
-    for (const Lanelet& l : map.lanelets()) ++mph[std::lround(l.speed_limit / 0.44704)];
+    for (const Lanelet& l : map.lanelets()) {
+      EXPECT_GT(l.speed_limit, 0.0) << entry.path();
+      ++mph[std::lround(l.speed_limit / 0.44704)];
+    }
     std::cout << entry.path().filename().string() << ":";
     for (const auto& [limit, count] : mph) std::cout << " " << count << " × " << limit << " mph";
     std::cout << "\n";
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << files << " maps, " << lanelets << " lanelets parsed in " << seconds << " s\n";
   EXPECT_EQ(files, 7u);
-  EXPECT_LT(seconds, 1.0);
 }
 
 }  // namespace
