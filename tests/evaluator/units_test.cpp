@@ -8,11 +8,15 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <map>
+#include <optional>
+#include <set>
 
 #include "clearcert/error.hpp"
 #include "clearcert/evaluator/calibration_state.hpp"
 #include "clearcert/evaluator/certifier.hpp"
 #include "clearcert/evaluator/config.hpp"
+#include "clearcert/evaluator/dds.hpp"
 #include "clearcert/evaluator/pending_windows.hpp"
 #include "clearcert/evaluator/pipeline.hpp"
 #include "clearcert/evaluator/service.hpp"
@@ -188,23 +192,66 @@ TEST(EvaluatorConfig, TheDefaultFilesLieBesideTheConfigAndAMissingQosFileIsNamed
   EXPECT_EQ(field_of([&] { EvaluatorService service(unset); }), "config.dds.qos_file");
 }
 
-TEST(EvaluatorConfig, AQosFileWithoutTheEndpointProfilesIsNamed) {
-  TempDir dir;
+// A QoS file with the participant profile alone, no endpoint profile.
+std::filesystem::path participant_only_qos_file(const TempDir& dir) {
   const auto qos = dir.path / "participant-only.xml";
   std::ofstream(qos) << R"(<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
 <participant profile_name="clearcert_participant"><rtps/></participant>
 </profiles></dds>
 )";
-  EvaluatorConfig config = testing::test_config(dir.path);
-  config.dds.qos_file = qos;
+  return qos;
+}
+
+void expect_the_missing_writer_profile_named(const EvaluatorConfig& config) {
   try {
     EvaluatorService service(config);
     ADD_FAILURE() << "started without endpoint profiles";
   } catch (const InvalidArgument& e) {
     EXPECT_EQ(e.field(), "config.dds.qos_file");
     EXPECT_NE(e.reason().find("clearcert_certificate_writer"), std::string::npos) << e.what();
+    EXPECT_NE(e.reason().find(config.dds.qos_file.string()), std::string::npos) << e.what();
   }
+}
+
+TEST(EvaluatorConfig, AQosFileWithoutTheEndpointProfilesIsNamed) {
+  TempDir dir;
+  EvaluatorConfig config = testing::test_config(dir.path);
+  config.dds.qos_file = participant_only_qos_file(dir);
+  expect_the_missing_writer_profile_named(config);
+}
+
+// Fast DDS keeps the profiles of every file a process loaded in one registry, and the checks
+// asked it: after a complete file (deploy/qos/clearcert.xml, as another test or service in the
+// process loads it) a file without endpoint profiles, or without the participant profile,
+// passed, and its endpoints took the other file's QoS.
+TEST(EvaluatorConfig, ProfilesLoadedBeforeFromAnotherFileDoNotStandInForTheNamedFiles) {
+  TempDir dir;
+  EvaluatorConfig config = testing::test_config(dir.path);  // the complete deployed file
+  { EvaluatorService complete(config); }  // its profiles are now in the process's registry
+  config.dds.qos_file = participant_only_qos_file(dir);
+  expect_the_missing_writer_profile_named(config);
+
+  const auto endpoints_only = dir.path / "endpoints-only.xml";
+  std::ofstream(endpoints_only) << R"(<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+<data_writer profile_name="clearcert_certificate_writer"><topic><historyQos><kind>KEEP_LAST</kind></historyQos></topic></data_writer>
+</profiles></dds>
+)";
+  try {
+    check_participant_profile(endpoints_only, "clearcert_participant", "config.dds.qos_file",
+                              "config.dds.participant_profile");
+    ADD_FAILURE() << "a file without the participant profile was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(e.field(), "config.dds.participant_profile");
+    EXPECT_EQ(e.reason(), std::string("no participant profile 'clearcert_participant' in ")
+                              .append(endpoints_only.string()));
+  }
+  const std::optional<QosFileProfiles> profiles = read_qos_profiles(endpoints_only);
+  ASSERT_TRUE(profiles.has_value());
+  EXPECT_TRUE(profiles->participants.empty());
+  EXPECT_EQ(profiles->writers, std::set<std::string>{"clearcert_certificate_writer"});
+  EXPECT_TRUE(profiles->readers.empty());
 }
 
 // Both were found only once the service ran, exit 1 naming no key: the TLS root as "cannot read

@@ -1,11 +1,17 @@
 #include "clearcert/evaluator/dds.hpp"
 
 #include <fastdds/rtps/common/Property.h>
+#include <fastrtps/attributes/ParticipantAttributes.h>
+#include <fastrtps/attributes/PublisherAttributes.h>
+#include <fastrtps/attributes/SubscriberAttributes.h>
+#include <fastrtps/xmlparser/XMLParser.h>
+#include <fastrtps/xmlparser/XMLTree.h>
 
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -18,9 +24,37 @@
 
 namespace clearcert::evaluator {
 namespace dds = eprosima::fastdds::dds;
+namespace xml = eprosima::fastrtps::xmlparser;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
+
+template <typename Attributes>
+void add_profile_name(xml::BaseNode& node, std::set<std::string>& names) {
+  if (auto* data = dynamic_cast<xml::DataNode<Attributes>*>(&node)) {
+    const auto& attributes = data->getAttributes();
+    if (auto it = attributes.find("profile_name"); it != attributes.end()) {
+      names.insert(it->second);
+    }
+  }
+}
+
+void add_profile_names(xml::BaseNode& node, QosFileProfiles& out) {
+  switch (node.getType()) {
+    case xml::NodeType::PARTICIPANT:
+      add_profile_name<eprosima::fastrtps::ParticipantAttributes>(node, out.participants);
+      break;
+    case xml::NodeType::PUBLISHER:  // <data_writer> (and the older <publisher>)
+      add_profile_name<eprosima::fastrtps::PublisherAttributes>(node, out.writers);
+      break;
+    case xml::NodeType::SUBSCRIBER:  // <data_reader> (and the older <subscriber>)
+      add_profile_name<eprosima::fastrtps::SubscriberAttributes>(node, out.readers);
+      break;
+    default:
+      break;
+  }
+  for (auto& child : node.getChildren()) add_profile_names(*child, out);
+}
 
 // A TypeSupport of SafeDecoding over `PubSubType`. TypeSupport's only constructor takes a raw
 // pointer, whose ownership it takes: the object is made owned and handed over.
@@ -71,14 +105,22 @@ void validate_domain_id(int domain_id, const std::string& field) {
   require(domain_id >= 0 && domain_id <= 232, field, "must be in [0, 232]");
 }
 
+std::optional<QosFileProfiles> read_qos_profiles(const std::filesystem::path& qos_file) {
+  xml::up_base_node_t root;
+  if (xml::XMLParser::loadXML(qos_file.string(), root) != xml::XMLP_ret::XML_OK || !root) {
+    return std::nullopt;
+  }
+  QosFileProfiles profiles;
+  add_profile_names(*root, profiles);
+  return profiles;
+}
+
 void check_participant_profile(const std::filesystem::path& qos_file, const std::string& profile,
                                const std::string& qos_field, const std::string& profile_field) {
-  auto* factory = dds::DomainParticipantFactory::get_instance();
-  require(factory->load_XML_profiles_file(qos_file.string()) == ReturnCode_t::RETCODE_OK, qos_field,
+  const std::optional<QosFileProfiles> profiles = read_qos_profiles(qos_file);
+  require(profiles.has_value(), qos_field,
           std::string("cannot load the DDS QoS profiles in ").append(qos_file.string()));
-  dds::DomainParticipantQos qos;
-  require(factory->get_participant_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK,
-          profile_field,
+  require(profiles->participants.count(profile) != 0, profile_field,
           std::string("no participant profile '")
               .append(profile)
               .append("' in ")
@@ -109,11 +151,15 @@ DdsParticipant::DdsParticipant(const DdsSettings& settings, const std::string& n
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos = factory->get_default_participant_qos();
   if (!settings.qos_file.empty()) {
-    if (factory->load_XML_profiles_file(settings.qos_file.string()) != ReturnCode_t::RETCODE_OK) {
+    std::optional<QosFileProfiles> profiles = read_qos_profiles(settings.qos_file);
+    if (!profiles ||
+        factory->load_XML_profiles_file(settings.qos_file.string()) != ReturnCode_t::RETCODE_OK) {
       throw std::runtime_error("cannot load DDS QoS profiles from " + settings.qos_file.string());
     }
-    if (factory->get_participant_qos_from_profile(settings.participant_profile, qos) !=
-        ReturnCode_t::RETCODE_OK) {
+    profiles_ = std::move(*profiles);
+    if (profiles_.participants.count(settings.participant_profile) == 0 ||
+        factory->get_participant_qos_from_profile(settings.participant_profile, qos) !=
+            ReturnCode_t::RETCODE_OK) {
       throw std::runtime_error("no participant profile '" + settings.participant_profile + "' in " +
                                settings.qos_file.string());
     }
@@ -177,8 +223,9 @@ void DdsParticipant::require_profile(const std::string& profile, bool found) con
 dds::DataWriter* DdsParticipant::writer(const std::string& short_name) {
   dds::DataWriterQos qos;
   require_profile(writer_profile(short_name),
-                  publisher_->get_datawriter_qos_from_profile(writer_profile(short_name), qos) ==
-                      ReturnCode_t::RETCODE_OK);
+                  profiles_.writers.count(writer_profile(short_name)) != 0 &&
+                      publisher_->get_datawriter_qos_from_profile(writer_profile(short_name),
+                                                                  qos) == ReturnCode_t::RETCODE_OK);
   dds::DataWriter* w =
       publisher_->create_datawriter_with_profile(topic(short_name), writer_profile(short_name));
   if (w == nullptr)
@@ -190,8 +237,9 @@ dds::DataReader* DdsParticipant::reader(const std::string& short_name,
                                         dds::DataReaderListener* listener) {
   dds::DataReaderQos qos;
   require_profile(reader_profile(short_name),
-                  subscriber_->get_datareader_qos_from_profile(reader_profile(short_name), qos) ==
-                      ReturnCode_t::RETCODE_OK);
+                  profiles_.readers.count(reader_profile(short_name)) != 0 &&
+                      subscriber_->get_datareader_qos_from_profile(
+                          reader_profile(short_name), qos) == ReturnCode_t::RETCODE_OK);
   dds::DataReader* r = subscriber_->create_datareader_with_profile(
       topic(short_name), reader_profile(short_name), listener);
   if (r == nullptr)

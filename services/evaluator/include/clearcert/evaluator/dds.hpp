@@ -12,6 +12,8 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <map>
+#include <optional>
+#include <set>
 #include <string>
 
 #include "clearcert/evaluator/config.hpp"
@@ -32,8 +34,19 @@ std::string reader_profile(const std::string& topic_short_name);
 // the process itself, with no message of ours, for one whose ports overflow.
 void validate_domain_id(int domain_id, const std::string& field);
 
-// Loads the Fast DDS XML profiles of `qos_file` and checks that they hold the participant
-// profile `profile`: InvalidArgument(qos_field, …) for a file Fast DDS cannot load,
+// The profile names one Fast DDS XML file defines, parsed from that file alone (Fast DDS's
+// XMLParser, which adds nothing to the factory). The factory's registry is process-global: it
+// holds every profile any file loaded before, so asking it says nothing about this file.
+struct QosFileProfiles {
+  std::set<std::string> participants;
+  std::set<std::string> writers;  // <data_writer>
+  std::set<std::string> readers;  // <data_reader>
+};
+// nullopt for a file Fast DDS cannot parse.
+std::optional<QosFileProfiles> read_qos_profiles(const std::filesystem::path& qos_file);
+
+// Checks that the Fast DDS XML profiles of `qos_file` itself hold the participant profile
+// `profile`: InvalidArgument(qos_field, …) for a file Fast DDS cannot parse,
 // InvalidArgument(profile_field, …) for a profile it does not hold. What DdsParticipant would
 // fail on later, found while the configuration is checked.
 void check_participant_profile(const std::filesystem::path& qos_file, const std::string& profile,
@@ -56,7 +69,8 @@ class DdsParticipant {
   void register_clearcert_topics();
 
   // `short_name` ∈ {query, certificate, outcome, residual}. An endpoint profile that the QoS
-  // file does not hold is InvalidArgument("qos_file", …).
+  // file does not hold is InvalidArgument("qos_file", …), even when another file loaded into
+  // this process defined it.
   eprosima::fastdds::dds::DataWriter* writer(const std::string& short_name);
   eprosima::fastdds::dds::DataReader* reader(const std::string& short_name,
                                              eprosima::fastdds::dds::DataReaderListener* listener);
@@ -72,6 +86,7 @@ class DdsParticipant {
 
   std::string name_;
   std::filesystem::path qos_file_;
+  QosFileProfiles profiles_;  // of qos_file_ (empty when it is not set)
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
