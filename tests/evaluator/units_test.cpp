@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -583,6 +584,69 @@ TEST(EvaluatorCertifier, NoPredictedAgentIsNotCertifiedAndTheReasonSaysWhy) {
   EXPECT_EQ(stale.certificates[0].status(), v2::STALE_CALIBRATION);
   EXPECT_EQ(stale.certificates[0].lower_bound(), -std::numeric_limits<double>::infinity());
   EXPECT_EQ(stale.certificates[0].reason().rfind("calibration_version:", 0), 0u);
+}
+
+// The certified flag itself, with a finite m̂ (above, m̂ = +∞ is not certified whatever the
+// calibration's status): certified under an OK calibration whose q̂ + ρ it reaches, not under
+// one it does not reach, nor under a stale one or none, with the bound m̂ − q̂ in every case.
+// The calibration's age is the `now` of each call, not the wall clock.
+TEST(EvaluatorCertifier, AFiniteMarginIsCertifiedOnlyUnderAnOkCalibrationItClears) {
+  const auto pipelines = make_pipelines(synthetic_planner(), PipelineSettings{});
+  std::map<std::string, std::string> served;
+  for (const Pipeline& p : pipelines) served.emplace(p.fingerprint, p.statistic_name);
+  CalibrationState state(served, 10s, 0.1);
+  QueryData q = synthetic_query(4, {5, 11, 2, 8});
+  q.statistic = "nominal";
+  const v2::PlanningQuery m = to_message(q);
+  const QueryView view = view_query(m, QueryLimits{});
+  CalibrationSettings settings;
+  settings.rho = 0.2;
+  const auto t0 = Clock::now();
+  auto certificate = [&](Clock::time_point now) {
+    const CertifiedQuery out = certify_query(view, pipelines, state, settings, now);
+    EXPECT_EQ(out.certificates.size(), 1u);
+    return out.certificates.at(0);
+  };
+
+  const v2::Certificate none = certificate(t0);
+  const double m_hat = none.plan_time_margin();
+  ASSERT_TRUE(std::isfinite(m_hat)) << "two predicted agents give a finite m̂";
+  EXPECT_EQ(none.status(), v2::NO_CALIBRATION);
+  EXPECT_FALSE(none.certified());
+
+  const auto apply = [&](std::uint64_t version, double q_hat) {
+    for (const Pipeline& p : pipelines) {
+      state.stream_up(p.fingerprint);
+      ASSERT_TRUE(state.apply(p.fingerprint, {p.fingerprint, p.statistic_name, version, q_hat}));
+    }
+  };
+  const double cleared = m_hat - 0.25;  // m̂ ≥ q̂ + ρ
+  apply(1, cleared);
+  const v2::Certificate ok = certificate(t0);
+  EXPECT_EQ(ok.status(), v2::OK);
+  EXPECT_EQ(ok.q_hat(), cleared);
+  EXPECT_EQ(ok.lower_bound(), m_hat - cleared);
+  EXPECT_TRUE(ok.certified());
+
+  const double not_cleared = m_hat - 0.15;  // m̂ − q̂ = 0.15 < ρ
+  apply(2, not_cleared);
+  const v2::Certificate short_of_rho = certificate(t0);
+  EXPECT_EQ(short_of_rho.status(), v2::OK);
+  EXPECT_EQ(short_of_rho.lower_bound(), m_hat - not_cleared);
+  EXPECT_FALSE(short_of_rho.certified());
+
+  // Stream lost: still certified while the calibration is kept (10 s), not once it is stale.
+  apply(3, cleared);
+  for (const Pipeline& p : pipelines) state.stream_lost(p.fingerprint, t0);
+  const v2::Certificate kept = certificate(t0 + 9s);
+  EXPECT_EQ(kept.status(), v2::OK);
+  EXPECT_TRUE(kept.certified());
+  const v2::Certificate stale = certificate(t0 + 11s);
+  EXPECT_EQ(stale.status(), v2::STALE_CALIBRATION);
+  EXPECT_EQ(stale.calibration_version(), 3);
+  EXPECT_EQ(stale.lower_bound(), m_hat - cleared);  // for information only
+  EXPECT_FALSE(stale.certified());
+  EXPECT_EQ(stale.reason().rfind("calibration_version:", 0), 0u) << stale.reason();
 }
 
 TEST(EvaluatorCalibrationState, FailsClosed) {
