@@ -288,6 +288,29 @@ TEST_P(StoreContract, ADuplicateWithinOneBatchIsAcknowledgedAndTheFirstWins) {
                  expected_windows({batch[0], batch[1]}, kFp, "nominal"));
 }
 
+// libstdc++ sorts up to 16 elements by insertion, which is stable, so the 5-record batch above
+// cannot tell a store that keeps the first record sent of a key from one that puts the batch in
+// key order with an unstable sort and keeps whichever comes first then. This batch is 96 records
+// out of key order, two sessions interleaved, with every key re-sent twice with other values.
+TEST_P(StoreContract, AmongManyInterleavedReSendsInOneBatchTheFirstOfEachKeyWins) {
+  std::vector<ResidualRecord> first;  // windows 15..0 of both sessions
+  for (std::uint32_t w = 16; w-- > 0;) {
+    for (const char* session : {"s2", "s1"}) first.push_back(rec(session, w));
+  }
+  std::vector<ResidualRecord> batch = first;
+  for (int pass = 1; pass <= 2; ++pass) {  // re-sent in window order, other values
+    for (std::uint32_t w = 0; w < 16; ++w) {
+      for (const char* session : {"s1", "s2"}) batch.push_back(rec(session, w, 100.0 * pass + w));
+    }
+  }
+  ASSERT_EQ(batch.size(), 96u);
+  const SubmitResult result = store_->append_residuals(batch);
+  EXPECT_EQ(result.stored, 32u);
+  EXPECT_EQ(result.duplicates, 64u);
+  expect_windows(store_->list_windows(kFp, "nominal", AllSessions{}),
+                 expected_windows(first, kFp, "nominal"));
+}
+
 // The key is (fingerprint, statistic, session, window): the same session and window under
 // another statistic or fingerprint is another record, and no read mixes them.
 TEST_P(StoreContract, TheKeyIncludesFingerprintAndStatistic) {
