@@ -96,7 +96,7 @@ clearcert_add_test(NAME calibration_replicas_test ONE_PROCESS
 # PostgreSQL server per binary; the CLI part only where the CLI is built.
 clearcert_add_test(NAME calibration_failover_test ONE_PROCESS
                    SOURCES failover_test.cpp dns_responder.cpp
-                   LIBS ${_calib_libs})
+                   LIBS ${_calib_libs} clearcert_test_http)
 target_compile_definitions(calibration_failover_test PRIVATE
   CLEARCERT_CALIBRATION_BINARY="$<TARGET_FILE:clearcert-calibration>")
 add_dependencies(calibration_failover_test clearcert-calibration)

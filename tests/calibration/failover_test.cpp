@@ -19,6 +19,7 @@
 #include "clearcert/calibration/postgres_store.hpp"
 #include "clearcert/error.hpp"
 #include "dns_responder.hpp"
+#include "http_scrape.hpp"
 #include "postgres_server.hpp"
 #include "server_process.hpp"
 #include "support.hpp"
@@ -277,6 +278,25 @@ void await(const std::atomic<int>& counter, int target) {
   for (int i = 0; i < 10'000 && counter < target; ++i) std::this_thread::sleep_for(1ms);
 }
 
+// Whether the server whose /metrics listen on `metrics_port` acknowledges a SubmitResiduals
+// within `timeout` (polled: /metrics refuses until the server is up).
+bool served_a_batch(int metrics_port, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const std::string series =
+      "clearcert_calibration_rpc_seconds_count{code=\"OK\",method=\"SubmitResiduals\"}";
+  while (std::chrono::steady_clock::now() < deadline) {
+    try {
+      if (clearcert::testing::sample(clearcert::testing::http_get(metrics_port), series)
+              .value_or(0) >= 1) {
+        return true;
+      }
+    } catch (const std::runtime_error&) {  // not listening yet
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
+
 // The real binary twice on one database; a client with both addresses submits batches without
 // pause while replica A is killed, restarted on its port, then B is killed. Every call must be
 // acknowledged (the retries found the live replica), every batch stored exactly once.
@@ -312,11 +332,16 @@ TEST_F(Failover, KilledReplicaLosesNoBatchAndStoresNothingTwice) {
   await(acknowledged, 10);
   a->stop(SIGKILL);  // mid-batch, most likely: the client submits without pause
   await(acknowledged, acknowledged + 20);
-  a = std::make_unique<ServerProcess>(binary, config_a, dir_.path() / "a.port");
+  // Restarted with /metrics, to see when the client's calls reach it again.
+  ServerConfig restarted = replica_config(db, port_a);
+  const int metrics_a = free_port();
+  restarted.metrics_listen = "127.0.0.1:" + std::to_string(metrics_a);
+  a = std::make_unique<ServerProcess>(binary, write_config(restarted, dir_.path() / "a2.yaml"),
+                                      dir_.path() / "a2.port");
   EXPECT_EQ(a->port(), port_a);
-  // Long enough for the client's reconnect backoff (1 s, then 1.6 s, ... ±20 %) to find A
-  // again even when the restart itself took a couple of seconds on a loaded machine.
-  std::this_thread::sleep_for(3000ms);
+  // B is killed only once the client's round robin has found A again (its reconnect backoff:
+  // 1 s, then 1.6 s, ... ±20 %), i.e. once A has served one of its batches.
+  ASSERT_TRUE(served_a_batch(metrics_a, 60s)) << "the client never came back to the restarted A";
   b->stop(SIGKILL);
   await(acknowledged, acknowledged + 20);
   stop = true;
