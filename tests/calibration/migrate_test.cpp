@@ -510,24 +510,41 @@ TEST(MigrateStore, CopiesALiveStoreAsOneSnapshot) {
   const auto db = dir.path() / "live.db";
   auto sqlite = open_sqlite_store(db);
   constexpr int kBatch = 100;
+  // The writer's bound, a few MB of SQLite: unbounded, a slow or hung migration (killed at the
+  // ctest timeout, when no destructor runs) left a live.db of 134 MB in /tmp.
+  constexpr int kMaxBatches = 2000;
   std::atomic<int> batches{0};
-  // A jthread: if the migration throws, the writer stops and is joined, and the test fails
-  // with the exception's message.
+  std::atomic<bool> writing{true};
+  std::string writer_error;  // written before `writing` turns false
+  // A jthread: if the migration throws, the writer stops and is joined before `dir` is removed,
+  // and the test fails with the exception's message. The writer's own exception is kept.
   std::jthread ingest([&](std::stop_token stop) {
-    for (int b = 0; !stop.stop_requested(); ++b) {
-      std::string prefix = std::to_string(b);
-      prefix += "x";
-      sqlite->append_residuals(testing::make_records("fp-live", "nominal", 1, kBatch, 1, prefix));
-      ++batches;
+    try {
+      for (int b = 0; b < kMaxBatches && !stop.stop_requested(); ++b) {
+        std::string prefix = std::to_string(b);
+        prefix += "x";
+        sqlite->append_residuals(testing::make_records("fp-live", "nominal", 1, kBatch, 1, prefix));
+        ++batches;
+      }
+    } catch (const std::exception& e) {
+      writer_error = e.what();
     }
+    writing = false;
   });
-  while (batches < 5) std::this_thread::yield();
+  const auto await_batches = [&](int n) {
+    while (batches < n && writing) std::this_thread::yield();
+  };
+  await_batches(5);
+  ASSERT_GE(batches, 5) << writer_error;
   const MigrationReport report = migrate_sqlite_to_postgres(db, target.uri(), {});
   // The writer goes on after the snapshot.
   const int after = batches;
-  while (batches < after + 2) std::this_thread::yield();
+  await_batches(after + 2);
   ingest.request_stop();
   ingest.join();
+  ASSERT_EQ(writer_error, "");
+  ASSERT_GE(batches, after + 2) << "the writer reached its bound of " << kMaxBatches
+                                << " batches before the migration returned";
   EXPECT_GE(report.residuals, 5u * kBatch);
   EXPECT_EQ(report.residuals % kBatch, 0u) << "a batch was half copied";
   EXPECT_LT(report.residuals, static_cast<std::uint64_t>(batches) * kBatch);
