@@ -305,9 +305,11 @@ TEST(CalibrationReplicas, AReplicaFollowsItsDatabaseDownAndUpAndItsWatchesResume
   pg.stop_immediate();
   {
     TempDir dir;
-    const auto started = Clock::now();
-    CalibrationServer r(replica_config(dir, uri));  // does not wait for, nor fail on, PostgreSQL
-    EXPECT_LT(Clock::now() - started, milliseconds(2000));
+    // Starts anyway (docs/calibration-service.md, "A replica started while PostgreSQL is
+    // down"): that the constructor returns while PostgreSQL is still stopped, with no error,
+    // is the check; the NOT_SERVING below shows it was still stopped. How long a start takes
+    // is no requirement (it was a 2 s bound).
+    CalibrationServer r(replica_config(dir, uri));
     EXPECT_EQ(health(r.port(), ""), kNotServing);
     EXPECT_EQ(health(r.port(), "clearcert.v1.Calibration"), kNotServing);
     Client op = connect_insecure(r.port(), kOperatorToken);

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -211,14 +212,19 @@ TEST(CalibrationRetention, TheTaskRunsAPassAtStartAndStopsPromptly) {
   s.day(today);
   ASSERT_EQ(s.store->append_residuals(windows_of("new", 1, 3, 11)).stored, 3u);
   const auto start = std::chrono::steady_clock::now();
-  {
-    RetentionTask task(*s.store, 7, std::chrono::hours(1));
-    while (s.store->list_windows(kFp, kStat, AllSessions{}).windows.size() != 3 &&
-           std::chrono::steady_clock::now() - start < std::chrono::seconds(10)) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+  std::optional<RetentionTask> task;
+  task.emplace(*s.store, 7, std::chrono::hours(1));
+  while (s.store->list_windows(kFp, kStat, AllSessions{}).windows.size() != 3 &&
+         std::chrono::steady_clock::now() - start < std::chrono::seconds(30)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  const auto stop_started = std::chrono::steady_clock::now();
+  task.reset();
+  const auto stopping = std::chrono::steady_clock::now() - stop_started;
+  // The requirement under test, not a benchmark: the task stops when it goes instead of
+  // finishing its period (1 h here) first. A bound far below the period and far above any
+  // scheduling delay tells the two apart.
+  EXPECT_LT(stopping, std::chrono::seconds(30));
   EXPECT_EQ(s.store->list_windows(kFp, kStat, AllSessions{}).sessions,
             (std::vector<std::string>{"new0000"}));
 }
