@@ -16,10 +16,15 @@ foreach(name IN LISTS idl_names)
 endforeach()
 
 # fastddsgen fails unless its output directory exists, hence the make_directory first.
+# It preprocesses each IDL into <temp dir>/<name>.idl.cc, and its default temp dir is /tmp:
+# two builds on one machine (CI jobs, worktrees) would overwrite each other's files there.
+# -t gives this build tree a private temp dir.
+set(idl_tmp_dir ${CMAKE_CURRENT_BINARY_DIR}/fastddsgen-tmp)
 add_custom_command(
   OUTPUT ${idl_generated}
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${idl_out_dir}
-  COMMAND ${FASTDDSGEN} -replace -d ${idl_out_dir} -I ${idl_src_dir} ${idl_files}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${idl_out_dir} ${idl_tmp_dir}
+  COMMAND ${FASTDDSGEN} -replace -d ${idl_out_dir} -t ${idl_tmp_dir} -I ${idl_src_dir}
+          ${idl_files}
   DEPENDS ${idl_files}
   COMMENT "fastddsgen: clearcert/v2 IDL"
   VERBATIM)

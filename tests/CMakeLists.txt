@@ -52,6 +52,12 @@ if(CLEARCERT_BUILD_SERVICES)
     COMMAND clearcert simulate --out ${CLEARCERT_TEST_WORLD} --minutes 8 --recording-minutes 4
             --seed 7 --quiet)
   set_tests_properties(sumo_world PROPERTIES FIXTURES_SETUP sumo_world TIMEOUT 300)
+  # fastddsgen preprocesses each IDL in this build tree's own temp dir (idl/CMakeLists.txt), not
+  # in /tmp, where concurrent builds on one machine overwrote each other's files.
+  add_test(NAME idl_fastddsgen_private_temp_dir
+    COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_BINARY_DIR}/idl/fastddsgen-tmp/types.idl.cc)
+  set_tests_properties(idl_fastddsgen_private_temp_dir PROPERTIES
+    PASS_REGULAR_EXPRESSION "${PROJECT_SOURCE_DIR}/idl/clearcert/v2/types.idl")
 endif()
 
 add_subdirectory(common)
