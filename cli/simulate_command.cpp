@@ -2,11 +2,13 @@
 // library writes recordings in the INTERACTION track format, which `clearcert replay`, the
 // replay planner and the demo read as they read recorded traffic.
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "clearcert/replay/progress.hpp"
+#include "clearcert/replay/sessions.hpp"
 #include "clearcert/sumo/world.hpp"
 #include "commands.hpp"
 #include "options.hpp"
@@ -50,6 +52,16 @@ void run(SimulateOptions& o, const CLI::App& cmd) {
     std::cout << "| " << s.name << " | " << s.kind << " | " << s.recordings << " | " << s.vehicles
               << " | " << s.removed << " | " << s.rows << " |\n";
   }
+  // Sessions are complete 30 s segments of one recording: a shorter world gives the replay
+  // nothing to certify. Allowed (a world of a few seconds is quick to look at), but said.
+  const double session_seconds = replay::SessionConfig{}.session_seconds;
+  if (std::isfinite(o.world.minutes) && o.world.minutes > 0 &&
+      o.world.minutes * 60.0 < session_seconds) {
+    std::cerr << "clearcert: warning: --minutes " << o.world.minutes << " records "
+              << o.world.minutes * 60.0 << " s per site, less than one " << session_seconds
+              << " s session: `clearcert replay` and `closed-loop` will find no session in "
+                 "this world\n";
+  }
   if (!o.quiet) std::cerr << "simulate: done in " << seconds << " s\n";
 }
 
@@ -62,7 +74,10 @@ void add_simulate_command(CLI::App& app) {
       "Generate simulated traffic with SUMO (signalised intersection, roundabout, highway "
       "merge) as recordings in the INTERACTION track format that `clearcert replay` reads; "
       "writes DIR/<SITE>/vehicle_tracks_NNN.csv.gz, DIR/maps/<SITE>.net.xml, DIR/world.json");
-  cmd->add_option("--out", options->world.out, "Output directory (replaced as a whole)")
+  cmd->add_option(
+         "--out", options->world.out,
+         "Output directory; a world there is replaced as a whole (refused when it holds files "
+         "that are not the world's, unless --force)")
       ->required();
   cmd->add_option("--seed", options->world.seed,
                   "Seed of every SUMO run (the same seed and "
@@ -86,7 +101,8 @@ void add_simulate_command(CLI::App& app) {
       ->check(whole_number())
       ->capture_default_str();
   cmd->add_flag("--force", options->world.force,
-                "Regenerate even when DIR already holds the world of these inputs");
+                "Regenerate even when DIR already holds the world of these inputs, and replace DIR "
+                "even when it holds files that are not the world's (they are deleted)");
   cmd->add_flag("--quiet", options->quiet, "No progress bar or timing on stderr");
   cmd->callback([options, cmd] { run(*options, *cmd); });
 }

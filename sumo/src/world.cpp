@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <mutex>
@@ -274,36 +276,158 @@ void validate(const WorldOptions& o) {
   }
 }
 
-// Every file of a world but world.json, by path relative to it, with its size: what world.json
-// lists so that a damaged world (a recording deleted or cut short) is not reused.
-nlohmann::json file_sizes(const std::filesystem::path& world) {
+// --out, made absolute and normal: "world/", "." and "a/.." name a directory as well as "world"
+// does, but normalize with an empty last component; the staging sibling and the rename need the
+// directory's own name.
+std::filesystem::path normal_out(const std::filesystem::path& given) {
+  auto out = std::filesystem::absolute(given).lexically_normal();
+  if (!out.has_filename() && out.has_relative_path()) out = out.parent_path();
+  if (!out.has_relative_path()) {
+    throw InvalidArgument("out", given.string() + " is the root directory: not a world");
+  }
+  return out;
+}
+
+// What must hold for a world to be written at `out` and renamed into place, checked before any
+// SUMO run (a run of the default world takes ≈ 20 s, and finding out only at the end would
+// waste it): the nearest existing ancestor is a directory this process may write in, and an
+// existing `out` is a directory that may be moved aside (not a mount point, not immutable, not
+// on a read-only file system).
+void check_out(const std::filesystem::path& given, const std::filesystem::path& out) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(out, ec);
+  const bool exists = std::filesystem::exists(status);
+  if (exists && !std::filesystem::is_directory(status)) {
+    throw InvalidArgument("out", out.string() + " exists and is not a directory");
+  }
+  auto ancestor = out.parent_path();
+  while (!std::filesystem::exists(ancestor, ec) && ancestor.has_relative_path()) {
+    ancestor = ancestor.parent_path();
+  }
+  if (!std::filesystem::is_directory(ancestor, ec)) {
+    throw InvalidArgument("out", "cannot create " + given.string() + ": " + ancestor.string() +
+                                     " is not a directory");
+  }
+  if (::access(ancestor.c_str(), W_OK | X_OK) != 0) {
+    throw InvalidArgument("out", "cannot create " + given.string() +
+                                     ": no permission to write in " + ancestor.string() + " (" +
+                                     std::strerror(errno) + ")");
+  }
+  if (!exists) return;
+  struct stat self {
+  }, parent{};
+  if (::stat(out.c_str(), &self) == 0 && ::stat(out.parent_path().c_str(), &parent) == 0 &&
+      self.st_dev != parent.st_dev) {
+    throw InvalidArgument("out", out.string() +
+                                     " is a mount point: a world is replaced by renaming "
+                                     "it, which a mount point cannot be; give a directory "
+                                     "inside it, e.g. " +
+                                     (out / "world").string());
+  }
+  if (::access(out.c_str(), W_OK | X_OK) != 0) {
+    throw InvalidArgument("out",
+                          "cannot replace " + out.string() + " (" + std::strerror(errno) + ")");
+  }
+}
+
+// The entries of an existing world directory that the world does not own: everything but
+// world.json, the files its `files` lists and the directories holding them. A world.json
+// without a usable list (from before it existed, or damaged) owns what `clearcert simulate`
+// writes: maps/*.net.xml and <SITE>/vehicle_tracks_NNN.csv.gz. Sorted; directories are named
+// once (their contents are not listed).
+std::vector<std::string> foreign_entries(const std::filesystem::path& out,
+                                         const nlohmann::json* manifest) {
+  std::set<std::string> owned{"world.json"};
+  const nlohmann::json* files = nullptr;
+  if (manifest && manifest->is_object()) {
+    const auto it = manifest->find("files");
+    if (it != manifest->end() && it->is_object()) files = &*it;
+  }
+  if (files) {
+    for (const auto& item : files->items()) {
+      for (std::filesystem::path p = item.key(); !p.empty(); p = p.parent_path()) {
+        owned.insert(p.generic_string());
+      }
+    }
+  }
+  auto owned_by_pattern = [](const std::filesystem::path& rel, bool directory) {
+    const auto parts = std::distance(rel.begin(), rel.end());
+    if (parts == 1) return directory;
+    const std::string n = rel.filename().string();
+    auto ends_with = [&](std::string_view suffix) {
+      return n.size() >= suffix.size() &&
+             n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0;
+    };
+    if (parts != 2 || directory) return false;
+    if (rel.begin()->string() == "maps") return ends_with(".net.xml");
+    return n.rfind("vehicle_tracks_", 0) == 0 && ends_with(".csv.gz");
+  };
+  std::vector<std::string> out_list;
+  std::error_code ec;
+  for (auto it = std::filesystem::recursive_directory_iterator(out, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    const auto rel = it->path().lexically_relative(out);
+    const bool directory = it->is_directory(ec) && !it->is_symlink(ec);
+    const bool mine = files ? owned.count(rel.generic_string()) > 0 &&
+                                  (directory || it->is_regular_file(ec) || rel == "world.json")
+                            : rel == "world.json" || owned_by_pattern(rel, directory);
+    if (mine) continue;
+    out_list.push_back(rel.generic_string() + (directory ? "/" : ""));
+    if (directory) it.disable_recursion_pending();
+  }
+  std::sort(out_list.begin(), out_list.end());
+  return out_list;
+}
+
+// Every file of a world but world.json, by path relative to it, with its size (`files`) and the
+// SHA-256 of its bytes (`sha256`): what world.json lists so that a damaged world (a recording
+// deleted, cut short or with bytes changed in place) is not reused.
+struct FileList {
+  nlohmann::json sizes = nlohmann::json::object();
+  nlohmann::json sha256 = nlohmann::json::object();
+};
+
+FileList file_list(const std::filesystem::path& world) {
   std::vector<std::filesystem::path> files;
   for (const auto& e : std::filesystem::recursive_directory_iterator(world)) {
     if (e.is_regular_file() && e.path().filename() != "world.json") files.push_back(e.path());
   }
   std::sort(files.begin(), files.end());
-  nlohmann::json out = nlohmann::json::object();
+  FileList out;
   for (const auto& f : files) {
-    out[f.lexically_relative(world).generic_string()] = std::filesystem::file_size(f);
+    const auto name = f.lexically_relative(world).generic_string();
+    out.sizes[name] = std::filesystem::file_size(f);
+    out.sha256[name] = sha256_hex(read_file(f));
   }
   return out;
 }
 
-// Whether every file world.json lists is there with its size (a world without the list, from
-// before it existed, cannot say, and is made again).
+// Whether every file world.json lists is there with its size and its bytes' SHA-256 (the
+// default world's ≈ 35 MB hash in ≈ 0.1 s). A world without the lists, from before they
+// existed, cannot say, and is made again.
 bool world_intact(const std::filesystem::path& world, const nlohmann::json& manifest) {
   const auto files = manifest.find("files");
+  const auto hashes = manifest.find("sha256");
   if (files == manifest.end() || !files->is_object()) return false;
+  if (hashes == manifest.end() || !hashes->is_object() || hashes->size() != files->size()) {
+    return false;
+  }
   for (const auto& [name, bytes] : files->items()) {
     std::error_code ec;
     const auto size = std::filesystem::file_size(world / name, ec);
     if (ec || !bytes.is_number_unsigned() || size != bytes.get<std::uintmax_t>()) return false;
   }
+  for (const auto& item : files->items()) {
+    const auto expected = hashes->find(item.key());
+    if (expected == hashes->end() || !expected->is_string() ||
+        sha256_hex(read_file(world / item.key())) != expected->get<std::string>()) {
+      return false;
+    }
+  }
   return true;
 }
 
-nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s,
-                            const nlohmann::json& files) {
+nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s, const FileList& files) {
   nlohmann::json sites = nlohmann::json::array();
   for (const auto& site : s.sites) {
     sites.push_back({{"name", site.name},
@@ -322,7 +446,8 @@ nlohmann::json summary_json(const WorldOptions& o, const WorldSummary& s,
           {"step_seconds", kStepSeconds},
           {"inputs_sha256", s.inputs_sha256},
           {"sites", sites},
-          {"files", files}};
+          {"files", files.sizes},
+          {"sha256", files.sha256}};
 }
 
 WorldSummary summary_from_json(const nlohmann::json& j) {
@@ -340,6 +465,15 @@ WorldSummary summary_from_json(const nlohmann::json& j) {
 
 WorldSummary generate_world(const WorldOptions& options, const WorldProgress& progress) {
   validate(options);
+  const auto out = normal_out(options.out);
+  check_out(options.out, out);
+  const auto manifest = out / "world.json";
+  const bool out_exists = std::filesystem::exists(out);
+  if (out_exists && !std::filesystem::is_empty(out) && !std::filesystem::exists(manifest)) {
+    throw InvalidArgument("out",
+                          out.string() + " exists and holds no world.json: not a world to replace");
+  }
+
   const bool sumo_home_given = std::getenv("SUMO_HOME") != nullptr;
   setenv("SUMO_HOME", "/usr/share/sumo", /*overwrite=*/0);  // before any thread starts
   const Tools tools = find_tools(sumo_home_given);
@@ -364,32 +498,21 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     sites = chosen;
   }
 
-  // "world/", "." and "a/.." name a directory as well as "world" does, but normalize with an
-  // empty last component: the staging sibling and the rename need the directory's own name.
-  auto out = std::filesystem::absolute(options.out).lexically_normal();
-  if (!out.has_filename() && out.has_relative_path()) out = out.parent_path();
-  if (!out.has_relative_path()) {
-    throw InvalidArgument("out", options.out.string() + " is the root directory: not a world");
-  }
-  const auto manifest = out / "world.json";
-  const bool out_exists = std::filesystem::exists(out);
-  if (out_exists && !std::filesystem::is_directory(out)) {
-    throw InvalidArgument("out", out.string() + " exists and is not a directory");
-  }
-  if (out_exists && !std::filesystem::is_empty(out) && !std::filesystem::exists(manifest)) {
-    throw InvalidArgument("out",
-                          out.string() + " exists and holds no world.json: not a world to replace");
-  }
-
-  std::filesystem::create_directories(out.parent_path());
-  remove_abandoned_staging(out);
   const auto staging =
       out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(staging);
-  TreeGuard staging_guard{staging};
+  TreeGuard staging_guard;
   const auto work = staging / ".work";
-  std::filesystem::create_directories(work);
-  std::filesystem::create_directories(staging / "maps");
+  try {
+    std::filesystem::create_directories(out.parent_path());
+    remove_abandoned_staging(out);
+    std::filesystem::remove_all(staging);
+    staging_guard.path = staging;
+    std::filesystem::create_directories(work);
+    std::filesystem::create_directories(staging / "maps");
+  } catch (const std::filesystem::filesystem_error& e) {
+    throw InvalidArgument("out", "cannot create " + options.out.string() + " (" +
+                                     e.path1().string() + ": " + e.code().message() + ")");
+  }
 
   WorldSummary summary;
   summary.sumo_version = sumo_version(tools, work);
@@ -412,16 +535,35 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
     }
     summary.inputs_sha256 = sha256_hex(key.str());
   }
-  if (!options.force && std::filesystem::exists(manifest)) {
+  if (std::filesystem::exists(manifest)) {
+    std::optional<nlohmann::json> j;
     try {
-      const auto j = nlohmann::json::parse(read_file(manifest));
-      if (j.value("inputs_sha256", "") == summary.inputs_sha256 && world_intact(out, j)) {
-        WorldSummary reused = summary_from_json(j);
+      j = nlohmann::json::parse(read_file(manifest));
+      if (!options.force && j->value("inputs_sha256", "") == summary.inputs_sha256 &&
+          world_intact(out, *j)) {
+        WorldSummary reused = summary_from_json(*j);
         reused.reused = true;
         return reused;
       }
     } catch (const nlohmann::json::exception&) {
       // Not a world this version wrote: regenerate it.
+    }
+    // The world is replaced as a whole: anything else in it (a user's notes, an analysis) would
+    // go with it. Refused unless --force says so.
+    if (!options.force) {
+      const auto foreign = foreign_entries(out, j && j->is_object() ? &*j : nullptr);
+      if (!foreign.empty()) {
+        std::string listed = foreign.front();
+        if (foreign.size() > 1) {
+          listed += " and " + std::to_string(foreign.size() - 1) + " other entr" +
+                    (foreign.size() > 2 ? "ies" : "y");
+        }
+        throw InvalidArgument(
+            "out", out.string() + " holds " + listed +
+                       ", not part of the world: regenerating the world replaces the directory "
+                       "as a whole and would delete it; move it out, choose another --out, or "
+                       "pass --force to replace the directory with everything in it");
+      }
     }
   }
 
@@ -502,12 +644,14 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
 
     RecordingWriter writer(kStepSeconds);
     std::string id, type;
+    bool own_error = false;  // the callback's own error names the site and recording already
     FcdParser parser([&](const FcdSample& s) {
       const std::int64_t frame = std::llround(s.time / kStepSeconds) - warmup_frames;
       if (frame < 1 || frame > frames) return;
       type.assign(s.type);
       const auto box = types[job.site].find(type);
       if (box == types[job.site].end()) {
+        own_error = true;
         throw std::runtime_error(what + ": vehicle type '" + type + "' has no vType in " +
                                  site.additional.string());
       }
@@ -544,8 +688,22 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
                                   "--error-log",
                                   errors.string()};
     sumo.insert(sumo.end(), site.sumo_args.begin(), site.sumo_args.end());
-    run_or_throw(sumo, dir / "sumo.log", what, [&](std::string_view chunk) { parser.feed(chunk); });
-    parser.feed({}, /*last=*/true);
+    // FCD that cannot be read (none at all from a sumo that exited 0, a malformed attribute) is
+    // SUMO's failure, not a usage error: named by the site, the recording and sumo's log.
+    auto feed = [&](std::string_view chunk, bool last) {
+      try {
+        parser.feed(chunk, last);
+      } catch (const std::exception& e) {
+        if (own_error) throw;
+        const auto kept = keep_log(dir / "sumo.log", what);
+        throw std::runtime_error(what + ": sumo's FCD output is unreadable (" + e.what() + "), " +
+                                 (kept.empty() ? "its log" : kept.string()) + ":" +
+                                 tail_of(dir / "sumo.log"));
+      }
+    };
+    run_or_throw(sumo, dir / "sumo.log", what,
+                 [&](std::string_view chunk) { feed(chunk, /*last=*/false); });
+    feed({}, /*last=*/true);
 
     const std::set<std::string> removed = removed_vehicles(errors);
     RecordingResult& r = results[j];
@@ -569,17 +727,37 @@ WorldSummary generate_world(const WorldOptions& options, const WorldProgress& pr
   }
   std::filesystem::remove_all(work);
   std::ofstream(staging / "world.json")
-      << summary_json(options, summary, file_sizes(staging)).dump(2) << "\n";
+      << summary_json(options, summary, file_list(staging)).dump(2) << "\n";
 
   // Into place: the old world (if any) is moved aside first and removed only once the new one
   // stands where it stood.
   TreeGuard old_guard;
+  const auto old =
+      out.parent_path() / ("." + out.filename().string() + ".old-" + std::to_string(::getpid()));
+  std::error_code ec;
   if (out_exists) {
-    old_guard.path =
-        out.parent_path() / ("." + out.filename().string() + ".old-" + std::to_string(::getpid()));
-    std::filesystem::rename(out, old_guard.path);
+    std::filesystem::rename(out, old, ec);
+    if (ec) {
+      throw std::runtime_error("--out: cannot move the old world " + out.string() +
+                               " aside to replace it (" + ec.message() + "); it is left as it was");
+    }
+    old_guard.path = old;
   }
-  std::filesystem::rename(staging, out);
+  std::filesystem::rename(staging, out, ec);
+  if (ec) {
+    // Another `clearcert simulate` for the same --out finished first (or a directory was made
+    // there meanwhile): its world stays; ours, and the old world, are not put in its place.
+    if (out_exists && !std::filesystem::exists(out)) {
+      std::error_code back;
+      std::filesystem::rename(old, out, back);
+      if (!back) old_guard.path.clear();
+    }
+    throw std::runtime_error(
+        "--out: cannot put the new world in place at " + out.string() + " (" + ec.message() + ")" +
+        (std::filesystem::exists(out) ? ": something else wrote it meanwhile (another clearcert "
+                                        "simulate for the same --out?); it is left as it is"
+                                      : std::string()));
+  }
   staging_guard.path.clear();
   return summary;
 }
