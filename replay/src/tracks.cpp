@@ -364,6 +364,22 @@ std::vector<std::filesystem::path> find_track_files(const std::filesystem::path&
   if (out.empty()) {
     throw TrackFileError(given.string(), 0, "", "holds no .csv or .csv.gz file");
   }
+  // A recording's session ids are "SITE/FILE#k" (Recording::id()), the site being the parent
+  // directory's name: two files with the same SITE/FILE in different subtrees (two copies of a
+  // site, a world inside a world) would be merged into one exchangeability unit, silently.
+  std::map<std::string, const std::filesystem::path*> seen;
+  for (const auto& file : out) {
+    const std::string id =
+        cat({file.parent_path().filename().string(), "/", file.filename().string()});
+    const auto [it, fresh] = seen.emplace(id, &file);
+    if (!fresh) {
+      throw TrackFileError(given.string(), 0, "",
+                           cat({"holds two track files named ", id, ", ", it->second->string(),
+                                " and ", file.string(),
+                                ": their sessions would have the same ids and be counted as one; "
+                                "give --data a directory that holds one copy of each site"}));
+    }
+  }
   return out;
 }
 
