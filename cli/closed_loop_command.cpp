@@ -57,8 +57,10 @@ void run(const ClosedLoopOptions& o, CLI::App& cmd) {
   replay::ClosedLoopResult result;
   {
     replay::ProgressBar bar("closed-loop", !o.quiet);
-    result = replay::run_closed_loop(
-        o.data, config, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    loading_recordings(o.data, [&] {
+      result = replay::run_closed_loop(
+          o.data, config, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    });
   }
   replay::write_closed_loop_outputs(result, config, o.out);
   const double seconds =

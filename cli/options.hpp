@@ -7,11 +7,13 @@
 #include <filesystem>
 #include <initializer_list>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <system_error>
 #include <utility>
 
 #include "clearcert/error.hpp"
+#include "clearcert/replay/data_source.hpp"
 #include "clearcert/replay/tracks.hpp"
 
 namespace clearcert::cli {
@@ -53,6 +55,28 @@ inline void check_data_dir(const std::filesystem::path& data) {
     replay::find_track_files(data);
   } catch (const replay::TrackFileError& e) {
     throw InvalidArgument("--data", std::string(e.file()).append(" ").append(e.reason()));
+  }
+}
+
+// Runs `load`, which reads the recordings of `data`; a recording that cannot be read in a world
+// of `clearcert simulate` was most likely damaged after it was made, and the error says how to
+// make it again (exit 1 as any loader error).
+template <class Load>
+void loading_recordings(const std::filesystem::path& data, Load load) {
+  try {
+    load();
+  } catch (const replay::TrackFileError& e) {
+    bool simulated = false;
+    try {
+      simulated = replay::describe_data(data).simulated();
+    } catch (const std::exception&) {
+      throw e;  // world.json's own error is the other one to fix
+    }
+    if (!simulated) throw;
+    throw std::runtime_error(std::string(e.what()).append(
+        "; this is a world of `clearcert simulate`: run `clearcert simulate --out WORLD` "
+        "again with its options (world.json lists them), which makes a damaged world anew, "
+        "or delete the world's directory (the main job's is build/release/world)"));
   }
 }
 

@@ -72,8 +72,10 @@ void run(const ReplayOptions& o, CLI::App& cmd) {
   replay::StudyResult result;
   {
     replay::ProgressBar bar("replay", !o.quiet);
-    result = replay::run_study(
-        o.data, config, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    loading_recordings(o.data, [&] {
+      result = replay::run_study(
+          o.data, config, [&](std::size_t done, std::size_t total) { bar.update(done, total); });
+    });
   }
   replay::write_outputs(result, config, o.out);
   const double seconds =
