@@ -57,7 +57,7 @@ if [[ -n $data_builtin ]]; then
   "$clearcert_bin" simulate --out "$data" --seed 1 --quiet | sed -n '1s/^/demo: /p'
 fi
 if [[ $data_kind == sumo ]]; then
-  world=$(tr -d '\n' <"$data/world.json")
+  world=$(tr -d '\n' <"$data_world")
   version=$(sed -n 's/.*"sumo_version": *"\([^"]*\)".*/\1/p' <<<"$world")
   world_seed=$(sed -n 's/.*"seed": *\([0-9]*\).*/\1/p' <<<"$world")
   echo "demo: data: simulated traffic (SUMO $version, seed $world_seed) in $data"
