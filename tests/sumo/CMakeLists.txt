@@ -23,3 +23,12 @@ if(TARGET clearcert)
     ARGS simulate --out ${CMAKE_CURRENT_BINARY_DIR}/bad --sites-dir
          ${CMAKE_CURRENT_BINARY_DIR}/no-such-sites --quiet)
 endif()
+
+# What simulate must not do to a user's files and its worlds to a replay (world_safety_test.cpp).
+if(TARGET clearcert)
+  clearcert_add_test(NAME sumo_world_safety_tests SOURCES world_safety_test.cpp
+    LIBS clearcert_sumo clearcert_replay nlohmann_json::nlohmann_json)
+  target_compile_definitions(sumo_world_safety_tests PRIVATE
+    CLEARCERT_SUMO_SITES="${PROJECT_SOURCE_DIR}/sumo/sites" CLEARCERT_CLI="$<TARGET_FILE:clearcert>")
+  add_dependencies(sumo_world_safety_tests clearcert)
+endif()
