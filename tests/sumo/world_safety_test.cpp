@@ -25,14 +25,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
+using testing::bytes;
 using testing::TempDir;
-
-std::string bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream o;
-  o << in.rdbuf();
-  return o.str();
-}
 
 void write(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());

@@ -24,14 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
+using testing::bytes;
 using testing::TempDir;
-
-std::string bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream o;
-  o << in.rdbuf();
-  return o.str();
-}
 
 // Every file under `root` (relative path -> bytes).
 std::map<std::string, std::string> tree(const fs::path& root) {
