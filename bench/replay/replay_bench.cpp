@@ -1,6 +1,6 @@
 // Stages of `clearcert replay`, timed one by one on a real recording, the parse of every
-// recorded site's Lanelet2 map, and the whole default replay of the bundled data at 1 and 2
-// threads. Numbers go into docs/benchmarks.md.
+// recorded site's Lanelet2 map, the closed loop's paired bootstrap, and the whole default replay of
+// the bundled data at 1 and 2 threads. Numbers go into docs/benchmarks.md.
 //
 //   bench_replay [--benchmark_filter=...]   (data: CLEARCERT_DATA_DIR/interaction, or
 //                                            $CLEARCERT_DATA_DIR/interaction when set)
@@ -12,9 +12,11 @@
 #include <vector>
 
 #include "clearcert/evaluation.hpp"
+#include "clearcert/replay/clearance_stats.hpp"
 #include "clearcert/replay/lanelet2_reader.hpp"
 #include "clearcert/replay/scenario.hpp"
 #include "clearcert/replay/study.hpp"
+#include "clearcert/rng.hpp"
 
 namespace clearcert::replay {
 namespace {
@@ -125,6 +127,19 @@ void BM_ParseRecordedMaps(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(files.size()));
 }
 BENCHMARK(BM_ParseRecordedMaps)->Unit(benchmark::kMillisecond);
+
+// The closed loop's paired bootstrap at 10 000 resamples of 1 000 sessions (no data needed).
+void BM_PairedBootstrap(benchmark::State& state) {
+  std::vector<double> native, proposed;
+  Rng data(17);
+  for (int i = 0; i < 1000; ++i) {
+    native.push_back(data.uniform(0, 5));
+    proposed.push_back(data.uniform(0, 5));
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(paired_bootstrap(native, proposed, 10000, 4));
+  state.SetLabel("1000 sessions, 10000 resamples");
+}
+BENCHMARK(BM_PairedBootstrap)->Unit(benchmark::kMillisecond);
 
 void BM_WholeReplay(benchmark::State& state) {
   ReplayConfig config;

@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -206,25 +205,26 @@ TEST(ClearanceStats, BootstrapRejectsBadInput) {
   EXPECT_EQ(field_of([&] { paired_bootstrap_differences(three, three, 0, 1); }), "resamples");
   try {
     paired_bootstrap(three, four, 10, 1);
+    ADD_FAILURE() << "paired_bootstrap of 3 against 4 values did not throw";
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("length differs"), std::string::npos) << e.what();
   }
 }
 
-TEST(ClearanceStats, TenThousandResamplesOfAThousandSessionsIsFast) {
+// Its speed is bench_replay's BM_PairedBootstrap; here, that the interval of many resamples
+// brackets the difference of the means.
+TEST(ClearanceStats, TenThousandResamplesOfAThousandSessionsBracketTheDifference) {
   std::vector<double> native, proposed;
   Rng data(17);
   for (int i = 0; i < 1000; ++i) {
     native.push_back(data.uniform(0, 5));
     proposed.push_back(data.uniform(0, 5));
   }
-  const auto start = std::chrono::steady_clock::now();
   const auto r = paired_bootstrap(native, proposed, 10000, 4);
-  const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
+  EXPECT_EQ(r.resamples, 10000u);
+  EXPECT_EQ(r.sessions, 1000u);
   EXPECT_LT(r.lower, r.difference);
   EXPECT_GT(r.upper, r.difference);
-  // Generous for a loaded CI machine; it takes tens of milliseconds in a release build.
-  EXPECT_LT(elapsed.count(), 1.0);
 }
 
 }  // namespace
