@@ -8,6 +8,7 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)  # Debian prometheus-cpp-dev: prometheus-cpp::pull
+find_package(tinyxml2 REQUIRED)  # the QoS file's own profile names (Fast DDS parses with it too)
 
 add_library(clearcert_evaluator_wire
   src/dds.cpp
@@ -15,7 +16,8 @@ add_library(clearcert_evaluator_wire
 )
 target_compile_options(clearcert_evaluator_wire PRIVATE ${CLEARCERT_WARNINGS})
 target_include_directories(clearcert_evaluator_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(clearcert_evaluator_wire PUBLIC clearcert::core clearcert_idl)
+target_link_libraries(clearcert_evaluator_wire PUBLIC clearcert::core clearcert_idl
+                                                PRIVATE tinyxml2::tinyxml2)
 
 add_library(clearcert_evaluator
   src/calibration_state.cpp

@@ -1,11 +1,7 @@
 #include "clearcert/evaluator/dds.hpp"
 
 #include <fastdds/rtps/common/Property.h>
-#include <fastrtps/attributes/ParticipantAttributes.h>
-#include <fastrtps/attributes/PublisherAttributes.h>
-#include <fastrtps/attributes/SubscriberAttributes.h>
-#include <fastrtps/xmlparser/XMLParser.h>
-#include <fastrtps/xmlparser/XMLTree.h>
+#include <tinyxml2.h>
 
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
@@ -13,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include "clearcert/error.hpp"
@@ -24,36 +21,30 @@
 
 namespace clearcert::evaluator {
 namespace dds = eprosima::fastdds::dds;
-namespace xml = eprosima::fastrtps::xmlparser;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
 
-template <typename Attributes>
-void add_profile_name(xml::BaseNode& node, std::set<std::string>& names) {
-  if (auto* data = dynamic_cast<xml::DataNode<Attributes>*>(&node)) {
-    const auto& attributes = data->getAttributes();
-    if (auto it = attributes.find("profile_name"); it != attributes.end()) {
-      names.insert(it->second);
-    }
+// The profile names under `element`: <participant>, <data_writer> (or the older <publisher>) and
+// <data_reader> (or <subscriber>) elements with a profile_name, wherever they nest.
+void add_profile_names(const tinyxml2::XMLElement& element, QosFileProfiles& out) {
+  if (const char* name = element.Attribute("profile_name")) {
+    const std::string_view tag = element.Name();
+    if (tag == "participant") out.participants.insert(name);
+    if (tag == "data_writer" || tag == "publisher") out.writers.insert(name);
+    if (tag == "data_reader" || tag == "subscriber") out.readers.insert(name);
+  }
+  for (auto* child = element.FirstChildElement(); child; child = child->NextSiblingElement()) {
+    add_profile_names(*child, out);
   }
 }
 
-void add_profile_names(xml::BaseNode& node, QosFileProfiles& out) {
-  switch (node.getType()) {
-    case xml::NodeType::PARTICIPANT:
-      add_profile_name<eprosima::fastrtps::ParticipantAttributes>(node, out.participants);
-      break;
-    case xml::NodeType::PUBLISHER:  // <data_writer> (and the older <publisher>)
-      add_profile_name<eprosima::fastrtps::PublisherAttributes>(node, out.writers);
-      break;
-    case xml::NodeType::SUBSCRIBER:  // <data_reader> (and the older <subscriber>)
-      add_profile_name<eprosima::fastrtps::SubscriberAttributes>(node, out.readers);
-      break;
-    default:
-      break;
-  }
-  for (auto& child : node.getChildren()) add_profile_names(*child, out);
+// Loads `qos_file` into Fast DDS's factory: false when Fast DDS cannot parse it. The factory
+// remembers a file it has loaded and does not parse it again, so loading it twice (at the
+// configuration check and at start) registers its transports once.
+bool load_into_factory(const std::filesystem::path& qos_file) {
+  return dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(qos_file.string()) ==
+         ReturnCode_t::RETCODE_OK;
 }
 
 // A TypeSupport of SafeDecoding over `PubSubType`. TypeSupport's only constructor takes a raw
@@ -106,19 +97,19 @@ void validate_domain_id(int domain_id, const std::string& field) {
 }
 
 std::optional<QosFileProfiles> read_qos_profiles(const std::filesystem::path& qos_file) {
-  xml::up_base_node_t root;
-  if (xml::XMLParser::loadXML(qos_file.string(), root) != xml::XMLP_ret::XML_OK || !root) {
+  tinyxml2::XMLDocument doc;
+  if (doc.LoadFile(qos_file.c_str()) != tinyxml2::XML_SUCCESS || !doc.RootElement()) {
     return std::nullopt;
   }
   QosFileProfiles profiles;
-  add_profile_names(*root, profiles);
+  add_profile_names(*doc.RootElement(), profiles);
   return profiles;
 }
 
 void check_participant_profile(const std::filesystem::path& qos_file, const std::string& profile,
                                const std::string& qos_field, const std::string& profile_field) {
   const std::optional<QosFileProfiles> profiles = read_qos_profiles(qos_file);
-  require(profiles.has_value(), qos_field,
+  require(profiles.has_value() && load_into_factory(qos_file), qos_field,
           std::string("cannot load the DDS QoS profiles in ").append(qos_file.string()));
   require(profiles->participants.count(profile) != 0, profile_field,
           std::string("no participant profile '")
@@ -152,8 +143,7 @@ DdsParticipant::DdsParticipant(const DdsSettings& settings, const std::string& n
   dds::DomainParticipantQos qos = factory->get_default_participant_qos();
   if (!settings.qos_file.empty()) {
     std::optional<QosFileProfiles> profiles = read_qos_profiles(settings.qos_file);
-    if (!profiles ||
-        factory->load_XML_profiles_file(settings.qos_file.string()) != ReturnCode_t::RETCODE_OK) {
+    if (!profiles || !load_into_factory(settings.qos_file)) {
       throw std::runtime_error("cannot load DDS QoS profiles from " + settings.qos_file.string());
     }
     profiles_ = std::move(*profiles);

@@ -34,15 +34,16 @@ std::string reader_profile(const std::string& topic_short_name);
 // the process itself, with no message of ours, for one whose ports overflow.
 void validate_domain_id(int domain_id, const std::string& field);
 
-// The profile names one Fast DDS XML file defines, parsed from that file alone (Fast DDS's
-// XMLParser, which adds nothing to the factory). The factory's registry is process-global: it
-// holds every profile any file loaded before, so asking it says nothing about this file.
+// The profile names one Fast DDS XML file defines, read from that file alone (tinyxml2, which
+// Fast DDS parses with too; reading registers nothing in Fast DDS). The factory's registry is
+// process-global: it holds every profile any file loaded before, so asking it says nothing
+// about this file.
 struct QosFileProfiles {
   std::set<std::string> participants;
   std::set<std::string> writers;  // <data_writer>
   std::set<std::string> readers;  // <data_reader>
 };
-// nullopt for a file Fast DDS cannot parse.
+// nullopt for a file that is not well-formed XML.
 std::optional<QosFileProfiles> read_qos_profiles(const std::filesystem::path& qos_file);
 
 // Checks that the Fast DDS XML profiles of `qos_file` itself hold the participant profile
